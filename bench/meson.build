@@ -1,0 +1,5 @@
+foreach f : ['bench_util.c', 'bench_contact.c', 'bench_step.c', 'bench_fracture.c']
+  if fs.exists(f)
+    dx_bench_src += files(f)
+  endif
+endforeach

@@ -1,0 +1,96 @@
+/* The hot loops, each as a pair: a scalar reference (name_ref) written for
+ * clarity, and the fast version (name_fast: SIMD across items, OpenMP across
+ * chunks) that tests compare against it.  name_fast dispatches at run time to
+ * the compiled variant for the selected SIMD level (kernels/dispatch.c). */
+#ifndef DX_KERNELS_KERNELS_H
+#define DX_KERNELS_KERNELS_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "dexfem/dexfem.h"
+#include "soa.h"
+
+/* ---- SIMD dispatch -------------------------------------------------- */
+/* The level the fast kernels run at now (resolved, never AUTO). */
+dx_simd_level dx_simd_active(void);
+/* Best level this CPU and this build support. */
+dx_simd_level dx_simd_best(void);
+
+/* ---- 1. vertex transform: body frame -> world frame ------------------ */
+void dx_transform_ref(const dx_particles *p, dx_vertices *v);
+void dx_transform_fast(const dx_particles *p, dx_vertices *v);
+
+/* ---- 3. narrow phase: convex polygon overlap ------------------------- */
+/* A set of convex polygons, counter-clockwise, in one frame.  Polygon k has
+ * vertices x[begin[k] .. begin[k]+count[k]-1]. */
+typedef struct dx_polys {
+  const double *x, *y;
+  const int32_t *begin, *count;
+} dx_polys;
+
+/* Overlap geometry of pair k (arrays of length n, written by the kernel).
+ * A pair that does not overlap (area <= 0) gets area = 0 and every other
+ * field 0.  Otherwise:
+ *   area           overlap area A (m^2)
+ *   cx, cy         centroid of the overlap polygon (m): the `poly` law's
+ *                  application point
+ *   ax, ay, bx, by the chord: the two points where the boundaries cross (m);
+ *                  its midpoint is the `energy` law's application point
+ *   chord          L = |b - a| (m), never 0 for a positive area (see the
+ *                  degenerate cases in kernels/narrow_ref.c)
+ *   nx, ny         unit normal perpendicular to the chord, pointing from
+ *                  polygon i into polygon j */
+typedef struct dx_overlap {
+  double *area, *cx, *cy, *ax, *ay, *bx, *by, *chord, *nx, *ny;
+} dx_overlap;
+
+void dx_narrow_ref(const dx_polys *polys, const int32_t *pi, const int32_t *pj,
+                   size_t n, dx_overlap *out);
+void dx_narrow_fast(const dx_polys *polys, const int32_t *pi, const int32_t *pj,
+                    size_t n, dx_overlap *out);
+
+/* ---- 4. contact forces ----------------------------------------------- */
+typedef enum dx_contact_law { DX_LAW_POLY = 0, DX_LAW_ENERGY = 1 } dx_contact_law;
+
+/* Per-contact parameters resolved from the two materials (engine does it). */
+typedef struct dx_contact_params {
+  dx_contact_law law;
+  double dt;            /* s */
+  const double *kn;     /* per contact, N/m (per unit thickness as in Table 3) */
+  const double *ks;     /* N/m */
+  const double *mu;     /* Coulomb coefficient (mu or mu' for walls) */
+  const double *cn;     /* viscous normal damping coefficient, N s/m (0 = off) */
+} dx_contact_params;
+
+/* From the overlap geometry in c (area, chord, nx, ny, and the chord and
+ * centroid in ov), computes fn, ft (history in c->ft), slip, px, py, fx, fy.
+ * Velocities are read from p.  ov is indexed like c. */
+void dx_forces_ref(const dx_particles *p, const dx_overlap *ov,
+                   const dx_contact_params *cp, dx_contacts *c);
+void dx_forces_fast(const dx_particles *p, const dx_overlap *ov,
+                    const dx_contact_params *cp, dx_contacts *c);
+
+/* ---- 5. force reduction ---------------------------------------------- */
+/* CSR incidence: contacts of particle k are cidx[off[k] .. off[k+1]-1],
+ * in increasing order, so the sum order is fixed whatever the threads. */
+typedef struct dx_incidence {
+  const int32_t *off;   /* count + 1 */
+  const int32_t *cidx;
+} dx_incidence;
+
+/* Sets p->fx, fy, torque = body force (gx, gy times mass) + contacts. */
+void dx_reduce_ref(dx_particles *p, const dx_contacts *c, const dx_incidence *inc,
+                   double gx, double gy);
+void dx_reduce_fast(dx_particles *p, const dx_contacts *c, const dx_incidence *inc,
+                    double gx, double gy);
+
+/* ---- 6. integration --------------------------------------------------- */
+/* Leapfrog (central differences) with local non-viscous damping:
+ *   a = (F - alpha |F| sign(v)) / m,  v += a dt,  x += v dt
+ * per component and for the rotation.  Kinematic particles (inv_mass 0)
+ * keep their velocity and only move by it. */
+void dx_integrate_ref(dx_particles *p, double dt, double alpha);
+void dx_integrate_fast(dx_particles *p, double dt, double alpha);
+
+#endif

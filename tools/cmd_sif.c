@@ -1,0 +1,4 @@
+/* PLACEHOLDER: replaced by the real command. */
+#include <stdio.h>
+#include "commands.h"
+int dx_cmd_sif(int argc, char **argv) { (void)argc; (void)argv; fprintf(stderr, "dexfem sif: not built yet\n"); return 2; }

@@ -1,0 +1,18 @@
+/* The dexfem subcommands.  Each takes the arguments after its name and
+ * returns the process exit status (0 ok, 1 failure, 2 usage error).  All
+ * reporting is here in tools/: the library itself never prints. */
+#ifndef DX_TOOLS_COMMANDS_H
+#define DX_TOOLS_COMMANDS_H
+
+int dx_cmd_run(int argc, char **argv);
+int dx_cmd_contact(int argc, char **argv);
+int dx_cmd_sif(int argc, char **argv);
+int dx_cmd_brazilian(int argc, char **argv);
+int dx_cmd_bench(int argc, char **argv);
+
+/* bench subcommands (bench/); argv[0] is the scenario kind */
+int dx_bench_contact(int argc, char **argv);
+int dx_bench_step(int argc, char **argv);
+int dx_bench_fracture(int argc, char **argv);
+
+#endif

@@ -1,0 +1,44 @@
+/* The dexfem command: dispatches to a subcommand. */
+#include <stdio.h>
+#include <string.h>
+
+#include "commands.h"
+#include "dexfem/dexfem.h"
+
+static void usage(FILE *f) {
+  fprintf(f,
+          "dexfem %s: DEM of breakable angular particles with XFEM fracture\n"
+          "usage:\n"
+          "  dexfem run SCENE [--set key.path=value ...] [--out DIR] [--threads N]\n"
+          "                   [--from CHECKPOINT] [--quiet] [--profile] [--simd none|avx2|avx512]\n"
+          "  dexfem sif SCENE [--grow]          one XFEM solve: K_I, K_II per crack tip\n"
+          "  dexfem brazilian SCENE             disc test, tensile strength\n"
+          "  dexfem contact --pairs FILE        narrow phase alone, one CSV row a pair\n"
+          "  dexfem bench contact|step|fracture [options]\n"
+          "  dexfem --version\n",
+          dx_version());
+}
+
+int main(int argc, char **argv) {
+  if (argc < 2) {
+    usage(stderr);
+    return 2;
+  }
+  const char *cmd = argv[1];
+  if (!strcmp(cmd, "--help") || !strcmp(cmd, "-h") || !strcmp(cmd, "help")) {
+    usage(stdout);
+    return 0;
+  }
+  if (!strcmp(cmd, "--version")) {
+    printf("dexfem %s\n", dx_version());
+    return 0;
+  }
+  if (!strcmp(cmd, "run")) return dx_cmd_run(argc - 2, argv + 2);
+  if (!strcmp(cmd, "contact")) return dx_cmd_contact(argc - 2, argv + 2);
+  if (!strcmp(cmd, "sif")) return dx_cmd_sif(argc - 2, argv + 2);
+  if (!strcmp(cmd, "brazilian")) return dx_cmd_brazilian(argc - 2, argv + 2);
+  if (!strcmp(cmd, "bench")) return dx_cmd_bench(argc - 2, argv + 2);
+  fprintf(stderr, "dexfem: unknown command '%s'\n", cmd);
+  usage(stderr);
+  return 2;
+}

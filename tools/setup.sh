@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# Installs what is missing (Debian packages), builds dexfem in build/, then
+#   tools/setup.sh run [ARGS...]   runs `dexfem run` (default: the paper's direct shear scene)
+#   tools/setup.sh test            runs the whole test suite
+#   tools/setup.sh build           only builds
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+packages="meson ninja-build gcc pkg-config libembree-dev libsuitesparse-dev libcjson-dev python3-matplotlib python3-numpy"
+missing=""
+for p in $packages; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing="$missing $p"
+done
+if [ -n "$missing" ]; then
+  echo "setup: installing$missing" >&2
+  if [ "$(id -u)" -ne 0 ]; then SUDO=sudo; else SUDO=; fi
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends $missing >&2
+fi
+
+if [ ! -f build/build.ninja ]; then
+  meson setup build --buildtype=release >&2
+fi
+ninja -C build >&2
+
+what="${1:-build}"
+[ $# -gt 0 ] && shift
+case "$what" in
+  build) ;;
+  run)
+    if [ $# -eq 0 ]; then set -- scenes/direct-shear.json; fi
+    exec ./build/dexfem run "$@" ;;
+  test)
+    exec meson test -C build --print-errorlogs --num-processes 2 "$@" ;;
+  *) echo "usage: tools/setup.sh [build|run [ARGS...]|test]" >&2; exit 2 ;;
+esac
