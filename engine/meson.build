@@ -1,5 +1,5 @@
 # One module per file; a file listed here that does not exist yet is skipped.
-foreach f : ['error.c', 'json.c', 'scene.c', 'world.c', 'pipeline.c', 'contacts.c',
+foreach f : ['error.c', 'polygon.c', 'json.c', 'scene.c', 'world.c', 'pipeline.c', 'contacts.c',
              'generate.c', 'protocol_shear.c', 'servo.c', 'checkpoint.c',
              'analysis.c', 'output_csv.c', 'output_vtk.c', 'output_runjson.c',
              'profile.c', 'run.c', 'breakage.c',

@@ -79,11 +79,10 @@ typedef struct dx_incidence {
   const int32_t *cidx;
 } dx_incidence;
 
-/* Sets p->fx, fy, torque = body force (gx, gy times mass) + contacts. */
-void dx_reduce_ref(dx_particles *p, const dx_contacts *c, const dx_incidence *inc,
-                   double gx, double gy);
-void dx_reduce_fast(dx_particles *p, const dx_contacts *c, const dx_incidence *inc,
-                    double gx, double gy);
+/* Sets p->fx, fy, torque to the resultant of the contact forces (body
+ * forces are a separate stage, present only when the scene has them). */
+void dx_reduce_ref(dx_particles *p, const dx_contacts *c, const dx_incidence *inc);
+void dx_reduce_fast(dx_particles *p, const dx_contacts *c, const dx_incidence *inc);
 
 /* ---- 6. integration --------------------------------------------------- */
 /* Leapfrog (central differences) with local non-viscous damping:

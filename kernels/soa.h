@@ -40,6 +40,7 @@ typedef struct dx_particles {
   int32_t *id;                /* stable id (survives breakage: fragments get new ids) */
   int32_t *parent;            /* id of the particle this one broke from, or -1 */
   int32_t *crack;             /* index into the XFEM state, or -1 */
+  int32_t *group;             /* wall group id (walls moved together); 0 for particles */
 } dx_particles;
 
 typedef struct dx_vertices {

@@ -1,0 +1,130 @@
+/* Fast contact law: SIMD across contacts (velocities gathered by index),
+ * OpenMP across chunks.  The lane arithmetic is the reference's, operation
+ * for operation, so results are bitwise equal to forces_ref.c. */
+#include "dispatch.h"
+
+void DX_FN(dx_forces_fast)(const dx_particles *p, const dx_overlap *ov,
+                           const dx_contact_params *cp, dx_contacts *c);
+
+/* The scalar path for the tail of a chunk: same expression order as the
+ * lanes. */
+static inline void one(const dx_particles *p, const dx_overlap *ov,
+                       const dx_contact_params *cp, dx_contacts *c, size_t k) {
+  double A = ov->area[k];
+  if (!(A > 0.0)) {
+    c->area[k] = 0.0;
+    c->fn[k] = c->ft[k] = c->fx[k] = c->fy[k] = 0.0;
+    c->slip[k] = 0;
+    c->age[k] = 0;
+    return;
+  }
+  double nx = ov->nx[k], ny = ov->ny[k], L = ov->chord[k], fel, px, py;
+  if (cp->law == DX_LAW_POLY) {
+    fel = cp->kn[k] * A / L;
+    px = ov->cx[k];
+    py = ov->cy[k];
+  } else {
+    fel = cp->kn[k] * A * L / (c->l0[k] * c->l0[k]);
+    px = 0.5 * (ov->ax[k] + ov->bx[k]);
+    py = 0.5 * (ov->ay[k] + ov->by[k]);
+  }
+  int32_t i = c->i[k], j = c->j[k];
+  double vix = p->vx[i] - p->omega[i] * (py - p->y[i]);
+  double viy = p->vy[i] + p->omega[i] * (px - p->x[i]);
+  double vjx = p->vx[j] - p->omega[j] * (py - p->y[j]);
+  double vjy = p->vy[j] + p->omega[j] * (px - p->x[j]);
+  double dvx = vjx - vix, dvy = vjy - viy;
+  double vn = dvx * nx + dvy * ny, vt = dvy * nx - dvx * ny;
+  double fn = fel - cp->cn[k] * vn;
+  if (fn < 0.0) fn = 0.0;
+  double ft = c->ft[k] - cp->ks[k] * vt * cp->dt, lim = cp->mu[k] * fn;
+  uint8_t slip = 0;
+  if (ft > lim) { ft = lim; slip = 1; } else if (ft < -lim) { ft = -lim; slip = 1; }
+  c->nx[k] = nx; c->ny[k] = ny; c->px[k] = px; c->py[k] = py;
+  c->area[k] = A; c->chord[k] = L; c->fn[k] = fn; c->ft[k] = ft;
+  c->fx[k] = fn * nx - ft * ny;
+  c->fy[k] = fn * ny + ft * nx;
+  c->slip[k] = slip;
+  c->age[k] += 1;
+}
+
+#define CHUNK 1024
+
+void DX_FN(dx_forces_fast)(const dx_particles *p, const dx_overlap *ov,
+                           const dx_contact_params *cp, dx_contacts *c) {
+  const long n = (long)c->count, nchunks = (n + CHUNK - 1) / CHUNK;
+#pragma omp parallel for schedule(static)
+  for (long ch = 0; ch < nchunks; ch++) {
+    size_t k = (size_t)ch * CHUNK, end = k + CHUNK < (size_t)n ? k + CHUNK : (size_t)n;
+#if DX_W > 1
+    const int poly = cp->law == DX_LAW_POLY;
+    const dx_wd zero = dx_set1(0.0), half = dx_set1(0.5), wdt = dx_set1(cp->dt);
+    for (; k + DX_W <= end; k += DX_W) {
+      dx_wd A = dx_load(ov->area + k);
+      dx_wm on = dx_gt(A, zero);
+      if (!dx_any(on)) {
+        for (size_t q = k; q < k + DX_W; q++) {
+          c->area[q] = 0.0;
+          c->fn[q] = c->ft[q] = c->fx[q] = c->fy[q] = 0.0;
+          c->slip[q] = 0;
+          c->age[q] = 0;
+        }
+        continue;
+      }
+      dx_wd nx = dx_load(ov->nx + k), ny = dx_load(ov->ny + k), L = dx_load(ov->chord + k);
+      dx_wd kn = dx_load(cp->kn + k), fel, px, py;
+      if (poly) {
+        fel = dx_div(dx_mul(kn, A), L);
+        px = dx_load(ov->cx + k);
+        py = dx_load(ov->cy + k);
+      } else {
+        dx_wd l0 = dx_load(c->l0 + k);
+        fel = dx_div(dx_mul(dx_mul(kn, A), L), dx_mul(l0, l0));
+        px = dx_mul(half, dx_add(dx_load(ov->ax + k), dx_load(ov->bx + k)));
+        py = dx_mul(half, dx_add(dx_load(ov->ay + k), dx_load(ov->by + k)));
+      }
+      const int32_t *ii = c->i + k, *jj = c->j + k;
+      dx_wd oi = dx_gather(p->omega, ii), oj = dx_gather(p->omega, jj);
+      dx_wd vix = dx_sub(dx_gather(p->vx, ii), dx_mul(oi, dx_sub(py, dx_gather(p->y, ii))));
+      dx_wd viy = dx_add(dx_gather(p->vy, ii), dx_mul(oi, dx_sub(px, dx_gather(p->x, ii))));
+      dx_wd vjx = dx_sub(dx_gather(p->vx, jj), dx_mul(oj, dx_sub(py, dx_gather(p->y, jj))));
+      dx_wd vjy = dx_add(dx_gather(p->vy, jj), dx_mul(oj, dx_sub(px, dx_gather(p->x, jj))));
+      dx_wd dvx = dx_sub(vjx, vix), dvy = dx_sub(vjy, viy);
+      dx_wd vn = dx_add(dx_mul(dvx, nx), dx_mul(dvy, ny));
+      dx_wd vt = dx_sub(dx_mul(dvy, nx), dx_mul(dvx, ny));
+      dx_wd fn = dx_sub(fel, dx_mul(dx_load(cp->cn + k), vn));
+      fn = dx_select(dx_lt(fn, zero), zero, fn);
+      dx_wd ft = dx_sub(dx_load(c->ft + k), dx_mul(dx_mul(dx_load(cp->ks + k), vt), wdt));
+      dx_wd lim = dx_mul(dx_load(cp->mu + k), fn);
+      dx_wd nlim = dx_mul(dx_set1(-1.0), lim); /* -lim, keeping -0 as the reference does */
+      dx_wm hi = dx_gt(ft, lim), lo = dx_lt(ft, nlim);
+      ft = dx_select(hi, lim, dx_select(lo, nlim, ft));
+      int slipbits = dx_mask_bits(dx_or(hi, lo)), onbits = dx_mask_bits(on);
+      dx_wd fx = dx_sub(dx_mul(fn, nx), dx_mul(ft, ny));
+      dx_wd fy = dx_add(dx_mul(fn, ny), dx_mul(ft, nx));
+      /* lanes without overlap are written as the reference does */
+      dx_store(c->nx + k, dx_select(on, nx, dx_load(c->nx + k)));
+      dx_store(c->ny + k, dx_select(on, ny, dx_load(c->ny + k)));
+      dx_store(c->px + k, dx_select(on, px, dx_load(c->px + k)));
+      dx_store(c->py + k, dx_select(on, py, dx_load(c->py + k)));
+      dx_store(c->chord + k, dx_select(on, L, dx_load(c->chord + k)));
+      dx_store(c->area + k, dx_select(on, A, zero));
+      dx_store(c->fn + k, dx_select(on, fn, zero));
+      dx_store(c->ft + k, dx_select(on, ft, zero));
+      dx_store(c->fx + k, dx_select(on, fx, zero));
+      dx_store(c->fy + k, dx_select(on, fy, zero));
+      for (int q = 0; q < DX_W; q++) {
+        int lane_on = (onbits >> q) & 1;
+        c->slip[k + q] = lane_on ? (uint8_t)((slipbits >> q) & 1) : 0;
+        c->age[k + q] = lane_on ? c->age[k + q] + 1 : 0;
+      }
+    }
+#endif
+    for (; k < end; k++) one(p, ov, cp, c, k);
+  }
+}
+
+DX_DISPATCH(void, dx_forces_fast,
+            (const dx_particles *p, const dx_overlap *ov, const dx_contact_params *cp,
+             dx_contacts *c),
+            (p, ov, cp, c))

@@ -1,0 +1,61 @@
+/* Fast leapfrog with local damping: SIMD across particles, OpenMP across
+ * chunks; lane arithmetic identical to integrate_ref.c. */
+#include "dispatch.h"
+
+void DX_FN(dx_integrate_fast)(dx_particles *p, double dt, double alpha);
+
+static inline double sgn(double v) { return v > 0.0 ? 1.0 : (v < 0.0 ? -1.0 : 0.0); }
+static inline double fabs_(double v) { return v < 0 ? -v : v; }
+
+#if DX_W > 1
+/* alpha |f| sign(v) as lanes: |f| by max(f, -f), sign by two selects */
+static inline dx_wd damp(dx_wd f, dx_wd v, dx_wd alpha) {
+  const dx_wd zero = dx_set1(0.0), one = dx_set1(1.0), mone = dx_set1(-1.0);
+  dx_wd af = dx_select(dx_lt(f, zero), dx_sub(zero, f), f);
+  dx_wd s = dx_select(dx_gt(v, zero), one, dx_select(dx_lt(v, zero), mone, zero));
+  return dx_mul(dx_mul(alpha, af), s);
+}
+#endif
+
+#define CHUNK 2048
+
+void DX_FN(dx_integrate_fast)(dx_particles *p, double dt, double alpha) {
+  const long n = (long)p->count, nchunks = (n + CHUNK - 1) / CHUNK;
+#pragma omp parallel for schedule(static)
+  for (long ch = 0; ch < nchunks; ch++) {
+    size_t k = (size_t)ch * CHUNK, end = k + CHUNK < (size_t)n ? k + CHUNK : (size_t)n;
+#if DX_W > 1
+    const dx_wd wdt = dx_set1(dt), wal = dx_set1(alpha);
+    for (; k + DX_W <= end; k += DX_W) {
+      dx_wd vx = dx_load(p->vx + k), vy = dx_load(p->vy + k), om = dx_load(p->omega + k);
+      dx_wd fx = dx_load(p->fx + k), fy = dx_load(p->fy + k), tq = dx_load(p->torque + k);
+      dx_wd im = dx_load(p->inv_mass + k), ii = dx_load(p->inv_inertia + k);
+      dx_wd ax = dx_mul(dx_sub(fx, damp(fx, vx, wal)), im);
+      dx_wd ay = dx_mul(dx_sub(fy, damp(fy, vy, wal)), im);
+      dx_wd aw = dx_mul(dx_sub(tq, damp(tq, om, wal)), ii);
+      vx = dx_add(vx, dx_mul(ax, wdt));
+      vy = dx_add(vy, dx_mul(ay, wdt));
+      om = dx_add(om, dx_mul(aw, wdt));
+      dx_store(p->vx + k, vx);
+      dx_store(p->vy + k, vy);
+      dx_store(p->omega + k, om);
+      dx_store(p->x + k, dx_add(dx_load(p->x + k), dx_mul(vx, wdt)));
+      dx_store(p->y + k, dx_add(dx_load(p->y + k), dx_mul(vy, wdt)));
+      dx_store(p->theta + k, dx_add(dx_load(p->theta + k), dx_mul(om, wdt)));
+    }
+#endif
+    for (; k < end; k++) {
+      double ax = (p->fx[k] - alpha * fabs_(p->fx[k]) * sgn(p->vx[k])) * p->inv_mass[k];
+      double ay = (p->fy[k] - alpha * fabs_(p->fy[k]) * sgn(p->vy[k])) * p->inv_mass[k];
+      double aw = (p->torque[k] - alpha * fabs_(p->torque[k]) * sgn(p->omega[k])) * p->inv_inertia[k];
+      p->vx[k] += ax * dt;
+      p->vy[k] += ay * dt;
+      p->omega[k] += aw * dt;
+      p->x[k] += p->vx[k] * dt;
+      p->y[k] += p->vy[k] * dt;
+      p->theta[k] += p->omega[k] * dt;
+    }
+  }
+}
+
+DX_DISPATCH(void, dx_integrate_fast, (dx_particles *p, double dt, double alpha), (p, dt, alpha))

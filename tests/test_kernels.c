@@ -1,0 +1,224 @@
+/* Fast vs reference: vertex transform, contact forces, force reduction and
+ * integration, on random inputs, at every SIMD level the CPU has and with 1
+ * and 2 threads.  The fast kernels are written to do the reference's
+ * arithmetic operation for operation, so the expectation is bitwise
+ * equality; the last cases show the comparison does catch a difference. */
+#include <omp.h>
+#include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "harness.h"
+#include "kernels/kernels.h"
+
+static uint64_t rng = 88172645463325252ull;
+static double urand(void) { /* xorshift64*, uniform in [0, 1) */
+  rng ^= rng >> 12, rng ^= rng << 25, rng ^= rng >> 27;
+  return (double)((rng * 2685821657736338717ull) >> 11) * 0x1.0p-53;
+}
+static double sym(double a) { return a * (2 * urand() - 1); }
+
+#define NP 1000
+#define NC 3001 /* not a multiple of any lane count: exercises the tails */
+
+typedef struct {
+  dx_particles p;
+  dx_vertices v;
+  dx_contacts c;
+  dx_overlap ov;
+  double kn[NC], ks[NC], mu[NC], cn[NC];
+  int32_t off[NP + 1], cidx[2 * NC];
+} fixture;
+
+static double *dalloc(size_t n) { return calloc(n, sizeof(double)); }
+
+static void fill(fixture *f) {
+  dx_particles *p = &f->p;
+  memset(f, 0, sizeof *f);
+  p->count = p->capacity = NP;
+  double **d[] = {&p->x, &p->y, &p->theta, &p->vx, &p->vy, &p->omega, &p->fx, &p->fy, &p->torque,
+                  &p->mass, &p->inertia, &p->inv_mass, &p->inv_inertia, &p->area, &p->radius};
+  for (size_t q = 0; q < sizeof d / sizeof d[0]; q++) *d[q] = dalloc(NP);
+  p->vert_begin = calloc(NP, 4);
+  p->vert_count = calloc(NP, 4);
+  p->flags = calloc(NP, 4);
+  size_t nv = 0;
+  for (int k = 0; k < NP; k++) {
+    p->x[k] = sym(50);
+    p->y[k] = sym(50);
+    p->theta[k] = sym(3.2);
+    p->vx[k] = sym(1);
+    p->vy[k] = sym(1);
+    p->omega[k] = sym(2);
+    p->fx[k] = sym(1e4);
+    p->fy[k] = k % 17 ? sym(1e4) : 0.0; /* exact zeros: sign(0) path */
+    p->torque[k] = sym(1e3);
+    p->mass[k] = 100 + 900 * urand();
+    p->inertia[k] = p->mass[k] * 0.1;
+    int kin = k % 50 == 0;
+    p->inv_mass[k] = kin ? 0 : 1 / p->mass[k];
+    p->inv_inertia[k] = kin ? 0 : 1 / p->inertia[k];
+    p->vert_begin[k] = (int32_t)nv;
+    p->vert_count[k] = 3 + k % 14; /* 3..16: every tail length */
+    nv += (size_t)p->vert_count[k];
+  }
+  f->v.count = f->v.capacity = nv;
+  f->v.lx = dalloc(nv), f->v.ly = dalloc(nv), f->v.wx = dalloc(nv), f->v.wy = dalloc(nv);
+  for (size_t q = 0; q < nv; q++) f->v.lx[q] = sym(0.5), f->v.ly[q] = sym(0.5);
+  dx_contacts *c = &f->c;
+  c->count = c->capacity = NC;
+  double **cd[] = {&c->nx, &c->ny, &c->px, &c->py, &c->area, &c->chord, &c->fn, &c->ft,
+                   &c->fx, &c->fy, &c->l0};
+  for (size_t q = 0; q < sizeof cd / sizeof cd[0]; q++) *cd[q] = dalloc(NC);
+  c->i = calloc(NC, 4), c->j = calloc(NC, 4), c->slip = calloc(NC, 1), c->age = calloc(NC, 4);
+  dx_overlap *o = &f->ov;
+  double **od[] = {&o->area, &o->cx, &o->cy, &o->ax, &o->ay, &o->bx, &o->by, &o->chord, &o->nx, &o->ny};
+  for (size_t q = 0; q < sizeof od / sizeof od[0]; q++) *od[q] = dalloc(NC);
+  for (int k = 0; k < NC; k++) {
+    int i = (int)(urand() * NP), j = (int)(urand() * NP);
+    if (j == i) j = (i + 1) % NP;
+    c->i[k] = i < j ? i : j;
+    c->j[k] = i < j ? j : i;
+    c->ft[k] = sym(500);
+    c->l0[k] = 0.1 + urand();
+    c->age[k] = k % 5;
+    /* a quarter of the candidates do not overlap */
+    o->area[k] = k % 4 == 0 ? 0.0 : 1e-4 * urand();
+    double a = sym(3.2);
+    o->nx[k] = cos(a), o->ny[k] = sin(a);
+    o->chord[k] = 0.01 + 0.2 * urand();
+    o->cx[k] = p->x[c->i[k]] + sym(0.3), o->cy[k] = p->y[c->i[k]] + sym(0.3);
+    o->ax[k] = o->cx[k] + sym(0.1), o->ay[k] = o->cy[k] + sym(0.1);
+    o->bx[k] = o->cx[k] + sym(0.1), o->by[k] = o->cy[k] + sym(0.1);
+    f->kn[k] = 2e7, f->ks[k] = 1e7 + 1e7 * urand(), f->mu[k] = 0.6 * urand();
+    f->cn[k] = k % 3 ? 0.0 : 1e3 * urand();
+  }
+  /* CSR incidence, contacts ascending per particle */
+  memset(f->off, 0, sizeof f->off);
+  for (int k = 0; k < NC; k++) f->off[c->i[k] + 1]++, f->off[c->j[k] + 1]++;
+  for (int k = 0; k < NP; k++) f->off[k + 1] += f->off[k];
+  int32_t cur[NP];
+  memcpy(cur, f->off, sizeof cur);
+  for (int k = 0; k < NC; k++) f->cidx[cur[c->i[k]]++] = k, f->cidx[cur[c->j[k]]++] = k;
+}
+
+static void release(fixture *f) {
+  dx_particles *p = &f->p;
+  void *a[] = {p->x, p->y, p->theta, p->vx, p->vy, p->omega, p->fx, p->fy, p->torque, p->mass,
+               p->inertia, p->inv_mass, p->inv_inertia, p->area, p->radius, p->vert_begin,
+               p->vert_count, p->flags, f->v.lx, f->v.ly, f->v.wx, f->v.wy, f->c.nx, f->c.ny,
+               f->c.px, f->c.py, f->c.area, f->c.chord, f->c.fn, f->c.ft, f->c.fx, f->c.fy,
+               f->c.l0, f->c.i, f->c.j, f->c.slip, f->c.age, f->ov.area, f->ov.cx, f->ov.cy,
+               f->ov.ax, f->ov.ay, f->ov.bx, f->ov.by, f->ov.chord, f->ov.nx, f->ov.ny};
+  for (size_t q = 0; q < sizeof a / sizeof a[0]; q++) free(a[q]);
+}
+
+static void copy_arr(double *dst, const double *src, size_t n) { memcpy(dst, src, n * sizeof(double)); }
+
+/* Number of indices where a and b differ bitwise. */
+static size_t ndiff(const double *a, const double *b, size_t n) {
+  size_t d = 0;
+  for (size_t k = 0; k < n; k++) {
+    int df = memcmp(a + k, b + k, sizeof(double)) != 0;
+    if (df && d == 0 && getenv("DX_TEST_VERBOSE")) fprintf(stderr, "  first diff at %zu: %.17g vs %.17g\n", k, a[k], b[k]);
+    d += df;
+  }
+  return d;
+}
+
+/* Runs the four kernels fast at (level, threads) on f's inputs and the
+ * reference on a copy, and returns the number of differing output values. */
+static size_t compare_all(int level, int threads, double perturb_vx0) {
+  static fixture A, B;
+  rng = 88172645463325252ull;
+  fill(&A);
+  rng = 88172645463325252ull;
+  fill(&B);
+  if (perturb_vx0 != 0) B.p.vx[1] = nextafter(B.p.vx[1], INFINITY); /* one ulp */
+  dx_simd_set((dx_simd_level)level, NULL);
+  omp_set_num_threads(threads);
+  size_t d = 0;
+  dx_transform_ref(&A.p, &A.v);
+  dx_transform_fast(&B.p, &B.v);
+  d += ndiff(A.v.wx, B.v.wx, A.v.count) + ndiff(A.v.wy, B.v.wy, A.v.count);
+  if (getenv("DX_TEST_VERBOSE")) fprintf(stderr, "transform %zu\n", d);
+  for (int law = 0; law < 2; law++) {
+    dx_contact_params ca = {(dx_contact_law)law, 1e-4, A.kn, A.ks, A.mu, A.cn};
+    dx_contact_params cb = {(dx_contact_law)law, 1e-4, B.kn, B.ks, B.mu, B.cn};
+    double ft0[NC];
+    copy_arr(ft0, A.c.ft, NC);
+    dx_forces_ref(&A.p, &A.ov, &ca, &A.c);
+    dx_forces_fast(&B.p, &B.ov, &cb, &B.c);
+    d += ndiff(A.c.fn, B.c.fn, NC) + ndiff(A.c.ft, B.c.ft, NC) + ndiff(A.c.fx, B.c.fx, NC) +
+         ndiff(A.c.fy, B.c.fy, NC) + ndiff(A.c.px, B.c.px, NC) + ndiff(A.c.py, B.c.py, NC);
+    for (int k = 0; k < NC; k++) d += A.c.slip[k] != B.c.slip[k] || A.c.age[k] != B.c.age[k];
+    copy_arr(A.c.ft, ft0, NC);
+    copy_arr(B.c.ft, ft0, NC);
+  }
+  if (getenv("DX_TEST_VERBOSE")) fprintf(stderr, "forces %zu\n", d);
+  dx_incidence ia = {A.off, A.cidx}, ib = {B.off, B.cidx};
+  dx_reduce_ref(&A.p, &A.c, &ia);
+  dx_reduce_fast(&B.p, &B.c, &ib);
+  d += ndiff(A.p.fx, B.p.fx, NP) + ndiff(A.p.fy, B.p.fy, NP) + ndiff(A.p.torque, B.p.torque, NP);
+  if (getenv("DX_TEST_VERBOSE")) fprintf(stderr, "reduce %zu\n", d);
+  dx_integrate_ref(&A.p, 1e-4, 0.7);
+  dx_integrate_fast(&B.p, 1e-4, 0.7);
+  d += ndiff(A.p.x, B.p.x, NP) + ndiff(A.p.vx, B.p.vx, NP) + ndiff(A.p.vy, B.p.vy, NP) + ndiff(A.p.theta, B.p.theta, NP) +
+       ndiff(A.p.omega, B.p.omega, NP);
+  release(&A);
+  release(&B);
+  return d;
+}
+
+DX_TEST(fast_equals_reference_bitwise_all_levels_and_threads) {
+  for (int level = DX_SIMD_NONE; level <= (int)dx_simd_best(); level++)
+    for (int threads = 1; threads <= 2; threads++) {
+      size_t d = compare_all(level, threads, 0.0);
+      DX_EXPECT_MSG(d == 0, "simd %s, %d threads: %zu values differ", dx_simd_name((dx_simd_level)level),
+                    threads, d);
+    }
+  dx_simd_set(DX_SIMD_AUTO, NULL);
+}
+
+DX_TEST(comparison_detects_a_one_ulp_input_difference) {
+  /* particle 1 velocity differs by 1 ulp in the fast run's input: its
+   * contacts, forces and position must come out different, and the
+   * comparison must see it */
+  size_t d = compare_all((int)dx_simd_best(), 2, 1e-16);
+  DX_EXPECT_MSG(d > 0, "a perturbed input went unnoticed");
+  dx_simd_set(DX_SIMD_AUTO, NULL);
+}
+
+DX_TEST(forces_obey_the_laws) {
+  /* one contact: the numbers of the poly and energy laws by hand */
+  static fixture F;
+  rng = 1;
+  fill(&F);
+  F.c.count = 1;
+  F.c.i[0] = 1, F.c.j[0] = 2;
+  F.p.vx[1] = F.p.vy[1] = F.p.omega[1] = F.p.vx[2] = F.p.vy[2] = F.p.omega[2] = 0;
+  F.ov.area[0] = 1e-4, F.ov.chord[0] = 0.2, F.ov.nx[0] = 1, F.ov.ny[0] = 0;
+  F.c.ft[0] = 0, F.c.l0[0] = 0.4, F.kn[0] = 2e7, F.cn[0] = 0;
+  dx_contact_params cp = {DX_LAW_POLY, 1e-4, F.kn, F.ks, F.mu, F.cn};
+  dx_forces_ref(&F.p, &F.ov, &cp, &F.c);
+  DX_EXPECT_REL(F.c.fn[0], 2e7 * 1e-4 / 0.2, 1e-15);
+  DX_EXPECT_REL(F.c.fx[0], 1e4, 1e-15);
+  cp.law = DX_LAW_ENERGY;
+  dx_forces_ref(&F.p, &F.ov, &cp, &F.c);
+  DX_EXPECT_REL(F.c.fn[0], 2e7 * 1e-4 * 0.2 / (0.4 * 0.4), 1e-15);
+  /* tangential slip: j moves along t = (0, 1) at 1 m/s for dt: ft = -ks dt,
+   * capped at mu fn */
+  F.p.vy[2] = 1.0;
+  F.ks[0] = 1e7, F.mu[0] = 0.5;
+  cp.law = DX_LAW_POLY;
+  F.c.ft[0] = 0;
+  dx_forces_ref(&F.p, &F.ov, &cp, &F.c);
+  DX_EXPECT_REL(F.c.ft[0], -1e7 * 1e-4, 1e-15);
+  DX_EXPECT_INT(F.c.slip[0], 0);
+  F.ks[0] = 1e9;
+  F.c.ft[0] = 0;
+  dx_forces_ref(&F.p, &F.ov, &cp, &F.c);
+  DX_EXPECT_REL(F.c.ft[0], -0.5 * 1e4, 1e-15);
+  DX_EXPECT_INT(F.c.slip[0], 1);
+  release(&F);
+}
