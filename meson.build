@@ -95,7 +95,8 @@ if get_option('bench')
   subdir('bench')
 endif
 dexfem_exe = executable('dexfem', dx_tool_src + dx_bench_src,
-  c_args: get_option('bench') ? ['-DDX_WITH_BENCH'] : [],
+  c_args: (get_option('bench') ? ['-DDX_WITH_BENCH'] : []) +
+          ['-DDX_SOURCE_ROOT="' + meson.project_source_root() + '"'],
   dependencies: dexfem_dep, install: true)
 
 if get_option('tests')

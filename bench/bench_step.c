@@ -1,4 +1,144 @@
-/* PLACEHOLDER: replaced by the real benchmark. */
+/* dexfem bench step [--n N] [--threads LIST] [--steps S] [--reps R] [--ref]
+ * A generated dense random assembly settling under gravity in a box: the
+ * full time step, particle-steps per second, the share of each stage, the
+ * broad-phase rebuild frequency and the bytes per particle.  CSV on stdout. */
+#include <math.h>
+#include <omp.h>
 #include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "bench_util.h"
+#include "engine/world.h"
 #include "tools/commands.h"
-int dx_bench_step(int argc, char **argv) { (void)argc; (void)argv; fprintf(stderr, "bench step: not built yet\n"); return 2; }
+
+static long rss_kib(void) {
+  FILE *f = fopen("/proc/self/status", "r");
+  char line[256];
+  long kb = -1;
+  while (f && fgets(line, sizeof line, f))
+    if (!strncmp(line, "VmRSS:", 6)) kb = atol(line + 6);
+  if (f) fclose(f);
+  return kb;
+}
+
+/* Bytes the world's own arrays hold (capacity, not count). */
+static double world_bytes(const dx_world *w) {
+  double b = 0;
+  b += (double)w->p.capacity * (17 * 8 + 8 * 4);
+  b += (double)w->v.capacity * 4 * 8;
+  b += (double)w->c.capacity * (13 * 8 + 2 * 4 + 1 + 4 + 10 * 8 + 4 * 8 + 2 * 4);
+  b += (double)w->cand.capacity * 8;
+  b += (double)w->p.count * (7 * 8 + 1 + 3 * 8);
+  return b;
+}
+
+static dx_scene *make_scene(long n, uint64_t seed) {
+  dx_scene *s = calloc(1, sizeof *s);
+  s->nmaterials = 1;
+  dx_material *m = &s->materials[0];
+  strcpy(m->name, "rock");
+  m->density = 2500, m->kn = 2e7, m->ks = 2e7, m->mu = 0.6, m->mu_wall = 0.4, m->damping = 0.7;
+  m->young = 20e9, m->poisson = 0.2, m->sigma_ci = 30e6, m->m_i = 25, m->k_ic = 0.2e6;
+  s->dt_safety = 0.1, s->thickness = 1, s->law = DX_LAW_POLY, s->overlap_tol = 1e-3;
+  s->gravity[1] = -9.81;
+  /* square region holding n particles of 0.3..0.6 m at ~55 % solid fraction */
+  double mean_area = M_PI / 4 * 0.45 * 0.45;
+  double side = sqrt((double)n * mean_area / 0.5);
+  dx_generator *g = &s->gen;
+  g->enabled = true, g->count = n, g->shapes = 20, g->min_verts = 4, g->max_verts = 8;
+  g->aspect_min = 0.5, g->ngrad = 2;
+  g->grad_size[0] = 0.3, g->grad_size[1] = 0.6, g->grad_pass[0] = 0, g->grad_pass[1] = 100;
+  g->region[0] = 0, g->region[1] = 0, g->region[2] = side, g->region[3] = side;
+  g->seed = seed;
+  s->bodies = calloc(3, sizeof *s->bodies);
+  double walls[3][4] = {{-1, -1, side + 1, 0}, {-1, 0, 0, side + 1}, {side, 0, side + 1, side + 1}};
+  for (int k = 0; k < 3; k++) {
+    dx_scene_body *b = &s->bodies[s->nbodies++];
+    double *q = walls[k];
+    double xs[4] = {q[0], q[2], q[2], q[0]}, ys[4] = {q[1], q[1], q[3], q[3]};
+    b->nverts = 4;
+    memcpy(b->vx, xs, sizeof xs);
+    memcpy(b->vy, ys, sizeof ys);
+    b->kinematic = true;
+    b->group = (uint32_t)k + 1;
+  }
+  return s;
+}
+
+int dx_bench_step(int argc, char **argv) {
+  long n = 10000;
+  int steps = 200, reps = 3, ref = 0, nthreads = 2, threads[8] = {1, 2};
+  for (int k = 0; k < argc; k++) {
+    if (!strcmp(argv[k], "--n") && k + 1 < argc) n = atol(argv[++k]);
+    else if (!strcmp(argv[k], "--steps") && k + 1 < argc) steps = atoi(argv[++k]);
+    else if (!strcmp(argv[k], "--reps") && k + 1 < argc) reps = atoi(argv[++k]);
+    else if (!strcmp(argv[k], "--threads") && k + 1 < argc) nthreads = dx_bench_parse_int_list(argv[++k], threads, 8);
+    else if (!strcmp(argv[k], "--ref")) ref = 1;
+    else {
+      fprintf(stderr, "usage: dexfem bench step [--n N] [--threads 1,2] [--steps S] [--reps R] [--ref]\n");
+      return 2;
+    }
+  }
+  if (n < 1 || steps < 1 || reps < 1 || nthreads < 1) {
+    fprintf(stderr, "bench step: --n, --steps, --reps and --threads must be positive\n");
+    return 2;
+  }
+  printf("n,threads,kernels,steps,particle_steps_per_s_median,particle_steps_per_s_min,"
+         "contacts,broad_rebuilds_per_step,bytes_per_particle_arrays,bytes_per_particle_rss,"
+         "stage_shares\n");
+  double base = 0;
+  for (int t = 0; t < nthreads; t++) {
+    omp_set_num_threads(threads[t]);
+    double rate[16];
+    int nr = reps > 16 ? 16 : reps;
+    char shares[512] = "";
+    size_t contacts = 0;
+    double rebuilds = 0, bpp = 0, bpp_rss = 0;
+    for (int r = 0; r < nr; r++) {
+      long rss0 = rss_kib();
+      dx_scene *s = make_scene(n, 1);
+      s->threads = threads[t];
+      dx_world *w = NULL;
+      dx_error e = {0};
+      if (dx_world_create(s, &w, &e) != DX_OK) {
+        fprintf(stderr, "bench step: %s\n", e.message);
+        return 1;
+      }
+      w->use_ref = ref;
+      /* settle a little first so the contact network exists */
+      dx_world_step(w, 2 * steps, &e);
+      memset(&w->prof, 0, sizeof w->prof);
+      int64_t b0 = w->broad_builds;
+      double t0 = dx_bench_now();
+      if (dx_world_step(w, steps, &e) != DX_OK) {
+        fprintf(stderr, "bench step: %s\n", e.message);
+        return 1;
+      }
+      double el = dx_bench_now() - t0;
+      rate[r] = (double)n * steps / el;
+      contacts = dx_world_contact_count(w);
+      rebuilds = (double)(w->broad_builds - b0) / steps;
+      bpp = world_bytes(w) / (double)n;
+      bpp_rss = (double)(rss_kib() - rss0) * 1024.0 / (double)n;
+      double tot = 0;
+      for (int k = 0; k < w->prof.n; k++) tot += w->prof.seconds[k];
+      size_t len = 0;
+      shares[0] = 0;
+      for (int k = 0; k < w->prof.n && len < sizeof shares - 40; k++)
+        len += (size_t)snprintf(shares + len, sizeof shares - len, "%s%s=%.1f%%", k ? ";" : "",
+                                w->prof.name[k], 100 * w->prof.seconds[k] / tot);
+      dx_world_destroy(w);
+      free(s->bodies);
+      free(s);
+    }
+    double med = dx_bench_median(rate, nr), mn = dx_bench_min(rate, nr);
+    if (t == 0) base = med;
+    printf("%ld,%d,%s,%d,%.6g,%.6g,%zu,%.4f,%.0f,%.0f,%s\n", n, threads[t], ref ? "ref" : "fast",
+           steps, med, mn, contacts, rebuilds, bpp, bpp_rss, shares);
+    fprintf(stderr, "bench step: n %ld, %d thread(s): %.3g particle-steps/s (median of %d)%s\n", n,
+            threads[t], med, nr, t ? "" : "");
+    if (t > 0) fprintf(stderr, "  speedup vs %d thread(s): %.2fx\n", threads[0], med / base);
+  }
+  return 0;
+}

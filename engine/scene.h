@@ -136,4 +136,9 @@ struct dx_scene {
   void *json;             /* the resolved scene as a cJSON tree (owned) */
 };
 
+/* dx_scene_load from a text in memory (tests, generated scenes); `name`
+ * stands for the file in messages and gives the default scene name. */
+dx_status dx_scene_parse(const char *name, const char *text, const char *const *overrides,
+                         int n_overrides, dx_scene **out, dx_error *err);
+
 #endif

@@ -27,6 +27,11 @@ void dx_pairs_free(dx_pairs *pairs);
 
 dx_status dx_broad_ref(const dx_boxes *boxes, dx_pairs *out, dx_error *err);
 
+/* Validates boxes: n fits int32 indices, every coordinate finite and within
+ * +-1e30 m (so it converts to a finite float), min <= max.  Both broad
+ * phases call it; the message names the box and the value. */
+dx_status dx_boxes_check(const dx_boxes *boxes, dx_error *err);
+
 typedef struct dx_broad dx_broad;
 /* nthreads: threads Embree may use (0 = as many as OpenMP has). */
 dx_status dx_broad_create(int nthreads, dx_broad **out, dx_error *err);
@@ -36,5 +41,19 @@ void dx_broad_destroy(dx_broad *b);
 dx_status dx_broad_find(dx_broad *b, const dx_boxes *boxes, dx_pairs *out, dx_error *err);
 /* Counters: builds and refits since creation. */
 void dx_broad_stats(const dx_broad *b, int64_t *builds, int64_t *refits);
+
+/* How dx_broad_find updates the BVH when n is unchanged (n changed always
+ * rebuilds).  AUTO is the measured choice (docs/broad-phase.md); the other
+ * two exist so bench/ can compare them and tests can check both. */
+typedef enum dx_broad_update {
+  DX_BROAD_AUTO = 0,
+  DX_BROAD_REFIT = 1,   /* Embree RTC_BUILD_QUALITY_REFIT: refit the old tree */
+  DX_BROAD_REBUILD = 2  /* build a new tree every call */
+} dx_broad_update;
+void dx_broad_set_update(dx_broad *b, dx_broad_update mode);
+
+/* The float interval Embree is given for the double interval [lo, hi]:
+ * rounded outward, so *flo <= lo and *fhi >= hi always.  Exposed for tests. */
+void dx_broad_float_bounds(double lo, double hi, float *flo, float *fhi);
 
 #endif

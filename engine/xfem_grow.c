@@ -1,0 +1,115 @@
+/* Crack initiation (Hoek-Brown at the integration points) and propagation
+ * (maximum circumferential tensile stress), through-crack detection. */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "engine/error.h"
+#include "engine/xfem.h"
+
+static double seg_dist(double x, double y, double x0, double y0, double x1, double y1) {
+  double dx = x1 - x0, dy = y1 - y0, l2 = dx * dx + dy * dy;
+  double t = l2 > 0 ? ((x - x0) * dx + (y - y0) * dy) / l2 : 0;
+  t = t < 0 ? 0 : (t > 1 ? 1 : t);
+  return hypot(x - x0 - t * dx, y - y0 - t * dy);
+}
+
+static bool excluded(const dx_xfem_body *b, double x, double y, double r) {
+  if (r <= 0) return false;
+  for (int i = 0; i < b->npl; i++)
+    if (hypot(x - b->pl[i].x, y - b->pl[i].y) < r) return true;
+  for (int i = 0; i < b->ntr; i++)
+    if (seg_dist(x, y, b->tr[i].x0, b->tr[i].y0, b->tr[i].x1, b->tr[i].y1) < r) return true;
+  for (int c = 0; c < b->ncrack; c++)
+    for (int s = 0; s + 1 < b->cracks[c].n; s++)
+      if (seg_dist(x, y, b->cracks[c].x[s], b->cracks[c].y[s], b->cracks[c].x[s + 1],
+                   b->cracks[c].y[s + 1]) < r)
+        return true;
+  return false;
+}
+
+dx_status dx_xfem_hb_worst(const dx_xfem_body *b, double exclude, dx_xfem_hb_point *out,
+                           dx_error *err) {
+  if (!b->solved) return dx_error_set(err, DX_ERR_INTERNAL, "xfem Hoek-Brown check before a solve");
+  out->elem = -1;
+  out->ratio = -1;
+  for (int e = 0; e < b->mesh->ne; e++)
+    for (int g = b->gp_ptr[e]; g < b->gp_ptr[e + 1]; g++) {
+      const dx_xfem_gp *p = &b->gp[g];
+      if (excluded(b, p->x, p->y, exclude)) continue;
+      double sig[3], smax, smin, ang;
+      dx_xfem_stress_at(b, e, p->x, p->y, sig);
+      dx_xfem_principal(sig, &smax, &smin, &ang);
+      /* compression positive: s1 = -smin (largest compression), s3 = -smax */
+      double r = dx_xfem_hb_ratio(-smin, -smax, b->mat.sigma_ci, b->mat.m_i);
+      if (r > out->ratio) {
+        *out = (dx_xfem_hb_point){e, p->x, p->y, r, ang};
+      }
+    }
+  return DX_OK;
+}
+
+dx_status dx_xfem_initiate(dx_xfem_body *b, const dx_xfem_hb_point *p, dx_error *err) {
+  /* the crack opens against the largest tension: its line is normal to it */
+  double d = p->tension_angle + M_PI / 2, hl = 0.5 * b->opt.h;
+  double x[2] = {p->x - hl * cos(d), p->x + hl * cos(d)};
+  double y[2] = {p->y - hl * sin(d), p->y + hl * sin(d)};
+  return dx_xfem_body_add_crack(b, x, y, 2, err);
+}
+
+static dx_status crack_append(dx_xfem_crack *k, int end, double x, double y) {
+  if (k->n == k->cap) {
+    int cap = 2 * k->cap + 4;
+    double *gx = realloc(k->x, sizeof(double) * (size_t)cap);
+    if (gx) k->x = gx;
+    double *gy = realloc(k->y, sizeof(double) * (size_t)cap);
+    if (gy) k->y = gy;
+    if (!gx || !gy) return DX_ERR_NOMEM;
+    k->cap = cap;
+  }
+  if (end == 1) {
+    k->x[k->n] = x;
+    k->y[k->n] = y;
+  } else {
+    memmove(k->x + 1, k->x, sizeof(double) * (size_t)k->n);
+    memmove(k->y + 1, k->y, sizeof(double) * (size_t)k->n);
+    k->x[0] = x;
+    k->y[0] = y;
+  }
+  k->n++;
+  return DX_OK;
+}
+
+dx_status dx_xfem_grow(dx_xfem_body *b, const dx_xfem_tip *tips, int n, double scale, int *grown,
+                       dx_error *err) {
+  *grown = 0;
+  double da = b->opt.growth * b->opt.h;
+  for (int i = 0; i < n; i++) {
+    const dx_xfem_tip *t = &tips[i];
+    if (!(t->K_eq * scale >= b->mat.K_IC)) continue;
+    if (!isfinite(t->angle))
+      return dx_error_set(err, DX_ERR_NUMERIC, "xfem grow: crack %d tip %d has no finite angle", t->crack, t->end);
+    dx_xfem_crack *k = &b->cracks[t->crack];
+    double d = t->dir + t->angle, dx = cos(d), dy = sin(d);
+    /* a tip that would stop within half an increment of the boundary runs to it */
+    double reach = 1.5 * da;
+    double te = dx_xfem_poly_exit(b, t->x, t->y, t->x + reach * dx, t->y + reach * dy);
+    double len = te <= 1 ? te * reach : da;
+    if (crack_append(k, t->end, t->x + len * dx, t->y + len * dy) != DX_OK)
+      return dx_error_set(err, DX_ERR_NOMEM, "xfem grow: out of memory");
+    if (te <= 1) k->tip[t->end] = false;
+    (*grown)++;
+  }
+  if (*grown) b->enr_valid = false;
+  return DX_OK;
+}
+
+bool dx_xfem_through(const dx_xfem_body *b, int c, double p0[2], double p1[2]) {
+  const dx_xfem_crack *k = &b->cracks[c];
+  if (k->tip[0] || k->tip[1]) return false;
+  p0[0] = k->x[0];
+  p0[1] = k->y[0];
+  p1[0] = k->x[k->n - 1];
+  p1[1] = k->y[k->n - 1];
+  return true;
+}

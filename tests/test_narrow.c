@@ -1,0 +1,620 @@
+/* Narrow phase: dx_narrow_ref and dx_narrow_fast against the reference
+ * areas and chords of ../shared/bench/pairs-50k.txt (computed independently
+ * by make_pairs.py), against each other at every SIMD level and thread
+ * count, against analytic overlaps of hard cases, and against the defining
+ * property of n and L: moving j by h along n changes the area by -L h. */
+#include <math.h>
+#include <omp.h>
+#include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "harness.h"
+#include "kernels/kernels.h"
+/* The tests link only the library; the pairs reader lives in tools/. */
+#include "tools/pairs_io.c"
+
+/* ---- small polygon sets ---------------------------------------------- */
+#define SET_POLYS 64
+typedef struct pset {
+  int np, nv;
+  double x[SET_POLYS * DX_MAX_VERTS], y[SET_POLYS * DX_MAX_VERTS];
+  int32_t begin[SET_POLYS], count[SET_POLYS];
+} pset;
+
+static int add_poly(pset *s, const double *x, const double *y, int n, double dx, double dy) {
+  s->begin[s->np] = s->nv;
+  s->count[s->np] = n;
+  for (int v = 0; v < n; v++) {
+    s->x[s->nv] = x[v] + dx;
+    s->y[s->nv] = y[v] + dy;
+    s->nv++;
+  }
+  return s->np++;
+}
+
+static int add_rect(pset *s, double x0, double y0, double x1, double y1) {
+  double x[4] = {x0, x1, x1, x0}, y[4] = {y0, y0, y1, y1};
+  return add_poly(s, x, y, 4, 0, 0);
+}
+
+/* regular n-gon of circumradius r centred at (cx, cy), first vertex at angle a0 */
+static int add_ngon(pset *s, int n, double r, double cx, double cy, double a0) {
+  double x[DX_MAX_VERTS], y[DX_MAX_VERTS];
+  for (int v = 0; v < n; v++) {
+    x[v] = cx + r * cos(a0 + 2 * M_PI * v / n);
+    y[v] = cy + r * sin(a0 + 2 * M_PI * v / n);
+  }
+  return add_poly(s, x, y, n, 0, 0);
+}
+
+static dx_polys view(const pset *s) {
+  dx_polys p = {s->x, s->y, s->begin, s->count};
+  return p;
+}
+
+/* one pair's result */
+typedef struct ov1 {
+  double area, cx, cy, ax, ay, bx, by, chord, nx, ny;
+} ov1;
+
+static ov1 narrow1(const pset *s, int i, int j, int fast) {
+  ov1 r;
+  dx_overlap o = {&r.area, &r.cx, &r.cy, &r.ax, &r.ay, &r.bx, &r.by, &r.chord, &r.nx, &r.ny};
+  dx_polys p = view(s);
+  int32_t pi = i, pj = j;
+  if (fast) dx_narrow_fast(&p, &pi, &pj, 1, &o);
+  else dx_narrow_ref(&p, &pi, &pj, 1, &o);
+  return r;
+}
+
+/* The invariants every result must satisfy; returns the number of broken ones. */
+static int check_invariants(const ov1 *r, const char *what) {
+  int bad = 0;
+  const double *f = &r->area;
+  for (int q = 0; q < 10; q++)
+    if (!isfinite(f[q])) {
+      dx_test_fail(__FILE__, __LINE__, "%s: field %d not finite", what, q);
+      bad++;
+    }
+  if (r->area > 0) {
+    double nn = hypot(r->nx, r->ny);
+    if (!(fabs(nn - 1) < 1e-12)) bad++, dx_test_fail(__FILE__, __LINE__, "%s: |n| = %.17g", what, nn);
+    if (!(r->chord > 0)) bad++, dx_test_fail(__FILE__, __LINE__, "%s: chord %g", what, r->chord);
+    double L = hypot(r->bx - r->ax, r->by - r->ay);
+    if (!(fabs(L - r->chord) <= 1e-12 * (1 + L)))
+      bad++, dx_test_fail(__FILE__, __LINE__, "%s: chord %.17g but |b-a| %.17g", what, r->chord, L);
+    double dot = (r->bx - r->ax) * r->nx + (r->by - r->ay) * r->ny;
+    if (!(fabs(dot) <= 1e-12 * (1 + L)))
+      bad++, dx_test_fail(__FILE__, __LINE__, "%s: n not perpendicular to the chord (%g)", what, dot);
+  } else {
+    for (int q = 0; q < 10; q++)
+      if (f[q] != 0) {
+        dx_test_fail(__FILE__, __LINE__, "%s: no overlap but field %d = %g", what, q, f[q]);
+        bad++;
+        break;
+      }
+  }
+  return bad;
+}
+
+/* ---- comparison of two result arrays ---------------------------------- */
+typedef struct ovbuf {
+  size_t n;
+  dx_overlap o;
+} ovbuf;
+
+static void ovbuf_init(ovbuf *b, size_t n) {
+  b->n = n;
+  dx_error err;
+  if (dx_overlap_buf_alloc(&b->o, n, &err) != DX_OK) abort();
+}
+
+/* Number of pairs whose fields differ by more than rounding.  scale[k] is
+ * a length of pair k (m): positions and chords get 1e-12 scale, the area
+ * 1e-12 scale^2, the normal 1e-13 scale / chord (its rounding grows as the
+ * chord shrinks).  The first mismatch is described in msg. */
+static size_t compare_ov(const dx_overlap *a, const dx_overlap *b, size_t n, const double *scale,
+                         char *msg, size_t msglen) {
+  size_t bad = 0;
+  static const char *names[10] = {"area", "cx", "cy", "ax", "ay", "bx", "by", "chord", "nx", "ny"};
+  for (size_t k = 0; k < n; k++) {
+    double s = scale[k];
+    const double *fa[10] = {a->area, a->cx, a->cy, a->ax, a->ay, a->bx, a->by, a->chord, a->nx, a->ny};
+    const double *fb[10] = {b->area, b->cx, b->cy, b->ax, b->ay, b->bx, b->by, b->chord, b->nx, b->ny};
+    double L = fmax(a->chord[k], 1e-300);
+    int pair_bad = 0;
+    for (int q = 0; q < 10; q++) {
+      double tol = q == 0 ? 1e-12 * s * s : q >= 8 ? 1e-13 * s / L + 1e-14 : 1e-12 * s;
+      double d = fabs(fa[q][k] - fb[q][k]);
+      if (!(d <= tol)) {
+        if (!bad && !pair_bad && msg)
+          snprintf(msg, msglen, "pair %zu: %s %.17g vs %.17g (|diff| %.3g > %.3g)", k, names[q],
+                   fa[q][k], fb[q][k], d, tol);
+        pair_bad = 1;
+      }
+    }
+    bad += pair_bad;
+  }
+  return bad;
+}
+
+/* ---- (1) the reference file ------------------------------------------- */
+static dx_pairs_file *load_50k(void) {
+  const char *path = dx_test_shared("bench/pairs-50k.txt");
+  if (!path) {
+    printf("  note: ../shared/bench/pairs-50k.txt absent, skipped\n");
+    return NULL;
+  }
+  dx_error err;
+  dx_pairs_file *pf = NULL;
+  dx_status st = dx_pairs_file_read(path, &pf, &err);
+  DX_EXPECT_MSG(st == DX_OK, "%s", err.message);
+  return st == DX_OK ? pf : NULL;
+}
+
+DX_TEST(file_area_and_chord_match_make_pairs) {
+  dx_pairs_file *pf = load_50k();
+  if (!pf) return;
+  DX_EXPECT_INT(pf->count, 50000);
+  dx_polys p = dx_pairs_file_polys(pf);
+  for (int fast = 0; fast < 2; fast++) {
+    ovbuf b;
+    ovbuf_init(&b, pf->count);
+    if (fast) dx_narrow_fast(&p, pf->pi, pf->pj, pf->count, &b.o);
+    else dx_narrow_ref(&p, pf->pi, pf->pj, pf->count, &b.o);
+    size_t bad_area = 0, bad_chord = 0, contained = 0, overlapping = 0, bad_inv = 0;
+    for (size_t k = 0; k < pf->count; k++) {
+      double A = pf->ref_area[k], C = pf->ref_chord[k];
+      if (!(fabs(b.o.area[k] - A) <= fmax(1e-12, 1e-9 * A))) {
+        if (!bad_area)
+          dx_test_fail(__FILE__, __LINE__, "%s pair %zu: area %.17g, file %.17g",
+                       fast ? "fast" : "ref", k, b.o.area[k], A);
+        bad_area++;
+      }
+      if (A > 0) overlapping++;
+      /* make_pairs.py: chord = the distance of the two crossing points (the
+       * largest distance when there are more), 0 without crossings */
+      if (C > 0 && !(fabs(b.o.chord[k] - C) <= fmax(1e-12, 1e-9 * C))) {
+        if (!bad_chord)
+          dx_test_fail(__FILE__, __LINE__, "%s pair %zu: chord %.17g, file %.17g",
+                       fast ? "fast" : "ref", k, b.o.chord[k], C);
+        bad_chord++;
+      }
+      if (C == 0 && A > 0) contained++; /* our fallback chord must be > 0 */
+      ov1 r = {b.o.area[k], b.o.cx[k], b.o.cy[k], b.o.ax[k], b.o.ay[k],
+               b.o.bx[k], b.o.by[k], b.o.chord[k], b.o.nx[k], b.o.ny[k]};
+      if (bad_inv < 3) bad_inv += check_invariants(&r, fast ? "fast" : "ref");
+    }
+    DX_EXPECT_INT(bad_area, 0);
+    DX_EXPECT_INT(bad_chord, 0);
+    DX_EXPECT_INT(bad_inv, 0);
+    DX_EXPECT(overlapping > 30000); /* the file is mostly contacts */
+    printf("  %s: %zu overlapping pairs, %zu without crossings\n", fast ? "fast" : "ref",
+           overlapping, contained);
+    dx_overlap_buf_free(&b.o);
+  }
+  dx_pairs_file_destroy(pf);
+}
+
+/* ---- (2) fast vs reference on random pairs ----------------------------- */
+static uint64_t rng_state = 0x9e3779b97f4a7c15ull;
+static double urand(void) { /* xorshift64*, uniform in [0, 1) */
+  rng_state ^= rng_state >> 12;
+  rng_state ^= rng_state << 25;
+  rng_state ^= rng_state >> 27;
+  return (double)((rng_state * 2685821657736338717ull) >> 11) * 0x1.0p-53;
+}
+
+/* A random convex polygon: sorted random angles on an ellipse, radius size,
+ * rotated by rot, centred at (cx, cy).  n in 3..nmax. */
+static int random_poly(pset *s, int nmax, double size, double cx, double cy) {
+  int n = 3 + (int)(urand() * (nmax - 2));
+  double ang[DX_MAX_VERTS], x[DX_MAX_VERTS], y[DX_MAX_VERTS];
+  for (int v = 0; v < n; v++) ang[v] = 2 * M_PI * (v + 0.15 + 0.7 * urand()) / n;
+  double asp = 0.4 + 0.6 * urand(), rot = 2 * M_PI * urand();
+  for (int v = 0; v < n; v++) {
+    double lx = size * cos(ang[v]), ly = size * asp * sin(ang[v]);
+    x[v] = cx + cos(rot) * lx - sin(rot) * ly;
+    y[v] = cy + sin(rot) * lx + cos(rot) * ly;
+  }
+  return add_poly(s, x, y, n, 0, 0);
+}
+
+typedef struct rand_pairs {
+  size_t n;
+  double *x, *y, *scale;
+  int32_t *begin, *count, *pi, *pj;
+} rand_pairs;
+
+/* n random pairs: sizes 0.01..1 m (ratios up to 100), centres at distances
+ * from deep overlap to near miss, some far from the origin. */
+static void make_random_pairs(rand_pairs *rp, size_t n) {
+  rp->n = n;
+  rp->x = malloc(2 * n * DX_MAX_VERTS * sizeof(double));
+  rp->y = malloc(2 * n * DX_MAX_VERTS * sizeof(double));
+  rp->scale = malloc(n * sizeof(double));
+  rp->begin = malloc(2 * n * sizeof(int32_t));
+  rp->count = malloc(2 * n * sizeof(int32_t));
+  rp->pi = malloc(n * sizeof(int32_t));
+  rp->pj = malloc(n * sizeof(int32_t));
+  size_t nv = 0;
+  for (size_t k = 0; k < n; k++) {
+    pset s;
+    s.np = s.nv = 0;
+    double sa = pow(10, -2 + 2 * urand()), sb = pow(10, -2 + 2 * urand());
+    double far = urand() < 0.1 ? 1e4 : 0;
+    double ox = far * (urand() - 0.5), oy = far * (urand() - 0.5);
+    double d = (sa + sb) * (0.2 + 0.9 * urand()), th = 2 * M_PI * urand();
+    int nmax = urand() < 0.1 ? DX_MAX_VERTS : 12;
+    random_poly(&s, nmax, sa, ox, oy);
+    random_poly(&s, nmax, sb, ox + d * cos(th), oy + d * sin(th));
+    for (int q = 0; q < 2; q++) {
+      rp->begin[2 * k + q] = (int32_t)nv;
+      rp->count[2 * k + q] = s.count[q];
+      for (int v = 0; v < s.count[q]; v++, nv++) {
+        rp->x[nv] = s.x[s.begin[q] + v];
+        rp->y[nv] = s.y[s.begin[q] + v];
+      }
+    }
+    rp->pi[k] = (int32_t)(2 * k);
+    rp->pj[k] = (int32_t)(2 * k + 1);
+    rp->scale[k] = (sa > sb ? sa : sb) + (far ? 1e4 : 0);
+  }
+}
+
+static void free_random_pairs(rand_pairs *rp) {
+  free(rp->x);
+  free(rp->y);
+  free(rp->scale);
+  free(rp->begin);
+  free(rp->count);
+  free(rp->pi);
+  free(rp->pj);
+}
+
+DX_TEST(fast_equals_ref_random_every_simd_and_threads) {
+  rand_pairs rp;
+  make_random_pairs(&rp, 20000);
+  dx_polys p = {rp.x, rp.y, rp.begin, rp.count};
+  ovbuf ref, fast, first;
+  ovbuf_init(&ref, rp.n);
+  ovbuf_init(&fast, rp.n);
+  ovbuf_init(&first, rp.n);
+  dx_narrow_ref(&p, rp.pi, rp.pj, rp.n, &ref.o);
+  size_t overl = 0;
+  for (size_t k = 0; k < rp.n; k++) overl += ref.o.area[k] > 0;
+  DX_EXPECT(overl > rp.n / 4 && overl < rp.n); /* both kinds present */
+  dx_simd_level saved = dx_simd_get();
+  int runs = 0;
+  for (int lvl = DX_SIMD_NONE; lvl <= (int)dx_simd_best(); lvl++) {
+    dx_error err;
+    DX_EXPECT(dx_simd_set((dx_simd_level)lvl, &err) == DX_OK);
+    for (int t = 1; t <= 2; t++) {
+      omp_set_num_threads(t);
+      memset(fast.o.area, 0xff, 10 * rp.n * sizeof(double)); /* NaN: unwritten shows */
+      dx_narrow_fast(&p, rp.pi, rp.pj, rp.n, &fast.o);
+      char msg[256] = "";
+      size_t bad = compare_ov(&fast.o, &ref.o, rp.n, rp.scale, msg, sizeof msg);
+      DX_EXPECT_MSG(bad == 0, "simd %s, %d threads: %zu pairs differ; %s",
+                    dx_simd_name((dx_simd_level)lvl), t, bad, msg);
+      /* and bitwise the same for any thread count and SIMD level */
+      if (!runs) memcpy(first.o.area, fast.o.area, 10 * rp.n * sizeof(double));
+      else
+        DX_EXPECT_MSG(!memcmp(first.o.area, fast.o.area, 10 * rp.n * sizeof(double)),
+                      "simd %s, %d threads: not bitwise equal to the first run",
+                      dx_simd_name((dx_simd_level)lvl), t);
+      runs++;
+    }
+  }
+  printf("  %d SIMD x thread configurations, %zu of %zu pairs overlap\n", runs, overl, rp.n);
+  dx_simd_set(saved, NULL);
+  omp_set_num_threads(2);
+  dx_overlap_buf_free(&ref.o);
+  dx_overlap_buf_free(&fast.o);
+  dx_overlap_buf_free(&first.o);
+  free_random_pairs(&rp);
+}
+
+/* ---- (3) the comparison can fail ----------------------------------------- */
+DX_TEST(comparison_detects_a_perturbed_output) {
+  rand_pairs rp;
+  make_random_pairs(&rp, 2000);
+  dx_polys p = {rp.x, rp.y, rp.begin, rp.count};
+  ovbuf a, b;
+  ovbuf_init(&a, rp.n);
+  ovbuf_init(&b, rp.n);
+  dx_narrow_ref(&p, rp.pi, rp.pj, rp.n, &a.o);
+  dx_narrow_fast(&p, rp.pi, rp.pj, rp.n, &b.o);
+  DX_EXPECT_INT(compare_ov(&a.o, &b.o, rp.n, rp.scale, NULL, 0), 0);
+  size_t k = 0;
+  while (k < rp.n && !(a.o.area[k] > 0)) k++;
+  DX_EXPECT(k < rp.n);
+  double *fields[4] = {b.o.area, b.o.cx, b.o.ny, b.o.by};
+  for (int q = 0; q < 4; q++) {
+    double keep = fields[q][k];
+    fields[q][k] = keep * (1 + 1e-9) + 1e-9 * rp.scale[k];
+    char msg[256] = "";
+    DX_EXPECT_INT(compare_ov(&a.o, &b.o, rp.n, rp.scale, msg, sizeof msg), 1);
+    DX_EXPECT(strstr(msg, "pair") != NULL);
+    fields[q][k] = keep;
+  }
+  /* polygon j of that pair moved by 1e-6 of its size: the kernels see it */
+  for (int v = 0; v < rp.count[rp.pj[k]]; v++) rp.x[rp.begin[rp.pj[k]] + v] += 1e-6 * rp.scale[k];
+  dx_narrow_fast(&p, rp.pi, rp.pj, rp.n, &b.o);
+  DX_EXPECT_INT(compare_ov(&a.o, &b.o, rp.n, rp.scale, NULL, 0), 1);
+  dx_overlap_buf_free(&a.o);
+  dx_overlap_buf_free(&b.o);
+  free_random_pairs(&rp);
+}
+
+/* ---- (4) hard cases --------------------------------------------------- */
+/* both kernels on (i, j), invariants checked, must agree */
+static ov1 both(const pset *s, int i, int j, const char *what) {
+  ov1 r = narrow1(s, i, j, 0), f = narrow1(s, i, j, 1);
+  check_invariants(&r, what);
+  check_invariants(&f, what);
+  const double *a = &r.area, *b = &f.area;
+  for (int q = 0; q < 10; q++)
+    DX_EXPECT_MSG(fabs(a[q] - b[q]) <= 1e-12 * (1 + fabs(a[q])), "%s: field %d ref %.17g fast %.17g",
+                  what, q, a[q], b[q]);
+  return r;
+}
+
+DX_TEST(hard_shifted_unit_squares) {
+  const double ds[] = {0.0, 0.3, 0.5, 0.9, 0.999999, 1 - 1e-9};
+  for (size_t q = 0; q < sizeof ds / sizeof ds[0]; q++) {
+    double d = ds[q];
+    pset s = {0};
+    int i = add_rect(&s, 0, 0, 1, 1), j = add_rect(&s, d, 0, 1 + d, 1);
+    ov1 r = both(&s, i, j, "shifted squares");
+    DX_EXPECT_REL(r.area, 1 - d, 1e-9);
+    if (d > 0) { /* coincident top and bottom edges: chord along j's left edge */
+      DX_EXPECT_NEAR(r.chord, 1, 1e-12);
+      DX_EXPECT_NEAR(r.nx, 1, 1e-12);
+      DX_EXPECT_NEAR(r.ny, 0, 1e-12);
+      DX_EXPECT_REL(r.cx, 0.5 * (1 + d), 1e-9);
+      DX_EXPECT_NEAR(r.cy, 0.5, 1e-12);
+    }
+  }
+  /* along y the normal turns with it */
+  pset s = {0};
+  int i = add_rect(&s, 0, 0, 1, 1), j = add_rect(&s, 0, 0.25, 1, 1.25);
+  ov1 r = both(&s, i, j, "shifted up");
+  DX_EXPECT_NEAR(r.area, 0.75, 1e-12);
+  DX_EXPECT_NEAR(r.ny, 1, 1e-12);
+}
+
+DX_TEST(hard_touching_gives_zero) {
+  pset s = {0};
+  int sq = add_rect(&s, 0, 0, 1, 1);
+  int right = add_rect(&s, 1, 0, 2, 1);       /* edge on edge */
+  int corner = add_rect(&s, 1, 1, 2, 2);      /* vertex on vertex */
+  int beyond = add_rect(&s, 1 + 1e-12, 0.2, 2, 0.8);
+  double tx[3] = {1, 2, 2}, ty[3] = {0.5, 0, 1}; /* triangle tip on the edge */
+  int tip = add_poly(&s, tx, ty, 3, 0, 0);
+  int diamond = add_ngon(&s, 4, 0.5, 1.5, 0.5, M_PI); /* its left vertex at (1, 0.5) */
+  const int others[] = {right, corner, beyond, tip, diamond};
+  for (int q = 0; q < 5; q++) {
+    ov1 a = both(&s, sq, others[q], "touching");
+    ov1 b = both(&s, others[q], sq, "touching, swapped");
+    DX_EXPECT_MSG(a.area <= 1e-15 && b.area <= 1e-15, "touching case %d: areas %g %g", q, a.area,
+                  b.area);
+  }
+}
+
+DX_TEST(hard_containment) {
+  pset s = {0};
+  int big = add_rect(&s, 0, 0, 1, 1);
+  int small = add_rect(&s, 0.05, 0.3, 0.25, 0.5); /* closest to big's left edge */
+  ov1 a = both(&s, big, small, "small inside big");
+  DX_EXPECT_REL(a.area, 0.04, 1e-12);
+  DX_EXPECT_NEAR(a.cx, 0.15, 1e-12);
+  DX_EXPECT_NEAR(a.cy, 0.4, 1e-12);
+  /* j inside i: the outward normal of the edge of i j would leave by */
+  DX_EXPECT_NEAR(a.nx, -1, 1e-12);
+  DX_EXPECT_NEAR(a.ny, 0, 1e-12);
+  DX_EXPECT_NEAR(a.chord, 0.2, 1e-12); /* extent of the overlap across n */
+  ov1 b = both(&s, small, big, "big around small");
+  DX_EXPECT_REL(b.area, 0.04, 1e-12);
+  DX_EXPECT_NEAR(b.nx, 1, 1e-12); /* from i (small) into j: away from the near edge */
+  DX_EXPECT_NEAR(b.chord, 0.2, 1e-12);
+  /* continuity of n at the containment boundary: small square poking 1e-9
+   * out through big's left edge has nearly the containment normal */
+  int poke = add_rect(&s, -1e-9, 0.3, 0.2 - 1e-9, 0.5);
+  ov1 c = both(&s, big, poke, "poking out");
+  DX_EXPECT_NEAR(c.nx, a.nx, 1e-9);
+  DX_EXPECT_NEAR(c.ny, a.ny, 1e-9);
+  DX_EXPECT_REL(c.area, 0.04 - 0.2e-9, 1e-9);
+}
+
+DX_TEST(hard_vertex_on_vertex_and_corners) {
+  pset s = {0};
+  int i = add_rect(&s, 0, 0, 1, 1), j = add_rect(&s, 0.5, 0.5, 1.5, 1.5);
+  ov1 r = both(&s, i, j, "corner overlap");
+  DX_EXPECT_NEAR(r.area, 0.25, 1e-12);
+  DX_EXPECT_NEAR(r.chord, M_SQRT1_2, 1e-12);
+  DX_EXPECT_NEAR(r.nx, M_SQRT1_2, 1e-12);
+  DX_EXPECT_NEAR(r.ny, M_SQRT1_2, 1e-12);
+  DX_EXPECT_NEAR(0.5 * (r.ax + r.bx), 0.75, 1e-12);
+  DX_EXPECT_NEAR(0.5 * (r.ay + r.by), 0.75, 1e-12);
+  /* a diamond whose left vertex sits exactly on the square's corner (1, 1)
+   * while overlapping: the diamond centred (1.4, 1) with radius 0.4 */
+  int d = add_ngon(&s, 4, 0.4, 1.4, 1.0, M_PI);
+  ov1 v = both(&s, i, d, "vertex on vertex");
+  DX_EXPECT_NEAR(v.area, 0, 1e-15); /* only the corner point is shared */
+  int d2 = add_ngon(&s, 4, 0.4, 1.3, 1.0, M_PI); /* vertex 0.1 inside, on y = 1 */
+  ov1 w = both(&s, i, d2, "vertex on edge line");
+  DX_EXPECT_NEAR(w.area, 0.5 * 0.1 * 0.1, 1e-12); /* the lower half of a 0.1 diamond tip */
+  /* a square and the same square turned 45 degrees: 8 crossings */
+  int sq = add_ngon(&s, 4, 1, 0, 0, M_PI / 4), oct = add_ngon(&s, 4, 1, 1e-3, 0, 0);
+  ov1 e = both(&s, sq, oct, "8 crossings");
+  /* unshifted, the overlap is the regular octagon of inradius 1/sqrt(2):
+   * area 8 tan(pi/8) / 2; a 1e-3 shift changes it by O(1e-6) */
+  DX_EXPECT_REL(e.area, 4 * tan(M_PI / 8), 1e-5);
+  DX_EXPECT(e.nx > 0); /* j is shifted by +x */
+}
+
+/* area and normal through degenerate poses, pose changed by 1e-9 m */
+DX_TEST(hard_continuity_through_degenerate_poses) {
+  const double eps = 1e-9, delta = 0.01;
+  /* (a) coincident bottom edges sliding past each other: the area is
+   * continuous; n has a documented O(delta) kink (the gradient of the true
+   * area is discontinuous there) */
+  ov1 r[3];
+  for (int q = 0; q < 3; q++) {
+    pset s = {0};
+    double y0 = (q - 1) * eps;
+    int i = add_rect(&s, 0, 0, 1, 1), j = add_rect(&s, 1 - delta, y0, 2 - delta, 1 + y0);
+    r[q] = both(&s, i, j, "coincident edges");
+  }
+  for (int q = 0; q < 2; q++) {
+    DX_EXPECT_NEAR(r[q].area, r[q + 1].area, 2 * delta * eps);
+    DX_EXPECT_NEAR(r[q].nx, r[q + 1].nx, 3 * delta * delta);
+    DX_EXPECT_NEAR(r[q].ny, r[q + 1].ny, 3 * delta);
+  }
+  /* (b) a corner of i crossing an edge line of a tilted j, and (c) a vertex
+   * of j passing exactly through a vertex of i: the area gradient is
+   * continuous there, so n must be too */
+  for (int c = 0; c < 2; c++) {
+    for (int q = 0; q < 3; q++) {
+      pset s = {0};
+      double t = (q - 1) * eps;
+      int i = add_rect(&s, 0, 0, 1, 1), j;
+      double x[4], y[4];
+      if (c == 0) { /* tilted unit square whose top edge line contains (1, 1 + t) */
+        double a = 0.2, cx = 1.3;
+        for (int v = 0; v < 4; v++) {
+          double lx = (v == 1 || v == 2) ? 0.5 : -0.5, ly = v >= 2 ? 0.5 : -0.5;
+          x[v] = lx * cos(a) - ly * sin(a);
+          y[v] = lx * sin(a) + ly * cos(a);
+        }
+        double ex = x[2] - x[3], ey = y[2] - y[3];
+        double cy = 1 + t - y[3] - (1 - cx - x[3]) * ey / ex;
+        j = add_poly(&s, x, y, 4, cx, cy);
+      } else { /* square of side 0.6 turned 0.4 rad, its vertex 2 at (1, 1 + t) */
+        const double lx[4] = {-0.6, 0, 0, -0.6}, ly[4] = {-0.6, -0.6, 0, 0}, a = 0.4;
+        for (int v = 0; v < 4; v++) {
+          x[v] = lx[v] * cos(a) - ly[v] * sin(a);
+          y[v] = lx[v] * sin(a) + ly[v] * cos(a);
+        }
+        j = add_poly(&s, x, y, 4, 1, 1 + t);
+      }
+      r[q] = both(&s, i, j, c == 0 ? "corner through edge line" : "vertex through vertex");
+      DX_EXPECT(r[q].area > 0);
+    }
+    for (int q = 0; q < 2; q++) {
+      DX_EXPECT_NEAR(r[q].area, r[q + 1].area, 1e-8);
+      DX_EXPECT_NEAR(r[q].nx, r[q + 1].nx, 1e-6);
+      DX_EXPECT_NEAR(r[q].ny, r[q + 1].ny, 1e-6);
+      DX_EXPECT_NEAR(r[q].chord, r[q + 1].chord, 1e-6);
+    }
+  }
+}
+
+DX_TEST(hard_thin_sliver) {
+  const double depths[] = {1e-6, 1e-9, 1e-11};
+  for (int q = 0; q < 3; q++) {
+    pset s = {0};
+    double d = depths[q];
+    int i = add_rect(&s, 0, 0, 1, 1), j = add_ngon(&s, 3, 1, 1 - d + 1, 0.5, M_PI);
+    /* j: triangle with a vertex pointing -x at x = 1 - d: a tip of depth d */
+    ov1 r = both(&s, i, j, "sliver");
+    /* tip of an equilateral triangle (60 degrees): area = d^2 tan(30) */
+    /* the depth itself is known to ~1e-16 m (coordinates of order 1 m) */
+    double rel = 1e-6 + 4e-16 / d;
+    DX_EXPECT_REL(r.area, d * d * tan(M_PI / 6), 2 * rel);
+    DX_EXPECT_NEAR(r.nx, 1, 1e-9);
+    DX_EXPECT_REL(r.chord, 2 * d * tan(M_PI / 6), rel);
+  }
+}
+
+DX_TEST(hard_size_ratio_1000_and_far_from_origin) {
+  const double far[2] = {0, 1e4};
+  double base_area[2] = {0, 0};
+  for (int f = 0; f < 2; f++) {
+    double o = far[f];
+    pset s = {0};
+    int big = add_rect(&s, o, o, o + 1000, o + 1000);
+    int small = add_rect(&s, o + 999.5, o + 500, o + 1000.5, o + 501);
+    int dia = add_ngon(&s, 4, 0.7, o + 1000, o + 300, 0.0); /* centred on the edge */
+    ov1 a = both(&s, big, small, "1000x");
+    DX_EXPECT_REL(a.area, 0.5, 1e-9);
+    DX_EXPECT_NEAR(a.nx, 1, 1e-9);
+    DX_EXPECT_NEAR(a.chord, 1, 1e-9);
+    ov1 b = both(&s, small, big, "1000x swapped");
+    DX_EXPECT_REL(b.area, 0.5, 1e-9);
+    DX_EXPECT_NEAR(b.nx, -1, 1e-9);
+    ov1 c = both(&s, big, dia, "diamond on the edge");
+    DX_EXPECT_REL(c.area, 0.49, 1e-9); /* half of 2 r^2 */
+    DX_EXPECT_REL(c.chord, 1.4, 1e-9);
+    /* random pair, same relative pose at the origin and at 1e4 m */
+    rng_state = 12345;
+    pset t = {0};
+    random_poly(&t, 9, 0.4, o, o);
+    random_poly(&t, 9, 0.3, o + 0.3, o + 0.1);
+    ov1 d = both(&t, 0, 1, "random far");
+    if (f == 0) base_area[0] = d.area, base_area[1] = d.nx;
+    else {
+      DX_EXPECT(base_area[0] > 0);
+      DX_EXPECT_REL(d.area, base_area[0], 1e-9);
+      DX_EXPECT_NEAR(d.nx, base_area[1], 1e-6);
+    }
+  }
+}
+
+/* ---- (5) orientation and magnitude of n L ------------------------------ */
+/* Moving j by h along n reduces the area by L h (the energy law's
+ * identity dA/dx_j = -L n), and moving it along the chord changes nothing
+ * to first order.  Central differences on random overlapping pairs. */
+DX_TEST(normal_is_minus_area_gradient) {
+  rng_state = 777;
+  int tested = 0, fails = 0, multi_n = 0;
+  for (int trial = 0; trial < 400 && fails < 5; trial++) {
+    pset s = {0};
+    double sa = 0.2 + urand(), sb = 0.2 + urand();
+    random_poly(&s, 10, sa, 0, 0);
+    double th = 2 * M_PI * urand(), d = (sa + sb) * (0.6 + 0.4 * urand());
+    random_poly(&s, 10, sb, d * cos(th), d * sin(th));
+    double pa[2] = {0, 0}; /* polygon areas: containment has dA/dx = 0 */
+    for (int q = 0; q < 2; q++)
+      for (int v = 0; v < s.count[q]; v++) {
+        int b = s.begin[q], v1 = (v + 1) % s.count[q];
+        pa[q] += 0.5 * (s.x[b + v] * s.y[b + v1] - s.x[b + v1] * s.y[b + v]);
+      }
+    for (int fast = 0; fast < 2; fast++) {
+      ov1 r = narrow1(&s, 0, 1, fast);
+      if (!(r.area > 1e-6)) continue;
+      if (fabs(r.area - pa[0]) < 1e-9 || fabs(r.area - pa[1]) < 1e-9) continue;
+      double h = 1e-6;
+      double dirs[2][2] = {{r.nx, r.ny}, {r.ny, -r.nx}};
+      double dA[2];
+      for (int q = 0; q < 2; q++) {
+        pset p = s, m = s;
+        for (int v = 0; v < s.count[1]; v++) {
+          p.x[s.begin[1] + v] += h * dirs[q][0];
+          p.y[s.begin[1] + v] += h * dirs[q][1];
+          m.x[s.begin[1] + v] -= h * dirs[q][0];
+          m.y[s.begin[1] + v] -= h * dirs[q][1];
+        }
+        dA[q] = (narrow1(&p, 0, 1, fast).area - narrow1(&m, 0, 1, fast).area) / (2 * h);
+      }
+      int ok = fabs(dA[0] + r.chord) <= 1e-4 * r.chord && fabs(dA[1]) <= 1e-4 * r.chord;
+      /* pairs with more than two crossings use a chord that is not the
+       * gradient's length: only the sign is promised there */
+      int multi = !ok && dA[0] < 0;
+      multi_n += multi;
+      if (!ok && !multi) {
+        fails++;
+        dx_test_fail(__FILE__, __LINE__,
+                     "trial %d %s: dA/dh along n %.9g (expected -L = %.9g), along t %.3g", trial,
+                     fast ? "fast" : "ref", dA[0], -r.chord, dA[1]);
+      }
+      tested += ok;
+    }
+  }
+  DX_EXPECT(tested > 300);
+  DX_EXPECT(multi_n < tested / 10);
+  printf("  %d pairs with dA/dx_j = -L n to 1e-4, %d with more crossings (sign only)\n", tested,
+         multi_n);
+}
