@@ -19,33 +19,24 @@
 #define MAX_REPS 1000
 #define MAX_THREADS_LIST 16
 
-typedef struct run_ctx {
-  const dx_pairs_file *pf;
-  dx_polys polys;
-  dx_overlap *ov;
+/* One configuration: kernel, SIMD level, threads. */
+typedef struct config {
   int use_ref;
-} run_ctx;
+  dx_simd_level simd;
+  int threads;
+  int passes;            /* whole-file runs per repetition (>= 30 ms) */
+  double t[MAX_REPS];    /* ns per pair, per repetition */
+} config;
 
-static void run_once(const run_ctx *c) {
-  if (c->use_ref) dx_narrow_ref(&c->polys, c->pf->pi, c->pf->pj, c->pf->count, c->ov);
-  else dx_narrow_fast(&c->polys, c->pf->pi, c->pf->pj, c->pf->count, c->ov);
+static void run_once(const config *c, const dx_pairs_file *pf, const dx_polys *polys,
+                     dx_overlap *ov) {
+  if (c->use_ref) dx_narrow_ref(polys, pf->pi, pf->pj, pf->count, ov);
+  else dx_narrow_fast(polys, pf->pi, pf->pj, pf->count, ov);
 }
 
-/* Median and min ns per pair over reps repetitions. */
-static void time_kernel(const run_ctx *c, int reps, double *med, double *mn) {
-  double t[MAX_REPS];
-  run_once(c); /* warm-up: caches, OpenMP threads */
-  double t0 = dx_bench_now();
-  run_once(c);
-  double one = dx_bench_now() - t0;
-  int passes = one > 0 ? (int)(0.03 / one) + 1 : 1;
-  for (int r = 0; r < reps; r++) {
-    double s = dx_bench_now();
-    for (int p = 0; p < passes; p++) run_once(c);
-    t[r] = (dx_bench_now() - s) / passes / (double)c->pf->count * 1e9;
-  }
-  *mn = dx_bench_min(t, reps);
-  *med = dx_bench_median(t, reps);
+static void select_config(const config *c) {
+  omp_set_num_threads(c->threads);
+  if (!c->use_ref) dx_simd_set(c->simd, NULL);
 }
 
 static int usage(void) {
@@ -96,32 +87,58 @@ int dx_bench_contact(int argc, char **argv) {
     dx_pairs_file_destroy(pf);
     return 1;
   }
-  run_ctx c = {pf, dx_pairs_file_polys(pf), &ov, 1};
+  const dx_polys polys = dx_pairs_file_polys(pf);
   dx_simd_level saved = dx_simd_get();
 
-  printf("kernel,simd,threads,ns_per_pair_median,ns_per_pair_min,speedup_vs_ref\n");
-  omp_set_num_threads(1);
-  double ref_med, ref_min;
-  time_kernel(&c, reps, &ref_med, &ref_min);
-  printf("ref,scalar,1,%.2f,%.2f,%.2f\n", ref_med, ref_min, 1.0);
-  fprintf(stderr, "bench contact: %zu pairs from %s, %d repetitions\n", pf->count, path, reps);
-  fprintf(stderr, "  ref   scalar  1 thread : %7.1f ns/pair (min %.1f)\n", ref_med, ref_min);
-
-  c.use_ref = 0;
-  dx_simd_level best = dx_simd_best();
-  for (int lvl = DX_SIMD_NONE; lvl <= (int)best; lvl++) {
-    if (dx_simd_set((dx_simd_level)lvl, &err) != DX_OK) continue;
-    for (int t = 0; t < nthreads; t++) {
-      omp_set_num_threads(threads[t]);
-      double med, mn;
-      time_kernel(&c, reps, &med, &mn);
-      printf("fast,%s,%d,%.2f,%.2f,%.2f\n", dx_simd_name((dx_simd_level)lvl), threads[t], med, mn,
-             ref_med / med);
-      fprintf(stderr, "  fast  %-6s  %d thread%s: %7.1f ns/pair (min %.1f), %.2fx the reference\n",
-              dx_simd_name((dx_simd_level)lvl), threads[t], threads[t] > 1 ? "s" : " ", med, mn,
-              ref_med / med);
-    }
+  /* the configurations: the reference (serial), then the fast kernel at
+   * every SIMD level and thread count */
+  config *cf = calloc(1 + 3 * (size_t)nthreads, sizeof *cf);
+  if (!cf) {
+    fprintf(stderr, "bench contact: out of memory\n");
+    dx_overlap_buf_free(&ov);
+    dx_pairs_file_destroy(pf);
+    return 1;
   }
+  int nc = 0;
+  cf[nc++] = (config){.use_ref = 1, .simd = DX_SIMD_NONE, .threads = 1};
+  for (int lvl = DX_SIMD_NONE; lvl <= (int)dx_simd_best(); lvl++)
+    for (int t = 0; t < nthreads; t++)
+      cf[nc++] = (config){.use_ref = 0, .simd = (dx_simd_level)lvl, .threads = threads[t]};
+
+  /* warm-up and calibration */
+  for (int q = 0; q < nc; q++) {
+    select_config(&cf[q]);
+    run_once(&cf[q], pf, &polys, &ov);
+    double t0 = dx_bench_now();
+    run_once(&cf[q], pf, &polys, &ov);
+    double one = dx_bench_now() - t0;
+    cf[q].passes = one > 0 ? (int)(0.03 / one) + 1 : 1;
+  }
+  /* repetitions interleave the configurations, so that a slow spell of a
+   * noisy machine hits all of them rather than one */
+  for (int r = 0; r < reps; r++)
+    for (int q = 0; q < nc; q++) {
+      select_config(&cf[q]);
+      double t0 = dx_bench_now();
+      for (int p = 0; p < cf[q].passes; p++) run_once(&cf[q], pf, &polys, &ov);
+      cf[q].t[r] = (dx_bench_now() - t0) / cf[q].passes / (double)pf->count * 1e9;
+    }
+
+  printf("kernel,simd,threads,ns_per_pair_median,ns_per_pair_min,speedup_vs_ref\n");
+  fprintf(stderr, "bench contact: %zu pairs from %s, %d repetitions (median, min ns per pair)\n",
+          pf->count, path, reps);
+  double ref_med = 0;
+  for (int q = 0; q < nc; q++) {
+    double mn = dx_bench_min(cf[q].t, reps), med = dx_bench_median(cf[q].t, reps);
+    if (q == 0) ref_med = med;
+    const char *simd = cf[q].use_ref ? "scalar" : dx_simd_name(cf[q].simd);
+    printf("%s,%s,%d,%.2f,%.2f,%.2f\n", cf[q].use_ref ? "ref" : "fast", simd, cf[q].threads, med,
+           mn, ref_med / med);
+    fprintf(stderr, "  %-4s %-6s %d thread%s: %7.1f  (min %6.1f)  %.2fx the reference\n",
+            cf[q].use_ref ? "ref" : "fast", simd, cf[q].threads, cf[q].threads > 1 ? "s" : " ",
+            med, mn, ref_med / med);
+  }
+  free(cf);
   dx_simd_set(saved, NULL);
   dx_overlap_buf_free(&ov);
   dx_pairs_file_destroy(pf);

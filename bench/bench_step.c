@@ -33,6 +33,11 @@ static double world_bytes(const dx_world *w) {
   return b;
 }
 
+/* A dense assembly without a settling phase: random convex polygons on a
+ * square lattice of pitch 1 m, each a little larger than its cell (its
+ * circumradius 0.50..0.54 m), so every particle starts in contact with its
+ * neighbours; gravity and walls keep the network loaded.  Overlaps are
+ * intended here, hence the generous initial_overlap tolerance. */
 static dx_scene *make_scene(long n, uint64_t seed) {
   dx_scene *s = calloc(1, sizeof *s);
   s->nmaterials = 1;
@@ -40,19 +45,27 @@ static dx_scene *make_scene(long n, uint64_t seed) {
   strcpy(m->name, "rock");
   m->density = 2500, m->kn = 2e7, m->ks = 2e7, m->mu = 0.6, m->mu_wall = 0.4, m->damping = 0.7;
   m->young = 20e9, m->poisson = 0.2, m->sigma_ci = 30e6, m->m_i = 25, m->k_ic = 0.2e6;
-  s->dt_safety = 0.1, s->thickness = 1, s->law = DX_LAW_POLY, s->overlap_tol = 1e-3;
+  s->dt_safety = 0.1, s->thickness = 1, s->law = DX_LAW_POLY, s->overlap_tol = 1.0;
   s->gravity[1] = -9.81;
-  /* square region holding n particles of 0.3..0.6 m at ~55 % solid fraction */
-  double mean_area = M_PI / 4 * 0.45 * 0.45;
-  double side = sqrt((double)n * mean_area / 0.5);
-  dx_generator *g = &s->gen;
-  g->enabled = true, g->count = n, g->shapes = 20, g->min_verts = 4, g->max_verts = 8;
-  g->aspect_min = 0.5, g->ngrad = 2;
-  g->grad_size[0] = 0.3, g->grad_size[1] = 0.6, g->grad_pass[0] = 0, g->grad_pass[1] = 100;
-  g->region[0] = 0, g->region[1] = 0, g->region[2] = side, g->region[3] = side;
-  g->seed = seed;
-  s->bodies = calloc(3, sizeof *s->bodies);
-  double walls[3][4] = {{-1, -1, side + 1, 0}, {-1, 0, 0, side + 1}, {side, 0, side + 1, side + 1}};
+  long side = (long)ceil(sqrt((double)n));
+  s->bodies = calloc((size_t)n + 3, sizeof *s->bodies);
+  uint64_t r = seed * 0x9E3779B97F4A7C15ull + 1;
+  for (long k = 0; k < n; k++) {
+    dx_scene_body *b = &s->bodies[s->nbodies++];
+    r ^= r >> 12, r ^= r << 25, r ^= r >> 27;
+    double u = (double)((r * 2685821657736338717ull) >> 11) * 0x1.0p-53;
+    int nv = 4 + (int)(u * 5); /* 4..8 vertices */
+    double cx = 0.5 + (double)(k % side), cy = 0.5 + (double)(k / side), a0 = 6.3 * u;
+    double rad = 0.5 + 0.04 * u;
+    b->nverts = nv;
+    for (int q = 0; q < nv; q++) {
+      double a = a0 + 2 * M_PI * q / nv;
+      b->vx[q] = cx + rad * cos(a);
+      b->vy[q] = cy + rad * sin(a);
+    }
+  }
+  double top = (double)((n + side - 1) / side);
+  double walls[3][4] = {{-1, -1, (double)side + 1, 0}, {-1, 0, 0, top + 2}, {(double)side, 0, (double)side + 1, top + 2}};
   for (int k = 0; k < 3; k++) {
     dx_scene_body *b = &s->bodies[s->nbodies++];
     double *q = walls[k];
@@ -106,8 +119,8 @@ int dx_bench_step(int argc, char **argv) {
         return 1;
       }
       w->use_ref = ref;
-      /* settle a little first so the contact network exists */
-      dx_world_step(w, 2 * steps, &e);
+      /* a few steps first: first-touch transients, page faults */
+      dx_world_step(w, 20, &e);
       memset(&w->prof, 0, sizeof w->prof);
       int64_t b0 = w->broad_builds;
       double t0 = dx_bench_now();

@@ -57,6 +57,19 @@ static dx_status check_finite(const dx_world *w, dx_error *err) {
                           "dt %g s may be too large for the stiffness",
                           p->id[k], (long long)w->step, p->x[k], p->y[k], p->vx[k], p->vy[k],
                           w->dt);
+  /* A particle that moves by more than its bounding radius in one step
+   * tunnels through walls and neighbours: the results would be finite but
+   * meaningless, so the run stops. */
+  for (size_t k = 0; k < p->count; k++) {
+    if (p->flags[k] & DX_PF_KINEMATIC) continue;
+    double step_len = hypot(p->vx[k], p->vy[k]) * w->dt;
+    if (step_len > p->radius[k])
+      return dx_error_set(err, DX_ERR_NUMERIC,
+                          "particle %d moved %.3g m in one step at step %lld, more than its size "
+                          "(%.3g m): the state is unstable, non-finite soon (dt %g s too large for "
+                          "the stiffness?)",
+                          p->id[k], step_len, (long long)w->step, p->radius[k], w->dt);
+  }
   return DX_OK;
 }
 

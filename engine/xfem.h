@@ -328,4 +328,54 @@ dx_status dx_xfem_brazilian_run(dx_xfem_worker *w, const dx_xfem_brazilian *p,
                                 dx_xfem_brazilian_result *r, dx_error *err);
 void dx_xfem_brazilian_result_free(dx_xfem_brazilian_result *r);
 
+/* ---- SIF runs with optional growth (engine/xfem_grow.c) ------------------- */
+enum { DX_XFEM_LOAD_CONSTANT = 0, DX_XFEM_LOAD_CRITICAL = 1 };
+enum { DX_XFEM_END_NONE = 0,      /* no growth asked for */
+       DX_XFEM_END_ARREST,        /* no tip reached K_IC */
+       DX_XFEM_END_THROUGH,       /* every crack runs boundary to boundary */
+       DX_XFEM_END_MAX_STEPS,     /* max_steps growth steps done */
+       DX_XFEM_END_NO_TIPS };     /* nothing to grow (no crack tips) */
+
+typedef struct dx_xfem_run {
+  int nstate;           /* solved states: 0 = as given, then one per growth step */
+  int *tip_ptr;         /* nstate+1: tips[tip_ptr[s] .. tip_ptr[s+1]) of state s */
+  dx_xfem_tip *tips;
+  double *scale;        /* per state: load factor applied (1 for constant load) */
+  int *ndof;            /* per state: DOF count */
+  int end;              /* DX_XFEM_END_* */
+  /* timings of the first state (s): analysis, factorization, solve, SIFs */
+  double t_analyze, t_factor, t_solve, t_sif;
+  /* totals over all states (s) */
+  double t_total;
+} dx_xfem_run;
+
+/* Solves b and computes the SIFs of every tip; with max_steps > 0 then
+ * grows the cracks step by step: under the given load (CONSTANT: tips with
+ * K_eq >= K_IC grow, none -> arrest), or with the load scaled each step so
+ * that the largest K_eq is K_IC (CRITICAL: quasi-static path, scale
+ * recorded; tips within 1e-3 of the largest grow).  r is freed with
+ * dx_xfem_run_free. */
+dx_status dx_xfem_run_sif(dx_xfem_worker *w, dx_xfem_body *b, int max_steps, int load_mode,
+                          dx_xfem_run *r, dx_error *err);
+void dx_xfem_run_free(dx_xfem_run *r);
+
+/* ---- scenes of the sif and brazilian commands (engine/xfem_scene.c) -------- */
+enum { DX_XFEM_TEST_SIF = 0, DX_XFEM_TEST_BRAZILIAN = 1 };
+
+typedef struct dx_xfem_scene {
+  int test;             /* DX_XFEM_TEST_* ("test" key) */
+  dx_xfem_body *body;   /* sif: meshed, with its cracks and loads */
+  int max_steps;        /* sif: growth.max_steps */
+  int load_mode;        /* sif: growth.load (DX_XFEM_LOAD_*) */
+  dx_xfem_brazilian braz; /* brazilian: the disc, material and options */
+} dx_xfem_scene;
+
+/* Reads and validates a scene (docs/xfem.md, "Scene keys for sif and
+ * brazilian"); messages name file:line:col and the key. */
+dx_status dx_xfem_scene_load(const char *path, dx_xfem_scene **out, dx_error *err);
+/* Same from text; name stands for the file in messages. */
+dx_status dx_xfem_scene_parse(const char *name, const char *text, dx_xfem_scene **out,
+                              dx_error *err);
+void dx_xfem_scene_destroy(dx_xfem_scene *s);
+
 #endif

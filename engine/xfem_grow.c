@@ -113,3 +113,105 @@ bool dx_xfem_through(const dx_xfem_body *b, int c, double p0[2], double p1[2]) {
   p1[1] = k->y[k->n - 1];
   return true;
 }
+
+/* ---- a SIF run with optional growth ---------------------------------------- */
+
+#include <time.h>
+
+static double clock_s(void) {
+  struct timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+void dx_xfem_run_free(dx_xfem_run *r) {
+  if (!r) return;
+  free(r->tip_ptr);
+  free(r->tips);
+  free(r->scale);
+  free(r->ndof);
+  memset(r, 0, sizeof *r);
+}
+
+/* Appends one solved state (its tips, scale, DOF count) to r. */
+static dx_status run_record(dx_xfem_run *r, const dx_xfem_tip *tips, int nt, double scale,
+                            int ndof, dx_error *err) {
+  int s = r->nstate, ntot = r->tip_ptr ? r->tip_ptr[s] : 0;
+  int *gp = realloc(r->tip_ptr, sizeof(int) * (size_t)(s + 2));
+  if (gp) r->tip_ptr = gp;
+  dx_xfem_tip *gt = realloc(r->tips, sizeof(dx_xfem_tip) * (size_t)(ntot + nt + 1));
+  if (gt) r->tips = gt;
+  double *gs = realloc(r->scale, sizeof(double) * (size_t)(s + 1));
+  if (gs) r->scale = gs;
+  int *gd = realloc(r->ndof, sizeof(int) * (size_t)(s + 1));
+  if (gd) r->ndof = gd;
+  if (!gp || !gt || !gs || !gd) return dx_error_set(err, DX_ERR_NOMEM, "xfem run: out of memory");
+  if (s == 0) r->tip_ptr[0] = 0;
+  memcpy(r->tips + ntot, tips, sizeof(dx_xfem_tip) * (size_t)nt);
+  r->tip_ptr[s + 1] = ntot + nt;
+  r->scale[s] = scale;
+  r->ndof[s] = ndof;
+  r->nstate++;
+  return DX_OK;
+}
+
+#define RUN_MAXTIP 64
+
+dx_status dx_xfem_run_sif(dx_xfem_worker *w, dx_xfem_body *b, int max_steps, int load_mode,
+                          dx_xfem_run *r, dx_error *err) {
+  memset(r, 0, sizeof *r);
+  if (dx_xfem_tip_count(b) > RUN_MAXTIP) {
+    return dx_error_set(err, DX_ERR_SCENE, "xfem run: %d crack tips, at most %d supported",
+                        dx_xfem_tip_count(b), RUN_MAXTIP);
+  }
+  dx_xfem_tip tips[RUN_MAXTIP];
+  dx_status st = DX_OK;
+  double t_start = clock_s();
+  r->end = max_steps > 0 ? DX_XFEM_END_MAX_STEPS : DX_XFEM_END_NONE;
+  for (int step = 0;; step++) {
+    DX_GOTO(dx_xfem_solve(w, b, err), fail);
+    double t0 = clock_s();
+    int nt = dx_xfem_sif(b, tips, RUN_MAXTIP);
+    double t_sif = clock_s() - t0;
+    if (step == 0) {
+      /* the first solve does the analysis and factorization */
+      r->t_analyze = b->t_analyze;
+      r->t_factor = b->t_factor;
+      r->t_solve = b->t_solve;
+      r->t_sif = t_sif;
+    }
+    double kmax = 0;
+    for (int i = 0; i < nt; i++) kmax = fmax(kmax, tips[i].K_eq);
+    double scale = 1;
+    if (load_mode == DX_XFEM_LOAD_CRITICAL && kmax > 0) scale = b->mat.K_IC / kmax;
+    DX_GOTO(run_record(r, tips, nt, scale, b->ndof, err), fail);
+    if (step >= max_steps) break;
+    if (nt == 0) {
+      r->end = DX_XFEM_END_NO_TIPS;
+      break;
+    }
+    if (!(kmax > 0)) { /* every tip closed: nothing can grow */
+      r->end = DX_XFEM_END_ARREST;
+      break;
+    }
+    /* critical load: the tips within 1e-3 of the largest K_eq grow (a
+     * symmetric crack grows at both ends) */
+    double gscale = load_mode == DX_XFEM_LOAD_CRITICAL ? scale * (1 + 1e-3) : 1;
+    int grown;
+    DX_GOTO(dx_xfem_grow(b, tips, nt, gscale, &grown, err), fail);
+    if (!grown) {
+      r->end = DX_XFEM_END_ARREST;
+      break;
+    }
+    if (dx_xfem_tip_count(b) == 0) {
+      /* not solved again: a through crack can leave a piece unconstrained */
+      r->end = DX_XFEM_END_THROUGH;
+      break;
+    }
+  }
+  r->t_total = clock_s() - t_start;
+  return DX_OK;
+fail:
+  dx_xfem_run_free(r);
+  return st;
+}

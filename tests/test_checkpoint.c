@@ -1,0 +1,225 @@
+/* Checkpoints: an exact round trip (same state hash, same continuation as
+ * the uninterrupted run, at the confined state and in mid-compaction), and
+ * refusal of damaged, truncated, foreign, newer-format and other-scene
+ * files; an atomic write never leaves a partial file at the path. */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include "engine/checkpoint.h"
+#include "engine/protocol.h"
+#include "engine/world.h"
+#include "harness.h"
+
+/* A quick shear scene: 60 particles in a 3 m x 1.5 m box, no void ratio
+ * bisection, short shearing. */
+static const char *const QUICK[] = {"generator.count=60", "shear_box.length=3",
+                                    "shear_box.height=1.5", "shear_box.target_void_ratio=0",
+                                    "shear_box.rld_end=0.01"};
+#define NQUICK 5
+
+static dx_scene *scene(const char *extra) {
+  const char *ov[NQUICK + 1];
+  int n = 0;
+  for (; n < NQUICK; n++) ov[n] = QUICK[n];
+  if (extra) ov[n++] = extra;
+  dx_scene *s = NULL;
+  dx_error e = {0};
+  if (dx_scene_load("scenes/direct-shear-small.json", ov, n, &s, &e) != DX_OK)
+    dx_test_fail(__FILE__, __LINE__, "scene: %s", e.message);
+  return s;
+}
+
+static dx_world *world(const dx_scene *s) {
+  dx_world *w = NULL;
+  dx_error e = {0};
+  if (dx_world_create(s, &w, &e) != DX_OK) dx_test_fail(__FILE__, __LINE__, "world: %s", e.message);
+  return w;
+}
+
+/* Steps the protocol n times (or until the checkpoint is due when n < 0). */
+static void steps(dx_world *w, int64_t n) {
+  dx_proto_info in;
+  dx_error e = {0};
+  for (int64_t k = 0; n < 0 || k < n; k++) {
+    if (dx_protocol_step(w->protocol, w, &in, &e) != DX_OK) {
+      dx_test_fail(__FILE__, __LINE__, "step: %s", e.message);
+      return;
+    }
+    if (n < 0 && in.checkpoint_due) return;
+    if (n < 0 && k > 3000000) {
+      dx_test_fail(__FILE__, __LINE__, "no confinement after %lld steps", (long long)k);
+      return;
+    }
+  }
+}
+
+static char tmpdir[256];
+static const char *path_in_tmp(const char *name) {
+  static char p[512];
+  if (!tmpdir[0]) {
+    snprintf(tmpdir, sizeof tmpdir, "/tmp/dx-ckpt-XXXXXX");
+    if (!mkdtemp(tmpdir)) dx_test_fail(__FILE__, __LINE__, "mkdtemp failed");
+  }
+  snprintf(p, sizeof p, "%s/%s", tmpdir, name);
+  return p;
+}
+
+static void round_trip(int64_t at, const char *name) {
+  dx_scene *s = scene(NULL);
+  dx_world *a = world(s);
+  steps(a, at);
+  char path[512];
+  snprintf(path, sizeof path, "%s", path_in_tmp(name));
+  dx_error e = {0};
+  DX_EXPECT_MSG(dx_checkpoint_write(a, path, &e) == DX_OK, "write: %s", e.message);
+  uint64_t h0 = dx_world_hash(a);
+  dx_world *b = world(s);
+  DX_EXPECT_MSG(dx_checkpoint_read(b, path, &e) == DX_OK, "read: %s", e.message);
+  DX_EXPECT(dx_world_hash(b) == h0);
+  DX_EXPECT_INT(b->step, a->step);
+  DX_EXPECT_INT(b->p.count, a->p.count);
+  /* identical continuation through the protocol (servo, phases, rebuilds) */
+  steps(a, 3000);
+  steps(b, 3000);
+  uint64_t ha = dx_world_hash(a), hb = dx_world_hash(b);
+  DX_EXPECT_MSG(ha == hb, "continuations differ: %016llx vs %016llx", (unsigned long long)ha,
+                (unsigned long long)hb);
+  DX_EXPECT(ha != h0); /* it did move */
+  /* and the hash does see a difference: nudge one particle */
+  b->p.x[b->p.count - 1] += 1e-12;
+  DX_EXPECT(dx_world_hash(b) != ha);
+  dx_world_destroy(a);
+  dx_world_destroy(b);
+  dx_scene_destroy(s);
+}
+
+DX_TEST(checkpoint_round_trip_in_compaction) { round_trip(2500, "compaction.dxc"); }
+
+DX_TEST(checkpoint_round_trip_at_confinement) { round_trip(-1, "confined.dxc"); }
+
+/* A good file to damage, its bytes, and a fresh world to refuse it. */
+static unsigned char *good_file(const dx_scene *s, size_t *n, const char *path) {
+  dx_world *w = world(s);
+  steps(w, 500);
+  dx_error e = {0};
+  if (dx_checkpoint_write(w, path, &e) != DX_OK) dx_test_fail(__FILE__, __LINE__, "write: %s", e.message);
+  dx_world_destroy(w);
+  FILE *f = fopen(path, "rb");
+  fseek(f, 0, SEEK_END);
+  *n = (size_t)ftell(f);
+  fseek(f, 0, SEEK_SET);
+  unsigned char *b = malloc(*n);
+  if (fread(b, 1, *n, f) != *n) dx_test_fail(__FILE__, __LINE__, "short read");
+  fclose(f);
+  return b;
+}
+
+static void put_file(const char *path, const unsigned char *b, size_t n) {
+  FILE *f = fopen(path, "wb");
+  fwrite(b, 1, n, f);
+  fclose(f);
+}
+
+/* Reads path into a fresh world of s; expects a refusal whose message
+ * contains want; the world keeps its hash. */
+static void expect_refused(const dx_scene *s, const char *path, const char *want, int line) {
+  dx_world *w = world(s);
+  uint64_t h = dx_world_hash(w);
+  dx_error e = {0};
+  dx_status st = dx_checkpoint_read(w, path, &e);
+  if (st != DX_ERR_CHECKPOINT) dx_test_fail(__FILE__, line, "status %d, expected a checkpoint error (%s)", st, e.message);
+  else if (!strstr(e.message, want)) dx_test_fail(__FILE__, line, "message '%s' lacks '%s'", e.message, want);
+  else fprintf(stderr, "  refused: %s\n", e.message);
+  if (dx_world_hash(w) != h) dx_test_fail(__FILE__, line, "a refused file changed the world");
+  dx_world_destroy(w);
+}
+
+DX_TEST(checkpoint_refuses_damaged_truncated_foreign_and_other_scene) {
+  dx_scene *s = scene(NULL);
+  size_t n;
+  const char *p = path_in_tmp("good.dxc");
+  char good[512], bad[512];
+  snprintf(good, sizeof good, "%s", p);
+  snprintf(bad, sizeof bad, "%s", path_in_tmp("bad.dxc"));
+  unsigned char *b = good_file(s, &n, good);
+  /* the good one reads */
+  dx_world *w = world(s);
+  dx_error e = {0};
+  DX_EXPECT_MSG(dx_checkpoint_read(w, good, &e) == DX_OK, "%s", e.message);
+  dx_world_destroy(w);
+  /* one flipped bit in the middle of the payload */
+  b[80 + (n - 80) / 2] ^= 0x10;
+  put_file(bad, b, n);
+  expect_refused(s, bad, "damaged", __LINE__);
+  b[80 + (n - 80) / 2] ^= 0x10;
+  /* truncated: by a byte, and inside the header */
+  put_file(bad, b, n - 1);
+  expect_refused(s, bad, "truncated", __LINE__);
+  put_file(bad, b, 40);
+  expect_refused(s, bad, "truncated", __LINE__);
+  /* wrong magic */
+  b[0] ^= 0xff;
+  put_file(bad, b, n);
+  expect_refused(s, bad, "wrong magic", __LINE__);
+  b[0] ^= 0xff;
+  /* a newer format version (offset 8) */
+  uint32_t v = DX_CHECKPOINT_FORMAT + 1;
+  memcpy(b + 8, &v, 4);
+  put_file(bad, b, n);
+  expect_refused(s, bad, "format version 2", __LINE__);
+  v = DX_CHECKPOINT_FORMAT;
+  memcpy(b + 8, &v, 4);
+  put_file(bad, b, n);
+  w = world(s);
+  DX_EXPECT_MSG(dx_checkpoint_read(w, bad, &e) == DX_OK, "restored bytes: %s", e.message);
+  dx_world_destroy(w);
+  /* another scene: a different confinement stress */
+  dx_scene *s2 = scene("shear_box.sigma_v=3e6");
+  expect_refused(s2, good, "another scene", __LINE__);
+  dx_scene_destroy(s2);
+  /* a key that may differ between the BD and BE runs is accepted */
+  dx_scene *s3 = scene("output.interval=7");
+  w = world(s3);
+  DX_EXPECT_MSG(dx_checkpoint_read(w, good, &e) == DX_OK, "output.interval differs: %s", e.message);
+  dx_world_destroy(w);
+  dx_scene_destroy(s3);
+  DX_EXPECT(dx_checkpoint_scene_hash(s) != 0);
+  free(b);
+  dx_scene_destroy(s);
+}
+
+DX_TEST(checkpoint_write_is_atomic) {
+  dx_scene *s = scene(NULL);
+  dx_world *w = world(s);
+  steps(w, 200);
+  char path[512], tmp[600];
+  snprintf(path, sizeof path, "%s", path_in_tmp("atomic.dxc"));
+  snprintf(tmp, sizeof tmp, "%s.tmp", path);
+  dx_error e = {0};
+  /* into a folder that does not exist: fails, leaves nothing */
+  char nodir[600];
+  snprintf(nodir, sizeof nodir, "%s/no/such/dir/x.dxc", tmpdir);
+  DX_EXPECT(dx_checkpoint_write(w, nodir, &e) == DX_ERR_IO);
+  DX_EXPECT(access(nodir, F_OK) != 0);
+  /* a first complete file, then a write that cannot create PATH.tmp (a
+   * folder is in the way): the old file stays whole and readable */
+  DX_EXPECT(dx_checkpoint_write(w, path, &e) == DX_OK);
+  uint64_t h1 = dx_world_hash(w);
+  steps(w, 100);
+  DX_EXPECT(mkdir(tmp, 0755) == 0);
+  DX_EXPECT(dx_checkpoint_write(w, path, &e) == DX_ERR_IO);
+  fprintf(stderr, "  refused write: %s\n", e.message);
+  dx_world *r = world(s);
+  DX_EXPECT_MSG(dx_checkpoint_read(r, path, &e) == DX_OK, "old file: %s", e.message);
+  DX_EXPECT(dx_world_hash(r) == h1);
+  rmdir(tmp);
+  /* and a successful write leaves no .tmp behind */
+  DX_EXPECT(dx_checkpoint_write(w, path, &e) == DX_OK);
+  DX_EXPECT(access(tmp, F_OK) != 0);
+  dx_world_destroy(r);
+  dx_world_destroy(w);
+  dx_scene_destroy(s);
+}

@@ -1,0 +1,108 @@
+/* The run driver and its results folder, end to end: a small free run
+ * writes series.csv, snapshots, collections, gradation.csv and run.json;
+ * the VTK files read back with an independent XML parser and carry the
+ * run's numbers; a failing run leaves no run.json. */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include "engine/run.h"
+#include "engine/scene.h"
+#include "harness.h"
+
+static long file_size(const char *path) {
+  struct stat st;
+  return stat(path, &st) == 0 ? (long)st.st_size : -1;
+}
+
+static int count_lines(const char *path) {
+  FILE *f = fopen(path, "r");
+  if (!f) return -1;
+  int n = 0, c;
+  while ((c = fgetc(f)) != EOF) n += c == '\n';
+  fclose(f);
+  return n;
+}
+
+static char dir[256];
+
+static dx_status run_scene(const char *path, const char **sets, int nsets, dx_error *e) {
+  dx_scene *s = NULL;
+  dx_status st = dx_scene_load(path, sets, nsets, &s, e);
+  if (st != DX_OK) return st;
+  dx_run_options opt = {dir, NULL, NULL, NULL, 1.0, "test"};
+  dx_run_summary sum;
+  st = dx_run(s, &opt, &sum, e);
+  dx_scene_destroy(s);
+  return st;
+}
+
+DX_TEST(free_run_writes_a_complete_results_folder) {
+  snprintf(dir, sizeof dir, "/tmp/dexfem-test-output-%d", (int)getpid());
+  const char *sets[] = {"time.duration=0.5", "output.interval=500", "output.snapshot_interval=1000"};
+  dx_error e = {0};
+  dx_status st = run_scene("scenes/examples/falling-box.json", sets, 3, &e);
+  DX_EXPECT_MSG(st == DX_OK, "%s", e.message);
+  char p[512];
+  const char *files[] = {"series.csv", "run.json", "gradation.csv", "particles.pvd", "contacts.pvd",
+                         "snapshots/index.csv", "snapshots/particles_0000.vtp", "snapshots/contacts_0000.vtp"};
+  for (size_t k = 0; k < sizeof files / sizeof files[0]; k++) {
+    snprintf(p, sizeof p, "%s/%s", dir, files[k]);
+    DX_EXPECT_MSG(file_size(p) > 0, "%s missing or empty", p);
+  }
+  /* rows: header + step 0 + every 500 steps + the last */
+  snprintf(p, sizeof p, "%s/series.csv", dir);
+  FILE *f = fopen(p, "r");
+  char header[4096] = "";
+  if (f && fgets(header, sizeof header, f)) {
+    int commas = 0;
+    for (char *c = header; *c; c++) commas += *c == ',';
+    DX_EXPECT_INT(commas + 1, dx_series_ncolumns());
+  }
+  if (f) fclose(f);
+  DX_EXPECT(count_lines(p) >= 3);
+  /* the VTK files, read back by the independent checker */
+  if (access("/usr/bin/python3", X_OK) == 0) {
+    char cmd[1024];
+    snprintf(cmd, sizeof cmd, "/usr/bin/python3 tools/plot/check_vtk.py %s", dir);
+    DX_EXPECT_MSG(system(cmd) == 0, "check_vtk.py found problems in %s", dir);
+    /* and their numbers are the run's: 9 particles + 3 walls, ids 0..11 */
+    snprintf(cmd, sizeof cmd,
+             "/usr/bin/python3 -c \"import xml.etree.ElementTree as E,sys; r=E.parse('%s/snapshots/particles_0000.vtp').getroot();"
+             "pc=r.find('.//Piece'); a={d.get('Name'):d.text.split() for d in r.iter('DataArray')};"
+             "sys.exit(0 if pc.get('NumberOfPolys')=='12' and a['id']==[str(k) for k in range(12)] and a['wall'].count('1')==3 else 1)\"",
+             dir);
+    DX_EXPECT_MSG(system(cmd) == 0, "particles_0000.vtp does not hold the scene's 12 bodies");
+  } else {
+    fprintf(stderr, "  (no /usr/bin/python3: VTK read-back skipped)\n");
+  }
+  snprintf(p, sizeof p, "rm -rf %s", dir);
+  if (system(p) != 0) fprintf(stderr, "  could not remove %s\n", dir);
+}
+
+DX_TEST(failing_run_leaves_no_run_json) {
+  snprintf(dir, sizeof dir, "/tmp/dexfem-test-fail-%d", (int)getpid());
+  /* a time step far beyond stability: the state blows up, the run must stop
+   * with a numerical error naming a particle, and not look complete */
+  const char *sets[] = {"time.dt=0.05", "time.duration=100", "gravity=[0,-1000]"};
+  dx_error e = {0};
+  dx_status st = run_scene("scenes/examples/falling-box.json", sets, 3, &e);
+  DX_EXPECT_INT(st, DX_ERR_NUMERIC);
+  DX_EXPECT_MSG(strstr(e.message, "particle") && strstr(e.message, "unstable"), "message: %s", e.message);
+  char p[512];
+  snprintf(p, sizeof p, "%s/run.json", dir);
+  DX_EXPECT_MSG(file_size(p) < 0, "%s exists after a failed run", p);
+  snprintf(p, sizeof p, "rm -rf %s", dir);
+  if (system(p) != 0) fprintf(stderr, "  could not remove %s\n", dir);
+}
+
+DX_TEST(bad_scene_is_refused_before_any_output) {
+  snprintf(dir, sizeof dir, "/tmp/dexfem-test-bad-%d", (int)getpid());
+  const char *sets[] = {"materials[0].kn=-5"};
+  dx_error e = {0};
+  DX_EXPECT_INT(run_scene("scenes/examples/falling-box.json", sets, 1, &e), DX_ERR_SCENE);
+  DX_EXPECT_MSG(strstr(e.message, "kn") != NULL, "message: %s", e.message);
+  DX_EXPECT(file_size(dir) < 0);
+}

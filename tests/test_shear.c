@@ -1,0 +1,224 @@
+/* The direct shear protocol end to end on the small scene
+ * (scenes/direct-shear-small.json, ~200 particles): preparation to the
+ * target void ratio, confinement, shearing.  Checks against independent
+ * expectations: the servo holds sigma_v, the average stress from the
+ * contacts equals the boundary stress (equilibrium), the sample contracts
+ * then dilates, the shear stress peaks then softens, mass and count are
+ * conserved, nothing is NaN.  The run is shared by the cases (one run). */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "engine/protocol.h"
+#include "engine/world.h"
+#include "harness.h"
+
+#define MAXROWS 4096
+
+typedef struct row {
+  double rld, sv_mean, tau_mean, sv_inst, h;
+  double c11, c22, c12;      /* stress from contacts (Pa, compression +) */
+  double b11, b22, b12;      /* stress from the wall contact forces */
+  double inertial;
+} row;
+
+static struct {
+  int done, failed;
+  int nrows;
+  row rows[MAXROWS];
+  double mass0, mass1;
+  size_t n0, n1;
+  double e_start, target_e, tol_e, sigma_target;
+  int attempts, nonfinite;
+  int64_t steps[6];
+  double sv_inst_max_err;
+} R;
+
+/* Average stress over the box area A = L h, -(1/A) sum over the contacts of
+ * each free particle of f_on_particle (x) (x_contact - x_particle); and the
+ * same from the wall contacts alone with absolute contact points (they agree
+ * when every particle is in equilibrium). */
+static void stresses(const dx_world *w, double A, row *r) {
+  double c[2][2] = {{0}}, b[2][2] = {{0}};
+  const dx_particles *p = &w->p;
+  for (size_t k = 0; k < w->c.count; k++) {
+    if (!(w->c.area[k] > 0)) continue;
+    int32_t i = w->c.i[k], j = w->c.j[k];
+    double f[2] = {w->c.fx[k], w->c.fy[k]}; /* on j; i gets -f */
+    double pc[2] = {w->c.px[k], w->c.py[k]};
+    int wi = (p->flags[i] & DX_PF_KINEMATIC) != 0, wj = (p->flags[j] & DX_PF_KINEMATIC) != 0;
+    for (int a = 0; a < 2; a++)
+      for (int q = 0; q < 2; q++) {
+        double xi = q ? p->y[i] : p->x[i], xj = q ? p->y[j] : p->x[j];
+        if (!wj) c[a][q] += f[a] * (pc[q] - xj);
+        if (!wi) c[a][q] -= f[a] * (pc[q] - xi);
+        if (wi && !wj) b[a][q] += f[a] * pc[q];
+        if (wj && !wi) b[a][q] -= f[a] * pc[q];
+      }
+  }
+  r->c11 = -c[0][0] / A, r->c22 = -c[1][1] / A, r->c12 = -0.5 * (c[0][1] + c[1][0]) / A;
+  r->b11 = -b[0][0] / A, r->b22 = -b[1][1] / A, r->b12 = -0.5 * (b[0][1] + b[1][0]) / A;
+}
+
+static int finite_state(const dx_world *w) {
+  for (size_t k = 0; k < w->p.count; k++)
+    if (!isfinite(w->p.x[k] + w->p.y[k] + w->p.theta[k] + w->p.vx[k] + w->p.vy[k] + w->p.omega[k] +
+                  w->p.fx[k] + w->p.fy[k]))
+      return 0;
+  for (size_t k = 0; k < w->c.count; k++)
+    if (!isfinite(w->c.fx[k] + w->c.fy[k] + w->c.ft[k])) return 0;
+  return 1;
+}
+
+static void ensure_run(void) {
+  if (R.done) {
+    if (R.failed) dx_test_fail(__FILE__, __LINE__, "the shared run failed (see the first case)");
+    return;
+  }
+  R.done = 1;
+  R.failed = 1;
+  dx_scene *s = NULL;
+  dx_error e = {0};
+  if (dx_scene_load("scenes/direct-shear-small.json", NULL, 0, &s, &e) != DX_OK) {
+    dx_test_fail(__FILE__, __LINE__, "scene: %s", e.message);
+    return;
+  }
+  dx_world *w = NULL;
+  if (dx_world_create(s, &w, &e) != DX_OK) {
+    dx_test_fail(__FILE__, __LINE__, "world: %s", e.message);
+    dx_scene_destroy(s);
+    return;
+  }
+  R.target_e = s->shear.target_void_ratio;
+  R.tol_e = s->shear.void_ratio_tol;
+  R.sigma_target = s->shear.sigma_v;
+  R.n0 = w->p.count;
+  for (size_t k = 0; k < w->p.count; k++)
+    if (!(w->p.flags[k] & DX_PF_KINEMATIC)) R.mass0 += w->p.mass[k];
+  dx_proto_info in;
+  double sv_sum = 0, tau_sum = 0;
+  int64_t nsum = 0;
+  for (int64_t k = 0; k < 5000000; k++) {
+    if (dx_protocol_step(w->protocol, w, &in, &e) != DX_OK) {
+      dx_test_fail(__FILE__, __LINE__, "step: %s", e.message);
+      goto out;
+    }
+    R.steps[in.phase]++;
+    if (in.phase == DX_PHASE_SHEARING || in.finished) {
+      sv_sum += in.sigma_v, tau_sum += in.tau, nsum++;
+      R.sv_inst_max_err = fmax(R.sv_inst_max_err, fabs(in.servo_error));
+    }
+    if (in.checkpoint_due) {
+      dx_proto_stats st;
+      dx_protocol_stats(w->protocol, w, &st);
+      R.e_start = st.void_ratio_start;
+      R.attempts = st.attempts;
+      sv_sum = tau_sum = 0, nsum = 0;
+    }
+    if ((in.row_due && in.phase == DX_PHASE_SHEARING) || in.finished) {
+      if (R.nrows < MAXROWS && nsum > 0) {
+        row *r = &R.rows[R.nrows++];
+        r->rld = in.rld;
+        r->sv_mean = sv_sum / (double)nsum;
+        r->tau_mean = tau_sum / (double)nsum;
+        r->sv_inst = in.sigma_v;
+        r->h = in.box_height;
+        r->inertial = in.inertial_number;
+        stresses(w, in.box_length * in.box_height, r);
+      }
+      sv_sum = tau_sum = 0, nsum = 0;
+      if (!finite_state(w)) R.nonfinite++;
+    }
+    if (in.finished) break;
+  }
+  R.n1 = w->p.count;
+  for (size_t k = 0; k < w->p.count; k++)
+    if (!(w->p.flags[k] & DX_PF_KINEMATIC)) R.mass1 += w->p.mass[k];
+  R.nonfinite += !finite_state(w);
+  R.failed = !in.finished;
+  fprintf(stderr, "  steps: compaction %lld, relaxation %lld, confinement %lld, shearing %lld; "
+          "%d preparations, e at the start of shearing %.4f; %d rows\n",
+          (long long)R.steps[1], (long long)R.steps[2], (long long)R.steps[3], (long long)R.steps[4],
+          R.attempts, R.e_start, R.nrows);
+out:
+  dx_world_destroy(w);
+  dx_scene_destroy(s);
+}
+
+DX_TEST(shear_runs_to_the_end_and_reaches_the_void_ratio) {
+  ensure_run();
+  DX_EXPECT(R.nrows >= 50);
+  DX_EXPECT_NEAR(R.rows[R.nrows - 1].rld, 0.12, 1e-9);
+  DX_EXPECT_NEAR(R.e_start, R.target_e, R.tol_e);
+  for (int k = 0; k < R.nrows; k++)
+    DX_EXPECT_MSG(R.rows[k].inertial < 1e-3, "inertial number %.3g at rld %.4f", R.rows[k].inertial,
+                  R.rows[k].rld);
+}
+
+DX_TEST(shear_servo_holds_sigma_v_within_2_percent) {
+  ensure_run();
+  double worst = 0;
+  for (int k = 0; k < R.nrows; k++) worst = fmax(worst, fabs(R.rows[k].sv_mean / R.sigma_target - 1));
+  fprintf(stderr, "  sigma_v: worst row-mean error %.3g %%, worst single-step error %.3g %%\n",
+          100 * worst, 100 * R.sv_inst_max_err);
+  DX_EXPECT_MSG(worst <= 0.02, "sigma_v row mean off by %.3g %%", 100 * worst);
+}
+
+DX_TEST(shear_contact_stress_equals_boundary_stress) {
+  ensure_run();
+  double worst_t = 0, worst_v = 0;
+  for (int k = 0; k < R.nrows; k++) {
+    const row *r = &R.rows[k];
+    /* the full tensor, relative to the mean stress */
+    double p = 0.5 * (r->b11 + r->b22);
+    double d = fmax(fabs(r->c11 - r->b11), fmax(fabs(r->c22 - r->b22), fabs(r->c12 - r->b12))) / p;
+    worst_t = fmax(worst_t, d);
+    /* the vertical component against the servo's top-wall stress */
+    worst_v = fmax(worst_v, fabs(r->c22 / r->sv_inst - 1));
+  }
+  fprintf(stderr, "  contacts vs boundary: tensor %.3g %%, sigma22 vs top wall %.3g %%\n",
+          100 * worst_t, 100 * worst_v);
+  DX_EXPECT_MSG(worst_t <= 0.05, "contact and boundary stress differ by %.3g %%", 100 * worst_t);
+  DX_EXPECT_MSG(worst_v <= 0.05, "sigma22 and the top wall stress differ by %.3g %%", 100 * worst_v);
+}
+
+DX_TEST(shear_contracts_then_dilates) {
+  ensure_run();
+  double h0 = R.rows[0].h, hmin = h0, rmin = 0;
+  for (int k = 0; k < R.nrows; k++)
+    if (R.rows[k].h < hmin) hmin = R.rows[k].h, rmin = R.rows[k].rld;
+  double hend = R.rows[R.nrows - 1].h;
+  fprintf(stderr, "  height: start %.4f m, min %.4f m at rld %.4f, end %.4f m\n", h0, hmin, rmin, hend);
+  DX_EXPECT_MSG(hmin < h0 - 1e-4 * h0, "no contraction: min height %.5f, start %.5f", hmin, h0);
+  DX_EXPECT_MSG(hend > hmin + 5e-3 * h0, "no dilation: end height %.5f, min %.5f", hend, hmin);
+}
+
+DX_TEST(shear_stress_peaks_then_softens) {
+  ensure_run();
+  /* a 1 % RLD moving average of the row means removes the rattle */
+  int n = R.nrows, half = 5, kp = 0;
+  double sm[MAXROWS], peak = -INFINITY;
+  for (int k = 0; k < n; k++) {
+    double s = 0;
+    int m = 0;
+    for (int q = k - half; q <= k + half; q++)
+      if (q >= 0 && q < n) s += R.rows[q].tau_mean, m++;
+    sm[k] = s / m;
+    if (sm[k] > peak) peak = sm[k], kp = k;
+  }
+  double end = sm[n - 1];
+  fprintf(stderr, "  tau: peak %.4g Pa (tau/sigma %.3f) at rld %.4f, end %.4g Pa (%.3f of the peak)\n",
+          peak, peak / R.sigma_target, R.rows[kp].rld, end, end / peak);
+  DX_EXPECT(sm[0] < 0.5 * peak);
+  DX_EXPECT_MSG(R.rows[kp].rld < R.rows[n - 1].rld - 0.01, "no peak before the end (peak at %.4f)",
+                R.rows[kp].rld);
+  DX_EXPECT_MSG(end < 0.97 * peak, "no softening: end %.4g, peak %.4g", end, peak);
+}
+
+DX_TEST(shear_conserves_mass_and_count_and_stays_finite) {
+  ensure_run();
+  DX_EXPECT_INT(R.n1, R.n0);
+  DX_EXPECT_REL(R.mass1, R.mass0, 1e-15);
+  DX_EXPECT(R.mass0 > 0);
+  DX_EXPECT_INT(R.nonfinite, 0);
+}
