@@ -88,7 +88,7 @@ install_headers('include/dexfem/dexfem.h', subdir: 'dexfem')
 pkg = import('pkgconfig')
 pkg.generate(libdexfem.get_shared_lib(), name: 'dexfem',
   description: 'DEM of breakable convex polygons with XFEM fracture',
-  subdirs: [], libraries_private: ['-lembree3', '-lcholmod', '-lcjson', '-lm', '-fopenmp'])
+  subdirs: [], libraries_private: ['-lembree3', '-lcholmod', '-lm'])
 
 subdir('tools')
 if get_option('bench')

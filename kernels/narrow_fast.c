@@ -120,8 +120,11 @@ __attribute__((always_inline)) static inline void side_cols8(const double *px,
                                                              int nq, uint64_t *out_rows,
                                                              uint64_t *zero_rows) {
   double ax[8], ay[8], ex[8], ey[8];
+#pragma GCC unroll 8
   for (int b = 0; b < 8; b++) {
-    int b1 = b + 1 == nq ? 0 : b + 1 < nq ? b + 1 : b;
+    /* next vertex, 0 after the last, a zero edge on padded lanes; integer
+     * arithmetic rather than ?: so the unrolled loop has no branches */
+    int b1 = ((b + 1) * (b + 1 < nq) + b * (b + 1 > nq)) & 7;
     ax[b] = qx[b];
     ay[b] = qy[b];
     ex[b] = qx[b1] - qx[b];
@@ -130,8 +133,10 @@ __attribute__((always_inline)) static inline void side_cols8(const double *px,
   const dx_wd zero = dx_set1(0.0);
   uint64_t lt = 0, le = 0;
   const int nv = DX_W == 1 ? np : 8; /* the scalar variant skips padded points */
+#pragma GCC unroll 8
   for (int v = 0; v < nv; v++) {
     const dx_wd x = dx_set1(px[v]), y = dx_set1(py[v]);
+#pragma GCC unroll 8
     for (int c = 0; c < 8 / DX_W; c++) {
       if (DX_W == 1 && c >= nq) break;
       dx_wd d = dx_sub(dx_mul(dx_load(ex + c * DX_W), dx_sub(y, dx_load(ay + c * DX_W))),
@@ -156,8 +161,9 @@ static int fast_pair8(const dx_polys *polys, int32_t i, int32_t j, dx_overlap *o
   const int32_t bi = polys->begin[i], ni = polys->count[i];
   const int32_t bj = polys->begin[j], nj = polys->count[j];
   const double ox = polys->x[bi], oy = polys->y[bi];
+#pragma GCC unroll 8
   for (int v = 0; v < 8; v++) {
-    int vi = v < ni ? v : ni - 1, vj = v < nj ? v : nj - 1;
+    int vi = v + (ni - 1 - v) * (v >= ni), vj = v + (nj - 1 - v) * (v >= nj);
     xi[v] = polys->x[bi + vi] - ox;
     yi[v] = polys->y[bi + vi] - oy;
     xj[v] = polys->x[bj + vj] - ox;
@@ -211,11 +217,13 @@ static int fast_pair8(const dx_polys *polys, int32_t i, int32_t j, dx_overlap *o
 
   /* the overlap polygon E, i's aE+1 .. aX, X, j's bX+1 .. bE, then copies
    * of E up to a fixed length (they add exact zeros to the sums) */
+#pragma GCC unroll 8
   for (int v = 0; v < 8; v++) {
-    xi[ni + v] = xi[v < ni ? v : v - ni];
-    yi[ni + v] = yi[v < ni ? v : v - ni];
-    xj[nj + v] = xj[v < nj ? v : v - nj];
-    yj[nj + v] = yj[v < nj ? v : v - nj];
+    int ri = v - ni * (v >= ni), rj = v - nj * (v >= nj); /* v mod n, v < 8 <= 2n */
+    xi[ni + v] = xi[ri];
+    yi[ni + v] = yi[ri];
+    xj[nj + v] = xj[rj];
+    yj[nj + v] = yj[rj];
   }
   double px[32], py[32];
   double Ex, Ey, Xx, Xy;
@@ -241,17 +249,20 @@ static int fast_pair8(const dx_polys *polys, int32_t i, int32_t j, dx_overlap *o
   const int si = aE + 1, sj = bX + 1; /* < n + 1: inside the repeated copies */
   px[0] = Ex;
   py[0] = Ey;
+#pragma GCC unroll 8
   for (int v = 0; v < 8; v++) {
     px[1 + v] = xi[si + v];
     py[1 + v] = yi[si + v];
   }
   px[1 + cnti] = Xx;
   py[1 + cnti] = Xy;
+#pragma GCC unroll 8
   for (int v = 0; v < 8; v++) {
     px[2 + cnti + v] = xj[sj + v];
     py[2 + cnti + v] = yj[sj + v];
   }
   const int m = 2 + cnti + cntj;
+#pragma GCC unroll 8
   for (int v = 0; v < 8; v++) {
     px[m + v] = Ex;
     py[m + v] = Ey;

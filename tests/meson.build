@@ -18,3 +18,8 @@ foreach t : dx_tests
       timeout: slow.get(t, 300))
   endif
 endforeach
+
+# The installed library and its pkg-config file, used by a program outside the tree.
+test('install', find_program('bash'),
+  args: [files('install/check_install.sh'), meson.project_build_root(), meson.project_source_root()],
+  timeout: 300, is_parallel: false)
