@@ -28,8 +28,12 @@ static int grow(void **ptr, size_t sz, size_t old, size_t cap) {
 
 #define GROW(field, old, cap) ok &= grow((void **)&(field), sizeof *(field), old, cap)
 
+/* The first allocation is the need plus an eighth (the contact list grows a
+ * little as an assembly compacts); later ones grow by half, so appending
+ * stays amortized O(1) without doubling the memory of a large world. */
 static size_t next_cap(size_t have, size_t need) {
-  size_t c = have ? have : 64;
+  if (!have) return need + need / 8 + 16;
+  size_t c = have;
   while (c < need) c += c / 2 + 64;
   return c;
 }
@@ -71,13 +75,18 @@ dx_status dx_world_reserve_contacts(dx_world *w, size_t need, dx_error *err) {
   GROW(c->px, n, cap); GROW(c->py, n, cap); GROW(c->area, n, cap); GROW(c->chord, n, cap);
   GROW(c->fn, n, cap); GROW(c->ft, n, cap); GROW(c->fx, n, cap); GROW(c->fy, n, cap);
   GROW(c->l0, n, cap); GROW(c->slip, n, cap); GROW(c->age, n, cap);
-  /* work arrays: contents need not survive */
+  /* The narrow phase writes area, normal, chord and centroid straight into
+   * the contact arrays (the force kernel reads each slot before it writes
+   * the same slot, and writes back the same values or, for the energy law,
+   * the chord midpoint over the centroid): 48 bytes a candidate saved.  Only
+   * the chord end points need arrays of their own; their contents need not
+   * survive a step. */
   dx_overlap *o = &w->ov;
-  GROW(o->area, 0, cap); GROW(o->cx, 0, cap); GROW(o->cy, 0, cap); GROW(o->ax, 0, cap);
-  GROW(o->ay, 0, cap); GROW(o->bx, 0, cap); GROW(o->by, 0, cap); GROW(o->chord, 0, cap);
-  GROW(o->nx, 0, cap); GROW(o->ny, 0, cap);
+  GROW(o->ax, 0, cap); GROW(o->ay, 0, cap); GROW(o->bx, 0, cap); GROW(o->by, 0, cap);
   GROW(w->c_kn, n, cap); GROW(w->c_ks, n, cap); GROW(w->c_mu, n, cap); GROW(w->c_cn, n, cap);
   if (!ok) return dx_error_set(err, DX_ERR_NOMEM, "out of memory growing contacts to %zu", cap);
+  o->area = c->area, o->nx = c->nx, o->ny = c->ny, o->chord = c->chord;
+  o->cx = c->px, o->cy = c->py;
   c->capacity = cap;
   return DX_OK;
 }
@@ -214,6 +223,10 @@ dx_status dx_world_add_generated(dx_world *w, const dx_generator *g, dx_error *e
 }
 
 static dx_status world_init(dx_world *w, const dx_scene *scene, dx_error *err) {
+  size_t np = (size_t)scene->nbodies, nv = 0;
+  for (int b = 0; b < scene->nbodies; b++) nv += (size_t)scene->bodies[b].nverts;
+  if (scene->gen.enabled) np += (size_t)scene->gen.count, nv += (size_t)scene->gen.count * (size_t)scene->gen.max_verts;
+  DX_CHECK(dx_world_reserve(w, np, nv, 0, err));
   w->scene = scene;
   w->gravity[0] = scene->gravity[0];
   w->gravity[1] = scene->gravity[1];
@@ -325,9 +338,8 @@ void dx_world_destroy(dx_world *w) {
                     p->vert_begin, p->vert_count, p->material, p->flags, p->id, p->parent,
                     p->crack, p->group, w->v.lx, w->v.ly, w->v.wx, w->v.wy, w->c.i, w->c.j, w->c.nx,
                     w->c.ny, w->c.px, w->c.py, w->c.area, w->c.chord, w->c.fn, w->c.ft,
-                    w->c.fx, w->c.fy, w->c.l0, w->c.slip, w->c.age, w->ov.area, w->ov.cx,
-                    w->ov.cy, w->ov.ax, w->ov.ay, w->ov.bx, w->ov.by, w->ov.chord, w->ov.nx,
-                    w->ov.ny, w->c_kn, w->c_ks, w->c_mu, w->c_cn, w->inc_off, w->inc_idx,
+                    w->c.fx, w->c.fy, w->c.l0, w->c.slip, w->c.age, w->ov.ax, w->ov.ay,
+                    w->ov.bx, w->ov.by, w->c_kn, w->c_ks, w->c_mu, w->c_cn, w->inc_off, w->inc_idx,
                     w->bx0, w->by0, w->bth0, w->bminx, w->bminy, w->bmaxx, w->bmaxy, w->bskip,
                     w->x_ref, w->y_ref, w->th_ref};
   for (size_t k = 0; k < sizeof arrays / sizeof arrays[0]; k++) free(arrays[k]);

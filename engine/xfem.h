@@ -199,6 +199,9 @@ dx_xfem_tipframe dx_xfem_tip_frame(const dx_xfem_body *b, int crack, int end);
 
 /* Loads: cleared together; the constraint set is part of the topology. */
 void dx_xfem_body_clear_loads(dx_xfem_body *b);
+/* Clears point loads and tractions only: constraints and relief stay, so a
+ * cached factorization stays valid (a new load case is one solve). */
+void dx_xfem_body_clear_forces(dx_xfem_body *b);
 dx_status dx_xfem_body_point_load(dx_xfem_body *b, double x, double y, double fx, double fy,
                                   dx_error *err);
 /* Uniform traction (Pa) on the part of the boundary lying on segment p0-p1. */

@@ -298,6 +298,11 @@ void dx_xfem_body_clear_loads(dx_xfem_body *b) {
   b->solved = false;
 }
 
+void dx_xfem_body_clear_forces(dx_xfem_body *b) {
+  b->npl = b->ntr = 0;
+  b->solved = false;
+}
+
 dx_status dx_xfem_body_point_load(dx_xfem_body *b, double x, double y, double fx, double fy,
                                   dx_error *err) {
   if (!isfinite(x) || !isfinite(y) || !isfinite(fx) || !isfinite(fy))

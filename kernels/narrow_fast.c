@@ -105,6 +105,40 @@ static inline uint64_t transpose8(uint64_t x) {
   return x;
 }
 
+/* clamp8[n][v] = min(v, n - 1): lanes past the last vertex repeat it */
+static const uint8_t clamp8[9][8] = {
+    {0, 0, 0, 0, 0, 0, 0, 0},
+    {0, 0, 0, 0, 0, 0, 0, 0},
+    {0, 1, 1, 1, 1, 1, 1, 1},
+    {0, 1, 2, 2, 2, 2, 2, 2},
+    {0, 1, 2, 3, 3, 3, 3, 3},
+    {0, 1, 2, 3, 4, 4, 4, 4},
+    {0, 1, 2, 3, 4, 5, 5, 5},
+    {0, 1, 2, 3, 4, 5, 6, 6},
+    {0, 1, 2, 3, 4, 5, 6, 7}};
+/* next8[n][b] = the vertex after b (0 after n - 1); b itself on padded lanes */
+static const uint8_t next8[9][8] = {
+    {0, 0, 0, 0, 0, 0, 0, 0},
+    {0, 1, 2, 3, 4, 5, 6, 7},
+    {1, 0, 2, 3, 4, 5, 6, 7},
+    {1, 2, 0, 3, 4, 5, 6, 7},
+    {1, 2, 3, 0, 4, 5, 6, 7},
+    {1, 2, 3, 4, 0, 5, 6, 7},
+    {1, 2, 3, 4, 5, 0, 6, 7},
+    {1, 2, 3, 4, 5, 6, 0, 7},
+    {1, 2, 3, 4, 5, 6, 7, 0}};
+/* mod8[n][v] = v mod n */
+static const uint8_t mod8[9][8] = {
+    {0, 0, 0, 0, 0, 0, 0, 0},
+    {0, 0, 0, 0, 0, 0, 0, 0},
+    {0, 1, 0, 1, 0, 1, 0, 1},
+    {0, 1, 2, 0, 1, 2, 0, 1},
+    {0, 1, 2, 3, 0, 1, 2, 3},
+    {0, 1, 2, 3, 4, 0, 1, 2},
+    {0, 1, 2, 3, 4, 5, 0, 1},
+    {0, 1, 2, 3, 4, 5, 6, 0},
+    {0, 1, 2, 3, 4, 5, 6, 7}};
+
 /* any byte of x zero */
 static inline int has_zero_byte(uint64_t x) {
   return ((x - 0x0101010101010101ull) & ~x & 0x8080808080808080ull) != 0;
@@ -122,9 +156,7 @@ __attribute__((always_inline)) static inline void side_cols8(const double *px,
   double ax[8], ay[8], ex[8], ey[8];
 #pragma GCC unroll 8
   for (int b = 0; b < 8; b++) {
-    /* next vertex, 0 after the last, a zero edge on padded lanes; integer
-     * arithmetic rather than ?: so the unrolled loop has no branches */
-    int b1 = ((b + 1) * (b + 1 < nq) + b * (b + 1 > nq)) & 7;
+    int b1 = next8[nq][b];
     ax[b] = qx[b];
     ay[b] = qy[b];
     ex[b] = qx[b1] - qx[b];
@@ -163,7 +195,7 @@ static int fast_pair8(const dx_polys *polys, int32_t i, int32_t j, dx_overlap *o
   const double ox = polys->x[bi], oy = polys->y[bi];
 #pragma GCC unroll 8
   for (int v = 0; v < 8; v++) {
-    int vi = v + (ni - 1 - v) * (v >= ni), vj = v + (nj - 1 - v) * (v >= nj);
+    int vi = clamp8[ni][v], vj = clamp8[nj][v];
     xi[v] = polys->x[bi + vi] - ox;
     yi[v] = polys->y[bi + vi] - oy;
     xj[v] = polys->x[bj + vj] - ox;
@@ -219,7 +251,7 @@ static int fast_pair8(const dx_polys *polys, int32_t i, int32_t j, dx_overlap *o
    * of E up to a fixed length (they add exact zeros to the sums) */
 #pragma GCC unroll 8
   for (int v = 0; v < 8; v++) {
-    int ri = v - ni * (v >= ni), rj = v - nj * (v >= nj); /* v mod n, v < 8 <= 2n */
+    int ri = mod8[ni][v], rj = mod8[nj][v];
     xi[ni + v] = xi[ri];
     yi[ni + v] = yi[ri];
     xj[nj + v] = xj[rj];
