@@ -129,7 +129,7 @@ dx_status dx_contacts_rebuild(dx_world *w, dx_error *err) {
     }
   }
   dx_status st = dx_world_reserve_contacts(w, nn, err);
-  if (st == DX_OK) {
+  if (st == DX_OK && nn > 0) { /* memcpy of 0 bytes from NULL is still undefined */
     w->c.count = nn;
     memcpy(w->c.i, w->cand.i, nn * sizeof(int32_t));
     memcpy(w->c.j, w->cand.j, nn * sizeof(int32_t));
@@ -146,6 +146,7 @@ dx_status dx_contacts_rebuild(dx_world *w, dx_error *err) {
   }
   free(ft), free(nx), free(ny), free(age);
   if (st != DX_OK) return st;
+  w->c.count = nn;
 
   /* incidence, by counting sort: contact indices of each particle ascend */
   size_t np = w->p.count;

@@ -145,25 +145,27 @@ static inline int has_zero_byte(uint64_t x) {
 }
 
 /* Columns of side masks: for each point v < 8 of (px, py) (padded), the
- * edges b < 8 of polygon (qx, qy) (nq real vertices, padded lanes get a
- * zero edge) that v lies strictly outside of (bit b of byte v), and those
- * it lies exactly on; returned transposed: byte b = bits v (rows). */
-__attribute__((always_inline)) static inline void side_cols8(const double *px,
-                                                             const double *py, int np,
-                                                             const double *qx, const double *qy,
-                                                             int nq, uint64_t *out_rows,
-                                                             uint64_t *zero_rows) {
+ * edges b < 8 of polygon (qx, qy) (nq real vertices) that v lies strictly
+ * outside of (bit b of byte v), returned transposed: byte b = bits v (row
+ * b).  Padded edge lanes get the line x = -1e300 (ex = 0, ey = -1), which
+ * has every point strictly inside, so they are neither outside nor on the
+ * line.  Returns 1 when some real side value is exactly 0. */
+__attribute__((always_inline)) static inline int side_cols8(const double *px, const double *py,
+                                                            int np, const double *qx,
+                                                            const double *qy, int nq,
+                                                            uint64_t *out_rows) {
   double ax[8], ay[8], ex[8], ey[8];
 #pragma GCC unroll 8
   for (int b = 0; b < 8; b++) {
-    int b1 = next8[nq][b];
-    ax[b] = qx[b];
-    ay[b] = qy[b];
-    ex[b] = qx[b1] - qx[b];
-    ey[b] = qy[b1] - qy[b];
+    int b1 = next8[nq][b], valid = b < nq;
+    ax[b] = valid ? qx[b] : -1e300;
+    ay[b] = valid ? qy[b] : 0.0;
+    ex[b] = valid ? qx[b1] - qx[b] : 0.0;
+    ey[b] = valid ? qy[b1] - qy[b] : -1.0;
   }
   const dx_wd zero = dx_set1(0.0);
-  uint64_t lt = 0, le = 0;
+  dx_wd dmin = dx_set1(INFINITY); /* smallest |side| seen */
+  uint64_t lt = 0;
   const int nv = DX_W == 1 ? np : 8; /* the scalar variant skips padded points */
 #pragma GCC unroll 8
   for (int v = 0; v < nv; v++) {
@@ -174,11 +176,11 @@ __attribute__((always_inline)) static inline void side_cols8(const double *px,
       dx_wd d = dx_sub(dx_mul(dx_load(ex + c * DX_W), dx_sub(y, dx_load(ay + c * DX_W))),
                        dx_mul(dx_load(ey + c * DX_W), dx_sub(x, dx_load(ax + c * DX_W))));
       lt |= (uint64_t)dx_mask_bits(dx_lt(d, zero)) << (8 * v + c * DX_W);
-      le |= (uint64_t)dx_mask_bits(dx_le(d, zero)) << (8 * v + c * DX_W);
+      dmin = dx_min(dmin, dx_max(d, dx_sub(zero, d)));
     }
   }
   *out_rows = transpose8(lt);
-  *zero_rows = transpose8(lt ^ le);
+  return dx_any(dx_le(dmin, zero));
 }
 
 /* The common case, both polygons with at most 8 vertices: the same
@@ -207,16 +209,12 @@ static int fast_pair8(const dx_polys *polys, int32_t i, int32_t j, dx_overlap *o
    * the same with i and j swapped.  Computed a column at a time (one vertex
    * against all the edges of the other polygon in the lanes), then
    * transposed; the side values are those of the reference. */
-  uint64_t OJ, OI, ZJ, ZI;
-  side_cols8(xi, yi, ni, xj, yj, nj, &OJ, &ZJ);
-  side_cols8(xj, yj, nj, xi, yi, ni, &OI, &ZI);
+  uint64_t OJ, OI;
+  const int zero = side_cols8(xi, yi, ni, xj, yj, nj, &OJ) | side_cols8(xj, yj, nj, xi, yi, ni, &OI);
   const uint64_t ones = 0x0101010101010101ull;
   const uint64_t BITI = fulli * ones, BITJ = fullj * ones;
-  const uint64_t ROWJ = nj == 8 ? ~0ull : (1ull << (8 * nj)) - 1;
-  const uint64_t ROWI = ni == 8 ? ~0ull : (1ull << (8 * ni)) - 1;
-  OJ &= ROWJ & BITI;
-  OI &= ROWI & BITJ;
-  const uint64_t zero = (ZJ & ROWJ & BITI) | (ZI & ROWI & BITJ);
+  OJ &= BITI; /* rows b >= nj are 0 already (see side_cols8) */
+  OI &= BITJ;
   /* a row with every vertex outside: some byte of OJ equals fulli */
   const int sep = has_zero_byte(OJ ^ BITI) | has_zero_byte(OI ^ BITJ);
   /* sign changes along each row: bit v set iff vertices v, v+1 differ */
