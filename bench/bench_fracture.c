@@ -1,4 +1,364 @@
-/* PLACEHOLDER: replaced by the real benchmark. */
+/* dexfem bench fracture [--threads LIST] [--reps N] [--n PARTICLES] [--h FRAC]
+ *                       [--accuracy-csv FILE]
+ * The XFEM fracture module (engine/xfem_*.c) at the sizes the DEM coupling
+ * uses.  CSV on stdout, one table after another (each with its header):
+ *  1. a typical particle (irregular 9-gon ~0.6 m across, h = FRAC x size,
+ *     default 0.25, also 0.1 and 0.05): DOFs, analysis, factorization,
+ *     solve, SIF times of an uncracked and of a cracked particle;
+ *  2. batch throughput: uncracked-particle checks (new contact loads, one
+ *     solve with the cached factor, the Hoek-Brown scan) per second over N
+ *     particles, OpenMP parallel for, one worker (cholmod_common) per thread;
+ *  3. refactorization after a crack step on a ~1000-DOF particle;
+ *  4. accuracy vs cost of the central crack (a/W = 1/4): K_I error against
+ *     sqrt(sec(pi a/W)) vs h, q radius and enrichment, with the time
+ *     (to --accuracy-csv FILE if given, else stdout).
+ * Medians (and minima) over --reps repetitions. */
+#include <math.h>
+#include <omp.h>
 #include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "bench_util.h"
+#include "engine/error.h"
+#include "engine/xfem.h"
 #include "tools/commands.h"
-int dx_bench_fracture(int argc, char **argv) { (void)argc; (void)argv; fprintf(stderr, "bench fracture: not built yet\n"); return 2; }
+
+#define MAXREP 101
+
+static int usage(void) {
+  fprintf(stderr, "usage: dexfem bench fracture [--threads LIST] [--reps N] [--n PARTICLES] "
+                  "[--h FRAC] [--accuracy-csv FILE]\n");
+  return 2;
+}
+
+static dx_xfem_material rock(void) {
+  return (dx_xfem_material){.E = 20e9, .nu = 0.2, .K_IC = 0.2e6, .sigma_ci = 30e6, .m_i = 25,
+                            .thickness = 1, .plane_strain = false};
+}
+
+/* Particle k: an irregular convex 9-gon, circumradius 0.3 m (+-5 %), CCW. */
+static void particle(int k, double *x, double *y) {
+  for (int i = 0; i < 9; i++) {
+    double jit = 0.25 * sin(1.7 * k + 2.3 * i);
+    double a = 2 * M_PI * (i + 0.5 * jit) / 9 + 0.37 * k;
+    double r = 0.3 * (1 + 0.05 * cos(3.1 * k + 1.3 * i));
+    x[i] = r * cos(a);
+    y[i] = r * sin(a);
+  }
+}
+
+static dx_xfem_body *make_particle(int k, double h, dx_error *err) {
+  double x[9], y[9];
+  particle(k, x, y);
+  dx_xfem_material m = rock();
+  dx_xfem_options o;
+  dx_xfem_options_default(&o);
+  o.h = h;
+  dx_xfem_body *b = NULL;
+  if (dx_xfem_body_create(x, y, 9, &m, &o, &b, err) != DX_OK) return NULL;
+  dx_xfem_body_free(b, -1, -1);
+  return b;
+}
+
+/* Three contact forces on the boundary, pointing inwards, varying with
+ * `load` (the DEM step): a particle squeezed by its neighbours. */
+static dx_status contact_loads(dx_xfem_body *b, int load, dx_error *err) {
+  dx_xfem_body_clear_forces(b);
+  for (int c = 0; c < 3; c++) {
+    int v = (c * 3 + load) % b->npoly, w = (v + 1) % b->npoly;
+    double t = 0.3 + 0.4 * fabs(sin(0.7 * load + c));
+    double px = b->px[v] + t * (b->px[w] - b->px[v]), py = b->py[v] + t * (b->py[w] - b->py[v]);
+    double f = 1e5 * (1 + 0.3 * cos(load + 2.0 * c));
+    double r = hypot(px, py);
+    DX_CHECK(dx_xfem_body_point_load(b, px, py, -f * px / r, -f * py / r, err));
+  }
+  return DX_OK;
+}
+
+static double size_of(const dx_xfem_body *b) {
+  double s = 0;
+  for (int i = 0; i < b->npoly; i++)
+    for (int j = i + 1; j < b->npoly; j++) s = fmax(s, hypot(b->px[i] - b->px[j], b->py[i] - b->py[j]));
+  return s;
+}
+
+static void stat(double *v, int n, double *med, double *mn) {
+  *mn = dx_bench_min(v, n);
+  *med = dx_bench_median(v, n);
+}
+
+/* 1. one particle: timings of the stages, uncracked and cracked */
+static int table_particle(dx_xfem_worker *w, int reps, double frac) {
+  dx_error err;
+  printf("table,h_over_size,state,dofs,elements,analysis_s_med,factor_s_med,solve_s_med,sif_s_med,"
+         "analysis_s_min,factor_s_min,solve_s_min,sif_s_min\n");
+  double fracs[3] = {frac, 0.1, 0.05};
+  for (int f = 0; f < 3; f++) {
+    if (f > 0 && fabs(fracs[f] - frac) < 1e-12) continue;
+    for (int cracked = 0; cracked < 2; cracked++) {
+      double ta[MAXREP], tf[MAXREP], ts[MAXREP], tk[MAXREP];
+      int ndof = 0, ne = 0;
+      for (int r = 0; r < reps; r++) {
+        dx_xfem_body *b0 = make_particle(0, 1, &err);
+        double s = b0 ? size_of(b0) : 0;
+        dx_xfem_body_destroy(b0);
+        dx_xfem_body *b = make_particle(0, fracs[f] * s, &err);
+        if (!b || contact_loads(b, 0, &err) != DX_OK) goto fail;
+        if (cracked) {
+          /* a crack 0.3 x size long through the middle, two tips */
+          double cx[2] = {-0.15 * s, 0.15 * s}, cy[2] = {0.01 * s, -0.02 * s};
+          if (dx_xfem_body_add_crack(b, cx, cy, 2, &err) != DX_OK) goto fail;
+        }
+        if (dx_xfem_solve(w, b, &err) != DX_OK) goto fail;
+        double t0 = dx_bench_now();
+        dx_xfem_tip tips[8];
+        int nt = dx_xfem_sif(b, tips, 8);
+        tk[r] = dx_bench_now() - t0;
+        if (nt != 2 * cracked) {
+          fprintf(stderr, "bench fracture: expected %d tips, got %d\n", 2 * cracked, nt);
+          dx_xfem_body_destroy(b);
+          return 1;
+        }
+        if (!cracked) { /* the Hoek-Brown scan is the SIF stage of an uncracked check */
+          dx_xfem_hb_point hp;
+          t0 = dx_bench_now();
+          if (dx_xfem_hb_worst(b, 0, &hp, &err) != DX_OK) goto fail;
+          tk[r] = dx_bench_now() - t0;
+        }
+        ta[r] = b->t_analyze;
+        tf[r] = b->t_factor;
+        ts[r] = b->t_solve;
+        ndof = b->ndof;
+        ne = b->mesh->ne;
+        dx_xfem_body_destroy(b);
+        continue;
+      fail:
+        fprintf(stderr, "bench fracture: %s\n", err.message);
+        dx_xfem_body_destroy(b);
+        return 1;
+      }
+      double m[4], n[4];
+      stat(ta, reps, &m[0], &n[0]);
+      stat(tf, reps, &m[1], &n[1]);
+      stat(ts, reps, &m[2], &n[2]);
+      stat(tk, reps, &m[3], &n[3]);
+      printf("particle,%.3f,%s,%d,%d,%.3e,%.3e,%.3e,%.3e,%.3e,%.3e,%.3e,%.3e\n", fracs[f],
+             cracked ? "cracked(sif)" : "uncracked(hb)", ndof, ne, m[0], m[1], m[2], m[3], n[0],
+             n[1], n[2], n[3]);
+    }
+  }
+  printf("\n");
+  return 0;
+}
+
+/* 2. batch of uncracked-particle checks with cached factors */
+static int table_batch(int nthreads_list_n, const int *threads, int reps, int np, double frac) {
+  dx_error err;
+  int maxt = 1;
+  for (int i = 0; i < nthreads_list_n; i++) maxt = threads[i] > maxt ? threads[i] : maxt;
+  dx_xfem_worker **ws = calloc((size_t)maxt, sizeof *ws);
+  dx_xfem_body **bs = calloc((size_t)np, sizeof *bs);
+  int rc = 1;
+  for (int t = 0; t < maxt; t++)
+    if (dx_xfem_worker_create(&ws[t], &err) != DX_OK) goto done;
+  for (int k = 0; k < np; k++) {
+    dx_xfem_body *b0 = make_particle(k, 1, &err);
+    double s = b0 ? size_of(b0) : 0;
+    dx_xfem_body_destroy(b0);
+    bs[k] = make_particle(k, frac * s, &err);
+    /* first solve: analysis and factorization, cached from here on */
+    if (!bs[k] || contact_loads(bs[k], 0, &err) != DX_OK || dx_xfem_solve(ws[0], bs[k], &err) != DX_OK)
+      goto done;
+  }
+  printf("table,h_over_size,particles,threads,dofs,checks_per_s_med,checks_per_s_max,"
+         "speedup_vs_1_thread,refactorizations\n");
+  double base = 0;
+  for (int ti = 0; ti < nthreads_list_n; ti++) {
+    int nt = threads[ti];
+    double rate[MAXREP];
+    long nfac0 = 0;
+    for (int k = 0; k < np; k++) nfac0 += bs[k]->n_factor;
+    int failed = 0;
+    for (int r = 0; r < reps; r++) {
+      double t0 = dx_bench_now();
+#pragma omp parallel for num_threads(nt) schedule(dynamic, 8) reduction(+ : failed)
+      for (int k = 0; k < np; k++) {
+        dx_error e;
+        dx_xfem_worker *w = ws[omp_get_thread_num()];
+        dx_xfem_hb_point hp;
+        if (contact_loads(bs[k], r + 1, &e) != DX_OK || dx_xfem_solve(w, bs[k], &e) != DX_OK ||
+            dx_xfem_hb_worst(bs[k], 0, &hp, &e) != DX_OK)
+          failed++;
+      }
+      rate[r] = np / (dx_bench_now() - t0);
+    }
+    if (failed) {
+      fprintf(stderr, "bench fracture: %d checks failed\n", failed);
+      goto done;
+    }
+    long nfac = -nfac0;
+    for (int k = 0; k < np; k++) nfac += bs[k]->n_factor;
+    double mx = 0;
+    for (int r = 0; r < reps; r++) mx = fmax(mx, rate[r]);
+    double med = dx_bench_median(rate, reps);
+    if (ti == 0) base = med;
+    printf("batch,%.3f,%d,%d,%d,%.0f,%.0f,%.2f,%ld\n", frac, np, nt, bs[0]->ndof, med, mx,
+           med / base, nfac);
+  }
+  printf("\n");
+  rc = 0;
+done:
+  if (rc) fprintf(stderr, "bench fracture: %s\n", err.message);
+  for (int k = 0; k < np; k++) dx_xfem_body_destroy(bs[k]);
+  for (int t = 0; t < maxt; t++) dx_xfem_worker_destroy(ws[t]);
+  free(bs);
+  free(ws);
+  return rc;
+}
+
+/* 3. a crack step on a ~1000-DOF particle: enrichment + assembly, analysis
+ * (the pattern changed), factorization, solve */
+static int table_refactor(dx_xfem_worker *w, int reps) {
+  dx_error err;
+  double tas[MAXREP], tan_[MAXREP], tfa[MAXREP], tso[MAXREP], tall[MAXREP];
+  int ndof = 0;
+  for (int r = 0; r < reps; r++) {
+    dx_xfem_body *b0 = make_particle(0, 1, &err);
+    double s = b0 ? size_of(b0) : 0;
+    dx_xfem_body_destroy(b0);
+    /* spokes ~0.3 m cut in 10: ~500 nodes, ~1000 DOFs */
+    dx_xfem_body *b = make_particle(0, 0.3 * 1.05 / 10, &err);
+    double cx[2] = {-0.1 * s, 0.1 * s}, cy[2] = {0.01 * s, -0.01 * s};
+    if (!b || contact_loads(b, 0, &err) != DX_OK || dx_xfem_body_add_crack(b, cx, cy, 2, &err) != DX_OK ||
+        dx_xfem_solve(w, b, &err) != DX_OK)
+      goto fail;
+    dx_xfem_tip tips[8];
+    int nt = dx_xfem_sif(b, tips, 8), grown;
+    /* grow both tips one increment (scale large: every tip grows) */
+    if (dx_xfem_grow(b, tips, nt, 1e30, &grown, &err) != DX_OK) goto fail;
+    double t0 = dx_bench_now();
+    if (dx_xfem_solve(w, b, &err) != DX_OK) goto fail;
+    tall[r] = dx_bench_now() - t0;
+    tas[r] = b->t_assemble;
+    tan_[r] = b->t_analyze;
+    tfa[r] = b->t_factor;
+    tso[r] = b->t_solve;
+    ndof = b->ndof;
+    dx_xfem_body_destroy(b);
+    continue;
+  fail:
+    fprintf(stderr, "bench fracture: %s\n", err.message);
+    dx_xfem_body_destroy(b);
+    return 1;
+  }
+  double m[5], n[5];
+  stat(tas, reps, &m[0], &n[0]);
+  stat(tan_, reps, &m[1], &n[1]);
+  stat(tfa, reps, &m[2], &n[2]);
+  stat(tso, reps, &m[3], &n[3]);
+  stat(tall, reps, &m[4], &n[4]);
+  printf("table,dofs,enrich_assemble_s_med,analysis_s_med,factor_s_med,solve_s_med,total_s_med,"
+         "total_s_min,factor_plus_analysis_s_min\n");
+  printf("crack_step,%d,%.3e,%.3e,%.3e,%.3e,%.3e,%.3e,%.3e\n\n", ndof, m[0], m[1], m[2], m[3],
+         m[4], n[4], n[1] + n[2]);
+  return 0;
+}
+
+/* 4. the central crack: a/W = 1/4, W x 2W, through the scene reader */
+static int table_accuracy(dx_xfem_worker *w, int reps, FILE *out) {
+  const double exact = 1.0 / sqrt(cos(M_PI * 0.25));
+  fprintf(out, "h_over_W,branch,q_radius,dofs,Kbar,err_pct,solve_s_med,sif_s_med,total_s_med\n");
+  typedef struct acase { int nx; const char *branch; double q; } acase;
+  acase cases[64];
+  int nc = 0;
+  const int nxs[4] = {11, 21, 41, 81};
+  for (int i = 0; i < 4; i++)
+    for (int e = 0; e < 2; e++) cases[nc++] = (acase){nxs[i], e ? "radius" : "tip", 2.5};
+  const double qs[5] = {1.5, 2, 3, 3.5, 4};
+  for (int i = 0; i < 5; i++)
+    for (int e = 0; e < 2; e++) cases[nc++] = (acase){41, e ? "radius" : "tip", qs[i]};
+  for (int c = 0; c < nc; c++) {
+    char text[2048];
+    snprintf(text, sizeof text,
+             "{\"test\": \"sif\", \"body\": {\"rectangle\": {\"width\": 1, \"height\": 2}},"
+             " \"material\": {\"E\": 20e9, \"nu\": 0.2, \"K_IC\": 0.2e6},"
+             " \"mesh\": {\"h\": %.17g}, \"enrichment\": {\"branch\": \"%s\", \"radius\": 2},"
+             " \"sif\": {\"q_radius\": %g},"
+             " \"loads\": {\"tractions\": [{\"from\": [-0.5, 1], \"to\": [0.5, 1], \"traction\": [0, 1e6]},"
+             " {\"from\": [-0.5, -1], \"to\": [0.5, -1], \"traction\": [0, -1e6]}]},"
+             " \"cracks\": [{\"points\": [[-0.25, 0], [0.25, 0]]}]}",
+             1.0 / cases[c].nx, cases[c].branch, cases[c].q);
+    double tt[MAXREP], tsv[MAXREP], tk[MAXREP], kbar = 0;
+    int ndof = 0, nr = cases[c].nx >= 81 ? (reps < 3 ? reps : 3) : reps;
+    for (int r = 0; r < nr; r++) {
+      dx_error err;
+      dx_xfem_scene *s = NULL;
+      dx_xfem_run run;
+      double t0 = dx_bench_now();
+      if (dx_xfem_scene_parse("accuracy", text, &s, &err) != DX_OK ||
+          dx_xfem_run_sif(w, s->body, 0, DX_XFEM_LOAD_CONSTANT, &run, &err) != DX_OK) {
+        fprintf(stderr, "bench fracture: %s\n", err.message);
+        dx_xfem_scene_destroy(s);
+        return 1;
+      }
+      tt[r] = dx_bench_now() - t0;
+      tsv[r] = run.t_analyze + run.t_factor + run.t_solve + s->body->t_assemble;
+      tk[r] = run.t_sif;
+      kbar = 0.5 * (run.tips[0].K_I + run.tips[1].K_I) / (1e6 * sqrt(M_PI * 0.25));
+      ndof = run.ndof[0];
+      dx_xfem_run_free(&run);
+      dx_xfem_scene_destroy(s);
+    }
+    fprintf(out, "%.5f,%s,%.1f,%d,%.5f,%.3f,%.3e,%.3e,%.3e\n", 1.0 / cases[c].nx, cases[c].branch,
+            cases[c].q, ndof, kbar, 100 * fabs(kbar / exact - 1), dx_bench_median(tsv, nr),
+            dx_bench_median(tk, nr), dx_bench_median(tt, nr));
+    fflush(out);
+  }
+  return 0;
+}
+
+int dx_bench_fracture(int argc, char **argv) {
+  int threads[8] = {1, 2}, nthreads = 2, reps = 5, np = 2000;
+  double frac = 0.25;
+  const char *csv = NULL;
+  for (int a = 0; a < argc; a++) {
+    if (!strcmp(argv[a], "--threads") && a + 1 < argc) {
+      if ((nthreads = dx_bench_parse_int_list(argv[++a], threads, 8)) < 0) return usage();
+    } else if (!strcmp(argv[a], "--reps") && a + 1 < argc) {
+      if ((reps = dx_bench_parse_pos_int(argv[++a])) < 0 || reps > MAXREP) return usage();
+    } else if (!strcmp(argv[a], "--n") && a + 1 < argc) {
+      if ((np = dx_bench_parse_pos_int(argv[++a])) < 0) return usage();
+    } else if (!strcmp(argv[a], "--h") && a + 1 < argc) {
+      char *end;
+      frac = strtod(argv[++a], &end);
+      if (*end || !(frac > 0.01) || !(frac <= 1)) return usage();
+    } else if (!strcmp(argv[a], "--accuracy-csv") && a + 1 < argc) {
+      csv = argv[++a];
+    } else {
+      fprintf(stderr, "dexfem bench fracture: unknown or incomplete argument '%s'\n", argv[a]);
+      return usage();
+    }
+  }
+  dx_error err;
+  dx_xfem_worker *w = NULL;
+  if (dx_xfem_worker_create(&w, &err) != DX_OK) {
+    fprintf(stderr, "bench fracture: %s\n", err.message);
+    return 1;
+  }
+  int rc = table_particle(w, reps, frac);
+  if (!rc) rc = table_batch(nthreads, threads, reps, np, frac);
+  if (!rc) rc = table_refactor(w, reps);
+  if (!rc) {
+    FILE *out = csv ? fopen(csv, "w") : stdout;
+    if (!out) {
+      fprintf(stderr, "bench fracture: cannot write %s\n", csv);
+      rc = 1;
+    } else {
+      rc = table_accuracy(w, reps, out);
+      if (csv) fclose(out);
+    }
+  }
+  dx_xfem_worker_destroy(w);
+  return rc;
+}

@@ -23,7 +23,7 @@ enum { G_LOWER = 101, G_UPPER = 102, G_TOP = 103 };
 
 /* Constants of the protocol (documented in docs/direct-shear.md). */
 #define COMPACT_SPEED 0.3      /* top wall speed cap in compaction, box heights per second */
-#define SERVO_ALPHA 0.1        /* fraction of the stress error corrected per step by the stiffest (wall-contact) response */
+#define SERVO_ALPHA 0.25       /* fraction of the stress error corrected per step by the stiffest (wall-contact) response */
 #define STRESS_TOL 0.02        /* relative: compaction/confinement "reached" */
 #define HOLD_STEPS 400         /* steps the stress must stay within STRESS_TOL */
 #define BALANCE_EVERY 20       /* steps between out-of-balance evaluations */

@@ -316,6 +316,10 @@ typedef struct dx_xfem_brazilian {
 typedef struct dx_xfem_brazilian_result {
   double P_init;        /* load at Hoek-Brown initiation, N */
   double P_fail;        /* largest load on the way to the split, N */
+  double P_unstable;    /* the other definition, N: the peak of the load needed to grow
+                           the crack (K_IC / max K_eq) up to the step where it is
+                           smallest (growth unstable from there on, until the platens
+                           confine the tips); compared in docs/xfem.md */
   double sigma_t;       /* 2 P_fail / (pi D t), Pa */
   double init_x, init_y;/* where the crack started, m */
   bool split;           /* a through crack formed */
@@ -324,6 +328,9 @@ typedef struct dx_xfem_brazilian_result {
   int ndof, ne;
   int npath;            /* crack path (the first crack), m */
   double *path_x, *path_y;
+  int nhist;            /* per growth step: the load needed to grow (K_IC / max K_eq, N) */
+  double *hist_P;       /* and the crack's extent along y over D (tip to tip) */
+  double *hist_len;
 } dx_xfem_brazilian_result;
 
 void dx_xfem_brazilian_default(dx_xfem_brazilian *p);

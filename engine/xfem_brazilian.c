@@ -39,7 +39,10 @@ void dx_xfem_brazilian_result_free(dx_xfem_brazilian_result *r) {
   if (!r) return;
   free(r->path_x);
   free(r->path_y);
-  r->path_x = r->path_y = NULL;
+  free(r->hist_P);
+  free(r->hist_len);
+  r->path_x = r->path_y = r->hist_P = r->hist_len = NULL;
+  r->nhist = 0;
   r->npath = 0;
 }
 
@@ -96,6 +99,19 @@ dx_status dx_xfem_brazilian_run(dx_xfem_worker *w, const dx_xfem_brazilian *p,
       goto done;
     }
     double Pn = mat.K_IC / kmax;
+    {
+      double *gp = realloc(r->hist_P, sizeof(double) * (size_t)(r->nhist + 1));
+      if (gp) r->hist_P = gp;
+      double *gl = realloc(r->hist_len, sizeof(double) * (size_t)(r->nhist + 1));
+      if (gl) r->hist_len = gl;
+      if (!gp || !gl) {
+        st = dx_error_set(err, DX_ERR_NOMEM, "brazilian: out of memory");
+        goto done;
+      }
+      const dx_xfem_crack *k0 = &b->cracks[0];
+      r->hist_P[r->nhist] = Pn;
+      r->hist_len[r->nhist++] = fabs(k0->y[k0->n - 1] - k0->y[0]) / p->D;
+    }
     if (Pn > P) P = Pn;
     int grown;
     DX_GOTO(dx_xfem_grow(b, tips, nt, P * (1 + 1e-12), &grown, err), done);
@@ -126,7 +142,18 @@ dx_status dx_xfem_brazilian_run(dx_xfem_worker *w, const dx_xfem_brazilian *p,
     }
   }
   r->P_fail = P;
-  r->sigma_t = 2 * P / (M_PI * p->D * p->t);
+  {
+    /* failure = the peak before the minimum of the needed load: from there
+     * on the crack runs under a falling load (unstable) until the platens
+     * confine its tips; P_init when the initiated crack grows at once */
+    int kmin = 0;
+    for (int i = 1; i < r->nhist; i++)
+      if (r->hist_P[i] < r->hist_P[kmin]) kmin = i;
+    double pf = r->P_init;
+    for (int i = 0; i <= kmin && i < r->nhist; i++) pf = fmax(pf, r->hist_P[i]);
+    r->P_unstable = pf;
+  }
+  r->sigma_t = 2 * r->P_fail / (M_PI * p->D * p->t);
   r->ndof = b->ndof;
   r->ne = b->mesh->ne;
   const dx_xfem_crack *k = &b->cracks[0];

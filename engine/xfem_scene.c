@@ -107,7 +107,7 @@ static dx_status read_options(dx_jobj *top, dx_xfem_options *opt, dx_error *err)
   DX_CHECK(dx_json_object(top, "enrichment", &o, err));
   static const char *const kinds[] = {"tip", "radius", NULL};
   int kind;
-  DX_CHECK(dx_json_enum(&o, "branch", false, 1, kinds, &kind, err));
+  DX_CHECK(dx_json_enum(&o, "branch", false, 0, kinds, &kind, err));
   double radius;
   DX_CHECK(dx_json_number(&o, "radius", false, 2, rng(0, 10, true, false, "element sizes"),
                           &radius, err));

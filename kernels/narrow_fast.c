@@ -34,12 +34,14 @@
  * (one AVX-512 vector, two AVX2 ones), tests one vertex against all the
  * edges of the other polygon per step, packs the masks into 64-bit 8 x 8
  * bit matrices and finds crossings with word operations and a bit
- * transpose, with fixed trip counts throughout: on the real candidate stream
- * the reference's cost is mostly mispredicted data-dependent branches, not
- * arithmetic (measured: the reference runs 2x faster when the same 2000
- * pairs are repeated and the predictor learns them).  Every variant does
- * the same arithmetic in the same order, so base, AVX2 and AVX-512 give
- * bitwise the same results (tests/test_narrow.c checks it).
+ * transpose, with fixed trip counts and table-driven indices in the wide
+ * variants.  The point is branches, not flops: on the real candidate stream
+ * the reference executes about as many instructions (~1470 per pair) but
+ * mispredicts ~19 branches per pair, this ~0.6 (callgrind, see
+ * docs/benchmarks-contact.md); the reference also runs 2x faster when the
+ * same 2000 pairs are repeated and the predictor learns them.  Every
+ * variant does the same arithmetic in the same order, so base, AVX2 and
+ * AVX-512 give bitwise the same results (tests/test_narrow.c checks it).
  *
  * OpenMP: static schedule over fixed chunks of pairs; each pair is computed
  * independently, so the results are bitwise the same for any thread count. */
@@ -157,11 +159,14 @@ __attribute__((always_inline)) static inline int side_cols8(const double *px, co
   double ax[8], ay[8], ex[8], ey[8];
 #pragma GCC unroll 8
   for (int b = 0; b < 8; b++) {
-    int b1 = next8[nq][b], valid = b < nq;
-    ax[b] = valid ? qx[b] : -1e300;
-    ay[b] = valid ? qy[b] : 0.0;
-    ex[b] = valid ? qx[b1] - qx[b] : 0.0;
-    ey[b] = valid ? qy[b1] - qy[b] : -1.0;
+    /* products by 1 and 0 and sums with 0 are exact: the real lanes keep the
+     * reference's values bit for bit, without a (mispredicted) branch */
+    int b1 = next8[nq][b];
+    double valid = (double)(((unsigned)(b - nq)) >> 31), pad = 1.0 - valid; /* b < nq */
+    ax[b] = qx[b] * valid - 1e300 * pad;
+    ay[b] = qy[b] * valid;
+    ex[b] = (qx[b1] - qx[b]) * valid;
+    ey[b] = (qy[b1] - qy[b]) * valid - pad;
   }
   const dx_wd zero = dx_set1(0.0);
   dx_wd dmin = dx_set1(INFINITY); /* smallest |side| seen */
@@ -210,7 +215,8 @@ static int fast_pair8(const dx_polys *polys, int32_t i, int32_t j, dx_overlap *o
    * against all the edges of the other polygon in the lanes), then
    * transposed; the side values are those of the reference. */
   uint64_t OJ, OI;
-  const int zero = side_cols8(xi, yi, ni, xj, yj, nj, &OJ) | side_cols8(xj, yj, nj, xi, yi, ni, &OI);
+  const int zero =
+      side_cols8(xi, yi, ni, xj, yj, nj, &OJ) | side_cols8(xj, yj, nj, xi, yi, ni, &OI);
   const uint64_t ones = 0x0101010101010101ull;
   const uint64_t BITI = fulli * ones, BITJ = fullj * ones;
   OJ &= BITI; /* rows b >= nj are 0 already (see side_cols8) */

@@ -68,6 +68,15 @@ int dx_cmd_brazilian(int argc, char **argv) {
   cJSON_AddNumberToObject(root, "P_init_N", r.P_init);
   cJSON_AddNumberToObject(root, "P_fail_N", r.P_fail);
   cJSON_AddNumberToObject(root, "sigma_t_Pa", r.sigma_t);
+  cJSON_AddNumberToObject(root, "P_unstable_N", r.P_unstable);
+  cJSON_AddNumberToObject(root, "sigma_t_unstable_Pa", 2 * r.P_unstable / (M_PI * p->D * p->t));
+  cJSON *hist = cJSON_AddArrayToObject(root, "growth_history");
+  for (int i = 0; i < r.nhist; i++) {
+    cJSON *o = cJSON_CreateObject();
+    cJSON_AddNumberToObject(o, "crack_length_over_D", r.hist_len[i]);
+    cJSON_AddNumberToObject(o, "load_to_grow_N", r.hist_P[i]);
+    cJSON_AddItemToArray(hist, o);
+  }
   cJSON_AddBoolToObject(root, "split", r.split);
   cJSON_AddNumberToObject(root, "growth_steps", r.steps);
   double ip[2] = {r.init_x, r.init_y};

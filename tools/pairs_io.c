@@ -16,32 +16,52 @@ typedef struct cursor {
   char *p;
 } cursor;
 
-static dx_status next_double(cursor *c, const char *what, double *v, dx_error *err) {
-  char *end;
+/* What a number is, for messages; built only when something is wrong (a
+ * formatted name per number would cost more than the parsing). */
+enum what { W_COUNT, W_X, W_Y, W_POSE, W_AREA, W_CHORD };
+
+static const char *describe(char *buf, size_t n, enum what w, int vertex, const char *poly) {
+  switch (w) {
+    case W_COUNT: snprintf(buf, n, "the vertex count of polygon %s", poly); break;
+    case W_X: snprintf(buf, n, "x of vertex %d of polygon %s", vertex, poly); break;
+    case W_Y: snprintf(buf, n, "y of vertex %d of polygon %s", vertex, poly); break;
+    case W_POSE: snprintf(buf, n, "the pose (px py th) of polygon %s", poly); break;
+    case W_AREA: snprintf(buf, n, "the reference area"); break;
+    case W_CHORD: snprintf(buf, n, "the reference chord"); break;
+  }
+  return buf;
+}
+
+static dx_status next_double(cursor *c, enum what w, int vertex, const char *poly, double *v,
+                             dx_error *err) {
+  char *end, what[64];
   while (*c->p == ' ' || *c->p == '\t') c->p++;
   if (*c->p == '\0' || *c->p == '\n' || *c->p == '\r')
-    return dx_error_set(err, DX_ERR_PARSE, "%s:%ld: line ends before %s", c->path, c->line, what);
-  errno = 0;
+    return dx_error_set(err, DX_ERR_PARSE, "%s:%ld: line ends before %s", c->path, c->line,
+                        describe(what, sizeof what, w, vertex, poly));
   *v = strtod(c->p, &end);
   if (end == c->p || (*end && *end != ' ' && *end != '\t' && *end != '\n' && *end != '\r')) {
     char tok[32];
     size_t n = strcspn(c->p, " \t\r\n");
     snprintf(tok, sizeof tok, "%.*s", (int)(n < 31 ? n : 31), c->p);
     return dx_error_set(err, DX_ERR_PARSE, "%s:%ld: %s is not a number: '%s'", c->path, c->line,
-                        what, tok);
+                        describe(what, sizeof what, w, vertex, poly), tok);
   }
   if (!isfinite(*v))
-    return dx_error_set(err, DX_ERR_PARSE, "%s:%ld: %s is not finite", c->path, c->line, what);
+    return dx_error_set(err, DX_ERR_PARSE, "%s:%ld: %s is not finite", c->path, c->line,
+                        describe(what, sizeof what, w, vertex, poly));
   c->p = end;
   return DX_OK;
 }
 
-static dx_status next_count(cursor *c, const char *what, int *n, dx_error *err) {
+static dx_status next_count(cursor *c, const char *poly, int *n, dx_error *err) {
   double v;
-  DX_CHECK(next_double(c, what, &v, err));
+  char what[64];
+  DX_CHECK(next_double(c, W_COUNT, 0, poly, &v, err));
   if (v != floor(v) || v < 3 || v > DX_MAX_VERTS)
     return dx_error_set(err, DX_ERR_PARSE, "%s:%ld: %s = %g, expected an integer in 3..%d",
-                        c->path, c->line, what, v, DX_MAX_VERTS);
+                        c->path, c->line, describe(what, sizeof what, W_COUNT, 0, poly), v,
+                        DX_MAX_VERTS);
   *n = (int)v;
   return DX_OK;
 }
@@ -50,20 +70,15 @@ static dx_status next_count(cursor *c, const char *what, int *n, dx_error *err) 
 static dx_status read_polygon(cursor *c, const char *name, dx_pairs_file *pf, size_t *nv,
                               size_t poly, dx_error *err) {
   int n = 0;
-  char what[64];
-  snprintf(what, sizeof what, "the vertex count of polygon %s", name);
-  DX_CHECK(next_count(c, what, &n, err));
+  DX_CHECK(next_count(c, name, &n, err));
   double lx[DX_MAX_VERTS], ly[DX_MAX_VERTS], px, py, th;
   for (int v = 0; v < n; v++) {
-    snprintf(what, sizeof what, "x of vertex %d of polygon %s", v + 1, name);
-    DX_CHECK(next_double(c, what, &lx[v], err));
-    snprintf(what, sizeof what, "y of vertex %d of polygon %s", v + 1, name);
-    DX_CHECK(next_double(c, what, &ly[v], err));
+    DX_CHECK(next_double(c, W_X, v + 1, name, &lx[v], err));
+    DX_CHECK(next_double(c, W_Y, v + 1, name, &ly[v], err));
   }
-  snprintf(what, sizeof what, "the pose (px py th) of polygon %s", name);
-  DX_CHECK(next_double(c, what, &px, err));
-  DX_CHECK(next_double(c, what, &py, err));
-  DX_CHECK(next_double(c, what, &th, err));
+  DX_CHECK(next_double(c, W_POSE, 0, name, &px, err));
+  DX_CHECK(next_double(c, W_POSE, 0, name, &py, err));
+  DX_CHECK(next_double(c, W_POSE, 0, name, &th, err));
   /* convex and counter-clockwise, else the kernels' contract is broken */
   for (int v = 0; v < n; v++) {
     int v1 = (v + 1) % n, v2 = (v + 2) % n;
@@ -157,8 +172,8 @@ dx_status dx_pairs_file_read(const char *path, dx_pairs_file **out, dx_error *er
     }
     DX_GOTO(read_polygon(&c, "A", pf, &nv, 2 * k, err), done);
     DX_GOTO(read_polygon(&c, "B", pf, &nv, 2 * k + 1, err), done);
-    DX_GOTO(next_double(&c, "the reference area", &pf->ref_area[k], err), done);
-    DX_GOTO(next_double(&c, "the reference chord", &pf->ref_chord[k], err), done);
+    DX_GOTO(next_double(&c, W_AREA, 0, "", &pf->ref_area[k], err), done);
+    DX_GOTO(next_double(&c, W_CHORD, 0, "", &pf->ref_chord[k], err), done);
     while (*c.p == ' ' || *c.p == '\t' || *c.p == '\r' || *c.p == '\n') c.p++;
     if (*c.p) {
       st = dx_error_set(err, DX_ERR_PARSE, "%s:%ld: unexpected text after the chord: '%.20s'",
