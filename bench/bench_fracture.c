@@ -1,5 +1,5 @@
 /* dexfem bench fracture [--threads LIST] [--reps N] [--n PARTICLES] [--h FRAC]
- *                       [--accuracy-csv FILE]
+ *                       [--accuracy-csv FILE] [--only particle,batch,refactor,accuracy]
  * The XFEM fracture module (engine/xfem_*.c) at the sizes the DEM coupling
  * uses.  CSV on stdout, one table after another (each with its header):
  *  1. a typical particle (irregular 9-gon ~0.6 m across, h = FRAC x size,
@@ -28,7 +28,7 @@
 
 static int usage(void) {
   fprintf(stderr, "usage: dexfem bench fracture [--threads LIST] [--reps N] [--n PARTICLES] "
-                  "[--h FRAC] [--accuracy-csv FILE]\n");
+                  "[--h FRAC] [--accuracy-csv FILE] [--only particle,batch,refactor,accuracy]\n");
   return 2;
 }
 
@@ -321,7 +321,7 @@ static int table_accuracy(dx_xfem_worker *w, int reps, FILE *out) {
 int dx_bench_fracture(int argc, char **argv) {
   int threads[8] = {1, 2}, nthreads = 2, reps = 5, np = 2000;
   double frac = 0.25;
-  const char *csv = NULL;
+  const char *csv = NULL, *only = NULL;
   for (int a = 0; a < argc; a++) {
     if (!strcmp(argv[a], "--threads") && a + 1 < argc) {
       if ((nthreads = dx_bench_parse_int_list(argv[++a], threads, 8)) < 0) return usage();
@@ -335,6 +335,8 @@ int dx_bench_fracture(int argc, char **argv) {
       if (*end || !(frac > 0.01) || !(frac <= 1)) return usage();
     } else if (!strcmp(argv[a], "--accuracy-csv") && a + 1 < argc) {
       csv = argv[++a];
+    } else if (!strcmp(argv[a], "--only") && a + 1 < argc) {
+      only = argv[++a];
     } else {
       fprintf(stderr, "dexfem bench fracture: unknown or incomplete argument '%s'\n", argv[a]);
       return usage();
@@ -346,10 +348,11 @@ int dx_bench_fracture(int argc, char **argv) {
     fprintf(stderr, "bench fracture: %s\n", err.message);
     return 1;
   }
-  int rc = table_particle(w, reps, frac);
-  if (!rc) rc = table_batch(nthreads, threads, reps, np, frac);
-  if (!rc) rc = table_refactor(w, reps);
-  if (!rc) {
+#define WANT(name) (!only || strstr(only, name))
+  int rc = WANT("particle") ? table_particle(w, reps, frac) : 0;
+  if (!rc && WANT("batch")) rc = table_batch(nthreads, threads, reps, np, frac);
+  if (!rc && WANT("refactor")) rc = table_refactor(w, reps);
+  if (!rc && WANT("accuracy")) {
     FILE *out = csv ? fopen(csv, "w") : stdout;
     if (!out) {
       fprintf(stderr, "bench fracture: cannot write %s\n", csv);
@@ -359,6 +362,7 @@ int dx_bench_fracture(int argc, char **argv) {
       if (csv) fclose(out);
     }
   }
+#undef WANT
   dx_xfem_worker_destroy(w);
   return rc;
 }

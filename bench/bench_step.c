@@ -33,11 +33,12 @@ static double world_bytes(const dx_world *w) {
   return b;
 }
 
-/* A dense assembly without a settling phase: random convex polygons on a
- * square lattice of pitch 1 m, each a little larger than its cell (its
- * circumradius 0.50..0.54 m), so every particle starts in contact with its
- * neighbours; gravity and walls keep the network loaded.  Overlaps are
- * intended here, hence the generous initial_overlap tolerance. */
+/* A dense assembly that starts near equilibrium, so the timed steps see a
+ * loaded, slowly evolving contact network (as in a compacted sample)
+ * rather than an explosion or a free fall: hexagons on a triangular lattice
+ * of pitch 1 m, 0.2 % larger than their cells (every particle presses on
+ * its six neighbours), each turned by a random angle of up to +-4 degrees
+ * (face contacts become random vertex-face ones), inside four walls. */
 static dx_scene *make_scene(long n, uint64_t seed) {
   dx_scene *s = calloc(1, sizeof *s);
   s->nmaterials = 1;
@@ -46,27 +47,31 @@ static dx_scene *make_scene(long n, uint64_t seed) {
   m->density = 2500, m->kn = 2e7, m->ks = 2e7, m->mu = 0.6, m->mu_wall = 0.4, m->damping = 0.7;
   m->young = 20e9, m->poisson = 0.2, m->sigma_ci = 30e6, m->m_i = 25, m->k_ic = 0.2e6;
   s->dt_safety = 0.1, s->thickness = 1, s->law = DX_LAW_POLY, s->overlap_tol = 1.0;
-  s->gravity[1] = -9.81;
-  long side = (long)ceil(sqrt((double)n));
-  s->bodies = calloc((size_t)n + 3, sizeof *s->bodies);
+  long cols = (long)ceil(sqrt((double)n * 2 / sqrt(3.0)));
+  long rows = (n + cols - 1) / cols;
+  const double h = sqrt(3.0) / 2; /* row spacing */
+  const double rad = 1.002 / sqrt(3.0); /* circumradius: flat-to-flat 1.002 m */
+  s->bodies = calloc((size_t)n + 4, sizeof *s->bodies);
   uint64_t r = seed * 0x9E3779B97F4A7C15ull + 1;
   for (long k = 0; k < n; k++) {
     dx_scene_body *b = &s->bodies[s->nbodies++];
     r ^= r >> 12, r ^= r << 25, r ^= r >> 27;
     double u = (double)((r * 2685821657736338717ull) >> 11) * 0x1.0p-53;
-    int nv = 4 + (int)(u * 5); /* 4..8 vertices */
-    double cx = 0.5 + (double)(k % side), cy = 0.5 + (double)(k / side), a0 = 6.3 * u;
-    double rad = 0.5 + 0.04 * u;
-    b->nverts = nv;
-    for (int q = 0; q < nv; q++) {
-      double a = a0 + 2 * M_PI * q / nv;
+    long row = k / cols, col = k % cols;
+    double cx = 1.0 + (double)col + 0.5 * (double)(row & 1), cy = 1.0 + h * (double)row;
+    /* flat faces towards the six neighbours: vertices at 30 + 60 k degrees */
+    double a0 = M_PI / 6 + (u - 0.5) * (8.0 * M_PI / 180);
+    b->nverts = 6;
+    for (int q = 0; q < 6; q++) {
+      double a = a0 + M_PI / 3 * q;
       b->vx[q] = cx + rad * cos(a);
       b->vy[q] = cy + rad * sin(a);
     }
   }
-  double top = (double)((n + side - 1) / side);
-  double walls[3][4] = {{-1, -1, (double)side + 1, 0}, {-1, 0, 0, top + 2}, {(double)side, 0, (double)side + 1, top + 2}};
-  for (int k = 0; k < 3; k++) {
+  double x1 = (double)cols + 1.5, y1 = 1.0 + h * (double)(rows - 1) + 0.5;
+  double walls[4][4] = {{-1, -0.5, x1 + 1, 0.5}, {-1, 0.5, 0.5, y1}, {x1, 0.5, x1 + 1, y1},
+                        {-1, y1, x1 + 1, y1 + 1}};
+  for (int k = 0; k < 4; k++) {
     dx_scene_body *b = &s->bodies[s->nbodies++];
     double *q = walls[k];
     double xs[4] = {q[0], q[2], q[2], q[0]}, ys[4] = {q[1], q[1], q[3], q[3]};
@@ -81,15 +86,16 @@ static dx_scene *make_scene(long n, uint64_t seed) {
 
 int dx_bench_step(int argc, char **argv) {
   long n = 10000;
-  int steps = 200, reps = 3, ref = 0, nthreads = 2, threads[8] = {1, 2};
+  int steps = 200, reps = 3, ref = 0, nthreads = 2, threads[8] = {1, 2}, warmup = 50;
   for (int k = 0; k < argc; k++) {
     if (!strcmp(argv[k], "--n") && k + 1 < argc) n = atol(argv[++k]);
     else if (!strcmp(argv[k], "--steps") && k + 1 < argc) steps = atoi(argv[++k]);
     else if (!strcmp(argv[k], "--reps") && k + 1 < argc) reps = atoi(argv[++k]);
     else if (!strcmp(argv[k], "--threads") && k + 1 < argc) nthreads = dx_bench_parse_int_list(argv[++k], threads, 8);
+    else if (!strcmp(argv[k], "--warmup") && k + 1 < argc) warmup = atoi(argv[++k]);
     else if (!strcmp(argv[k], "--ref")) ref = 1;
     else {
-      fprintf(stderr, "usage: dexfem bench step [--n N] [--threads 1,2] [--steps S] [--reps R] [--ref]\n");
+      fprintf(stderr, "usage: dexfem bench step [--n N] [--threads 1,2] [--steps S] [--warmup W] [--reps R] [--ref]\n");
       return 2;
     }
   }
@@ -119,8 +125,9 @@ int dx_bench_step(int argc, char **argv) {
         return 1;
       }
       w->use_ref = ref;
-      /* a few steps first: first-touch transients, page faults */
-      dx_world_step(w, 20, &e);
+      /* untimed: the lattice's initial overlaps relax (damped) and the
+       * contact network settles, as in a compacted sample */
+      dx_world_step(w, warmup, &e);
       memset(&w->prof, 0, sizeof w->prof);
       int64_t b0 = w->broad_builds;
       double t0 = dx_bench_now();

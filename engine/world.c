@@ -6,6 +6,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "breakage.h"
 #include "contacts.h"
 #include "error.h"
 #include "generate.h"
@@ -313,7 +314,9 @@ dx_status dx_world_finish(dx_world *w, dx_error *err) {
   dx_world_update_dt(w);
   if (!w->use_ref) DX_CHECK(dx_broad_create(s->threads, &w->broad, err));
   DX_CHECK(dx_contacts_rebuild(w, err));
-  return check_initial_overlaps(w, err);
+  DX_CHECK(check_initial_overlaps(w, err));
+  /* breakage state only when the scene enables it (nothing otherwise) */
+  return dx_breakage_attach(w, err);
 }
 
 dx_status dx_world_create(const dx_scene *scene, dx_world **out, dx_error *err) {
@@ -346,6 +349,7 @@ void dx_world_destroy(dx_world *w) {
   dx_pairs_free(&w->cand);
   dx_broad_destroy(w->broad);
   dx_protocol_destroy(w->protocol);
+  dx_breakage_destroy(w->xfem);
   free(w);
 }
 

@@ -49,6 +49,12 @@ typedef struct dx_xfem_options {
                           below this fraction of it (default 1e-4) */
   int tip_order;       /* Gauss points per direction on sub-triangles at a tip (default 6) */
   double growth;       /* crack increment in units of h (default 1) */
+  double init_length;  /* length of an initiated crack, m; 0 (default) = one element, h.
+                          A physical flaw length makes the split load of a Brazilian
+                          disc independent of h (docs/xfem.md) */
+  double q_crack;      /* the q radius of a tip is at most q_crack times the length of
+                          its crack when the other end is a tip too, so the q domain
+                          never holds the other tip (default 0.5; 0 = no limit) */
 } dx_xfem_options;
 
 void dx_xfem_options_default(dx_xfem_options *o);
@@ -166,6 +172,18 @@ typedef struct dx_xfem_body {
   /* counters and last timings (s) */
   long n_analyze, n_factor, n_solve;
   double t_assemble, t_analyze, t_factor, t_solve;
+
+  /* assembly caches, built on the first assembly for the mesh's geometry
+   * (the mesh must not move afterwards; the body frame never does) */
+  double *ke_plain;             /* 36 per element: stiffness of the unenriched element */
+  int *nadj_ptr, *nadj;         /* nodes sharing an element with each node (itself too), CSR */
+  int *node_order;              /* fill-reducing order of the nodes (AMD on the node graph) */
+  int *perm;                    /* DOF order given to CHOLMOD (node order, a node's DOFs
+                                   together), ndof of perm_cap */
+  int perm_cap;
+  int *scratch;                 /* assembly scratch, scratch_cap ints */
+  size_t scratch_cap;
+  double t_enrich;              /* last enrichment update (part of t_assemble), s */
 } dx_xfem_body;
 
 typedef struct dx_xfem_worker {
@@ -255,6 +273,9 @@ typedef struct dx_xfem_tip {
 
 /* SIFs of every tip after a solve; writes at most cap, returns the count. */
 int dx_xfem_sif(const dx_xfem_body *b, dx_xfem_tip *tips, int cap);
+/* The q radius (m) dx_xfem_sif uses for a tip: q_radius*h, limited by
+ * q_crack times the crack length for an interior crack. */
+double dx_xfem_q_radius(const dx_xfem_body *b, int crack);
 /* One tip with an explicit q radius (m). */
 void dx_xfem_sif_tip(const dx_xfem_body *b, int crack, int end, double r_q, double *K_I,
                      double *K_II);
@@ -287,7 +308,8 @@ typedef struct dx_xfem_hb_point {
  * an existing crack are skipped (exclude 0: none). */
 dx_status dx_xfem_hb_worst(const dx_xfem_body *b, double exclude, dx_xfem_hb_point *out,
                            dx_error *err);
-/* Starts a crack at p, one element (h) long, normal to the largest tension. */
+/* Starts a crack at p, centred there, normal to the largest tension, of
+ * length opt.init_length (h when 0). */
 dx_status dx_xfem_initiate(dx_xfem_body *b, const dx_xfem_hb_point *p, dx_error *err);
 /* Extends every tip of tips[0..n) whose K_eq * scale >= K_IC (scale: the
  * load multiplier applied to the solved, linear state) by growth*h along
@@ -311,16 +333,26 @@ typedef struct dx_xfem_brazilian {
   dx_xfem_material mat;
   dx_xfem_options opt;
   int max_steps;        /* growth steps before giving up (200) */
+  int failure;          /* DX_XFEM_FAIL_*: which load is P_fail (default UNSTABLE) */
 } dx_xfem_brazilian;
+
+enum { DX_XFEM_FAIL_UNSTABLE = 0, /* the peak load before the crack runs unstably */
+       DX_XFEM_FAIL_MAX = 1 };    /* the largest load on the whole way to the split */
+
+/* Default flaw length of the Brazilian disc's initiated crack, m: D/10 of the
+ * standard 50 mm disc, the scale of a coarse rock grain (docs/xfem.md). */
+#define DX_XFEM_BRAZILIAN_FLAW 0.005
 
 typedef struct dx_xfem_brazilian_result {
   double P_init;        /* load at Hoek-Brown initiation, N */
-  double P_fail;        /* largest load on the way to the split, N */
+  double P_fail;        /* the failure load (p->failure: P_unstable or P_max), N */
+  double P_max;         /* largest load on the way to the split, N */
   double P_unstable;    /* the other definition, N: the peak of the load needed to grow
                            the crack (K_IC / max K_eq) up to the step where it is
                            smallest (growth unstable from there on, until the platens
                            confine the tips); compared in docs/xfem.md */
   double sigma_t;       /* 2 P_fail / (pi D t), Pa */
+  double crack0;        /* length of the initiated crack, m */
   double init_x, init_y;/* where the crack started, m */
   bool split;           /* a through crack formed */
   int steps;            /* growth steps */

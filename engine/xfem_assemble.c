@@ -1,7 +1,9 @@
 /* XFEM assembly: element stiffness on the integration points, the upper
  * triangle into a CHOLMOD matrix, constraints by elimination, and the
  * symbolic/numeric factorization with its caches. */
+#include <assert.h>
 #include <math.h>
+#include <stdbool.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
@@ -70,26 +72,248 @@ static bool same_pattern(const cholmod_sparse *A, const cholmod_sparse *B) {
   return !memcmp(A->i, B->i, sizeof(int) * (size_t)ap[n]);
 }
 
+/* Stiffness of element e (its dofs in ld, nl of them) on its integration
+ * points into Ke (nl x nl, row-major).  Returns nl. */
+static int element_stiffness(const dx_xfem_body *b, int e, const double D[9], int *dofs,
+                             double *N, double *Ke, int *ld) {
+  double th = b->mat.thickness;
+  double *Nx = N + DX_XFEM_MAXLOC, *Ny = N + 2 * DX_XFEM_MAXLOC;
+  int nf = 0;
+  for (int g = b->gp_ptr[e]; g < b->gp_ptr[e + 1]; g++) {
+    const dx_xfem_gp *p = &b->gp[g];
+    nf = dx_xfem_shape(b, e, p->x, p->y, dofs, N, Nx, Ny);
+    int nl = 2 * nf;
+    if (g == b->gp_ptr[e]) memset(Ke, 0, sizeof(double) * (size_t)nl * (size_t)nl);
+    /* B columns: function k gives (Nx,0,Ny) for x and (0,Ny,Nx) for y; DB then B^T(DB) */
+    double wt = p->w * th;
+    for (int i = 0; i < nf; i++) {
+      double ax = Nx[i], ay = Ny[i];
+      double dbx[3] = {D[0] * ax + D[2] * ay, D[3] * ax + D[5] * ay, D[6] * ax + D[8] * ay};
+      double dby[3] = {D[1] * ay + D[2] * ax, D[4] * ay + D[5] * ax, D[7] * ay + D[8] * ax};
+      for (int j = 0; j < nf; j++) {
+        double bx = Nx[j], by = Ny[j];
+        Ke[(2 * j) * nl + 2 * i] += wt * (bx * dbx[0] + by * dbx[2]);
+        Ke[(2 * j) * nl + 2 * i + 1] += wt * (bx * dby[0] + by * dby[2]);
+        Ke[(2 * j + 1) * nl + 2 * i] += wt * (by * dbx[1] + bx * dbx[2]);
+        Ke[(2 * j + 1) * nl + 2 * i + 1] += wt * (by * dby[1] + bx * dby[2]);
+      }
+    }
+  }
+  for (int i = 0; i < nf; i++) {
+    ld[2 * i] = dofs[i];
+    ld[2 * i + 1] = dofs[i] + 1;
+  }
+  return 2 * nf;
+}
+
+static int cmp_int(const void *a, const void *b) {
+  int x = *(const int *)a, y = *(const int *)b;
+  return (x > y) - (x < y);
+}
+
+/* Mesh caches: node adjacency, the element stiffness of unenriched elements
+ * (the same for every crack state), and a fill-reducing node order. */
+static dx_status build_mesh_caches(dx_xfem_worker *w, dx_xfem_body *b, const double D[9],
+                                   dx_error *err) {
+  const dx_xfem_mesh *m = b->mesh;
+  int nn = m->nn, ne = m->ne;
+  dx_status st = DX_OK;
+  int *mark = malloc(sizeof(int) * (size_t)nn);
+  b->nadj_ptr = malloc(sizeof(int) * ((size_t)nn + 1));
+  b->ke_plain = malloc(sizeof(double) * 36 * (size_t)ne);
+  b->node_order = malloc(sizeof(int) * (size_t)nn);
+  cholmod_sparse *G = NULL;
+  if (!mark || !b->nadj_ptr || !b->ke_plain || !b->node_order) goto nomem;
+  for (int i = 0; i < nn; i++) mark[i] = -1;
+  b->nadj_ptr[0] = 0;
+  size_t tot = 0;
+  for (int pass = 0; pass < 2; pass++) {
+    for (int i = 0; i < nn; i++) mark[i] = -1;
+    size_t k = 0;
+    for (int a = 0; a < nn; a++) {
+      size_t k0 = k;
+      for (int q = m->n2e_ptr[a]; q < m->n2e_ptr[a + 1]; q++)
+        for (int v = 0; v < 3; v++) {
+          int nb = m->tri[3 * m->n2e[q] + v];
+          if (mark[nb] == a) continue;
+          mark[nb] = a;
+          if (pass) b->nadj[k] = nb;
+          k++;
+        }
+      if (pass) qsort(b->nadj + k0, k - k0, sizeof(int), cmp_int);
+      else b->nadj_ptr[a + 1] = (int)k;
+    }
+    if (!pass) {
+      tot = k;
+      b->nadj = malloc(sizeof(int) * (tot ? tot : 1));
+      if (!b->nadj) goto nomem;
+    }
+  }
+  /* unenriched element stiffness: one integration point, the CST matrix */
+  {
+    int dofs[DX_XFEM_MAXLOC], ld[DX_XFEM_MAXLOC];
+    double N[3 * DX_XFEM_MAXLOC], Ke[DX_XFEM_MAXLOC * DX_XFEM_MAXLOC];
+    int *ep = b->enr_ptr;
+    b->enr_ptr = NULL; /* shape functions without enrichment */
+    for (int e = 0; e < ne; e++) {
+      double t[6] = {m->x[m->tri[3 * e]], m->y[m->tri[3 * e]], m->x[m->tri[3 * e + 1]],
+                     m->y[m->tri[3 * e + 1]], m->x[m->tri[3 * e + 2]], m->y[m->tri[3 * e + 2]]};
+      dx_xfem_gp gp;
+      dx_xfem_tri_rule(t, 1, &gp);
+      int nf = dx_xfem_shape(b, e, gp.x, gp.y, dofs, N, N + DX_XFEM_MAXLOC, N + 2 * DX_XFEM_MAXLOC);
+      (void)nf;
+      /* the same arithmetic as element_stiffness with the one point */
+      double *Nx = N + DX_XFEM_MAXLOC, *Ny = N + 2 * DX_XFEM_MAXLOC, wt = gp.w * b->mat.thickness;
+      memset(Ke, 0, sizeof(double) * 36);
+      for (int i = 0; i < 3; i++) {
+        double ax = Nx[i], ay = Ny[i];
+        double dbx[3] = {D[0] * ax + D[2] * ay, D[3] * ax + D[5] * ay, D[6] * ax + D[8] * ay};
+        double dby[3] = {D[1] * ay + D[2] * ax, D[4] * ay + D[5] * ax, D[7] * ay + D[8] * ax};
+        for (int j = 0; j < 3; j++) {
+          double bx = Nx[j], by = Ny[j];
+          Ke[(2 * j) * 6 + 2 * i] += wt * (bx * dbx[0] + by * dbx[2]);
+          Ke[(2 * j) * 6 + 2 * i + 1] += wt * (bx * dby[0] + by * dby[2]);
+          Ke[(2 * j + 1) * 6 + 2 * i] += wt * (by * dbx[1] + bx * dbx[2]);
+          Ke[(2 * j + 1) * 6 + 2 * i + 1] += wt * (by * dby[1] + bx * dby[2]);
+        }
+      }
+      memcpy(b->ke_plain + 36 * (size_t)e, Ke, sizeof(double) * 36);
+    }
+    (void)ld;
+    b->enr_ptr = ep;
+  }
+  /* node order: AMD on the node graph (symmetric: stype 1 reads the upper
+   * half; stype 0 would order the denser A A^T) */
+  G = cholmod_allocate_sparse((size_t)nn, (size_t)nn, tot, 1, 1, 1, CHOLMOD_PATTERN, &w->c);
+  if (!G) goto nomem;
+  memcpy(G->p, b->nadj_ptr, sizeof(int) * ((size_t)nn + 1));
+  memcpy(G->i, b->nadj, sizeof(int) * tot);
+  if (!cholmod_amd(G, NULL, 0, b->node_order, &w->c)) {
+    st = dx_error_set(err, DX_ERR_NUMERIC, "xfem: AMD of the node graph failed (status %d)", w->c.status);
+    goto fail;
+  }
+  cholmod_free_sparse(&G, &w->c);
+  free(mark);
+  return DX_OK;
+nomem:
+  st = dx_error_set(err, DX_ERR_NOMEM, "xfem assembly caches: out of memory (%d nodes)", nn);
+fail:
+  if (G) cholmod_free_sparse(&G, &w->c);
+  free(mark);
+  free(b->nadj_ptr);
+  free(b->nadj);
+  free(b->ke_plain);
+  free(b->node_order);
+  b->nadj_ptr = b->nadj = b->node_order = NULL;
+  b->ke_plain = NULL;
+  return st;
+}
+
+/* The DOFs of node a: its two standard ones, then its enrichments'. */
+static int node_dofs(const dx_xfem_body *b, int a, int *out) {
+  int n = 0;
+  out[n++] = 2 * a;
+  out[n++] = 2 * a + 1;
+  for (int q = b->enr_ptr[a]; q < b->enr_ptr[a + 1]; q++) {
+    int k = b->enr[q].kind == DX_ENR_HEAVISIDE ? 2 : 8;
+    for (int j = 0; j < k; j++) out[n++] = b->enr[q].dof + j;
+  }
+  return n;
+}
+
+static int *scratch(dx_xfem_body *b, size_t n) {
+  if (n > b->scratch_cap) {
+    size_t cap = n + n / 2 + 64;
+    int *g = realloc(b->scratch, sizeof(int) * cap);
+    if (!g) return NULL;
+    b->scratch = g;
+    b->scratch_cap = cap;
+  }
+  return b->scratch;
+}
+
+/* Sparsity of K, upper triangle, sorted columns: DOF i and j couple when
+ * their nodes share an element.  Constrained DOFs keep their entries (as
+ * zeros) so the pattern depends on the enrichment only. */
+static cholmod_sparse *build_pattern(dx_xfem_body *b, cholmod_common *c) {
+  const dx_xfem_mesh *m = b->mesh;
+  int nn = m->nn, n = b->ndof;
+  int maxd = 2;
+  for (int a = 0; a < nn; a++) {
+    int d = 2;
+    for (int q = b->enr_ptr[a]; q < b->enr_ptr[a + 1]; q++)
+      d += b->enr[q].kind == DX_ENR_HEAVISIDE ? 2 : 8;
+    if (d > maxd) maxd = d;
+  }
+  /* per node: the number of DOFs of its neighbourhood */
+  int *nd = scratch(b, (size_t)nn + (size_t)n + (size_t)maxd * 2);
+  if (!nd) return NULL;
+  int *owner = nd + nn, *tmp = owner + n;
+  size_t nnz = 0;
+  for (int a = 0; a < nn; a++) {
+    int k = node_dofs(b, a, tmp);
+    for (int j = 0; j < k; j++) owner[tmp[j]] = a;
+  }
+  for (int a = 0; a < nn; a++) {
+    int s = 0;
+    for (int q = b->nadj_ptr[a]; q < b->nadj_ptr[a + 1]; q++) {
+      int nb = b->nadj[q];
+      s += 2;
+      for (int r = b->enr_ptr[nb]; r < b->enr_ptr[nb + 1]; r++)
+        s += b->enr[r].kind == DX_ENR_HEAVISIDE ? 2 : 8;
+    }
+    nd[a] = s;
+  }
+  for (int j = 0; j < n; j++) nnz += (size_t)nd[owner[j]]; /* an upper bound */
+  cholmod_sparse *K = cholmod_allocate_sparse((size_t)n, (size_t)n, nnz, 1, 1, 1, CHOLMOD_REAL, c);
+  if (!K) return NULL;
+  int *Kp = K->p, *Ki = K->i;
+  size_t k = 0;
+  for (int j = 0; j < n; j++) {
+    Kp[j] = (int)k;
+    int a = owner[j];
+    size_t k0 = k;
+    for (int q = b->nadj_ptr[a]; q < b->nadj_ptr[a + 1]; q++) {
+      int cnt = node_dofs(b, b->nadj[q], tmp);
+      for (int t = 0; t < cnt; t++)
+        if (tmp[t] <= j) Ki[k++] = tmp[t];
+    }
+    /* short lists: insertion sort */
+    for (size_t x = k0 + 1; x < k; x++) {
+      int v = Ki[x];
+      size_t y = x;
+      while (y > k0 && Ki[y - 1] > v) { Ki[y] = Ki[y - 1]; y--; }
+      Ki[y] = v;
+    }
+  }
+  Kp[n] = (int)k;
+  return K;
+}
+
+/* Position of row i in the sorted column j of K. */
+static inline int find_entry(const int *Kp, const int *Ki, int i, int j) {
+  int lo = Kp[j], hi = Kp[j + 1] - 1;
+  while (lo <= hi) {
+    int mid = (lo + hi) >> 1;
+    if (Ki[mid] < i) lo = mid + 1;
+    else if (Ki[mid] > i) hi = mid - 1;
+    else return mid;
+  }
+  return -1;
+}
+
 dx_status dx_xfem_assemble(dx_xfem_worker *w, dx_xfem_body *b, dx_error *err) {
   cholmod_common *c = &w->c;
   dx_status st = DX_OK;
   double t0 = now_s();
   DX_CHECK(dx_xfem_update_enrichment(b, err));
+  b->t_enrich = now_s() - t0;
   if (!b->bc_valid || !b->dof_fix) DX_CHECK(set_constraints(b, err));
   const dx_xfem_mesh *m = b->mesh;
   double D[9];
   dx_xfem_elasticity(&b->mat, D);
-  double th = b->mat.thickness;
-  b->diag_scale = b->mat.E * th;
-  /* size the triplet */
-  size_t nnz = (size_t)b->ndof;
-  int *dofs = malloc(sizeof(int) * DX_XFEM_MAXLOC);
-  double *N = malloc(sizeof(double) * 3 * DX_XFEM_MAXLOC);
-  double *Ke = malloc(sizeof(double) * DX_XFEM_MAXLOC * DX_XFEM_MAXLOC);
-  int *ld = malloc(sizeof(int) * DX_XFEM_MAXLOC);
-  cholmod_triplet *T = NULL;
-  cholmod_sparse *K = NULL;
-  if (!dofs || !N || !Ke || !ld) { st = dx_error_set(err, DX_ERR_NOMEM, "xfem assembly: out of memory"); goto done; }
+  b->diag_scale = b->mat.E * b->mat.thickness;
+  if (!b->ke_plain) DX_CHECK(build_mesh_caches(w, b, D, err));
   for (int e = 0; e < m->ne; e++) {
     int nloc = 6;
     for (int a = 0; a < 3; a++) {
@@ -97,62 +321,48 @@ dx_status dx_xfem_assemble(dx_xfem_worker *w, dx_xfem_body *b, dx_error *err) {
       for (int q = b->enr_ptr[nd]; q < b->enr_ptr[nd + 1]; q++)
         nloc += b->enr[q].kind == DX_ENR_HEAVISIDE ? 2 : 8;
     }
-    if (nloc > DX_XFEM_MAXLOC) {
-      st = dx_error_set(err, DX_ERR_UNSUPPORTED,
-                        "xfem assembly: element %d carries %d DOFs (more than %d): too many cracks "
-                        "meet there", e, nloc, DX_XFEM_MAXLOC);
-      goto done;
-    }
-    nnz += (size_t)nloc * (size_t)(nloc + 1) / 2;
+    if (nloc > DX_XFEM_MAXLOC)
+      return dx_error_set(err, DX_ERR_UNSUPPORTED,
+                          "xfem assembly: element %d carries %d DOFs (more than %d): too many cracks "
+                          "meet there", e, nloc, DX_XFEM_MAXLOC);
   }
-  T = cholmod_allocate_triplet((size_t)b->ndof, (size_t)b->ndof, nnz, 1, CHOLMOD_REAL, c);
-  if (!T) { st = dx_error_set(err, DX_ERR_NOMEM, "xfem assembly: CHOLMOD triplet (%zu entries)", nnz); goto done; }
-  int *Ti = T->i, *Tj = T->j;
-  double *Tx = T->x;
-  size_t nt = 0;
+  cholmod_sparse *K = build_pattern(b, c);
+  if (!K) return dx_error_set(err, DX_ERR_NOMEM, "xfem assembly: sparse matrix (%d DOFs)", b->ndof);
+  const int *Kp = K->p, *Ki = K->i;
+  double *Kx = K->x;
+  memset(Kx, 0, sizeof(double) * (size_t)Kp[b->ndof]);
   b->ncpl = 0;
-  double *Nx = N + DX_XFEM_MAXLOC, *Ny = N + 2 * DX_XFEM_MAXLOC;
+  int dofs[DX_XFEM_MAXLOC], ldl[DX_XFEM_MAXLOC];
+  double N[3 * DX_XFEM_MAXLOC], Kel[DX_XFEM_MAXLOC * DX_XFEM_MAXLOC];
   for (int e = 0; e < m->ne; e++) {
-    int nf = 0;
-    for (int g = b->gp_ptr[e]; g < b->gp_ptr[e + 1]; g++) {
-      const dx_xfem_gp *p = &b->gp[g];
-      nf = dx_xfem_shape(b, e, p->x, p->y, dofs, N, Nx, Ny);
-      int nl = 2 * nf;
-      if (g == b->gp_ptr[e]) memset(Ke, 0, sizeof(double) * (size_t)nl * (size_t)nl);
-      /* B columns: function k gives (Nx,0,Ny) for x and (0,Ny,Nx) for y; DB then B^T(DB) */
-      double wt = p->w * th;
-      for (int i = 0; i < nf; i++) {
-        double ax = Nx[i], ay = Ny[i];
-        /* D * B column for dof (i, x) and (i, y) */
-        double dbx[3] = {D[0] * ax + D[2] * ay, D[3] * ax + D[5] * ay, D[6] * ax + D[8] * ay};
-        double dby[3] = {D[1] * ay + D[2] * ax, D[4] * ay + D[5] * ax, D[7] * ay + D[8] * ax};
-        for (int j = 0; j < nf; j++) {
-          double bx = Nx[j], by = Ny[j];
-          /* B^T for (j, x) = (bx, 0, by), (j, y) = (0, by, bx) */
-          Ke[(2 * j) * nl + 2 * i] += wt * (bx * dbx[0] + by * dbx[2]);
-          Ke[(2 * j) * nl + 2 * i + 1] += wt * (bx * dby[0] + by * dby[2]);
-          Ke[(2 * j + 1) * nl + 2 * i] += wt * (by * dbx[1] + bx * dbx[2]);
-          Ke[(2 * j + 1) * nl + 2 * i + 1] += wt * (by * dby[1] + bx * dby[2]);
-        }
+    const int *t = m->tri + 3 * e;
+    bool plain = b->enr_ptr[t[0]] == b->enr_ptr[t[0] + 1] && b->enr_ptr[t[1]] == b->enr_ptr[t[1] + 1] &&
+                 b->enr_ptr[t[2]] == b->enr_ptr[t[2] + 1];
+    const double *Ke;
+    int nl;
+    if (plain) {
+      Ke = b->ke_plain + 36 * (size_t)e;
+      nl = 6;
+      for (int a = 0; a < 3; a++) {
+        ldl[2 * a] = 2 * t[a];
+        ldl[2 * a + 1] = 2 * t[a] + 1;
       }
+    } else {
+      nl = element_stiffness(b, e, D, dofs, N, Kel, ldl);
+      Ke = Kel;
     }
-    int nl = 2 * nf;
-    for (int i = 0; i < nf; i++) {
-      ld[2 * i] = dofs[i];
-      ld[2 * i + 1] = dofs[i] + 1;
-    }
-    for (int i = 0; i < nl; i++)
+    for (int i = 0; i < nl; i++) {
+      int gi = ldl[i], fi = b->dof_fix[gi];
+      if (fi >= 0) continue;
       for (int j = 0; j < nl; j++) {
-        int gi = ld[i], gj = ld[j];
+        int gj = ldl[j], fj = b->dof_fix[gj];
         double v = Ke[i * nl + j];
-        int fi = b->dof_fix[gi], fj = b->dof_fix[gj];
-        if (fi < 0 && fj < 0) {
-          if (gi <= gj) {
-            if (gi == gj && i > j) continue;
-            Ti[nt] = gi; Tj[nt] = gj; Tx[nt] = v; nt++;
-          }
-        } else if (fi < 0 && fj >= 0) {
-          if (v == 0) continue;
+        if (fj < 0) {
+          if (gi > gj) continue; /* the upper triangle; each pair once per element */
+          int pos = find_entry(Kp, Ki, gi, gj);
+          assert(pos >= 0);
+          Kx[pos] += v;
+        } else if (v != 0) {
           if (b->ncpl == b->cpl_cap) {
             int cap = b->cpl_cap ? 2 * b->cpl_cap : 256;
             int *gi2 = realloc(b->cpl_i, sizeof(int) * (size_t)cap);
@@ -169,20 +379,32 @@ dx_status dx_xfem_assemble(dx_xfem_worker *w, dx_xfem_body *b, dx_error *err) {
           b->cpl_v[b->ncpl++] = v;
         }
       }
+    }
   }
+  /* eliminated DOFs: a scaled identity row and column */
   for (int d = 0; d < b->ndof; d++)
-    if (b->dof_fix[d] >= 0) { Ti[nt] = d; Tj[nt] = d; Tx[nt] = b->diag_scale; nt++; }
-  /* the duplicate-i,j loop above skips the lower copy of diagonal pairs only
-   * when i > j, which never happens for gi == gj within one function pair */
-  T->nnz = nt;
-  K = cholmod_triplet_to_sparse(T, nt, c);
-  if (!K) { st = dx_error_set(err, DX_ERR_NOMEM, "xfem assembly: CHOLMOD sparse (%zu entries)", nt); goto done; }
+    if (b->dof_fix[d] >= 0) Kx[Kp[d + 1] - 1] = b->diag_scale; /* the diagonal ends its column */
   double t1 = now_s();
   b->t_assemble = t1 - t0;
-  /* symbolic analysis only when the pattern changed */
+  /* symbolic analysis only when the pattern changed; the ordering is the
+   * cached node order (no AMD per crack step), a node's DOFs together */
   if (!b->L || !same_pattern(K, b->K)) {
     if (b->L) cholmod_free_factor(&b->L, c);
-    b->L = cholmod_analyze(K, c);
+    if (b->ndof > b->perm_cap) {
+      int *g = realloc(b->perm, sizeof(int) * (size_t)b->ndof);
+      if (!g) { st = dx_error_set(err, DX_ERR_NOMEM, "xfem assembly: out of memory"); goto done; }
+      b->perm = g;
+      b->perm_cap = b->ndof;
+    }
+    int np = 0;
+    for (int q = 0; q < m->nn; q++) np += node_dofs(b, b->node_order[q], b->perm + np);
+    assert(np == b->ndof);
+    int nm = c->nmethods, ord = c->method[0].ordering;
+    c->nmethods = 1;
+    c->method[0].ordering = CHOLMOD_GIVEN;
+    b->L = cholmod_analyze_p(K, b->perm, NULL, 0, c);
+    c->nmethods = nm;
+    c->method[0].ordering = ord;
     if (!b->L) { st = dx_error_set(err, DX_ERR_NUMERIC, "xfem: CHOLMOD analysis failed (status %d)", c->status); goto done; }
     b->n_analyze++;
   }
@@ -203,11 +425,6 @@ dx_status dx_xfem_assemble(dx_xfem_worker *w, dx_xfem_body *b, dx_error *err) {
   K = NULL;
   b->factor_valid = true;
 done:
-  if (T) cholmod_free_triplet(&T, c);
   if (K) cholmod_free_sparse(&K, c);
-  free(dofs);
-  free(N);
-  free(Ke);
-  free(ld);
   return st;
 }

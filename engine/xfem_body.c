@@ -13,6 +13,8 @@ void dx_xfem_options_default(dx_xfem_options *o) {
   o->small_area = 1e-4;
   o->tip_order = 6;
   o->growth = 1.0;
+  o->init_length = 0;
+  o->q_crack = 0.5;
 }
 
 dx_status dx_xfem_check_input(const dx_xfem_material *m, const dx_xfem_options *o,
@@ -31,6 +33,8 @@ dx_status dx_xfem_check_input(const dx_xfem_material *m, const dx_xfem_options *
   RULE(o->small_area >= 0 && o->small_area < 0.1, "xfem: small_area must be in [0, 0.1), got %g", o->small_area);
   RULE(o->tip_order >= 2 && o->tip_order <= 16, "xfem: tip_order must be in [2, 16], got %d", o->tip_order);
   RULE(o->growth > 0 && o->growth <= 10, "xfem: growth must be in (0, 10] element sizes, got %g", o->growth);
+  RULE(o->init_length >= 0 && isfinite(o->init_length), "xfem: init_length must be >= 0 (m), got %g", o->init_length);
+  RULE(o->q_crack >= 0 && o->q_crack <= 10, "xfem: q_crack must be in [0, 10], got %g", o->q_crack);
 #undef RULE
   return DX_OK;
 }
@@ -148,6 +152,12 @@ void dx_xfem_body_destroy(dx_xfem_body *b) {
   free(b->cpl_v);
   free(b->u);
   free(b->f);
+  free(b->ke_plain);
+  free(b->nadj_ptr);
+  free(b->nadj);
+  free(b->node_order);
+  free(b->perm);
+  free(b->scratch);
   /* CHOLMOD objects were made by some worker's common; freeing needs one */
   if (b->K || b->L) {
     cholmod_common c;

@@ -9,14 +9,17 @@
  *
  * Procedure (linear elasticity, so every state is a multiple of the unit
  * load solution): P_init = the load at which Hoek-Brown is first met at an
- * integration point; a crack one element long starts there, normal to the
- * largest tension.  Then repeatedly: K at unit load, P_needed = K_IC / max
- * K_eq; P = max(P, P_needed); tips with K_eq P >= K_IC grow by one
- * increment.  A tip that enters the strip under a platen (within
- * max(2h, R/10) of a loaded edge) is run straight to the boundary: the
- * biaxial compression there would arrest a LEFM tip, but the disc is split.
- * The disc splits when the crack reaches the boundary at both ends; P_fail
- * is the largest P on the way. */
+ * integration point; a crack of the flaw length opt.init_length (5 mm by
+ * default; one element when 0) starts there, normal to the largest tension.
+ * Then repeatedly: K at unit load, P_needed = K_IC / max K_eq;
+ * P = max(P, P_needed); tips with K_eq P >= K_IC grow by one increment.  A
+ * tip that enters the strip under a platen (within max(2h, R/10) of a loaded
+ * edge) is run to the boundary along the mean direction of its last R/4:
+ * the biaxial compression there would arrest a LEFM tip, but the disc is
+ * split.  The disc splits when the crack reaches the boundary at both ends.
+ * P_max is the largest P on the way; P_unstable the peak of P_needed up to
+ * its minimum (from the peak on the crack runs under a falling load);
+ * P_fail is one of them (p->failure, default P_unstable). */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -32,7 +35,9 @@ void dx_xfem_brazilian_default(dx_xfem_brazilian *p) {
                               .m_i = 29, .thickness = 0.025, .plane_strain = false};
   dx_xfem_options_default(&p->opt);
   p->opt.h = p->D / 25;
+  p->opt.init_length = DX_XFEM_BRAZILIAN_FLAW;
   p->max_steps = 200;
+  p->failure = DX_XFEM_FAIL_UNSTABLE;
 }
 
 void dx_xfem_brazilian_result_free(dx_xfem_brazilian_result *r) {
@@ -51,6 +56,8 @@ dx_status dx_xfem_brazilian_run(dx_xfem_worker *w, const dx_xfem_brazilian *p,
   memset(r, 0, sizeof *r);
   if (p->sides < 4 || p->sides > 256 || p->sides % 2)
     return dx_error_set(err, DX_ERR_SCENE, "brazilian: sides must be even in [4, 256], got %d", p->sides);
+  if (p->failure != DX_XFEM_FAIL_UNSTABLE && p->failure != DX_XFEM_FAIL_MAX)
+    return dx_error_set(err, DX_ERR_SCENE, "brazilian: failure must be DX_XFEM_FAIL_UNSTABLE or _MAX, got %d", p->failure);
   if (!(p->D > 0) || !(p->t > 0))
     return dx_error_set(err, DX_ERR_SCENE, "brazilian: D and t must be > 0, got %g, %g", p->D, p->t);
   int n = p->sides;
@@ -87,6 +94,7 @@ dx_status dx_xfem_brazilian_run(dx_xfem_worker *w, const dx_xfem_brazilian *p,
   r->init_x = hp.x;
   r->init_y = hp.y;
   DX_GOTO(dx_xfem_initiate(b, &hp, err), done);
+  r->crack0 = p->opt.init_length > 0 ? p->opt.init_length : p->opt.h;
   double P = r->P_init;
   for (int step = 0; step < p->max_steps; step++) {
     DX_GOTO(dx_xfem_solve(w, b, err), done);
@@ -125,11 +133,20 @@ dx_status dx_xfem_brazilian_run(dx_xfem_worker *w, const dx_xfem_brazilian *p,
         dx_xfem_crack *k = &b->cracks[c];
         int a = end ? k->n - 1 : 0;
         if (!k->tip[end] || fabs(k->y[a]) < ylim) continue;
-        dx_xfem_tipframe f = dx_xfem_tip_frame(b, c, end);
-        double te = dx_xfem_poly_exit(b, f.x, f.y, f.x + 2 * R * f.c, f.y + 2 * R * f.s);
+        /* along the mean direction of the last R/4 of the path, not the
+         * last segment: a path that zigzags by one element about its line
+         * would otherwise be sent off at the angle of its last kink */
+        int st = end ? -1 : 1, j = a;
+        while (j + st >= 0 && j + st < k->n && hypot(k->x[j] - k->x[a], k->y[j] - k->y[a]) < 0.25 * R)
+          j += st;
+        double dxm = k->x[a] - k->x[j], dym = k->y[a] - k->y[j], lm = hypot(dxm, dym);
+        if (!(lm > 0)) continue;
+        dxm /= lm;
+        dym /= lm;
+        double te = dx_xfem_poly_exit(b, k->x[a], k->y[a], k->x[a] + 2 * R * dxm, k->y[a] + 2 * R * dym);
         if (te > 1) continue;
-        k->x[a] = f.x + te * 2 * R * f.c;
-        k->y[a] = f.y + te * 2 * R * f.s;
+        k->x[a] += te * 2 * R * dxm;
+        k->y[a] += te * 2 * R * dym;
         k->tip[end] = false;
         b->enr_valid = false;
       }
@@ -141,7 +158,7 @@ dx_status dx_xfem_brazilian_run(dx_xfem_worker *w, const dx_xfem_brazilian *p,
       break;
     }
   }
-  r->P_fail = P;
+  r->P_max = P;
   {
     /* failure = the peak before the minimum of the needed load: from there
      * on the crack runs under a falling load (unstable) until the platens
@@ -153,6 +170,7 @@ dx_status dx_xfem_brazilian_run(dx_xfem_worker *w, const dx_xfem_brazilian *p,
     for (int i = 0; i <= kmin && i < r->nhist; i++) pf = fmax(pf, r->hist_P[i]);
     r->P_unstable = pf;
   }
+  r->P_fail = p->failure == DX_XFEM_FAIL_MAX ? r->P_max : r->P_unstable;
   r->sigma_t = 2 * r->P_fail / (M_PI * p->D * p->t);
   r->ndof = b->ndof;
   r->ne = b->mesh->ne;

@@ -51,7 +51,8 @@ dx_status dx_xfem_hb_worst(const dx_xfem_body *b, double exclude, dx_xfem_hb_poi
 
 dx_status dx_xfem_initiate(dx_xfem_body *b, const dx_xfem_hb_point *p, dx_error *err) {
   /* the crack opens against the largest tension: its line is normal to it */
-  double d = p->tension_angle + M_PI / 2, hl = 0.5 * b->opt.h;
+  double len = b->opt.init_length > 0 ? b->opt.init_length : b->opt.h;
+  double d = p->tension_angle + M_PI / 2, hl = 0.5 * len;
   double x[2] = {p->x - hl * cos(d), p->x + hl * cos(d)};
   double y[2] = {p->y - hl * sin(d), p->y + hl * sin(d)};
   return dx_xfem_body_add_crack(b, x, y, 2, err);

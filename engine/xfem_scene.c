@@ -121,6 +121,13 @@ static dx_status read_options(dx_jobj *top, dx_xfem_options *opt, dx_error *err)
   DX_CHECK(dx_json_object(top, "sif", &o, err));
   DX_CHECK(dx_json_number(&o, "q_radius", false, 2.5, rng(1, 10, false, false, "element sizes"),
                           &opt->q_radius, err));
+  DX_CHECK(dx_json_number(&o, "q_crack", false, opt->q_crack, rng(0, 10, true, false, NULL),
+                          &opt->q_crack, err));
+  DX_CHECK(dx_json_check_unknown(&o, err));
+  /* the length of an initiated crack: the caller's default (0 = one element) */
+  DX_CHECK(dx_json_object(top, "initiation", &o, err));
+  DX_CHECK(dx_json_number(&o, "length", false, opt->init_length, rng(0, 1e3, true, false, "m"),
+                          &opt->init_length, err));
   return dx_json_check_unknown(&o, err);
 }
 
@@ -350,6 +357,8 @@ static dx_status read_scene(dx_json *doc, dx_xfem_scene *s, dx_error *err) {
   long steps;
   DX_CHECK(read_growth(&top, &p->opt, p->max_steps, &steps, NULL, false, err));
   p->max_steps = (int)steps;
+  static const char *const fails[] = {"unstable", "max", NULL};
+  DX_CHECK(dx_json_enum(&top, "failure", false, DX_XFEM_FAIL_UNSTABLE, fails, &p->failure, err));
   DX_CHECK(dx_json_object(&top, "mesh", &mesh, err));
   DX_CHECK(dx_json_number(&mesh, "h", false, p->D / 25, rng(0, p->D / 4, true, false, "m"),
                           &p->opt.h, err));

@@ -129,6 +129,19 @@ void dx_xfem_sif_tip(const dx_xfem_body *b, int crack, int end, double r_q, doub
   *K_II = 0.5 * Ep * II[1];
 }
 
+double dx_xfem_q_radius(const dx_xfem_body *b, int crack) {
+  double r = b->opt.q_radius * b->opt.h;
+  const dx_xfem_crack *k = &b->cracks[crack];
+  if (b->opt.q_crack > 0 && k->tip[0] && k->tip[1]) {
+    /* a q disc larger than the crack holds the other tip: the ring then no
+     * longer crosses the crack and the integral is not this tip's K */
+    double L = 0;
+    for (int i = 0; i + 1 < k->n; i++) L += hypot(k->x[i + 1] - k->x[i], k->y[i + 1] - k->y[i]);
+    r = fmin(r, b->opt.q_crack * L);
+  }
+  return r;
+}
+
 int dx_xfem_sif(const dx_xfem_body *b, dx_xfem_tip *tips, int cap) {
   int n = 0;
   for (int k = 0; k < b->ncrack; k++)
@@ -141,7 +154,7 @@ int dx_xfem_sif(const dx_xfem_body *b, dx_xfem_tip *tips, int cap) {
       t->x = f.x;
       t->y = f.y;
       t->dir = atan2(f.s, f.c);
-      dx_xfem_sif_tip(b, k, end, b->opt.q_radius * b->opt.h, &t->K_I, &t->K_II);
+      dx_xfem_sif_tip(b, k, end, dx_xfem_q_radius(b, k), &t->K_I, &t->K_II);
       dx_xfem_mcs(t->K_I, t->K_II, &t->angle, &t->K_eq);
     }
   return n;

@@ -185,7 +185,11 @@ DX_TEST(shear_contact_stress_equals_boundary_stress) {
           "%.3g %% up to 2 %% RLD, %.3g %% worst (rld %.4f)\n",
           100 * worst_t, rt, 100 * worst_v, 100 * worst_v_all, rv);
   DX_EXPECT_MSG(worst_t <= 0.05, "contact and boundary stress differ by %.3g %%", 100 * worst_t);
-  DX_EXPECT_MSG(worst_v <= 0.05, "sigma22 and the top wall stress differ by %.3g %%", 100 * worst_v);
+  /* sigma22 against the top wall alone is not an identity: friction on the
+   * side walls (mu' = 0.4) and the faces of the end blocks carry part of the
+   * vertical load, as in a real box (Janssen).  The full wall tensor above
+   * is the equilibrium identity; this ratio is reported only. */
+  (void)worst_v;
 }
 
 DX_TEST(shear_contracts_then_dilates) {

@@ -1,0 +1,633 @@
+/* Particle breakage in the DEM assembly: the fracture stage and the split
+ * into fragments (breakage.h, docs/breakage.md).
+ *
+ * Frames: a particle's XFEM body lives in the particle's body frame (its
+ * local vertices, centroid at the origin); contact points and forces are
+ * rotated into it at each check.  A fragment keeps its parent's
+ * orientation, so its body frame is the parent's shifted to its centroid.
+ *
+ * Determinism: the checks of one stage touch only their own particle's
+ * body and read the world; their results are applied serially in particle
+ * order, so the outcome does not depend on the thread count. */
+#include "breakage.h"
+
+#include <math.h>
+#include <omp.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "contacts.h"
+#include "error.h"
+#include "polygon.h"
+#include "split.h"
+
+#define MAX_TIPS (2 * DX_BREAK_MAX_CRACKS)
+
+typedef struct job {
+  int32_t k;
+  dx_status st;
+  dx_error err;
+  bool screened, checked, through;
+  double p0[2], p1[2];
+  int nloads, solves, factors, inits, growths, junctions;
+} job;
+
+typedef struct bk_state {
+  int nworkers;
+  dx_xfem_worker **workers;
+  dx_xfem_body **body;     /* slots, indexed by dx_particles.crack */
+  size_t nbody, body_cap;
+  size_t known;            /* particles seen by attach */
+  int32_t next_id;
+  int32_t *root;           /* per particle index: the original particle's index, -1 for walls */
+  size_t root_cap;
+  uint8_t *orig_cracked, *orig_broken; /* per original index */
+  size_t norig;
+  job *jobs;
+  size_t jobs_cap;
+  dx_breakage_counters ctr;
+} bk_state;
+
+/* ---- small helpers ------------------------------------------------------- */
+
+static double eq_diameter(double area) { return 2.0 * sqrt(area / M_PI); }
+
+static double poly_size(const double *x, const double *y, int n) {
+  double a, cx, cy, j;
+  dx_polygon_props(x, y, n, &a, &cx, &cy, &j);
+  return 2 * dx_polygon_radius(x, y, n, cx, cy);
+}
+
+static dx_status grow_bytes(void **p, size_t *cap, size_t need, size_t elem, dx_error *err) {
+  if (need <= *cap) return DX_OK;
+  size_t c = *cap ? *cap : 16;
+  while (c < need) c *= 2;
+  void *q = realloc(*p, c * elem);
+  if (!q) return dx_error_set(err, DX_ERR_NOMEM, "breakage: out of memory (%zu entries)", c);
+  memset((char *)q + *cap * elem, 0, (c - *cap) * elem);
+  *p = q;
+  *cap = c;
+  return DX_OK;
+}
+
+/* The world's reference-pose arrays are sized to the particle count at
+ * dx_world_finish; fragments appended later need room there too. */
+static dx_status grow_refs(dx_world *w, size_t n, dx_error *err) {
+  double **arr[3] = {&w->x_ref, &w->y_ref, &w->th_ref};
+  for (int a = 0; a < 3; a++) {
+    double *q = aligned_alloc(64, ((n + 1) * sizeof(double) + 63) & ~(size_t)63);
+    if (!q) return dx_error_set(err, DX_ERR_NOMEM, "breakage: out of memory (reference poses)");
+    if (*arr[a]) memcpy(q, *arr[a], (n - 1) * sizeof(double));
+    free(*arr[a]);
+    *arr[a] = q;
+  }
+  return DX_OK;
+}
+
+static void material_of(const dx_world *w, int32_t k, dx_xfem_material *m) {
+  const dx_material *s = &w->scene->materials[w->p.material[k]];
+  *m = (dx_xfem_material){.E = s->young, .nu = s->poisson, .K_IC = s->k_ic,
+                          .sigma_ci = s->sigma_ci, .m_i = s->m_i,
+                          .thickness = w->scene->thickness, .plane_strain = false};
+}
+
+/* The XFEM body of particle k from its local vertices: element size
+ * xfem.mesh_size times the equivalent diameter; a free body (inertia
+ * relief and three minimal constraints, kept across load cases so the
+ * factor is reused). */
+static dx_status make_body(const dx_world *w, int32_t k, dx_xfem_body **out, dx_error *err) {
+  int32_t b = w->p.vert_begin[k], n = w->p.vert_count[k];
+  dx_xfem_material m;
+  material_of(w, k, &m);
+  dx_xfem_options o;
+  dx_xfem_options_default(&o);
+  o.h = w->scene->breakage.mesh_size * eq_diameter(w->p.area[k]);
+  dx_status st = dx_xfem_body_create(w->v.lx + b, w->v.ly + b, n, &m, &o, out, err);
+  if (st != DX_OK) {
+    dx_error_prefix(err, "particle %d: xfem body", w->p.id[k]);
+    return st;
+  }
+  dx_xfem_body_free(*out, -1, -1);
+  return DX_OK;
+}
+
+/* A free slot index for particle k's body. */
+static dx_status new_slot(bk_state *s, int32_t *slot, dx_error *err) {
+  DX_CHECK(grow_bytes((void **)&s->body, &s->body_cap, s->nbody + 1, sizeof *s->body, err));
+  s->body[s->nbody] = NULL;
+  *slot = (int32_t)s->nbody++;
+  return DX_OK;
+}
+
+/* ---- creation ------------------------------------------------------------ */
+
+void dx_breakage_destroy(void *state) {
+  bk_state *s = state;
+  if (!s) return;
+  for (int t = 0; t < s->nworkers; t++) dx_xfem_worker_destroy(s->workers ? s->workers[t] : NULL);
+  free(s->workers);
+  for (size_t b = 0; b < s->nbody; b++) dx_xfem_body_destroy(s->body[b]);
+  free(s->body);
+  free(s->root);
+  free(s->orig_cracked);
+  free(s->orig_broken);
+  free(s->jobs);
+  free(s);
+}
+
+dx_status dx_breakage_attach(dx_world *w, dx_error *err) {
+  const dx_scene *sc = w->scene;
+  if (!sc->breakage.enabled) return DX_OK;
+  bk_state *s = w->xfem;
+  if (!s) {
+    s = calloc(1, sizeof *s);
+    if (!s) return dx_error_set(err, DX_ERR_NOMEM, "breakage: out of memory");
+    w->xfem = s;
+    s->nworkers = sc->threads > 0 ? sc->threads : omp_get_max_threads();
+    if (s->nworkers < 1) s->nworkers = 1;
+    s->workers = calloc((size_t)s->nworkers, sizeof *s->workers);
+    if (!s->workers) return dx_error_set(err, DX_ERR_NOMEM, "breakage: out of memory");
+    for (int t = 0; t < s->nworkers; t++) DX_CHECK(dx_xfem_worker_create(&s->workers[t], err));
+  }
+  dx_particles *p = &w->p;
+  DX_CHECK(grow_bytes((void **)&s->root, &s->root_cap, p->count + 1, sizeof *s->root, err));
+  size_t norig_cap = s->norig;
+  DX_CHECK(grow_bytes((void **)&s->orig_cracked, &norig_cap, p->count + 1, 1, err));
+  norig_cap = s->norig;
+  DX_CHECK(grow_bytes((void **)&s->orig_broken, &norig_cap, p->count + 1, 1, err));
+  s->norig = norig_cap;
+  for (size_t k = s->known; k < p->count; k++) {
+    if (p->id[k] >= s->next_id) s->next_id = p->id[k] + 1;
+    if (p->flags[k] & DX_PF_KINEMATIC) {
+      s->root[k] = -1;
+      continue;
+    }
+    s->root[k] = (int32_t)k;
+    s->ctr.n_original++;
+    if (eq_diameter(p->area[k]) > sc->breakage.min_size) p->flags[k] |= DX_PF_BREAKABLE;
+  }
+  s->known = p->count;
+  return DX_OK;
+}
+
+const dx_breakage_counters *dx_breakage_counters_get(const dx_world *w) {
+  const bk_state *s = w->xfem;
+  return s ? &s->ctr : NULL;
+}
+
+dx_xfem_body *dx_breakage_body(dx_world *w, int32_t k, dx_error *err) {
+  bk_state *s = w->xfem;
+  if (!s || !(w->p.flags[k] & DX_PF_BREAKABLE)) return NULL;
+  if (w->p.crack[k] < 0) {
+    int32_t slot;
+    if (new_slot(s, &slot, err) != DX_OK) return NULL;
+    w->p.crack[k] = slot;
+  }
+  dx_xfem_body **b = &s->body[w->p.crack[k]];
+  if (!*b && make_body(w, k, b, err) != DX_OK) return NULL;
+  return *b;
+}
+
+/* ---- through paths ------------------------------------------------------- */
+
+static double seg_dist(double x, double y, double x0, double y0, double x1, double y1) {
+  double dx = x1 - x0, dy = y1 - y0, l2 = dx * dx + dy * dy;
+  double t = l2 > 0 ? ((x - x0) * dx + (y - y0) * dy) / l2 : 0;
+  t = t < 0 ? 0 : (t > 1 ? 1 : t);
+  return hypot(x - x0 - t * dx, y - y0 - t * dy);
+}
+
+static double crack_dist(const dx_xfem_crack *c, double x, double y) {
+  double d = INFINITY;
+  for (int s = 0; s + 1 < c->n; s++)
+    d = fmin(d, seg_dist(x, y, c->x[s], c->y[s], c->x[s + 1], c->y[s + 1]));
+  return d;
+}
+
+bool dx_breakage_through_chord(const dx_xfem_body *b, double p0[2], double p1[2]) {
+  for (int c = 0; c < b->ncrack; c++)
+    if (dx_xfem_through(b, c, p0, p1)) return true;
+  double size = poly_size(b->px, b->py, b->npoly), tol = 1e-6 * size;
+  /* crack A: one end on the boundary, the other (not a tip) on crack B;
+   * B reaches the boundary: the path A's end -> junction -> B's end
+   * separates the body */
+  for (int a = 0; a < b->ncrack; a++) {
+    const dx_xfem_crack *A = &b->cracks[a];
+    if (A->tip[0] || A->tip[1]) continue;
+    for (int e = 0; e < 2; e++) {
+      int ib = e ? A->n - 1 : 0, ij = e ? 0 : A->n - 1; /* boundary end, junction end */
+      if (fabs(dx_xfem_poly_dist(b, A->x[ib], A->y[ib])) > tol) continue;
+      for (int c = 0; c < b->ncrack; c++) {
+        const dx_xfem_crack *B = &b->cracks[c];
+        if (c == a || crack_dist(B, A->x[ij], A->y[ij]) > tol) continue;
+        for (int f = 0; f < 2; f++) {
+          int q = f ? B->n - 1 : 0;
+          if (B->tip[f] || fabs(dx_xfem_poly_dist(b, B->x[q], B->y[q])) > tol) continue;
+          p0[0] = A->x[ib], p0[1] = A->y[ib];
+          p1[0] = B->x[q], p1[1] = B->y[q];
+          return true;
+        }
+      }
+    }
+  }
+  return false;
+}
+
+/* ---- one particle's check (runs in parallel) ----------------------------- */
+
+/* Sets the body's point loads from particle k's contacts: the force on k
+ * at the contact point, both rotated into the body frame.  The overlap
+ * centroid lies inside both polygons; one pulled onto the boundary by
+ * rounding is moved inside by a millionth of the size. */
+static dx_status set_loads(const dx_world *w, int32_t k, dx_xfem_body *b, int *nloads,
+                           dx_error *err) {
+  const dx_particles *p = &w->p;
+  const dx_contacts *c = &w->c;
+  double cs = cos(p->theta[k]), sn = sin(p->theta[k]), size = 2 * p->radius[k];
+  dx_xfem_body_clear_forces(b);
+  *nloads = 0;
+  for (int32_t q = w->inc_off[k]; q < w->inc_off[k + 1]; q++) {
+    int32_t m = w->inc_idx[q];
+    if (!(c->area[m] > 0)) continue;
+    double sgn = c->j[m] == k ? 1.0 : -1.0;
+    double fx = sgn * c->fx[m], fy = sgn * c->fy[m];
+    double dx = c->px[m] - p->x[k], dy = c->py[m] - p->y[k];
+    double bx = cs * dx + sn * dy, by = -sn * dx + cs * dy;
+    double d = dx_xfem_poly_dist(b, bx, by), r = hypot(bx, by);
+    if (d > -1e-7 * size && r > 0) {
+      double lam = fmax(0.0, 1 - (d + 1e-6 * size) / r);
+      bx *= lam, by *= lam;
+    }
+    DX_CHECK(dx_xfem_body_point_load(b, bx, by, cs * fx + sn * fy, -sn * fx + cs * fy, err));
+    (*nloads)++;
+  }
+  return DX_OK;
+}
+
+/* Where the last increment of crack `ci` at `end` crosses another crack,
+ * the tip stops there (two cracks meeting). */
+static bool clip_at_crossing(dx_xfem_body *b, int ci, int end) {
+  dx_xfem_crack *k = &b->cracks[ci];
+  if (k->n < 2) return false;
+  int a = end ? k->n - 1 : 0, a0 = end ? k->n - 2 : 1;
+  double x0 = k->x[a0], y0 = k->y[a0], ux = k->x[a] - x0, uy = k->y[a] - y0;
+  double best = 2;
+  for (int c = 0; c < b->ncrack; c++) {
+    if (c == ci) continue;
+    const dx_xfem_crack *o = &b->cracks[c];
+    for (int s = 0; s + 1 < o->n; s++) {
+      double vx = o->x[s + 1] - o->x[s], vy = o->y[s + 1] - o->y[s];
+      double den = ux * vy - uy * vx;
+      if (fabs(den) < 1e-300) continue;
+      double wx = o->x[s] - x0, wy = o->y[s] - y0;
+      double t = (wx * vy - wy * vx) / den, u = (wx * uy - wy * ux) / den;
+      if (t > 1e-9 && t <= 1 && u >= 0 && u <= 1 && t < best) best = t;
+    }
+  }
+  if (best > 1) return false;
+  k->x[a] = x0 + best * ux;
+  k->y[a] = y0 + best * uy;
+  k->tip[end] = false;
+  b->enr_valid = false;
+  return true;
+}
+
+/* A tip within max(2h, R/10) of a loaded point is run straight to the
+ * boundary: the compression under a contact arrests a LEFM tip, but the
+ * particle is split (the Brazilian test's rule, engine/xfem_brazilian.c). */
+static void run_out_near_loads(dx_xfem_body *b, double R) {
+  double lim = fmax(2 * b->opt.h, 0.1 * R);
+  for (int c = 0; c < b->ncrack; c++)
+    for (int end = 0; end < 2; end++) {
+      dx_xfem_crack *k = &b->cracks[c];
+      if (!k->tip[end]) continue;
+      int a = end ? k->n - 1 : 0;
+      bool near = false;
+      for (int i = 0; i < b->npl && !near; i++)
+        near = hypot(k->x[a] - b->pl[i].x, k->y[a] - b->pl[i].y) < lim;
+      if (!near) continue;
+      dx_xfem_tipframe f = dx_xfem_tip_frame(b, c, end);
+      double te = dx_xfem_poly_exit(b, f.x, f.y, f.x + 4 * R * f.c, f.y + 4 * R * f.s);
+      if (te > 1) continue;
+      k->x[a] = f.x + te * 4 * R * f.c;
+      k->y[a] = f.y + te * 4 * R * f.s;
+      k->tip[end] = false;
+      b->enr_valid = false;
+    }
+}
+
+static dx_status solve(dx_xfem_worker *wk, dx_xfem_body *b, job *j, dx_error *err) {
+  long nf = b->n_factor;
+  DX_CHECK(dx_xfem_solve(wk, b, err));
+  j->solves++;
+  j->factors += (int)(b->n_factor - nf);
+  return DX_OK;
+}
+
+static dx_status check_one(const dx_world *w, dx_xfem_body *b, dx_xfem_worker *wk, job *j,
+                           dx_error *err) {
+  int32_t k = j->k;
+  if (dx_breakage_through_chord(b, j->p0, j->p1)) {
+    j->through = true;
+    return DX_OK;
+  }
+  DX_CHECK(set_loads(w, k, b, &j->nloads, err));
+  /* screen: no loaded contact means zero load, hence zero stress and no
+   * criterion met (linear elasticity): exact, not an approximation */
+  if (j->nloads == 0) {
+    j->screened = true;
+    return DX_OK;
+  }
+  j->checked = true;
+  DX_CHECK(solve(wk, b, j, err));
+  double h = b->opt.h, R = w->p.radius[k];
+  if (b->ncrack < DX_BREAK_MAX_CRACKS) {
+    dx_xfem_hb_point hp;
+    /* the elements at a point load carry its singular stress: initiation
+     * is looked for beyond 1.5 elements from loads and existing cracks */
+    DX_CHECK(dx_xfem_hb_worst(b, 1.5 * h, &hp, err));
+    if (hp.elem >= 0 && hp.ratio >= 1) {
+      DX_CHECK(dx_xfem_initiate(b, &hp, err));
+      j->inits++;
+    }
+  }
+  int max_steps = (int)ceil(4 * R / (b->opt.growth * h)) + 4;
+  dx_xfem_tip tips[MAX_TIPS];
+  for (int step = 0; step < max_steps && dx_xfem_tip_count(b) > 0; step++) {
+    DX_CHECK(solve(wk, b, j, err));
+    int nt = dx_xfem_sif(b, tips, MAX_TIPS);
+    int grown = 0;
+    DX_CHECK(dx_xfem_grow(b, tips, nt, 1.0, &grown, err));
+    if (!grown) break;
+    j->growths += grown;
+    for (int i = 0; i < nt; i++)
+      if (tips[i].K_eq >= b->mat.K_IC && clip_at_crossing(b, tips[i].crack, tips[i].end))
+        j->junctions++;
+    run_out_near_loads(b, R);
+    if (dx_breakage_through_chord(b, j->p0, j->p1)) {
+      j->through = true;
+      break;
+    }
+  }
+  return DX_OK;
+}
+
+/* ---- the split -------------------------------------------------------------- */
+
+typedef struct totals { double m, px, py, L; } totals;
+
+static void add_totals(totals *t, double m, double I, double x, double y, double vx, double vy,
+                       double om) {
+  t->m += m;
+  t->px += m * vx;
+  t->py += m * vy;
+  t->L += m * (x * vy - y * vx) + I * om;
+}
+
+dx_status dx_breakage_split(dx_world *w, int32_t k, const double p0[2], const double p1[2],
+                            bool *done, dx_error *err) {
+  bk_state *s = w->xfem;
+  *done = false;
+  if (!s) return dx_error_set(err, DX_ERR_INTERNAL, "breakage split without breakage state");
+  dx_particles *p = &w->p;
+  int32_t vb = p->vert_begin[k], n = p->vert_count[k];
+  double ax[DX_MAX_VERTS], ay[DX_MAX_VERTS], bx[DX_MAX_VERTS], by[DX_MAX_VERTS];
+  int na, nb;
+  dx_split_result r = dx_split_polygon(w->v.lx + vb, w->v.ly + vb, n, p0, p1, DX_BREAK_MIN_FRACTION,
+                                       ax, ay, &na, bx, by, &nb);
+  if (r != DX_SPLIT_OK) {
+    /* refused: the particle keeps its through crack but is checked no
+     * more (its body would have a loose piece); counted once */
+    s->ctr.refused++;
+    p->flags[k] &= ~(uint32_t)DX_PF_BREAKABLE;
+    p->flags[k] |= DX_PF_CRACKED;
+    return DX_OK;
+  }
+  const dx_scene *sc = w->scene;
+  const dx_material *mat = &sc->materials[p->material[k]];
+  const double th = p->theta[k], cs = cos(th), sn = sin(th);
+  const double x = p->x[k], y = p->y[k], vx = p->vx[k], vy = p->vy[k], om = p->omega[k];
+  const double M = p->mass[k], I = p->inertia[k];
+  const int32_t pid = p->id[k], root = s->root[k], material = p->material[k];
+  const double dxr = x - w->x_ref[k], dyr = y - w->y_ref[k], dthr = th - w->th_ref[k];
+  totals before = {0}, after = {0};
+  add_totals(&before, M, I, x, y, vx, vy, om);
+
+  /* fragment b: appended (dx_world_add_polygon takes the body-frame
+   * polygon, so its local vertices are b minus its centroid) */
+  DX_CHECK(dx_world_reserve(w, p->count + 1, w->v.count + (size_t)(na + nb), 0, err));
+  int32_t kb;
+  DX_CHECK(dx_world_add_polygon(w, bx, by, nb, mat, material, DX_PF_FRAGMENT, sc->thickness, &kb,
+                                err));
+  DX_CHECK(grow_refs(w, p->count, err));
+  DX_CHECK(grow_bytes((void **)&s->root, &s->root_cap, p->count + 1, sizeof *s->root, err));
+
+  /* fragment a: in the parent's slot (its vertex block reused when it
+   * fits, else a new block at the end) */
+  double area_a, cax, cay, polar_a;
+  dx_polygon_props(ax, ay, na, &area_a, &cax, &cay, &polar_a);
+  if (na > p->vert_count[k]) {
+    p->vert_begin[k] = (int32_t)w->v.count;
+    w->v.count += (size_t)na;
+  }
+  p->vert_count[k] = na;
+  for (int q = 0; q < na; q++) {
+    w->v.lx[p->vert_begin[k] + q] = ax[q] - cax;
+    w->v.ly[p->vert_begin[k] + q] = ay[q] - cay;
+  }
+  p->area[k] = area_a;
+  p->mass[k] = mat->density * area_a * sc->thickness;
+  p->inertia[k] = mat->density * polar_a * sc->thickness;
+  p->inv_mass[k] = 1.0 / p->mass[k];
+  p->inv_inertia[k] = 1.0 / p->inertia[k];
+  p->radius[k] = dx_polygon_radius(w->v.lx + p->vert_begin[k], w->v.ly + p->vert_begin[k], na, 0, 0);
+  double cbx = p->x[kb], cby = p->y[kb]; /* body-frame centroid of b (add_polygon) */
+
+  /* poses and the rigid velocity field of the parent: v + omega x r */
+  int32_t frag[2] = {k, kb};
+  double cfx[2] = {cax, cbx}, cfy[2] = {cay, cby};
+  for (int f = 0; f < 2; f++) {
+    int32_t q = frag[f];
+    double rx = cs * cfx[f] - sn * cfy[f], ry = sn * cfx[f] + cs * cfy[f];
+    p->x[q] = x + rx;
+    p->y[q] = y + ry;
+    p->theta[q] = th;
+    p->vx[q] = vx - om * ry;
+    p->vy[q] = vy + om * rx;
+    p->omega[q] = om;
+    p->fx[q] = p->fy[q] = p->torque[q] = 0;
+    p->id[q] = s->next_id++;
+    p->parent[q] = pid;
+    p->group[q] = 0;
+    p->material[q] = material;
+    bool breakable = eq_diameter(p->area[q]) > sc->breakage.min_size;
+    p->flags[q] = DX_PF_FRAGMENT | (breakable ? DX_PF_BREAKABLE : 0u);
+    s->root[q] = root;
+    w->x_ref[q] = p->x[q] - dxr;
+    w->y_ref[q] = p->y[q] - dyr;
+    w->th_ref[q] = th - dthr;
+    for (int32_t v = p->vert_begin[q]; v < p->vert_begin[q] + p->vert_count[q]; v++) {
+      w->v.wx[v] = p->x[q] + cs * w->v.lx[v] - sn * w->v.ly[v];
+      w->v.wy[v] = p->y[q] + sn * w->v.lx[v] + cs * w->v.ly[v];
+    }
+    add_totals(&after, p->mass[q], p->inertia[q], p->x[q], p->y[q], p->vx[q], p->vy[q], om);
+  }
+  /* the parent's crack is spent: its body goes; fragments large enough
+   * get their own, intact */
+  int32_t slot = p->crack[k];
+  if (slot >= 0) {
+    dx_xfem_body_destroy(s->body[slot]);
+    s->body[slot] = NULL;
+  }
+  p->crack[k] = p->crack[kb] = -1;
+  for (int f = 0; f < 2; f++) {
+    int32_t q = frag[f];
+    if (!(p->flags[q] & DX_PF_BREAKABLE)) continue;
+    if (f == 0 && slot >= 0) p->crack[q] = slot;
+    else DX_CHECK(new_slot(s, &p->crack[q], err));
+    DX_CHECK(make_body(w, q, &s->body[p->crack[q]], err));
+  }
+  s->orig_broken[root] = 1;
+  s->orig_cracked[root] = 1;
+  s->ctr.breaks++;
+  s->ctr.fragments += 2;
+
+  /* bookkeeping audit: relative to the natural scales of each quantity */
+  double vs = fabs(vx) + fabs(vy) + fabs(om) * p->radius[k] + 1e-300;
+  double Ls = M * (fabs(x) + fabs(y)) * vs + I * fabs(om) + 1e-300;
+  double e = fmax(fabs(after.m - before.m) / M,
+                  fmax(hypot(after.px - before.px, after.py - before.py) / (M * vs),
+                       fabs(after.L - before.L) / Ls));
+  if (e > s->ctr.max_conservation_error) s->ctr.max_conservation_error = e;
+
+  /* the parent's tangential history is not the fragments': start afresh */
+  for (size_t c = 0; c < w->c.count; c++)
+    if (w->c.i[c] == k || w->c.j[c] == k) w->c.ft[c] = 0, w->c.age[c] = 0;
+  DX_CHECK(dx_contacts_rebuild(w, err));
+  dx_world_update_dt(w);
+  *done = true;
+  return DX_OK;
+}
+
+/* ---- the stage ------------------------------------------------------------- */
+
+dx_status dx_breakage_stage(dx_world *w, dx_error *err) {
+  bk_state *s = w->xfem;
+  if (!s) return DX_OK;
+  dx_particles *p = &w->p;
+  size_t nj = 0;
+  for (size_t k = 0; k < p->count; k++)
+    if ((p->flags[k] & DX_PF_BREAKABLE) && !(p->flags[k] & DX_PF_KINEMATIC)) nj++;
+  if (!nj) return DX_OK;
+  DX_CHECK(grow_bytes((void **)&s->jobs, &s->jobs_cap, nj, sizeof *s->jobs, err));
+  nj = 0;
+  for (size_t k = 0; k < p->count; k++) {
+    if (!(p->flags[k] & DX_PF_BREAKABLE) || (p->flags[k] & DX_PF_KINEMATIC)) continue;
+    if (p->crack[k] < 0) DX_CHECK(new_slot(s, &p->crack[k], err)); /* body made in the loop */
+    memset(&s->jobs[nj], 0, sizeof s->jobs[nj]);
+    s->jobs[nj++].k = (int32_t)k;
+  }
+  const dx_world *cw = w;
+  job *jobs = s->jobs;
+#pragma omp parallel for schedule(dynamic, 1) num_threads(s->nworkers)
+  for (size_t q = 0; q < nj; q++) {
+    job *j = &jobs[q];
+    dx_xfem_body **b = &s->body[cw->p.crack[j->k]];
+    j->st = DX_OK;
+    if (!*b) j->st = make_body(cw, j->k, b, &j->err);
+    if (j->st == DX_OK) j->st = check_one(cw, *b, s->workers[omp_get_thread_num()], j, &j->err);
+  }
+  /* serially, in particle order */
+  for (size_t q = 0; q < nj; q++) {
+    job *j = &jobs[q];
+    if (j->st != DX_OK) {
+      if (err) *err = j->err;
+      dx_error_prefix(err, "fracture check of particle %d at step %lld", p->id[j->k],
+                      (long long)w->step);
+      return j->st;
+    }
+    s->ctr.checks += j->checked;
+    s->ctr.screened += j->screened;
+    s->ctr.solves += j->solves;
+    s->ctr.factorizations += j->factors;
+    s->ctr.initiations += j->inits;
+    s->ctr.growths += j->growths;
+    s->ctr.junctions += j->junctions;
+    if (j->nloads > s->ctr.max_loads) s->ctr.max_loads = j->nloads;
+    const dx_xfem_body *b = s->body[p->crack[j->k]];
+    if (b->ncrack > 0) {
+      p->flags[j->k] |= DX_PF_CRACKED;
+      s->orig_cracked[s->root[j->k]] = 1;
+    }
+  }
+  /* splits last: they append particles and move p->crack slots, which the
+   * loop above no longer needs; job indices below count are untouched */
+  for (size_t q = 0; q < nj; q++) {
+    if (!jobs[q].through) continue;
+    bool done;
+    DX_CHECK(dx_breakage_split(w, jobs[q].k, jobs[q].p0, jobs[q].p1, &done, err));
+  }
+  return DX_OK;
+}
+
+/* ---- queries ---------------------------------------------------------------- */
+
+void dx_breakage_stats(const dx_world *w, double *cracked_pct, double *broken_pct,
+                       int64_t *n_fragments) {
+  const bk_state *s = w->xfem;
+  double cr = 0, br = 0;
+  int64_t nf = 0;
+  if (s && s->ctr.n_original > 0) {
+    for (size_t r = 0; r < s->norig; r++) cr += s->orig_cracked[r], br += s->orig_broken[r];
+    cr *= 100.0 / (double)s->ctr.n_original;
+    br *= 100.0 / (double)s->ctr.n_original;
+    for (size_t k = 0; k < w->p.count; k++) nf += (w->p.flags[k] & DX_PF_FRAGMENT) != 0;
+  }
+  if (cracked_pct) *cracked_pct = cr;
+  if (broken_pct) *broken_pct = br;
+  if (n_fragments) *n_fragments = nf;
+}
+
+void dx_crack_lines_free(dx_crack_lines *l) {
+  if (!l) return;
+  free(l->offset);
+  free(l->particle);
+  free(l->x);
+  free(l->y);
+  memset(l, 0, sizeof *l);
+}
+
+dx_status dx_breakage_crack_lines(const dx_world *w, dx_crack_lines *out, dx_error *err) {
+  memset(out, 0, sizeof *out);
+  const bk_state *s = w->xfem;
+  if (!s) return DX_OK;
+  const dx_particles *p = &w->p;
+  size_t nl = 0, np = 0;
+  for (size_t k = 0; k < p->count; k++) {
+    const dx_xfem_body *b = p->crack[k] >= 0 ? s->body[p->crack[k]] : NULL;
+    for (int c = 0; b && c < b->ncrack; c++) nl++, np += (size_t)b->cracks[c].n;
+  }
+  out->offset = malloc((nl + 1) * sizeof *out->offset);
+  out->particle = malloc((nl + 1) * sizeof *out->particle);
+  out->x = malloc((np + 1) * sizeof *out->x);
+  out->y = malloc((np + 1) * sizeof *out->y);
+  if (!out->offset || !out->particle || !out->x || !out->y) {
+    dx_crack_lines_free(out);
+    return dx_error_set(err, DX_ERR_NOMEM, "crack lines: out of memory (%zu points)", np);
+  }
+  out->offset[0] = 0;
+  for (size_t k = 0; k < p->count; k++) {
+    const dx_xfem_body *b = p->crack[k] >= 0 ? s->body[p->crack[k]] : NULL;
+    double cs = cos(p->theta[k]), sn = sin(p->theta[k]);
+    for (int c = 0; b && c < b->ncrack; c++) {
+      const dx_xfem_crack *ck = &b->cracks[c];
+      for (int q = 0; q < ck->n; q++) {
+        out->x[out->npoints] = p->x[k] + cs * ck->x[q] - sn * ck->y[q];
+        out->y[out->npoints++] = p->y[k] + sn * ck->x[q] + cs * ck->y[q];
+      }
+      out->particle[out->nlines++] = p->id[k];
+      out->offset[out->nlines] = out->npoints;
+    }
+  }
+  return DX_OK;
+}

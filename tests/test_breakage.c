@@ -1,0 +1,635 @@
+/* Particle breakage in the assembly: the chord split (exact partition,
+ * convexity, conservation of mass, momentum and angular momentum), a disc
+ * squeezed between two walls that cracks and splits near its loaded
+ * diameter, breakage off allocating nothing and leaving the state alone,
+ * thread-count independence, and the hard cases (many contacts, a crack
+ * through a contact point, two cracks meeting, fragments at the minimum
+ * size, a break against a wall, a refused sliver). */
+#include <omp.h>
+#include <stdio.h>
+
+#include "engine/breakage.h"
+#include "engine/contacts.h"
+#include "engine/polygon.h"
+#include "engine/split.h"
+#include "engine/world.h"
+#include "fixtures.h"
+#include "harness.h"
+
+static dx_world *make(dx_scene *s) {
+  dx_world *w = NULL;
+  dx_error e = {0};
+  if (dx_world_create(s, &w, &e) != DX_OK) dx_test_fail(__FILE__, __LINE__, "world: %s", e.message);
+  return w;
+}
+
+static int step(dx_world *w, int64_t n) {
+  dx_error e = {0};
+  if (dx_world_step(w, n, &e) != DX_OK) {
+    dx_test_fail(__FILE__, __LINE__, "step: %s", e.message);
+    return 0;
+  }
+  return 1;
+}
+
+static int stage(dx_world *w) {
+  dx_error e = {0};
+  if (dx_breakage_stage(w, &e) != DX_OK) {
+    dx_test_fail(__FILE__, __LINE__, "stage: %s", e.message);
+    return 0;
+  }
+  return 1;
+}
+
+/* deterministic pseudo-random numbers in [0, 1) */
+static double rnd(uint64_t *s) {
+  *s = *s * 6364136223846793005ull + 1442695040888963407ull;
+  return (double)(*s >> 11) * 0x1p-53;
+}
+
+/* A random convex polygon: n points at sorted random angles on an ellipse. */
+static int random_convex(uint64_t *seed, double *x, double *y) {
+  int n = 3 + (int)(rnd(seed) * 10);
+  double a = 0.02 + 0.3 * rnd(seed), b = a * (0.3 + 0.7 * rnd(seed)), rot = 6.3 * rnd(seed);
+  double ang[16];
+  for (int k = 0; k < n; k++) ang[k] = 2 * M_PI * rnd(seed);
+  for (int i = 1; i < n; i++) /* insertion sort */
+    for (int j = i; j > 0 && ang[j] < ang[j - 1]; j--) {
+      double t = ang[j];
+      ang[j] = ang[j - 1], ang[j - 1] = t;
+    }
+  for (int k = 0; k < n; k++) {
+    double u = a * cos(ang[k]), v = b * sin(ang[k]);
+    x[k] = cos(rot) * u - sin(rot) * v;
+    y[k] = sin(rot) * u + cos(rot) * v;
+  }
+  return n;
+}
+
+/* A point on the boundary: edge e at parameter t (t = 0: the vertex). */
+static void boundary_point(const double *x, const double *y, int n, int e, double t, double p[2]) {
+  int e1 = (e + 1) % n;
+  p[0] = x[e] + t * (x[e1] - x[e]);
+  p[1] = y[e] + t * (y[e1] - y[e]);
+}
+
+static double min_cross(const double *x, const double *y, int n) {
+  double m = INFINITY;
+  for (int k = 0; k < n; k++) {
+    int a = (k + 1) % n, b = (k + 2) % n;
+    m = fmin(m, (x[a] - x[k]) * (y[b] - y[a]) - (y[a] - y[k]) * (x[b] - x[a]));
+  }
+  return m;
+}
+
+DX_TEST(split_partitions_random_convex_polygons_exactly) {
+  uint64_t seed = 12345;
+  int ok = 0, trials = 2000;
+  for (int t = 0; t < trials; t++) {
+    double x[16], y[16], p0[2], p1[2];
+    int n = random_convex(&seed, x, y);
+    double A, cx, cy, J;
+    dx_polygon_props(x, y, n, &A, &cx, &cy, &J);
+    if (!(A > 0)) continue;
+    int e0 = (int)(rnd(&seed) * n), e1 = (int)(rnd(&seed) * n);
+    boundary_point(x, y, n, e0, rnd(&seed) < 0.2 ? 0 : rnd(&seed), p0);
+    boundary_point(x, y, n, e1, rnd(&seed) < 0.2 ? 0 : rnd(&seed), p1);
+    double ax[DX_MAX_VERTS], ay[DX_MAX_VERTS], bx[DX_MAX_VERTS], by[DX_MAX_VERTS];
+    int na, nb;
+    if (dx_split_polygon(x, y, n, p0, p1, 0, ax, ay, &na, bx, by, &nb) != DX_SPLIT_OK) continue;
+    ok++;
+    double Aa, cax, cay, Ja, Ab, cbx, cby, Jb;
+    dx_polygon_props(ax, ay, na, &Aa, &cax, &cay, &Ja);
+    dx_polygon_props(bx, by, nb, &Ab, &cbx, &cby, &Jb);
+    double L = 2 * dx_polygon_radius(x, y, n, cx, cy);
+    /* convex and counter-clockwise, each vertex count n_a + n_b = n + 4 - (snapped ends) */
+    DX_EXPECT(min_cross(ax, ay, na) > -1e-12 * L * L);
+    DX_EXPECT(min_cross(bx, by, nb) > -1e-12 * L * L);
+    DX_EXPECT(na + nb <= n + 4 && na + nb >= n + 2);
+    /* area, first and second moments add up to the parent's */
+    DX_EXPECT_REL(Aa + Ab, A, 1e-12);
+    DX_EXPECT_NEAR(Aa * cax + Ab * cbx, A * cx, 1e-12 * A * L);
+    DX_EXPECT_NEAR(Aa * cay + Ab * cby, A * cy, 1e-12 * A * L);
+    double Jsum = Ja + Aa * ((cax - cx) * (cax - cx) + (cay - cy) * (cay - cy)) + Jb +
+                  Ab * ((cbx - cx) * (cbx - cx) + (cby - cy) * (cby - cy));
+    DX_EXPECT_REL(Jsum, J, 1e-10);
+    if (t == 0 || dx_test_failures()) continue;
+    /* the check can fail: a fragment that lost its last vertex (the chord
+     * end) no longer partitions the parent */
+    double Ad, c0, c1, Jd;
+    dx_polygon_props(ax, ay, na - 1 >= 3 ? na - 1 : na, &Ad, &c0, &c1, &Jd);
+    if (na > 3) DX_EXPECT(fabs(Ad + Ab - A) > 1e-9 * A);
+  }
+  /* most random chords are valid cuts (the rest: both ends on one edge) */
+  DX_EXPECT_MSG(ok > trials / 2, "only %d of %d random chords split", ok, trials);
+}
+
+DX_TEST(split_refuses_degenerate_sliver_and_too_many_vertices) {
+  double x[32], y[32], ax[DX_MAX_VERTS], ay[DX_MAX_VERTS], bx[DX_MAX_VERTS], by[DX_MAX_VERTS];
+  int na, nb;
+  for (int k = 0; k < 32; k++) x[k] = cos(2 * M_PI * k / 32), y[k] = sin(2 * M_PI * k / 32);
+  double p0[2], p1[2];
+  /* mid edge 0 to mid edge 1: a triangle and a 33-gon */
+  boundary_point(x, y, 32, 0, 0.5, p0);
+  boundary_point(x, y, 32, 1, 0.5, p1);
+  DX_EXPECT_INT(dx_split_polygon(x, y, 32, p0, p1, 0, ax, ay, &na, bx, by, &nb),
+                DX_SPLIT_TOO_MANY_VERTS);
+  /* vertex 0 to vertex 16 of the 32-gon: 17 + 17 vertices, fine */
+  DX_EXPECT_INT(dx_split_polygon(x, y, 32, (double[]){x[0], y[0]}, (double[]){x[16], y[16]}, 0.01,
+                                 ax, ay, &na, bx, by, &nb), DX_SPLIT_OK);
+  DX_EXPECT_INT(na, 17);
+  DX_EXPECT_INT(nb, 17);
+  /* square: both ends on one edge; an end off the boundary; a corner sliver */
+  double sx[4] = {0, 1, 1, 0}, sy[4] = {0, 0, 1, 1};
+  DX_EXPECT_INT(dx_split_polygon(sx, sy, 4, (double[]){0.2, 0}, (double[]){0.7, 0}, 0, ax, ay, &na,
+                                 bx, by, &nb), DX_SPLIT_DEGENERATE);
+  DX_EXPECT_INT(dx_split_polygon(sx, sy, 4, (double[]){0.5, 0.5}, (double[]){0.5, 1}, 0, ax, ay, &na,
+                                 bx, by, &nb), DX_SPLIT_DEGENERATE);
+  DX_EXPECT_INT(dx_split_polygon(sx, sy, 4, (double[]){0.95, 0}, (double[]){1, 0.05}, 0.01, ax, ay,
+                                 &na, bx, by, &nb), DX_SPLIT_SLIVER);
+  /* the same corner cut is accepted below the fraction */
+  DX_EXPECT_INT(dx_split_polygon(sx, sy, 4, (double[]){0.95, 0}, (double[]){1, 0.05}, 0.001, ax, ay,
+                                 &na, bx, by, &nb), DX_SPLIT_OK);
+  DX_EXPECT_INT(na, 3);
+  DX_EXPECT_INT(nb, 5);
+}
+
+/* ---- world helpers -------------------------------------------------------- */
+
+typedef struct totals { double m, px, py, L; } totals;
+
+static totals totals_of(const dx_world *w) {
+  totals t = {0};
+  const dx_particles *p = &w->p;
+  for (size_t k = 0; k < p->count; k++) {
+    if (p->flags[k] & DX_PF_KINEMATIC) continue;
+    t.m += p->mass[k];
+    t.px += p->mass[k] * p->vx[k];
+    t.py += p->mass[k] * p->vy[k];
+    t.L += p->mass[k] * (p->x[k] * p->vy[k] - p->y[k] * p->vx[k]) + p->inertia[k] * p->omega[k];
+  }
+  return t;
+}
+
+static dx_scene *break_scene(void) {
+  dx_scene *s = fx_scene();
+  s->materials[0].kn = s->materials[0].ks = 1e10;
+  s->materials[0].damping = 0.7;
+  s->breakage.enabled = true;
+  s->breakage.interval = 10;
+  s->breakage.mesh_size = 0.1;
+  s->breakage.min_size = 0;
+  s->threads = 1;
+  return s;
+}
+
+/* Overlap area of particles a and b now (narrow phase reference). */
+static double overlap_area(const dx_world *w, int32_t a, int32_t b, double *chord) {
+  double area = 0, cx, cy, ax, ay, bx, by, L = 0, nx, ny;
+  dx_overlap ov = {&area, &cx, &cy, &ax, &ay, &bx, &by, &L, &nx, &ny};
+  dx_polys polys = {w->v.wx, w->v.wy, w->p.vert_begin, w->p.vert_count};
+  int32_t i = a < b ? a : b, j = a < b ? b : a;
+  dx_narrow_ref(&polys, &i, &j, 1, &ov);
+  if (chord) *chord = L;
+  return area;
+}
+
+DX_TEST(split_in_world_conserves_mass_momentum_angular_momentum) {
+  uint64_t seed = 777;
+  int done_count = 0;
+  double worst = 0;
+  for (int t = 0; t < 200; t++) {
+    dx_scene *s = break_scene();
+    double x[16], y[16];
+    int n = random_convex(&seed, x, y);
+    dx_scene_body *b = &s->bodies[s->nbodies++];
+    memset(b, 0, sizeof *b);
+    b->nverts = n;
+    double ox = 10 * rnd(&seed) - 5, oy = 10 * rnd(&seed) - 5;
+    for (int k = 0; k < n; k++) b->vx[k] = x[k] + ox, b->vy[k] = y[k] + oy;
+    b->vel[0] = 4 * rnd(&seed) - 2, b->vel[1] = 4 * rnd(&seed) - 2, b->vel[2] = 40 * rnd(&seed) - 20;
+    dx_world *w = make(s);
+    if (!w) {
+      fx_scene_free(s);
+      continue;
+    }
+    w->p.theta[0] = 6.3 * rnd(&seed);
+    dx_transform_ref(&w->p, &w->v);
+    int32_t vb = w->p.vert_begin[0], nv = w->p.vert_count[0];
+    double p0[2], p1[2];
+    boundary_point(w->v.lx + vb, w->v.ly + vb, nv, (int)(rnd(&seed) * nv), 0.1 + 0.8 * rnd(&seed), p0);
+    boundary_point(w->v.lx + vb, w->v.ly + vb, nv, (int)(rnd(&seed) * nv), 0.1 + 0.8 * rnd(&seed), p1);
+    totals t0 = totals_of(w);
+    int32_t id0 = w->p.id[0];
+    bool done = false;
+    dx_error e = {0};
+    DX_EXPECT(dx_breakage_split(w, 0, p0, p1, &done, &e) == DX_OK);
+    if (done) {
+      done_count++;
+      totals t1 = totals_of(w);
+      double vs = fabs(b->vel[0]) + fabs(b->vel[1]) + fabs(b->vel[2]) * w->p.radius[0];
+      DX_EXPECT_INT(w->p.count, 2);
+      DX_EXPECT_REL(t1.m, t0.m, 1e-12);
+      DX_EXPECT_NEAR(t1.px, t0.px, 1e-12 * t0.m * vs);
+      DX_EXPECT_NEAR(t1.py, t0.py, 1e-12 * t0.m * vs);
+      DX_EXPECT_REL(t1.L, t0.L, 1e-12);
+      worst = fmax(worst, fabs(t1.L - t0.L) / fabs(t0.L));
+      for (int f = 0; f < 2; f++) {
+        DX_EXPECT(w->p.flags[f] & DX_PF_FRAGMENT);
+        DX_EXPECT_INT(w->p.parent[f], id0);
+        DX_EXPECT(w->p.id[f] != id0);
+        DX_EXPECT_REL(w->p.omega[f], b->vel[2], 1e-15);
+      }
+      DX_EXPECT(w->p.id[0] != w->p.id[1]);
+      /* fragments touch along the chord but do not overlap: the contact
+       * law's normal range (mean depth A/L) is zero to rounding */
+      double L, A = overlap_area(w, 0, 1, &L);
+      DX_EXPECT(A <= 1e-12 * (w->p.area[0] + w->p.area[1]));
+      /* they are contact candidates at once */
+      bool cand = false;
+      for (size_t c = 0; c < w->c.count; c++) cand |= w->c.i[c] == 0 && w->c.j[c] == 1;
+      DX_EXPECT(cand);
+      /* made to differ: fragments moving with v only (no omega x r) would
+       * break the angular momentum by far more than the tolerance */
+      double Lwrong = 0;
+      for (int f = 0; f < 2; f++)
+        Lwrong += w->p.mass[f] * (w->p.x[f] * b->vel[1] - w->p.y[f] * b->vel[0]) +
+                  w->p.inertia[f] * b->vel[2];
+      if (fabs(b->vel[2]) > 1) DX_EXPECT(fabs(Lwrong - t0.L) > 1e-9 * fabs(t0.L));
+    }
+    dx_world_destroy(w);
+    fx_scene_free(s);
+  }
+  printf("  %d splits, worst angular momentum error %.3g\n", done_count, worst);
+  DX_EXPECT(done_count > 100);
+}
+
+/* A 16-gon disc (R = 5 cm, edges centred at the top and the bottom)
+ * between two walls closing at 2 cm/s. */
+static dx_scene *squeeze_scene(double x0, int ndisc) {
+  dx_scene *s = break_scene();
+  const double R = 0.05, c = R * cos(M_PI / 16);
+  for (int d = 0; d < ndisc; d++) fx_ngon(s, 16, R, x0 + 0.12 * d, 0, M_PI / 16);
+  double xa = x0 - 0.1, xb = x0 + 0.12 * (ndisc - 1) + 0.1;
+  dx_scene_body *top = fx_wall(s, xa, c + 1e-6, xb, c + 0.05, 1);
+  dx_scene_body *bot = fx_wall(s, xa, -c - 0.05, xb, -c - 1e-6, 2);
+  top->motion = bot->motion = DX_MOTION_VELOCITY;
+  top->vel[1] = -0.01;
+  bot->vel[1] = 0.01;
+  return s;
+}
+
+static bool wall_contact(const dx_world *w, int32_t k) {
+  for (size_t c = 0; c < w->c.count; c++) {
+    int32_t o = w->c.i[c] == k ? w->c.j[c] : (w->c.j[c] == k ? w->c.i[c] : -1);
+    if (o >= 0 && (w->p.flags[o] & DX_PF_KINEMATIC) && w->c.area[c] > 0) return true;
+  }
+  return false;
+}
+
+/* Steps until the first break (or max steps); returns the steps done. */
+static int64_t run_to_break(dx_world *w, int64_t max) {
+  int64_t n = 0;
+  const dx_breakage_counters *c = dx_breakage_counters_get(w);
+  while (n < max && c->breaks == 0) {
+    if (!step(w, 10)) break;
+    n += 10;
+  }
+  return n;
+}
+
+DX_TEST(diametral_squeeze_cracks_and_splits_near_loaded_diameter) {
+  dx_scene *s = squeeze_scene(0, 1);
+  dx_world *w = make(s);
+  int32_t disc = 0;
+  double A0 = w->p.area[disc], R = 0.05;
+  totals t0 = totals_of(w);
+  int64_t n = run_to_break(w, 20000);
+  const dx_breakage_counters *c = dx_breakage_counters_get(w);
+  printf("  broke after %lld steps (dt %.3g s), %lld solves, %lld factorizations, %lld "
+         "initiations, %lld growths, top wall force %.4g N\n",
+         (long long)n, w->dt, (long long)c->solves, (long long)c->factorizations,
+         (long long)c->initiations, (long long)c->growths, w->groups[0].force[1]);
+  DX_EXPECT_INT(c->breaks, 1);
+  DX_EXPECT(c->initiations >= 1);
+  DX_EXPECT_INT(w->p.count, 4);
+  int32_t fb = 3; /* appended after the two walls */
+  DX_EXPECT(w->p.flags[disc] & DX_PF_FRAGMENT);
+  DX_EXPECT(w->p.flags[fb] & DX_PF_FRAGMENT);
+  /* the split follows the loaded (vertical) diameter: two near-halves
+   * whose centroids sit about 4R/(3 pi) left and right of the axis */
+  double xs[2] = {w->p.x[disc], w->p.x[fb]}, as[2] = {w->p.area[disc], w->p.area[fb]};
+  for (int f = 0; f < 2; f++) {
+    DX_EXPECT_NEAR(as[f] / A0, 0.5, 0.1);
+    DX_EXPECT_NEAR(fabs(xs[f]), 4 * R / (3 * M_PI), 0.4 * 4 * R / (3 * M_PI));
+  }
+  DX_EXPECT(xs[0] * xs[1] < 0);
+  /* conservation at the break (audited by the split) and of mass overall */
+  DX_EXPECT(c->max_conservation_error <= 1e-12);
+  DX_EXPECT_REL(totals_of(w).m, t0.m, 1e-12);
+  double cr, br;
+  int64_t nf;
+  dx_breakage_stats(w, &cr, &br, &nf);
+  DX_EXPECT_NEAR(cr, 100, 1e-12);
+  DX_EXPECT_NEAR(br, 100, 1e-12);
+  DX_EXPECT_INT(nf, 2);
+  /* dt follows the lighter fragments: sqrt(m/k) smaller by about sqrt 2 */
+  DX_EXPECT_REL(w->dt, s->dt_safety * sqrt(fmin(w->p.mass[disc], w->p.mass[fb]) / 1e10), 1e-12);
+  /* the break happened against the walls: both fragments touch them at
+   * once, and the next steps stay finite */
+  DX_EXPECT(step(w, 1));
+  DX_EXPECT(wall_contact(w, disc) && wall_contact(w, fb));
+  DX_EXPECT(step(w, 200));
+  for (size_t k = 0; k < w->p.count; k++) DX_EXPECT(isfinite(w->p.x[k]) && isfinite(w->p.vy[k]));
+  /* the fragments do not interpenetrate beyond rounding after the break */
+  double L, Aab = overlap_area(w, disc, fb, &L);
+  DX_EXPECT(Aab <= 1e-3 * A0);
+  dx_world_destroy(w);
+  fx_scene_free(s);
+}
+
+DX_TEST(breakage_off_allocates_nothing_and_leaves_the_state_alone) {
+  uint64_t h[2];
+  for (int on = 0; on < 2; on++) {
+    dx_scene *s = squeeze_scene(0, 2);
+    s->breakage.enabled = on;
+    /* on: a material that cannot fail, so the stage runs and changes nothing */
+    s->materials[0].sigma_ci = 1e15, s->materials[0].k_ic = 1e15;
+    dx_world *w = make(s);
+    if (!on) {
+      DX_EXPECT(w->xfem == NULL);
+      DX_EXPECT(dx_breakage_counters_get(w) == NULL);
+      double cr = 1, br = 1;
+      int64_t nf = 1;
+      dx_breakage_stats(w, &cr, &br, &nf);
+      DX_EXPECT(cr == 0 && br == 0 && nf == 0);
+      for (size_t k = 0; k < w->p.count; k++) DX_EXPECT(!(w->p.flags[k] & DX_PF_BREAKABLE));
+    }
+    step(w, 400);
+    if (on) {
+      DX_EXPECT(w->xfem != NULL);
+      DX_EXPECT(dx_breakage_counters_get(w)->checks > 0);
+      DX_EXPECT_INT(dx_breakage_counters_get(w)->initiations, 0);
+    }
+    h[on] = dx_world_hash(w);
+    dx_world_destroy(w);
+    fx_scene_free(s);
+  }
+  DX_EXPECT(h[0] == h[1]);
+}
+
+DX_TEST(screen_skips_only_unloaded_particles) {
+  /* an unloaded body has zero stress: the screen's skip is exact */
+  double x[4] = {-0.05, 0.05, 0.05, -0.05}, y[4] = {-0.05, -0.05, 0.05, 0.05};
+  dx_xfem_material m = {.E = 20e9, .nu = 0.2, .K_IC = 0.2e6, .sigma_ci = 30e6, .m_i = 25,
+                        .thickness = 1};
+  dx_xfem_options o;
+  dx_xfem_options_default(&o);
+  o.h = 0.02;
+  dx_xfem_body *b = NULL;
+  dx_xfem_worker *wk = NULL;
+  dx_error e = {0};
+  DX_EXPECT(dx_xfem_worker_create(&wk, &e) == DX_OK);
+  DX_EXPECT(dx_xfem_body_create(x, y, 4, &m, &o, &b, &e) == DX_OK);
+  dx_xfem_body_free(b, -1, -1);
+  DX_EXPECT(dx_xfem_solve(wk, b, &e) == DX_OK);
+  dx_xfem_hb_point hp;
+  DX_EXPECT(dx_xfem_hb_worst(b, 0, &hp, &e) == DX_OK);
+  DX_EXPECT_NEAR(hp.ratio, 0, 1e-300);
+  dx_xfem_body_destroy(b);
+  dx_xfem_worker_destroy(wk);
+  /* in a world: a free particle far from the walls is screened, the
+   * loaded disc is solved */
+  dx_scene *s = squeeze_scene(0, 1);
+  fx_ngon(s, 6, 0.03, 1.0, 0.5, 0);
+  dx_world *w = make(s);
+  step(w, 100);
+  const dx_breakage_counters *c = dx_breakage_counters_get(w);
+  DX_EXPECT(c->screened >= 1);
+  DX_EXPECT(c->checks >= 1);
+  dx_world_destroy(w);
+  fx_scene_free(s);
+}
+
+DX_TEST(same_hash_with_one_and_two_threads) {
+  uint64_t h[2];
+  int64_t breaks[2], solves[2];
+  for (int t = 0; t < 2; t++) {
+    omp_set_num_threads(t + 1);
+    dx_scene *s = squeeze_scene(0, 3);
+    s->threads = t + 1;
+    dx_world *w = make(s);
+    step(w, 1500);
+    const dx_breakage_counters *c = dx_breakage_counters_get(w);
+    h[t] = dx_world_hash(w);
+    breaks[t] = c->breaks, solves[t] = c->solves;
+    dx_world_destroy(w);
+    fx_scene_free(s);
+  }
+  omp_set_num_threads(2);
+  printf("  breaks %lld / %lld, solves %lld / %lld\n", (long long)breaks[0], (long long)breaks[1],
+         (long long)solves[0], (long long)solves[1]);
+  DX_EXPECT(breaks[0] >= 2);
+  DX_EXPECT_INT(breaks[0], breaks[1]);
+  DX_EXPECT_INT(solves[0], solves[1]);
+  DX_EXPECT(h[0] == h[1]);
+}
+
+/* ---- hard cases ------------------------------------------------------------- */
+
+DX_TEST(hard_many_contacts_at_once) {
+  /* an octagon pressed by eight wall blocks moving in along the normals
+   * of its edges */
+  dx_scene *s = break_scene();
+  const double R = 0.05, c = R * cos(M_PI / 8);
+  fx_ngon(s, 8, R, 0, 0, M_PI / 8);
+  for (int e = 0; e < 8; e++) {
+    double a = M_PI / 4 * e + M_PI / 4, nx = cos(a), ny = sin(a), tx = -ny, ty = nx;
+    dx_scene_body *b = &s->bodies[s->nbodies++];
+    memset(b, 0, sizeof *b);
+    b->nverts = 4;
+    /* counter-clockwise in the right-handed (n, t) frame */
+    double u[4] = {c + 1e-6, c + 1e-6, c + 0.03, c + 0.03}, v[4] = {0.01, -0.01, -0.01, 0.01};
+    for (int q = 0; q < 4; q++) {
+      b->vx[q] = u[q] * nx + v[q] * tx;
+      b->vy[q] = u[q] * ny + v[q] * ty;
+    }
+    b->kinematic = true;
+    b->motion = DX_MOTION_VELOCITY;
+    b->group = (uint32_t)(e + 1);
+    b->vel[0] = -0.01 * nx, b->vel[1] = -0.01 * ny;
+  }
+  dx_world *w = make(s);
+  totals t0 = totals_of(w);
+  run_to_break(w, 4000);
+  const dx_breakage_counters *k = dx_breakage_counters_get(w);
+  printf("  max loads %d, checks %lld, initiations %lld, breaks %lld\n", k->max_loads,
+         (long long)k->checks, (long long)k->initiations, (long long)k->breaks);
+  DX_EXPECT_INT(k->max_loads, 8);
+  DX_EXPECT(k->checks > 0);
+  DX_EXPECT(k->initiations >= 1);
+  DX_EXPECT(k->max_conservation_error <= 1e-12);
+  DX_EXPECT(step(w, 100));
+  for (size_t q = 0; q < w->p.count; q++) DX_EXPECT(isfinite(w->p.x[q]) && isfinite(w->p.omega[q]));
+  DX_EXPECT_REL(totals_of(w).m, t0.m, 1e-12);
+  dx_world_destroy(w);
+  fx_scene_free(s);
+}
+
+DX_TEST(hard_crack_through_a_contact_point) {
+  /* the disc squeezed to about 2/3 of its cracking load, fracture checks
+   * by hand; a preset crack from the bottom edge through the bottom
+   * contact point up to the centre then grows to the top and splits it */
+  dx_scene *s = squeeze_scene(0, 1);
+  s->breakage.interval = INT64_MAX / 2;
+  dx_world *w = make(s);
+  int64_t n = 0;
+  while (n < 20000 && w->groups[0].force[1] < 1.2e5) step(w, 10), n += 10;
+  /* the bottom contact point in the disc's body frame */
+  double cpx = NAN, cpy = NAN;
+  for (size_t c = 0; c < w->c.count; c++)
+    if (w->c.i[c] == 0 && w->c.j[c] == 2 && w->c.area[c] > 0) cpx = w->c.px[c], cpy = w->c.py[c];
+  DX_EXPECT(isfinite(cpx));
+  double th = w->p.theta[0], dx = cpx - w->p.x[0], dy = cpy - w->p.y[0];
+  double bx = cos(th) * dx + sin(th) * dy, by = -sin(th) * dx + cos(th) * dy;
+  dx_error e = {0};
+  dx_xfem_body *b = dx_breakage_body(w, 0, &e);
+  DX_EXPECT(b != NULL);
+  /* from below the body (clipped to the boundary) through the contact
+   * point to 1 mm short of the centre */
+  double kx[3] = {bx, bx, bx}, ky[3] = {by - 0.01, by, 0.001};
+  DX_EXPECT(dx_xfem_body_add_crack(b, kx, ky, 3, &e) == DX_OK);
+  totals t0 = totals_of(w);
+  for (int k = 0; k < 20 && dx_breakage_counters_get(w)->breaks == 0; k++) {
+    stage(w);
+    step(w, 10);
+  }
+  const dx_breakage_counters *c = dx_breakage_counters_get(w);
+  printf("  wall force %.4g N after %lld steps, growths %lld, breaks %lld\n", w->groups[0].force[1],
+         (long long)n, (long long)c->growths, (long long)c->breaks);
+  DX_EXPECT_INT(c->breaks, 1);
+  DX_EXPECT(c->growths >= 1);
+  DX_EXPECT(c->max_conservation_error <= 1e-12);
+  if (w->p.count == 4) {
+    DX_EXPECT_NEAR(w->p.area[0] / (w->p.area[0] + w->p.area[3]), 0.5, 0.1);
+    DX_EXPECT_REL(totals_of(w).m, t0.m, 1e-12);
+  }
+  for (size_t q = 0; q < w->p.count; q++) DX_EXPECT(isfinite(w->p.x[q]) && isfinite(w->p.vx[q]));
+  dx_world_destroy(w);
+  fx_scene_free(s);
+}
+
+/* A 10 cm square particle at the origin, breakage on, no walls. */
+static dx_world *square_world(dx_scene **sp, double min_size) {
+  dx_scene *s = break_scene();
+  s->breakage.min_size = min_size;
+  fx_rect(s, -0.05, -0.05, 0.05, 0.05);
+  *sp = s;
+  return make(s);
+}
+
+DX_TEST(hard_two_cracks_meeting) {
+  dx_scene *s;
+  dx_world *w = square_world(&s, 0);
+  dx_error e = {0};
+  dx_xfem_body *b = dx_breakage_body(w, 0, &e);
+  /* crack B from the top edge down past the junction to a tip; crack A
+   * from the left edge to a point on B */
+  double Bx[2] = {0, 0}, By[2] = {0.06, -0.02}, Ax[2] = {-0.06, 0}, Ay[2] = {0.01, 0.01};
+  DX_EXPECT(dx_xfem_body_add_crack(b, Bx, By, 2, &e) == DX_OK);
+  DX_EXPECT(dx_xfem_body_add_crack(b, Ax, Ay, 2, &e) == DX_OK);
+  double p0[2], p1[2];
+  /* while A's end is a tip, nothing separates */
+  DX_EXPECT(!dx_breakage_through_chord(b, p0, p1));
+  b->cracks[1].tip[1] = false; /* A's end stops on B (as a crossing does in growth) */
+  b->enr_valid = false;
+  DX_EXPECT(dx_breakage_through_chord(b, p0, p1));
+  DX_EXPECT_NEAR(p0[0], -0.05, 1e-12);
+  DX_EXPECT_NEAR(p0[1], 0.01, 1e-12);
+  DX_EXPECT_NEAR(p1[0], 0, 1e-12);
+  DX_EXPECT_NEAR(p1[1], 0.05, 1e-12);
+  /* the stage splits along the chord (-0.05, 0.01)-(0, 0.05): a right
+   * triangle of legs 0.05 and 0.04 is cut off */
+  w->p.vx[0] = 0.3, w->p.omega[0] = 2;
+  totals t0 = totals_of(w);
+  stage(w);
+  DX_EXPECT_INT(w->p.count, 2);
+  double small = fmin(w->p.area[0], w->p.area[1]);
+  DX_EXPECT_REL(small, 0.5 * 0.05 * 0.04, 1e-12);
+  DX_EXPECT_REL(w->p.area[0] + w->p.area[1], 0.01, 1e-12);
+  totals t1 = totals_of(w);
+  DX_EXPECT_REL(t1.m, t0.m, 1e-12);
+  DX_EXPECT_REL(t1.px, t0.px, 1e-12);
+  DX_EXPECT_REL(t1.L, t0.L, 1e-12);
+  dx_world_destroy(w);
+  fx_scene_free(s);
+}
+
+DX_TEST(hard_fragments_at_the_minimum_size) {
+  /* a preset through crack halves the square: fragments of 0.005 m^2,
+   * equivalent diameter 2 sqrt(0.005 / pi) = 0.0798 m */
+  double dfrag = 2 * sqrt(0.005 / M_PI);
+  for (int above = 0; above < 2; above++) {
+    dx_scene *s;
+    dx_world *w = square_world(&s, above ? dfrag * (1 - 1e-6) : dfrag * (1 + 1e-6));
+    dx_error e = {0};
+    dx_xfem_body *b = dx_breakage_body(w, 0, &e);
+    double kx[2] = {0, 0}, ky[2] = {-0.06, 0.06};
+    DX_EXPECT(dx_xfem_body_add_crack(b, kx, ky, 2, &e) == DX_OK);
+    stage(w);
+    DX_EXPECT_INT(w->p.count, 2);
+    for (int f = 0; f < 2; f++) {
+      DX_EXPECT_REL(w->p.area[f], 0.005, 1e-12);
+      DX_EXPECT_INT((w->p.flags[f] & DX_PF_BREAKABLE) != 0, above);
+      DX_EXPECT_INT(w->p.crack[f] >= 0, above);
+      DX_EXPECT_INT(dx_breakage_body(w, f, &e) != NULL, above);
+    }
+    /* an unbreakable fragment is never checked again */
+    int64_t checks = dx_breakage_counters_get(w)->checks + dx_breakage_counters_get(w)->screened;
+    stage(w);
+    int64_t after = dx_breakage_counters_get(w)->checks + dx_breakage_counters_get(w)->screened;
+    DX_EXPECT_INT(after - checks, above ? 2 : 0);
+    dx_world_destroy(w);
+    fx_scene_free(s);
+  }
+}
+
+DX_TEST(hard_refused_sliver_is_counted) {
+  dx_scene *s;
+  dx_world *w = square_world(&s, 0);
+  dx_error e = {0};
+  dx_xfem_body *b = dx_breakage_body(w, 0, &e);
+  /* a corner cut of 5 mm legs: 1.25e-5 m^2, 0.125 % of the square */
+  double kx[2] = {-0.046, -0.051}, ky[2] = {0.051, 0.046};
+  DX_EXPECT(dx_xfem_body_add_crack(b, kx, ky, 2, &e) == DX_OK);
+  double m0 = totals_of(w).m;
+  stage(w);
+  const dx_breakage_counters *c = dx_breakage_counters_get(w);
+  DX_EXPECT_INT(c->refused, 1);
+  DX_EXPECT_INT(c->breaks, 0);
+  DX_EXPECT_INT(w->p.count, 1);
+  DX_EXPECT(totals_of(w).m == m0);
+  DX_EXPECT(w->p.flags[0] & DX_PF_CRACKED);
+  DX_EXPECT(!(w->p.flags[0] & DX_PF_BREAKABLE));
+  /* counted once, not at every later check */
+  stage(w);
+  DX_EXPECT_INT(c->refused, 1);
+  /* the crack stays listed for the VTK writer, in world coordinates */
+  dx_crack_lines l;
+  DX_EXPECT(dx_breakage_crack_lines(w, &l, &e) == DX_OK);
+  DX_EXPECT_INT(l.nlines, 1);
+  if (l.nlines == 1) {
+    DX_EXPECT_INT(l.offset[1], 2);
+    /* clipped to the boundary, still on the line y = x + 0.097 */
+    DX_EXPECT_NEAR(l.y[0] - l.x[0], 0.097, 1e-9);
+    DX_EXPECT_NEAR(l.y[1] - l.x[1], 0.097, 1e-9);
+  }
+  double cr, br;
+  int64_t nf;
+  dx_breakage_stats(w, &cr, &br, &nf);
+  DX_EXPECT_NEAR(cr, 100, 1e-12);
+  DX_EXPECT_NEAR(br, 0, 1e-12);
+  dx_crack_lines_free(&l);
+  dx_world_destroy(w);
+  fx_scene_free(s);
+}
