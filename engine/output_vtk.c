@@ -182,9 +182,9 @@ dx_status dx_vtk_snapshot(const dx_world *w, const char *dir, int k, dx_error *e
   char path[1200];
   snprintf(path, sizeof path, "%s/snapshots", dir);
   DX_CHECK(dx_mkdirs(path, err));
-  snprintf(path, sizeof path, "%s/snapshots/particles_%04d.vtp", dir, k);
+  snprintf(path, sizeof path, "%s/snapshots/particles_%d.vtp", dir, k);
   DX_CHECK(particles_vtp(w, path, err));
-  snprintf(path, sizeof path, "%s/snapshots/contacts_%04d.vtp", dir, k);
+  snprintf(path, sizeof path, "%s/snapshots/contacts_%d.vtp", dir, k);
   return contacts_vtp(w, path, err);
 }
 
@@ -198,7 +198,7 @@ dx_status dx_vtk_collections(const char *dir, int n, const double *times, dx_err
                             "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\">\n  <Collection>\n");
     for (int k = 0; k < n; k++)
       len += (size_t)snprintf(buf + len, cap - len,
-                              "    <DataSet timestep=\"%.9g\" part=\"0\" file=\"snapshots/%s_%04d.vtp\"/>\n",
+                              "    <DataSet timestep=\"%.9g\" part=\"0\" file=\"snapshots/%s_%d.vtp\"/>\n",
                               times[k], kinds[q], k);
     len += (size_t)snprintf(buf + len, cap - len, "  </Collection>\n</VTKFile>\n");
     char path[1200];

@@ -63,7 +63,11 @@ static dx_status write_row(driver *d, const dx_proto_info *info, dx_error *err) 
     ctx.sigma_v = info->sigma_v, ctx.servo_error = info->servo_error;
     ctx.inertial_number = info->inertial_number;
     ctx.area = info->box_length * info->box_height;
+    dx_proto_stats ps;
+    dx_protocol_stats(d->w->protocol, d->w, &ps);
+    ctx.void_ratio = ps.void_ratio;
   } else {
+    ctx.void_ratio = NAN;
     ctx.phase = DX_PHASE_FREE;
     ctx.tau = ctx.sigma_v = ctx.servo_error = ctx.inertial_number = NAN;
     ctx.area = free_area(d->w);

@@ -56,7 +56,7 @@ dx_status dx_row_compute(const dx_world *w, const dx_row_context *ctx, double *v
   v[3] = ctx->rld;
   v[4] = s.s11, v[5] = s.s22, v[6] = s.s12;
   v[7] = ctx->tau, v[8] = ctx->sigma_v;
-  v[9] = ctx->area > 0 ? (ctx->area - solids) / solids : NAN;
+  v[9] = !isnan(ctx->void_ratio) ? ctx->void_ratio : ctx->area > 0 ? (ctx->area - solids) / solids : NAN;
   v[10] = dx_friction_angle(s) * RAD2DEG;
   v[11] = (double)np, v[12] = (double)npp;
   v[13] = np ? 2.0 * (double)npp / (double)np : 0;
@@ -70,6 +70,12 @@ dx_status dx_row_compute(const dx_world *w, const dx_row_context *ctx, double *v
       v[21] = an.at, v[22] = an.theta_t * RAD2DEG, v[23] = an.f0;
       dx_micro_friction mf = dx_micro_friction_angles(&an);
       v[24] = mf.wang * RAD2DEG, v[25] = mf.rb * RAD2DEG, v[26] = mf.rb_simple * RAD2DEG;
+      /* the stress rebuilt from the anisotropies (eqs. 22-25), particle
+       * contacts only, for comparison with s11, s22, s12 */
+      double l0 = dx_mean_branch_length(npp, lx, ly);
+      double P = dx_anisotropy_pressure(npp, area * w->scene->thickness, l0, an.f0);
+      dx_stress2 sf = dx_stress_from_anisotropy(&an, P);
+      v[34] = sf.s11, v[35] = sf.s22, v[36] = sf.s12;
     }
     double *fmag = buf + 6 * n;
     for (size_t k = 0; k < npp; k++) fmag[k] = hypot(fn[k], ft[k]);
@@ -79,6 +85,45 @@ dx_status dx_row_compute(const dx_world *w, const dx_row_context *ctx, double *v
     v[28] = (double)counts[2], v[29] = (double)counts[1], v[30] = (double)counts[0];
   }
   v[31] = ctx->cracked_pct, v[32] = ctx->broken_pct, v[33] = ctx->n_fragments;
+  /* displacement and rotation fields since the reference (start of
+   * shearing): slope of the best-fit line of the horizontal displacement
+   * against height (Fig. 10), spread of the vertical displacement, mean
+   * |rotation| and mean relative rotation across contacts */
+  if (np >= 2) {
+    double *hy = malloc(4 * np * sizeof(double));
+    double *rot = malloc(p->count * sizeof(double));
+    if (!hy || !rot) {
+      free(hy), free(rot), free(buf);
+      return dx_error_set(err, DX_ERR_NOMEM, "out of memory (series row)");
+    }
+    double *ux = hy + np, *uy = hy + 2 * np, *rr = hy + 3 * np;
+    size_t m = 0;
+    for (size_t k = 0; k < p->count; k++) {
+      rot[k] = p->theta[k] - w->th_ref[k];
+      if (p->flags[k] & DX_PF_KINEMATIC) continue;
+      hy[m] = p->y[k], ux[m] = p->x[k] - w->x_ref[k], uy[m] = p->y[k] - w->y_ref[k], rr[m] = rot[k];
+      m++;
+    }
+    dx_line line;
+    dx_error e2;
+    /* ux = slope * height + b: slope = d(dx)/dy, dimensionless */
+    if (dx_line_fit(m, hy, ux, &line, &e2) == DX_OK) v[37] = line.slope;
+    v[38] = dx_stddev(m, uy);
+    v[39] = dx_mean_abs_rotation(m, rr);
+    int32_t *ci = malloc(2 * (npp + 1) * sizeof(int32_t));
+    if (ci) {
+      int32_t *cj = ci + npp + 1;
+      size_t q2 = 0;
+      for (size_t k = 0; k < c->count && q2 < npp; k++) {
+        if (!(c->area[k] > 0) || ((p->flags[c->i[k]] | p->flags[c->j[k]]) & DX_PF_KINEMATIC)) continue;
+        ci[q2] = c->i[k], cj[q2] = c->j[k], q2++;
+      }
+      v[40] = dx_mean_contact_relative_rotation(q2, ci, cj, rot);
+      free(ci);
+    }
+    free(hy);
+    free(rot);
+  }
   free(buf);
   return DX_OK;
 }

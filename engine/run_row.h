@@ -9,6 +9,7 @@ typedef struct dx_row_context {
   int phase;
   double rld, tau, sigma_v, servo_error, inertial_number;
   double area;           /* box area (m^2); <= 0: unknown (no void ratio, stress per box) */
+  double void_ratio;     /* from the protocol; NaN: (area - solids) / solids */
   double cracked_pct, broken_pct, n_fragments;
 } dx_row_context;
 

@@ -14,7 +14,7 @@ foreach t : dx_tests
     exe = executable('test_' + t, [src, 'harness.c'], dependencies: dexfem_dep,
       include_directories: include_directories('.'))
     test(t, exe, workdir: meson.project_source_root(),
-      env: ['DX_BUILD_DIR=' + meson.project_build_root()],
+      env: ['DX_BUILD_DIR=' + meson.project_build_root(), 'OMP_WAIT_POLICY=passive'],
       timeout: slow.get(t, 300))
   endif
 endforeach

@@ -316,6 +316,51 @@ DX_TEST(fast_equals_ref_random_every_simd_and_threads) {
   free_random_pairs(&rp);
 }
 
+/* A pair's result must not depend on the batch it comes in: the step
+ * pipeline calls the kernel with anything from a few pairs (serial, below
+ * the OpenMP threshold) to many thousands (threaded).  The same pairs in
+ * one call of 20000 (2 threads) and in calls of 1, 7 and 37 pairs: bitwise
+ * equal, at every SIMD level. */
+DX_TEST(fast_result_independent_of_batch_size) {
+  /* leave the generator as found: the next test picks its pair from it */
+  const uint64_t rng_saved = rng_state;
+  rand_pairs rp;
+  make_random_pairs(&rp, 20000);
+  rng_state = rng_saved;
+  dx_polys p = {rp.x, rp.y, rp.begin, rp.count};
+  ovbuf whole, parts;
+  ovbuf_init(&whole, rp.n);
+  ovbuf_init(&parts, rp.n);
+  dx_simd_level saved = dx_simd_get();
+  omp_set_num_threads(2);
+  for (int lvl = DX_SIMD_NONE; lvl <= (int)dx_simd_best(); lvl++) {
+    dx_error err;
+    DX_EXPECT(dx_simd_set((dx_simd_level)lvl, &err) == DX_OK);
+    dx_narrow_fast(&p, rp.pi, rp.pj, rp.n, &whole.o);
+    const size_t sizes[3] = {1, 7, 37};
+    for (int q = 0; q < 3; q++) {
+      memset(parts.o.area, 0xff, 10 * rp.n * sizeof(double));
+      for (size_t k = 0; k < rp.n; k += sizes[q]) {
+        size_t m = rp.n - k < sizes[q] ? rp.n - k : sizes[q];
+        dx_overlap o = {parts.o.area + k, parts.o.cx + k, parts.o.cy + k, parts.o.ax + k,
+                        parts.o.ay + k, parts.o.bx + k, parts.o.by + k, parts.o.chord + k,
+                        parts.o.nx + k, parts.o.ny + k};
+        dx_narrow_fast(&p, rp.pi + k, rp.pj + k, m, &o);
+      }
+      DX_EXPECT_MSG(!memcmp(whole.o.area, parts.o.area, 10 * rp.n * sizeof(double)),
+                    "simd %s: batches of %zu differ from one batch of %zu",
+                    dx_simd_name((dx_simd_level)lvl), sizes[q], rp.n);
+    }
+    /* the check sees a one-ulp change */
+    parts.o.cx[rp.n / 2] = nextafter(parts.o.cx[rp.n / 2], INFINITY);
+    DX_EXPECT(memcmp(whole.o.area, parts.o.area, 10 * rp.n * sizeof(double)) != 0);
+  }
+  dx_simd_set(saved, NULL);
+  dx_overlap_buf_free(&whole.o);
+  dx_overlap_buf_free(&parts.o);
+  free_random_pairs(&rp);
+}
+
 /* ---- (3) the comparison can fail ----------------------------------------- */
 DX_TEST(comparison_detects_a_perturbed_output) {
   rand_pairs rp;

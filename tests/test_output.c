@@ -47,7 +47,7 @@ DX_TEST(free_run_writes_a_complete_results_folder) {
   DX_EXPECT_MSG(st == DX_OK, "%s", e.message);
   char p[512];
   const char *files[] = {"series.csv", "run.json", "gradation.csv", "particles.pvd", "contacts.pvd",
-                         "snapshots/index.csv", "snapshots/particles_0000.vtp", "snapshots/contacts_0000.vtp"};
+                         "snapshots/index.csv", "snapshots/particles_0.vtp", "snapshots/contacts_0.vtp"};
   for (size_t k = 0; k < sizeof files / sizeof files[0]; k++) {
     snprintf(p, sizeof p, "%s/%s", dir, files[k]);
     DX_EXPECT_MSG(file_size(p) > 0, "%s missing or empty", p);
@@ -70,7 +70,7 @@ DX_TEST(free_run_writes_a_complete_results_folder) {
     DX_EXPECT_MSG(system(cmd) == 0, "check_vtk.py found problems in %s", dir);
     /* and their numbers are the run's: 9 particles + 3 walls, ids 0..11 */
     snprintf(cmd, sizeof cmd,
-             "/usr/bin/python3 -c \"import xml.etree.ElementTree as E,sys; r=E.parse('%s/snapshots/particles_0000.vtp').getroot();"
+             "/usr/bin/python3 -c \"import xml.etree.ElementTree as E,sys; r=E.parse('%s/snapshots/particles_0.vtp').getroot();"
              "pc=r.find('.//Piece'); a={d.get('Name'):d.text.split() for d in r.iter('DataArray')};"
              "sys.exit(0 if pc.get('NumberOfPolys')=='12' and a['id']==[str(k) for k in range(12)] and a['wall'].count('1')==3 else 1)\"",
              dir);

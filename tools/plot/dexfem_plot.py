@@ -214,7 +214,7 @@ def sample_colours(results):
 # ------------------------------------------------------------ series figures
 def fig_stress(results, out):
     cs = sample_colours(results)
-    ylabels = ("shear stress σ12 (MPa)", "horizontal stress σ11 (MPa)")
+    ylabels = ("shear stress in the shear direction (MPa)", "horizontal stress σ11 (MPa)")
     fig, axes = plt.subplots(1, 2, figsize=(10.4, 4.0))
     drawn = 0
     for si, res in enumerate(results):
@@ -223,9 +223,13 @@ def fig_stress(results, out):
             x = rld_pct(res)
         except Skip:
             continue
-        for ax, col, lab in ((axes[0], "s12", "σ12 from contacts"), (axes[1], "s11", "σ11 from contacts")):
+        # series.csv is compression-positive, so shearing the upper half
+        # towards +x gives a negative sigma12; the paper plots the shear
+        # stress in the shear direction, i.e. -sigma12 here
+        for ax, col, sign, lab in ((axes[0], "s12", -1.0, "−σ12 from contacts"),
+                                   (axes[1], "s11", 1.0, "σ11 from contacts")):
             if res.series is not None and col in res.series:
-                ax.plot(x, res.series[col] / 1e6, "-", color=c, label=f"{lab} ({res.label})", lw=1.6)
+                ax.plot(x, sign * res.series[col] / 1e6, "-", color=c, label=f"{lab} ({res.label})", lw=1.6)
                 drawn += 1
         if res.series is not None and "sb_shear" in res.series:
             axes[0].plot(x, res.series["sb_shear"] / 1e6, ":", color=c, label=f"boundary shear ({res.label})", lw=1.2)
