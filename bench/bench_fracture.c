@@ -18,6 +18,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #include "bench_util.h"
 #include "engine/error.h"
@@ -172,39 +173,54 @@ static int table_batch(int nthreads_list_n, const int *threads, int reps, int np
       goto done;
   }
   printf("table,h_over_size,particles,threads,dofs,checks_per_s_med,checks_per_s_max,"
-         "speedup_vs_1_thread,refactorizations\n");
-  double base = 0;
-  for (int ti = 0; ti < nthreads_list_n; ti++) {
-    int nt = threads[ti];
-    double rate[MAXREP];
-    long nfac0 = 0;
-    for (int k = 0; k < np; k++) nfac0 += bs[k]->n_factor;
-    int failed = 0;
-    for (int r = 0; r < reps; r++) {
-      double t0 = dx_bench_now();
-#pragma omp parallel for num_threads(nt) schedule(dynamic, 8) reduction(+ : failed)
-      for (int k = 0; k < np; k++) {
-        dx_error e;
-        dx_xfem_worker *w = ws[omp_get_thread_num()];
-        dx_xfem_hb_point hp;
-        if (contact_loads(bs[k], r + 1, &e) != DX_OK || dx_xfem_solve(w, bs[k], &e) != DX_OK ||
-            dx_xfem_hb_worst(bs[k], 0, &hp, &e) != DX_OK)
-          failed++;
+         "speedup_vs_first_med,checks_per_cpu_s_med,refactorizations\n");
+  /* the thread counts take turns within each repetition, so that a shared,
+   * noisy machine loads them alike; the ratio is per repetition too */
+  static double rate[8][MAXREP], ratio[8][MAXREP], cpu_rate[8][MAXREP];
+  long nfac0 = 0;
+  for (int k = 0; k < np; k++) nfac0 += bs[k]->n_factor;
+  int failed = 0;
+  for (int r = 0; r < reps; r++)
+    for (int ti = 0; ti < nthreads_list_n; ti++) {
+      int nt = threads[ti];
+      double t0 = dx_bench_now(), cpu = 0;
+      /* contiguous blocks: a thread's bodies are its own (no line of a body
+       * written by two threads); the checks cost about the same.  The CPU
+       * time the threads get is summed too: on a shared machine the wall
+       * clock shows how many cores we got, checks per CPU second show
+       * whether the threads slow each other down */
+#pragma omp parallel num_threads(nt) reduction(+ : failed, cpu)
+      {
+        struct timespec c0, c1;
+        clock_gettime(CLOCK_THREAD_CPUTIME_ID, &c0);
+#pragma omp for schedule(static)
+        for (int k = 0; k < np; k++) {
+          dx_error e;
+          dx_xfem_worker *w = ws[omp_get_thread_num()];
+          dx_xfem_hb_point hp;
+          if (contact_loads(bs[k], r + 1, &e) != DX_OK || dx_xfem_solve(w, bs[k], &e) != DX_OK ||
+              dx_xfem_hb_worst(bs[k], 0, &hp, &e) != DX_OK)
+            failed++;
+        }
+        clock_gettime(CLOCK_THREAD_CPUTIME_ID, &c1);
+        cpu += (double)(c1.tv_sec - c0.tv_sec) + 1e-9 * (double)(c1.tv_nsec - c0.tv_nsec);
       }
-      rate[r] = np / (dx_bench_now() - t0);
+      rate[ti][r] = np / (dx_bench_now() - t0);
+      cpu_rate[ti][r] = np / cpu;
+      ratio[ti][r] = rate[ti][r] / rate[0][r];
     }
-    if (failed) {
-      fprintf(stderr, "bench fracture: %d checks failed\n", failed);
-      goto done;
-    }
-    long nfac = -nfac0;
-    for (int k = 0; k < np; k++) nfac += bs[k]->n_factor;
+  if (failed) {
+    fprintf(stderr, "bench fracture: %d checks failed\n", failed);
+    goto done;
+  }
+  long nfac = -nfac0;
+  for (int k = 0; k < np; k++) nfac += bs[k]->n_factor;
+  for (int ti = 0; ti < nthreads_list_n; ti++) {
     double mx = 0;
-    for (int r = 0; r < reps; r++) mx = fmax(mx, rate[r]);
-    double med = dx_bench_median(rate, reps);
-    if (ti == 0) base = med;
-    printf("batch,%.3f,%d,%d,%d,%.0f,%.0f,%.2f,%ld\n", frac, np, nt, bs[0]->ndof, med, mx,
-           med / base, nfac);
+    for (int r = 0; r < reps; r++) mx = fmax(mx, rate[ti][r]);
+    printf("batch,%.3f,%d,%d,%d,%.0f,%.0f,%.2f,%.0f,%ld\n", frac, np, threads[ti], bs[0]->ndof,
+           dx_bench_median(rate[ti], reps), mx, dx_bench_median(ratio[ti], reps),
+           dx_bench_median(cpu_rate[ti], reps), nfac);
   }
   printf("\n");
   rc = 0;
@@ -221,7 +237,7 @@ done:
  * (the pattern changed), factorization, solve */
 static int table_refactor(dx_xfem_worker *w, int reps) {
   dx_error err;
-  double tas[MAXREP], tan_[MAXREP], tfa[MAXREP], tso[MAXREP], tall[MAXREP];
+  double tas[MAXREP], tan_[MAXREP], tfa[MAXREP], tso[MAXREP], tall[MAXREP], ten[MAXREP];
   int ndof = 0;
   for (int r = 0; r < reps; r++) {
     dx_xfem_body *b0 = make_particle(0, 1, &err);
@@ -241,6 +257,7 @@ static int table_refactor(dx_xfem_worker *w, int reps) {
     if (dx_xfem_solve(w, b, &err) != DX_OK) goto fail;
     tall[r] = dx_bench_now() - t0;
     tas[r] = b->t_assemble;
+    ten[r] = b->t_enrich;
     tan_[r] = b->t_analyze;
     tfa[r] = b->t_factor;
     tso[r] = b->t_solve;
@@ -252,16 +269,17 @@ static int table_refactor(dx_xfem_worker *w, int reps) {
     dx_xfem_body_destroy(b);
     return 1;
   }
-  double m[5], n[5];
+  double m[6], n[6];
+  stat(ten, reps, &m[5], &n[5]);
   stat(tas, reps, &m[0], &n[0]);
   stat(tan_, reps, &m[1], &n[1]);
   stat(tfa, reps, &m[2], &n[2]);
   stat(tso, reps, &m[3], &n[3]);
   stat(tall, reps, &m[4], &n[4]);
-  printf("table,dofs,enrich_assemble_s_med,analysis_s_med,factor_s_med,solve_s_med,total_s_med,"
-         "total_s_min,factor_plus_analysis_s_min\n");
-  printf("crack_step,%d,%.3e,%.3e,%.3e,%.3e,%.3e,%.3e,%.3e\n\n", ndof, m[0], m[1], m[2], m[3],
-         m[4], n[4], n[1] + n[2]);
+  printf("table,dofs,enrich_s_med,enrich_assemble_s_med,analysis_s_med,factor_s_med,solve_s_med,"
+         "total_s_med,total_s_min,enrich_s_min,enrich_assemble_s_min,analysis_s_min,factor_s_min\n");
+  printf("crack_step,%d,%.3e,%.3e,%.3e,%.3e,%.3e,%.3e,%.3e,%.3e,%.3e,%.3e,%.3e\n\n", ndof, m[5], m[0],
+         m[1], m[2], m[3], m[4], n[4], n[5], n[0], n[1], n[2]);
   return 0;
 }
 

@@ -204,10 +204,24 @@ static double crack_dist(const dx_xfem_crack *c, double x, double y) {
   return d;
 }
 
+/* Keeps the longer of the chord found so far and p-q (the longest chord
+ * separates the most: a crack that also chipped a corner must not hide
+ * the one that runs across). */
+static void keep_longest(double *best, double p0[2], double p1[2], const double *p, const double *q) {
+  double l = hypot(q[0] - p[0], q[1] - p[1]);
+  if (l <= *best) return;
+  *best = l;
+  p0[0] = p[0], p0[1] = p[1], p1[0] = q[0], p1[1] = q[1];
+}
+
 bool dx_breakage_through_chord(const dx_xfem_body *b, double p0[2], double p1[2]) {
-  for (int c = 0; c < b->ncrack; c++)
-    if (dx_xfem_through(b, c, p0, p1)) return true;
+  double best = 0, a0[2], a1[2];
   double size = poly_size(b->px, b->py, b->npoly), tol = 1e-6 * size;
+  /* no tips is not enough: an end stopped on another crack is no tip either */
+  for (int c = 0; c < b->ncrack; c++)
+    if (dx_xfem_through(b, c, a0, a1) && fabs(dx_xfem_poly_dist(b, a0[0], a0[1])) <= tol &&
+        fabs(dx_xfem_poly_dist(b, a1[0], a1[1])) <= tol)
+      keep_longest(&best, p0, p1, a0, a1);
   /* crack A: one end on the boundary, the other (not a tip) on crack B;
    * B reaches the boundary: the path A's end -> junction -> B's end
    * separates the body */
@@ -223,24 +237,38 @@ bool dx_breakage_through_chord(const dx_xfem_body *b, double p0[2], double p1[2]
         for (int f = 0; f < 2; f++) {
           int q = f ? B->n - 1 : 0;
           if (B->tip[f] || fabs(dx_xfem_poly_dist(b, B->x[q], B->y[q])) > tol) continue;
-          p0[0] = A->x[ib], p0[1] = A->y[ib];
-          p1[0] = B->x[q], p1[1] = B->y[q];
-          return true;
+          keep_longest(&best, p0, p1, (double[]){A->x[ib], A->y[ib]}, (double[]){B->x[q], B->y[q]});
         }
       }
+    }
+  }
+  return best > 0;
+}
+
+/* ---- one particle's check (runs in parallel) ----------------------------- */
+
+/* True when (x, y) lies within r of a crack segment; (nx, ny) gets the
+ * segment's unit normal. */
+static bool near_crack(const dx_xfem_body *b, double x, double y, double r, double *nx,
+                       double *ny) {
+  for (int c = 0; c < b->ncrack; c++) {
+    const dx_xfem_crack *k = &b->cracks[c];
+    for (int q = 0; q + 1 < k->n; q++) {
+      double ex = k->x[q + 1] - k->x[q], ey = k->y[q + 1] - k->y[q], l = hypot(ex, ey);
+      if (!(l > 0) || seg_dist(x, y, k->x[q], k->y[q], k->x[q + 1], k->y[q + 1]) >= r) continue;
+      *nx = -ey / l, *ny = ex / l;
+      return true;
     }
   }
   return false;
 }
 
-/* ---- one particle's check (runs in parallel) ----------------------------- */
-
 /* Sets the body's point loads from particle k's contacts: the force on k
  * at the contact point, both rotated into the body frame.  The overlap
  * centroid lies inside both polygons; one pulled onto the boundary by
  * rounding is moved inside by a millionth of the size. */
-static dx_status set_loads(const dx_world *w, int32_t k, dx_xfem_body *b, int *nloads,
-                           dx_error *err) {
+dx_status dx_breakage_set_loads(const dx_world *w, int32_t k, dx_xfem_body *b, int *nloads,
+                                dx_error *err) {
   const dx_particles *p = &w->p;
   const dx_contacts *c = &w->c;
   double cs = cos(p->theta[k]), sn = sin(p->theta[k]), size = 2 * p->radius[k];
@@ -258,7 +286,21 @@ static dx_status set_loads(const dx_world *w, int32_t k, dx_xfem_body *b, int *n
       double lam = fmax(0.0, 1 - (d + 1e-6 * size) / r);
       bx *= lam, by *= lam;
     }
-    DX_CHECK(dx_xfem_body_point_load(b, bx, by, cs * fx + sn * fy, -sn * fx + cs * fy, err));
+    double lfx = cs * fx + sn * fy, lfy = -sn * fx + cs * fy;
+    /* a contact on a crack presses both faces: half the force on each
+     * side, a twentieth of an element off the crack line (one point on
+     * the line would load one face only, as the Heaviside sign there is
+     * arbitrary, and open the crack in shear) */
+    double nx, ny, off = 0.05 * b->opt.h;
+    if (near_crack(b, bx, by, off, &nx, &ny)) {
+      for (int side = -1; side <= 1; side += 2) {
+        double qx = bx + side * off * nx, qy = by + side * off * ny;
+        if (dx_xfem_poly_dist(b, qx, qy) > -1e-7 * size) qx = bx, qy = by;
+        DX_CHECK(dx_xfem_body_point_load(b, qx, qy, 0.5 * lfx, 0.5 * lfy, err));
+      }
+    } else {
+      DX_CHECK(dx_xfem_body_point_load(b, bx, by, lfx, lfy, err));
+    }
     (*nloads)++;
   }
   return DX_OK;
@@ -292,11 +334,11 @@ static bool clip_at_crossing(dx_xfem_body *b, int ci, int end) {
   return true;
 }
 
-/* A tip within max(2h, R/10) of a loaded point is run straight to the
+/* A tip within max(h, R/10) of a loaded point is run straight to the
  * boundary: the compression under a contact arrests a LEFM tip, but the
  * particle is split (the Brazilian test's rule, engine/xfem_brazilian.c). */
 static void run_out_near_loads(dx_xfem_body *b, double R) {
-  double lim = fmax(2 * b->opt.h, 0.1 * R);
+  double lim = fmax(b->opt.h, 0.1 * R);
   for (int c = 0; c < b->ncrack; c++)
     for (int end = 0; end < 2; end++) {
       dx_xfem_crack *k = &b->cracks[c];
@@ -331,7 +373,7 @@ static dx_status check_one(const dx_world *w, dx_xfem_body *b, dx_xfem_worker *w
     j->through = true;
     return DX_OK;
   }
-  DX_CHECK(set_loads(w, k, b, &j->nloads, err));
+  DX_CHECK(dx_breakage_set_loads(w, k, b, &j->nloads, err));
   /* screen: no loaded contact means zero load, hence zero stress and no
    * criterion met (linear elasticity): exact, not an approximation */
   if (j->nloads == 0) {
@@ -343,9 +385,11 @@ static dx_status check_one(const dx_world *w, dx_xfem_body *b, dx_xfem_worker *w
   double h = b->opt.h, R = w->p.radius[k];
   if (b->ncrack < DX_BREAK_MAX_CRACKS) {
     dx_xfem_hb_point hp;
-    /* the elements at a point load carry its singular stress: initiation
-     * is looked for beyond 1.5 elements from loads and existing cracks */
-    DX_CHECK(dx_xfem_hb_worst(b, 1.5 * h, &hp, err));
+    /* a point load's singular stress lives in the elements around it:
+     * initiation is looked for beyond max(1.5 h, 0.4 R) of loads and of
+     * existing cracks (a coarse mesh would otherwise start every crack
+     * at a contact) */
+    DX_CHECK(dx_xfem_hb_worst(b, fmax(1.5 * h, 0.4 * R), &hp, err));
     if (hp.elem >= 0 && hp.ratio >= 1) {
       DX_CHECK(dx_xfem_initiate(b, &hp, err));
       j->inits++;

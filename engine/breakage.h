@@ -68,6 +68,12 @@ const dx_breakage_counters *dx_breakage_counters_get(const dx_world *w);
 /* The XFEM body of particle k (NULL if it has none yet); tests preset cracks. */
 dx_xfem_body *dx_breakage_body(dx_world *w, int32_t k, dx_error *err);
 
+/* Sets body b's point loads from particle k's current contact forces (the
+ * force on k at each contact point, in k's body frame; a load on a crack
+ * is shared by its two faces).  *nloads = contacts that carry a force. */
+dx_status dx_breakage_set_loads(const dx_world *w, int32_t k, dx_xfem_body *b, int *nloads,
+                                dx_error *err);
+
 /* Crack polylines in world coordinates (for the VTK writer). */
 typedef struct dx_crack_lines {
   size_t nlines, npoints;

@@ -145,7 +145,16 @@ static dx_status serialize(const dx_world *w, buf *b, uint32_t *nsec, dx_error *
   PUTA(b, c->i, nc), PUTA(b, c->j, nc), PUTA(b, c->age, nc), PUTA(b, c->slip, nc);
   const double *cd[] = {c->nx, c->ny, c->px, c->py, c->area, c->chord, c->fn, c->ft, c->fx, c->fy,
                         c->l0, w->c_kn, w->c_ks, w->c_mu, w->c_cn};
-  for (size_t k = 0; k < sizeof cd / sizeof cd[0]; k++) PUTA(b, cd[k], nc);
+  /* l0 and c_cn exist only for the energy law and viscous damping: absent
+   * arrays are written as zeros so the section layout never changes */
+  static const double zeros[512];
+  for (size_t k = 0; k < sizeof cd / sizeof cd[0]; k++) {
+    if (cd[k]) {
+      PUTA(b, cd[k], nc);
+      continue;
+    }
+    for (size_t q = 0; q < nc; q += 512) put(b, zeros, (nc - q < 512 ? nc - q : 512) * sizeof(double));
+  }
   /* the particle -> contact incidence, exactly as the pipeline built it */
   PUTA(b, w->inc_off, np + 2);
   PUTA(b, w->inc_idx, 2 * nc);
@@ -389,7 +398,8 @@ static dx_status apply(dx_world *w, const char *path, sec *secs, int ns, dx_erro
   memcpy(c->slip, cslip, nc);
   double *cdst[] = {c->nx, c->ny, c->px, c->py, c->area, c->chord, c->fn, c->ft, c->fx, c->fy,
                     c->l0, w->c_kn, w->c_ks, w->c_mu, w->c_cn};
-  for (int k = 0; k < 15; k++) memcpy(cdst[k], cd[k], nc * sizeof(double));
+  for (int k = 0; k < 15; k++)
+    if (cdst[k]) memcpy(cdst[k], cd[k], nc * sizeof(double));
   memcpy(w->inc_off, ioff, (npv + 2) * 4);
   free(w->inc_idx);
   w->inc_idx = malloc((2 * nc + 1) * 4);

@@ -84,11 +84,11 @@ static void pair_params(dx_world *w, size_t k) {
   double beta = 0.5 * (a->viscous + b->viscous);
   double mi = w->p.mass[i], mj = w->p.mass[j];
   double meff = wi ? mj : (wj ? mi : mi * mj / (mi + mj));
-  w->c_cn[k] = beta > 0 ? 2.0 * beta * sqrt(meff * kn) : 0.0;
+  if (w->c_cn) w->c_cn[k] = beta > 0 ? 2.0 * beta * sqrt(meff * kn) : 0.0;
   /* energy law reference length: the smaller bounding radius, fixed for the
    * pair's lifetime so W(A) is a true potential */
   double ri = wi ? INFINITY : w->p.radius[i], rj = wj ? INFINITY : w->p.radius[j];
-  w->c.l0[k] = fmin(ri, rj);
+  if (w->c.l0) w->c.l0[k] = fmin(ri, rj);
 }
 
 dx_status dx_contacts_rebuild(dx_world *w, dx_error *err) {

@@ -75,7 +75,13 @@ dx_status dx_world_reserve_contacts(dx_world *w, size_t need, dx_error *err) {
   GROW(c->i, n, cap); GROW(c->j, n, cap); GROW(c->nx, n, cap); GROW(c->ny, n, cap);
   GROW(c->px, n, cap); GROW(c->py, n, cap); GROW(c->area, n, cap); GROW(c->chord, n, cap);
   GROW(c->fn, n, cap); GROW(c->ft, n, cap); GROW(c->fx, n, cap); GROW(c->fy, n, cap);
-  GROW(c->l0, n, cap); GROW(c->slip, n, cap); GROW(c->age, n, cap);
+  GROW(c->slip, n, cap); GROW(c->age, n, cap);
+  /* arrays only some scenes need: the energy law's l0 and chord end points,
+   * the viscous damping coefficient */
+  const int energy = w->scene->law == DX_LAW_ENERGY;
+  int viscous = 0;
+  for (int m = 0; m < w->scene->nmaterials; m++) viscous |= w->scene->materials[m].viscous > 0;
+  if (energy) GROW(c->l0, n, cap);
   /* The narrow phase writes area, normal, chord and centroid straight into
    * the contact arrays (the force kernel reads each slot before it writes
    * the same slot, and writes back the same values or, for the energy law,
@@ -83,8 +89,11 @@ dx_status dx_world_reserve_contacts(dx_world *w, size_t need, dx_error *err) {
    * the chord end points need arrays of their own; their contents need not
    * survive a step. */
   dx_overlap *o = &w->ov;
-  GROW(o->ax, 0, cap); GROW(o->ay, 0, cap); GROW(o->bx, 0, cap); GROW(o->by, 0, cap);
-  GROW(w->c_kn, n, cap); GROW(w->c_ks, n, cap); GROW(w->c_mu, n, cap); GROW(w->c_cn, n, cap);
+  if (energy) {
+    GROW(o->ax, 0, cap); GROW(o->ay, 0, cap); GROW(o->bx, 0, cap); GROW(o->by, 0, cap);
+  }
+  GROW(w->c_kn, n, cap); GROW(w->c_ks, n, cap); GROW(w->c_mu, n, cap);
+  if (viscous) GROW(w->c_cn, n, cap);
   if (!ok) return dx_error_set(err, DX_ERR_NOMEM, "out of memory growing contacts to %zu", cap);
   o->area = c->area, o->nx = c->nx, o->ny = c->ny, o->chord = c->chord;
   o->cx = c->px, o->cy = c->py;

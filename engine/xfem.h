@@ -167,6 +167,7 @@ typedef struct dx_xfem_body {
   cholmod_factor *L;
   double *u;                    /* displacement DOFs after a solve */
   double *f;                    /* load vector */
+  int uf_cap;                   /* capacity of u and f (DOFs) */
   bool solved;
 
   /* counters and last timings (s) */
@@ -176,6 +177,10 @@ typedef struct dx_xfem_body {
   /* assembly caches, built on the first assembly for the mesh's geometry
    * (the mesh must not move afterwards; the body frame never does) */
   double *ke_plain;             /* 36 per element: stiffness of the unenriched element */
+  int *kss_p, *kss_i;           /* the standard-DOF block of K (upper, CSC, 2nn columns):
+                                   it never changes, since every element's standard
+                                   block integrates a constant over the whole element */
+  double *kss_x;
   int *nadj_ptr, *nadj;         /* nodes sharing an element with each node (itself too), CSR */
   int *node_order;              /* fill-reducing order of the nodes (AMD on the node graph) */
   int *perm;                    /* DOF order given to CHOLMOD (node order, a node's DOFs
@@ -188,6 +193,9 @@ typedef struct dx_xfem_body {
 
 typedef struct dx_xfem_worker {
   cholmod_common c;
+  /* solve workspaces, reused from one body to the next (capacity grows to
+   * the largest body): no allocation in a cached-factor check */
+  cholmod_dense *B, *X, *Y, *E;
 } dx_xfem_worker;
 
 dx_status dx_xfem_worker_create(dx_xfem_worker **out, dx_error *err);

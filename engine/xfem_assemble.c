@@ -90,7 +90,8 @@ static int element_stiffness(const dx_xfem_body *b, int e, const double D[9], in
       double ax = Nx[i], ay = Ny[i];
       double dbx[3] = {D[0] * ax + D[2] * ay, D[3] * ax + D[5] * ay, D[6] * ax + D[8] * ay};
       double dby[3] = {D[1] * ay + D[2] * ax, D[4] * ay + D[5] * ax, D[7] * ay + D[8] * ax};
-      for (int j = 0; j < nf; j++) {
+      /* the blocks j >= i; the others by symmetry below */
+      for (int j = i; j < nf; j++) {
         double bx = Nx[j], by = Ny[j];
         Ke[(2 * j) * nl + 2 * i] += wt * (bx * dbx[0] + by * dbx[2]);
         Ke[(2 * j) * nl + 2 * i + 1] += wt * (bx * dby[0] + by * dby[2]);
@@ -99,16 +100,33 @@ static int element_stiffness(const dx_xfem_body *b, int e, const double D[9], in
       }
     }
   }
+  int nl = 2 * nf;
+  /* rows of block j, columns of block i <= j were accumulated (the diagonal
+   * 2x2 blocks in full); the upper blocks are their mirror */
+  for (int r = 0; r < nl; r++)
+    for (int q = 2 * (r / 2 + 1); q < nl; q++) Ke[r * nl + q] = Ke[q * nl + r];
   for (int i = 0; i < nf; i++) {
     ld[2 * i] = dofs[i];
     ld[2 * i + 1] = dofs[i] + 1;
   }
-  return 2 * nf;
+  return nl;
 }
 
 static int cmp_int(const void *a, const void *b) {
   int x = *(const int *)a, y = *(const int *)b;
   return (x > y) - (x < y);
+}
+
+/* Position of row i in the sorted column j of K. */
+static inline int find_entry(const int *Kp, const int *Ki, int i, int j) {
+  int lo = Kp[j], hi = Kp[j + 1] - 1;
+  while (lo <= hi) {
+    int mid = (lo + hi) >> 1;
+    if (Ki[mid] < i) lo = mid + 1;
+    else if (Ki[mid] > i) hi = mid - 1;
+    else return mid;
+  }
+  return -1;
 }
 
 /* Mesh caches: node adjacency, the element stiffness of unenriched elements
@@ -182,6 +200,37 @@ static dx_status build_mesh_caches(dx_xfem_worker *w, dx_xfem_body *b, const dou
     (void)ld;
     b->enr_ptr = ep;
   }
+  /* the standard block: column j (node j/2) holds the DOFs of the adjacent
+   * nodes up to j, already sorted (nadj is sorted, x before y) */
+  {
+    size_t cap = 4 * tot + 2; /* 2 columns per node, 2 rows per neighbour */
+    b->kss_p = malloc(sizeof(int) * (2 * (size_t)nn + 1));
+    b->kss_i = malloc(sizeof(int) * cap);
+    if (!b->kss_p || !b->kss_i) goto nomem;
+    size_t k = 0;
+    for (int j = 0; j < 2 * nn; j++) {
+      b->kss_p[j] = (int)k;
+      int a = j / 2;
+      for (int q = b->nadj_ptr[a]; q < b->nadj_ptr[a + 1]; q++)
+        for (int d = 0; d < 2; d++)
+          if (2 * b->nadj[q] + d <= j) b->kss_i[k++] = 2 * b->nadj[q] + d;
+    }
+    b->kss_p[2 * nn] = (int)k;
+    b->kss_x = calloc(k ? k : 1, sizeof(double));
+    if (!b->kss_x) goto nomem;
+    for (int e = 0; e < ne; e++) {
+      const int *t = m->tri + 3 * e;
+      const double *Ke = b->ke_plain + 36 * (size_t)e;
+      for (int i = 0; i < 6; i++)
+        for (int j = 0; j < 6; j++) {
+          int gi = 2 * t[i / 2] + i % 2, gj = 2 * t[j / 2] + j % 2;
+          if (gi > gj) continue;
+          int pos = find_entry(b->kss_p, b->kss_i, gi, gj);
+          assert(pos >= 0);
+          b->kss_x[pos] += Ke[i * 6 + j];
+        }
+    }
+  }
   /* node order: AMD on the node graph (symmetric: stype 1 reads the upper
    * half; stype 0 would order the denser A A^T) */
   G = cholmod_allocate_sparse((size_t)nn, (size_t)nn, tot, 1, 1, 1, CHOLMOD_PATTERN, &w->c);
@@ -204,8 +253,11 @@ fail:
   free(b->nadj);
   free(b->ke_plain);
   free(b->node_order);
-  b->nadj_ptr = b->nadj = b->node_order = NULL;
-  b->ke_plain = NULL;
+  free(b->kss_p);
+  free(b->kss_i);
+  free(b->kss_x);
+  b->nadj_ptr = b->nadj = b->node_order = b->kss_p = b->kss_i = NULL;
+  b->ke_plain = b->kss_x = NULL;
   return st;
 }
 
@@ -268,8 +320,11 @@ static cholmod_sparse *build_pattern(dx_xfem_body *b, cholmod_common *c) {
   cholmod_sparse *K = cholmod_allocate_sparse((size_t)n, (size_t)n, nnz, 1, 1, 1, CHOLMOD_REAL, c);
   if (!K) return NULL;
   int *Kp = K->p, *Ki = K->i;
-  size_t k = 0;
-  for (int j = 0; j < n; j++) {
+  /* the standard columns come first and hold standard rows only: cached */
+  memcpy(Kp, b->kss_p, sizeof(int) * (2 * (size_t)nn + 1));
+  memcpy(Ki, b->kss_i, sizeof(int) * (size_t)b->kss_p[2 * nn]);
+  size_t k = (size_t)b->kss_p[2 * nn];
+  for (int j = 2 * nn; j < n; j++) {
     Kp[j] = (int)k;
     int a = owner[j];
     size_t k0 = k;
@@ -288,18 +343,6 @@ static cholmod_sparse *build_pattern(dx_xfem_body *b, cholmod_common *c) {
   }
   Kp[n] = (int)k;
   return K;
-}
-
-/* Position of row i in the sorted column j of K. */
-static inline int find_entry(const int *Kp, const int *Ki, int i, int j) {
-  int lo = Kp[j], hi = Kp[j + 1] - 1;
-  while (lo <= hi) {
-    int mid = (lo + hi) >> 1;
-    if (Ki[mid] < i) lo = mid + 1;
-    else if (Ki[mid] > i) hi = mid - 1;
-    else return mid;
-  }
-  return -1;
 }
 
 dx_status dx_xfem_assemble(dx_xfem_worker *w, dx_xfem_body *b, dx_error *err) {
@@ -330,60 +373,77 @@ dx_status dx_xfem_assemble(dx_xfem_worker *w, dx_xfem_body *b, dx_error *err) {
   if (!K) return dx_error_set(err, DX_ERR_NOMEM, "xfem assembly: sparse matrix (%d DOFs)", b->ndof);
   const int *Kp = K->p, *Ki = K->i;
   double *Kx = K->x;
-  memset(Kx, 0, sizeof(double) * (size_t)Kp[b->ndof]);
+  int ns = 2 * m->nn, nss = b->kss_p[ns];
+  memcpy(Kx, b->kss_x, sizeof(double) * (size_t)nss);
+  memset(Kx + nss, 0, sizeof(double) * (size_t)(Kp[b->ndof] - nss));
   b->ncpl = 0;
+#define ADD_CPL(gi_, fj_, v_)                                                    \
+  do {                                                                         \
+    if (b->ncpl == b->cpl_cap) {                                               \
+      int cap = b->cpl_cap ? 2 * b->cpl_cap : 256;                             \
+      int *gi2 = realloc(b->cpl_i, sizeof(int) * (size_t)cap);                 \
+      if (gi2) b->cpl_i = gi2;                                                 \
+      int *gj2 = realloc(b->cpl_j, sizeof(int) * (size_t)cap);                 \
+      if (gj2) b->cpl_j = gj2;                                                 \
+      double *gv = realloc(b->cpl_v, sizeof(double) * (size_t)cap);            \
+      if (gv) b->cpl_v = gv;                                                   \
+      if (!gi2 || !gj2 || !gv) {                                               \
+        st = dx_error_set(err, DX_ERR_NOMEM, "xfem assembly: out of memory");   \
+        goto done;                                                             \
+      }                                                                        \
+      b->cpl_cap = cap;                                                        \
+    }                                                                          \
+    b->cpl_i[b->ncpl] = (gi_);                                                 \
+    b->cpl_j[b->ncpl] = (fj_);                                                 \
+    b->cpl_v[b->ncpl++] = (v_);                                                \
+  } while (0)
+  /* constraints in the cached standard block: the coupling of a fixed DOF
+   * moves to the right-hand side (K_fc), its row and column are cleared */
+  for (int j = 0; j < ns; j++)
+    for (int p = Kp[j]; p < Kp[j + 1]; p++) {
+      int i = Ki[p], fi = b->dof_fix[i], fj = b->dof_fix[j];
+      if (fi < 0 && fj < 0) continue;
+      if (i != j) {
+        if (fi < 0 && Kx[p] != 0) ADD_CPL(i, fj, Kx[p]);
+        else if (fj < 0 && Kx[p] != 0) ADD_CPL(j, fi, Kx[p]);
+      }
+      Kx[p] = 0;
+    }
   int dofs[DX_XFEM_MAXLOC], ldl[DX_XFEM_MAXLOC];
   double N[3 * DX_XFEM_MAXLOC], Kel[DX_XFEM_MAXLOC * DX_XFEM_MAXLOC];
+  /* enriched elements: only the entries with an enriched DOF (the standard
+   * block is in the cache); unenriched elements add nothing new */
   for (int e = 0; e < m->ne; e++) {
     const int *t = m->tri + 3 * e;
-    bool plain = b->enr_ptr[t[0]] == b->enr_ptr[t[0] + 1] && b->enr_ptr[t[1]] == b->enr_ptr[t[1] + 1] &&
-                 b->enr_ptr[t[2]] == b->enr_ptr[t[2] + 1];
-    const double *Ke;
-    int nl;
-    if (plain) {
-      Ke = b->ke_plain + 36 * (size_t)e;
-      nl = 6;
-      for (int a = 0; a < 3; a++) {
-        ldl[2 * a] = 2 * t[a];
-        ldl[2 * a + 1] = 2 * t[a] + 1;
-      }
-    } else {
-      nl = element_stiffness(b, e, D, dofs, N, Kel, ldl);
-      Ke = Kel;
-    }
+    if (b->enr_ptr[t[0]] == b->enr_ptr[t[0] + 1] && b->enr_ptr[t[1]] == b->enr_ptr[t[1] + 1] &&
+        b->enr_ptr[t[2]] == b->enr_ptr[t[2] + 1])
+      continue;
+    int nl = element_stiffness(b, e, D, dofs, N, Kel, ldl);
     for (int i = 0; i < nl; i++) {
       int gi = ldl[i], fi = b->dof_fix[gi];
       if (fi >= 0) continue;
       for (int j = 0; j < nl; j++) {
         int gj = ldl[j], fj = b->dof_fix[gj];
-        double v = Ke[i * nl + j];
+        if (gi < ns && gj < ns) continue;
+        double v = Kel[i * nl + j];
         if (fj < 0) {
           if (gi > gj) continue; /* the upper triangle; each pair once per element */
           int pos = find_entry(Kp, Ki, gi, gj);
           assert(pos >= 0);
           Kx[pos] += v;
         } else if (v != 0) {
-          if (b->ncpl == b->cpl_cap) {
-            int cap = b->cpl_cap ? 2 * b->cpl_cap : 256;
-            int *gi2 = realloc(b->cpl_i, sizeof(int) * (size_t)cap);
-            if (gi2) b->cpl_i = gi2;
-            int *gj2 = realloc(b->cpl_j, sizeof(int) * (size_t)cap);
-            if (gj2) b->cpl_j = gj2;
-            double *gv = realloc(b->cpl_v, sizeof(double) * (size_t)cap);
-            if (gv) b->cpl_v = gv;
-            if (!gi2 || !gj2 || !gv) { st = dx_error_set(err, DX_ERR_NOMEM, "xfem assembly: out of memory"); goto done; }
-            b->cpl_cap = cap;
-          }
-          b->cpl_i[b->ncpl] = gi;
-          b->cpl_j[b->ncpl] = fj;
-          b->cpl_v[b->ncpl++] = v;
+          ADD_CPL(gi, fj, v);
         }
       }
     }
   }
+#undef ADD_CPL
   /* eliminated DOFs: a scaled identity row and column */
   for (int d = 0; d < b->ndof; d++)
-    if (b->dof_fix[d] >= 0) Kx[Kp[d + 1] - 1] = b->diag_scale; /* the diagonal ends its column */
+    if (b->dof_fix[d] >= 0) {
+      assert(Ki[Kp[d + 1] - 1] == d); /* the diagonal ends its column */
+      Kx[Kp[d + 1] - 1] = b->diag_scale;
+    }
   double t1 = now_s();
   b->t_assemble = t1 - t0;
   /* symbolic analysis only when the pattern changed; the ordering is the

@@ -153,6 +153,9 @@ void dx_xfem_body_destroy(dx_xfem_body *b) {
   free(b->u);
   free(b->f);
   free(b->ke_plain);
+  free(b->kss_p);
+  free(b->kss_i);
+  free(b->kss_x);
   free(b->nadj_ptr);
   free(b->nadj);
   free(b->node_order);

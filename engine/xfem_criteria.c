@@ -31,7 +31,7 @@ double dx_xfem_hb_ratio(double s1, double s3, double sci, double mi) {
     double lam = (B + sqrt(B * B + 4 * A * C)) / (2 * A);
     r = 1 / lam;
   }
-  if (s3 < 0) r = fmax(r, -s3 * mi / sci);
+  if (s3 < 0 && -s3 * mi / sci > r) r = -s3 * mi / sci;
   return r;
 }
 

@@ -299,8 +299,20 @@ static void branch(const dx_xfem_tipframe *f, double x, double y, double F[4], d
     for (int k = 0; k < 4; k++) F[k] = Fx[k] = Fy[k] = 0;
     return;
   }
-  double th = atan2(x2, x1), sr = sqrt(r);
-  double s2 = sin(th / 2), c2 = cos(th / 2), st = sin(th), ct = cos(th);
+  /* half-angle identities instead of atan2 and sin/cos (the hot path of the
+   * assembly): th = atan2(x2, x1) in (-pi, pi], cos(th/2) >= 0 and sin(th/2)
+   * takes the sign of x2 (of -0 too, like atan2); r +- x1 without
+   * cancellation */
+  double sr = sqrt(r), rp, rm;
+  if (x1 >= 0) {
+    rp = r + x1;
+    rm = x2 * x2 / rp;
+  } else {
+    rm = r - x1;
+    rp = x2 * x2 / rm;
+  }
+  double c2 = sqrt(rp / (2 * r)), s2 = copysign(sqrt(rm / (2 * r)), x2);
+  double st = x2 / r, ct = x1 / r;
   F[0] = sr * s2;
   F[1] = sr * c2;
   F[2] = sr * s2 * st;
@@ -331,7 +343,8 @@ int dx_xfem_shape(const dx_xfem_body *b, int e, double x, double y, int *dofs, d
   Lx[1] = (y2 - y0) / a2; Ly[1] = (x0 - x2) / a2;
   Lx[2] = (y0 - y1) / a2; Ly[2] = (x1 - x0) / a2;
   int nf = 0;
-  /* cache per crack: side at (x, y); per tip: branch values */
+  int lc = -1, le = -1; /* the tip whose branch values F, Fx, Fy hold at (x, y) */
+  double F[4], Fx[4], Fy[4];
   for (int a = 0; a < 3; a++) {
     int node = t[a];
     dofs[nf] = 2 * node;
@@ -352,8 +365,13 @@ int dx_xfem_shape(const dx_xfem_body *b, int e, double x, double y, int *dofs, d
         nf++;
       } else {
         dx_xfem_tipframe f = dx_xfem_tip_frame(b, en->crack, en->end);
-        double F[4], Fx[4], Fy[4], Fn[4], dum1[4], dum2[4];
-        branch(&f, x, y, F, Fx, Fy);
+        double Fn[4], dum1[4], dum2[4];
+        /* the three nodes of an element share the tip: its values at (x, y) once */
+        if (en->crack != lc || en->end != le) {
+          branch(&f, x, y, F, Fx, Fy);
+          lc = en->crack;
+          le = en->end;
+        }
         branch(&f, m->x[node], m->y[node], Fn, dum1, dum2);
         for (int j = 0; j < 4; j++) {
           double g = F[j] - Fn[j];

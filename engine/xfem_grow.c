@@ -1,6 +1,7 @@
 /* Crack initiation (Hoek-Brown at the integration points) and propagation
  * (maximum circumferential tensile stress), through-crack detection. */
 #include <math.h>
+#include <stdbool.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -33,19 +34,53 @@ dx_status dx_xfem_hb_worst(const dx_xfem_body *b, double exclude, dx_xfem_hb_poi
   if (!b->solved) return dx_error_set(err, DX_ERR_INTERNAL, "xfem Hoek-Brown check before a solve");
   out->elem = -1;
   out->ratio = -1;
-  for (int e = 0; e < b->mesh->ne; e++)
+  const dx_xfem_mesh *m = b->mesh;
+  double D[9];
+  dx_xfem_elasticity(&b->mat, D);
+  double best_sig[3] = {0, 0, 0};
+  for (int e = 0; e < m->ne; e++) {
+    const int *t = m->tri + 3 * e;
+    /* an unenriched element (the whole body of an uncracked particle) has
+     * constant strain: from its three nodes, no shape-function call */
+    bool plain = !b->enr_ptr || (b->enr_ptr[t[0]] == b->enr_ptr[t[0] + 1] &&
+                                 b->enr_ptr[t[1]] == b->enr_ptr[t[1] + 1] &&
+                                 b->enr_ptr[t[2]] == b->enr_ptr[t[2] + 1]);
+    double sp[3] = {0, 0, 0};
+    if (plain) {
+      double a2 = 2 * m->area[e], ex = 0, ey = 0, gxy = 0;
+      for (int a = 0; a < 3; a++) {
+        int p = t[(a + 1) % 3], q = t[(a + 2) % 3];
+        double bx = (m->y[p] - m->y[q]) / a2, by = (m->x[q] - m->x[p]) / a2;
+        double ux = b->u[2 * t[a]], uy = b->u[2 * t[a] + 1];
+        ex += bx * ux;
+        ey += by * uy;
+        gxy += by * ux + bx * uy;
+      }
+      sp[0] = D[0] * ex + D[1] * ey + D[2] * gxy;
+      sp[1] = D[3] * ex + D[4] * ey + D[5] * gxy;
+      sp[2] = D[6] * ex + D[7] * ey + D[8] * gxy;
+    }
     for (int g = b->gp_ptr[e]; g < b->gp_ptr[e + 1]; g++) {
       const dx_xfem_gp *p = &b->gp[g];
       if (excluded(b, p->x, p->y, exclude)) continue;
-      double sig[3], smax, smin, ang;
-      dx_xfem_stress_at(b, e, p->x, p->y, sig);
-      dx_xfem_principal(sig, &smax, &smin, &ang);
+      double sig[3] = {sp[0], sp[1], sp[2]};
+      if (!plain) dx_xfem_stress_at(b, e, p->x, p->y, sig);
+      /* principal stresses without the angle (only the worst point needs it) */
+      /* sqrt, not hypot: stresses are far from overflow and hypot is slow */
+      double hd = 0.5 * (sig[0] - sig[1]);
+      double mid = 0.5 * (sig[0] + sig[1]), R = sqrt(hd * hd + sig[2] * sig[2]);
       /* compression positive: s1 = -smin (largest compression), s3 = -smax */
-      double r = dx_xfem_hb_ratio(-smin, -smax, b->mat.sigma_ci, b->mat.m_i);
+      double r = dx_xfem_hb_ratio(-(mid - R), -(mid + R), b->mat.sigma_ci, b->mat.m_i);
       if (r > out->ratio) {
-        *out = (dx_xfem_hb_point){e, p->x, p->y, r, ang};
+        *out = (dx_xfem_hb_point){e, p->x, p->y, r, 0};
+        memcpy(best_sig, sig, sizeof best_sig);
       }
     }
+  }
+  if (out->elem >= 0) {
+    double smax, smin;
+    dx_xfem_principal(best_sig, &smax, &smin, &out->tension_angle);
+  }
   return DX_OK;
 }
 

@@ -266,15 +266,21 @@ int dx_xfem_mesh_locate(const dx_xfem_mesh *m, double x, double y, double tol, d
     const int *t = m->tri + 3 * e;
     double x0 = m->x[t[0]], y0 = m->y[t[0]], x1 = m->x[t[1]], y1 = m->y[t[1]];
     double x2 = m->x[t[2]], y2 = m->y[t[2]];
-    double minx = fmin(x0, fmin(x1, x2)), maxx = fmax(x0, fmax(x1, x2));
-    double miny = fmin(y0, fmin(y1, y2)), maxy = fmax(y0, fmax(y1, y2));
+    /* plain comparisons: fmin/fmax are library calls at -O2 (NaN rules) and
+     * this scan is in every particle check's load vector */
+#define MIN3(a, b, c) ((a) < (b) ? ((a) < (c) ? (a) : (c)) : ((b) < (c) ? (b) : (c)))
+#define MAX3(a, b, c) ((a) > (b) ? ((a) > (c) ? (a) : (c)) : ((b) > (c) ? (b) : (c)))
+    double minx = MIN3(x0, x1, x2), maxx = MAX3(x0, x1, x2);
+    double miny = MIN3(y0, y1, y2), maxy = MAX3(y0, y1, y2);
+#undef MIN3
+#undef MAX3
     double pad = tol * (maxx - minx + maxy - miny);
     if (x < minx - pad || x > maxx + pad || y < miny - pad || y > maxy + pad) continue;
     double a2 = 2 * m->area[e];
     double l0 = ((x1 - x) * (y2 - y) - (x2 - x) * (y1 - y)) / a2;
     double l1 = ((x2 - x) * (y0 - y) - (x0 - x) * (y2 - y)) / a2;
     double l2 = 1 - l0 - l1;
-    double mn = fmin(l0, fmin(l1, l2));
+    double mn = l0 < l1 ? (l0 < l2 ? l0 : l2) : (l1 < l2 ? l1 : l2);
     if (mn > best_min) {
       best_min = mn;
       best = e;

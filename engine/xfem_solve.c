@@ -16,8 +16,12 @@ static double now_s(void) {
 
 dx_status dx_xfem_worker_create(dx_xfem_worker **out, dx_error *err) {
   *out = NULL;
-  dx_xfem_worker *w = calloc(1, sizeof *w);
+  /* whole cache lines of its own: the workers of a batch are made one after
+   * the other and each thread writes its common on every solve */
+  size_t sz = (sizeof(dx_xfem_worker) + 127) / 64 * 64;
+  dx_xfem_worker *w = aligned_alloc(64, sz);
   if (!w) return dx_error_set(err, DX_ERR_NOMEM, "xfem worker: out of memory");
+  memset(w, 0, sz);
   if (!cholmod_start(&w->c)) {
     free(w);
     return dx_error_set(err, DX_ERR_INTERNAL, "xfem worker: cholmod_start failed");
@@ -36,6 +40,10 @@ dx_status dx_xfem_worker_create(dx_xfem_worker **out, dx_error *err) {
 
 void dx_xfem_worker_destroy(dx_xfem_worker *w) {
   if (!w) return;
+  if (w->B) cholmod_free_dense(&w->B, &w->c);
+  if (w->X) cholmod_free_dense(&w->X, &w->c);
+  if (w->Y) cholmod_free_dense(&w->Y, &w->c);
+  if (w->E) cholmod_free_dense(&w->E, &w->c);
   cholmod_finish(&w->c);
   free(w);
 }
@@ -142,35 +150,41 @@ dx_status dx_xfem_solve(dx_xfem_worker *w, dx_xfem_body *b, dx_error *err) {
   if (!b->factor_valid) DX_CHECK(dx_xfem_assemble(w, b, err));
   double t0 = now_s();
   int n = b->ndof;
-  double *gu = realloc(b->u, sizeof(double) * (size_t)n);
-  if (gu) b->u = gu;
-  double *gf = realloc(b->f, sizeof(double) * (size_t)n);
-  if (gf) b->f = gf;
-  if (!gu || !gf) return dx_error_set(err, DX_ERR_NOMEM, "xfem solve: out of memory");
+  if (n > b->uf_cap || !b->u || !b->f) {
+    double *gu = realloc(b->u, sizeof(double) * (size_t)n);
+    if (gu) b->u = gu;
+    double *gf = realloc(b->f, sizeof(double) * (size_t)n);
+    if (gf) b->f = gf;
+    if (!gu || !gf) return dx_error_set(err, DX_ERR_NOMEM, "xfem solve: out of memory");
+    b->uf_cap = n;
+  }
   double *f = b->f;
   memset(f, 0, sizeof(double) * (size_t)n);
   for (int i = 0; i < b->npl; i++) add_point(b, b->pl[i].x, b->pl[i].y, b->pl[i].fx, b->pl[i].fy, f);
   for (int i = 0; i < b->ntr; i++) add_traction(b, &b->tr[i], f);
   if (b->relief) inertia_relief(b, f);
-  cholmod_dense *B = cholmod_allocate_dense((size_t)n, 1, (size_t)n, CHOLMOD_REAL, c);
-  if (!B) return dx_error_set(err, DX_ERR_NOMEM, "xfem solve: out of memory");
+  if (!w->B || w->B->nzmax < (size_t)n) {
+    if (w->B) cholmod_free_dense(&w->B, c);
+    w->B = cholmod_allocate_dense((size_t)n, 1, (size_t)n + (size_t)n / 2, CHOLMOD_REAL, c);
+    if (!w->B) return dx_error_set(err, DX_ERR_NOMEM, "xfem solve: out of memory (%d DOFs)", n);
+  }
+  cholmod_dense *B = w->B;
+  B->nrow = (size_t)n;
+  B->d = (size_t)n;
   double *bx = B->x;
   memcpy(bx, f, sizeof(double) * (size_t)n);
   for (int k = 0; k < b->ncpl; k++) bx[b->cpl_i[k]] -= b->cpl_v[k] * b->fix_val[b->cpl_j[k]];
   for (int d = 0; d < n; d++)
     if (b->dof_fix[d] >= 0) bx[d] = b->diag_scale * b->fix_val[b->dof_fix[d]];
-  cholmod_dense *X = cholmod_solve(CHOLMOD_A, b->L, B, c);
-  cholmod_free_dense(&B, c);
-  if (!X) return dx_error_set(err, DX_ERR_NUMERIC, "xfem solve: CHOLMOD solve failed (status %d)", c->status);
-  const double *xx = X->x;
+  /* solve2 reshapes the worker's X, Y, E in place when they are big enough */
+  if (!cholmod_solve2(CHOLMOD_A, b->L, B, NULL, &w->X, NULL, &w->Y, &w->E, c))
+    return dx_error_set(err, DX_ERR_NUMERIC, "xfem solve: CHOLMOD solve failed (status %d)", c->status);
+  const double *xx = w->X->x;
   for (int d = 0; d < n; d++) {
-    if (!isfinite(xx[d])) {
-      cholmod_free_dense(&X, c);
+    if (!isfinite(xx[d]))
       return dx_error_set(err, DX_ERR_NUMERIC, "xfem solve: displacement DOF %d is not finite", d);
-    }
     b->u[d] = xx[d];
   }
-  cholmod_free_dense(&X, c);
   b->n_solve++;
   b->t_solve = now_s() - t0;
   b->solved = true;

@@ -35,7 +35,7 @@ static inline void one(const dx_particles *p, const dx_overlap *ov,
   double vjy = p->vy[j] + p->omega[j] * (px - p->x[j]);
   double dvx = vjx - vix, dvy = vjy - viy;
   double vn = dvx * nx + dvy * ny, vt = dvy * nx - dvx * ny;
-  double fn = fel - cp->cn[k] * vn;
+  double fn = cp->cn ? fel - cp->cn[k] * vn : fel;
   if (fn < 0.0) fn = 0.0;
   double ft = c->ft[k] - cp->ks[k] * vt * cp->dt, lim = cp->mu[k] * fn;
   uint8_t slip = 0;
@@ -92,7 +92,7 @@ void DX_FN(dx_forces_fast)(const dx_particles *p, const dx_overlap *ov,
       dx_wd dvx = dx_sub(vjx, vix), dvy = dx_sub(vjy, viy);
       dx_wd vn = dx_add(dx_mul(dvx, nx), dx_mul(dvy, ny));
       dx_wd vt = dx_sub(dx_mul(dvy, nx), dx_mul(dvx, ny));
-      dx_wd fn = dx_sub(fel, dx_mul(dx_load(cp->cn + k), vn));
+      dx_wd fn = cp->cn ? dx_sub(fel, dx_mul(dx_load(cp->cn + k), vn)) : fel;
       fn = dx_select(dx_lt(fn, zero), zero, fn);
       dx_wd ft = dx_sub(dx_load(c->ft + k), dx_mul(dx_mul(dx_load(cp->ks + k), vt), wdt));
       dx_wd lim = dx_mul(dx_load(cp->mu + k), fn);

@@ -42,7 +42,7 @@ void dx_forces_ref(const dx_particles *p, const dx_overlap *ov,
     double dvx = vjx - vix, dvy = vjy - viy;
     double vn = dvx * nx + dvy * ny;
     double vt = dvy * nx - dvx * ny;
-    double fn = fel - cp->cn[k] * vn;
+    double fn = cp->cn ? fel - cp->cn[k] * vn : fel;
     if (fn < 0.0) fn = 0.0;
     double ft = c->ft[k] - cp->ks[k] * vt * cp->dt;
     double lim = cp->mu[k] * fn;

@@ -36,7 +36,9 @@ typedef struct dx_polys {
  *   cx, cy         centroid of the overlap polygon (m): the `poly` law's
  *                  application point
  *   ax, ay, bx, by the chord: the two points where the boundaries cross (m);
- *                  its midpoint is the `energy` law's application point
+ *                  its midpoint is the `energy` law's application point.
+ *                  Optional: when ax is NULL the four are not written (the
+ *                  `poly` law does not need them; 32 bytes a candidate)
  *   chord          L = |b - a| (m), never 0 for a positive area (see the
  *                  degenerate cases in kernels/narrow_ref.c)
  *   nx, ny         unit normal perpendicular to the chord, pointing from
@@ -60,7 +62,7 @@ typedef struct dx_contact_params {
   const double *kn;     /* per contact, N/m (per unit thickness as in Table 3) */
   const double *ks;     /* N/m */
   const double *mu;     /* Coulomb coefficient (mu or mu' for walls) */
-  const double *cn;     /* viscous normal damping coefficient, N s/m (0 = off) */
+  const double *cn;     /* viscous normal damping coefficient, N s/m; NULL: none */
 } dx_contact_params;
 
 /* From the overlap geometry in c (area, chord, nx, ny, and the chord and

@@ -73,7 +73,7 @@ static inline double side_of(double ax, double ay, double ex, double ey, double 
 
 static void write_zero(dx_overlap *out, size_t k) {
   out->area[k] = out->cx[k] = out->cy[k] = 0;
-  out->ax[k] = out->ay[k] = out->bx[k] = out->by[k] = 0;
+  if (out->ax) out->ax[k] = out->ay[k] = out->bx[k] = out->by[k] = 0;
   out->chord[k] = out->nx[k] = out->ny[k] = 0;
 }
 
@@ -339,10 +339,12 @@ static int fast_pair8(const dx_polys *polys, int32_t i, int32_t j, dx_overlap *o
   out->area[k] = area;
   out->cx[k] = x0 + sx / (3 * a2) + ox;
   out->cy[k] = y0 + sy / (3 * a2) + oy;
-  out->ax[k] = Xx + ox;
-  out->ay[k] = Xy + oy;
-  out->bx[k] = Ex + ox;
-  out->by[k] = Ey + oy;
+  if (out->ax) { /* optional: only the energy law uses the end points */
+    out->ax[k] = Xx + ox;
+    out->ay[k] = Xy + oy;
+    out->bx[k] = Ex + ox;
+    out->by[k] = Ey + oy;
+  }
   out->chord[k] = L;
   out->nx[k] = -dy / L;
   out->ny[k] = dx / L;
@@ -495,10 +497,12 @@ static int fast_pair(const dx_polys *polys, int32_t i, int32_t j, dx_overlap *ou
   out->area[k] = area;
   out->cx[k] = x0 + sx / (3 * a2) + ox;
   out->cy[k] = y0 + sy / (3 * a2) + oy;
-  out->ax[k] = ax + ox;
-  out->ay[k] = ay + oy;
-  out->bx[k] = bx + ox;
-  out->by[k] = by + oy;
+  if (out->ax) { /* optional: only the energy law uses the end points */
+    out->ax[k] = ax + ox;
+    out->ay[k] = ay + oy;
+    out->bx[k] = bx + ox;
+    out->by[k] = by + oy;
+  }
   out->chord[k] = L;
   out->nx[k] = -dy / L;
   out->ny[k] = dx / L;
@@ -508,8 +512,10 @@ static int fast_pair(const dx_polys *polys, int32_t i, int32_t j, dx_overlap *ou
 /* The reference on pair k alone. */
 static void ref_one(const dx_polys *polys, const int32_t *pi, const int32_t *pj, size_t k,
                     dx_overlap *out) {
-  dx_overlap o = {out->area + k, out->cx + k, out->cy + k, out->ax + k, out->ay + k,
-                  out->bx + k, out->by + k, out->chord + k, out->nx + k, out->ny + k};
+  const int ends = out->ax != NULL;
+  dx_overlap o = {out->area + k, out->cx + k, out->cy + k, ends ? out->ax + k : NULL,
+                  ends ? out->ay + k : NULL, ends ? out->bx + k : NULL, ends ? out->by + k : NULL,
+                  out->chord + k, out->nx + k, out->ny + k};
   dx_narrow_ref(polys, pi + k, pj + k, 1, &o);
 }
 

@@ -130,7 +130,7 @@ static void clip_by(const clip_poly *in, double ax, double ay, double ex, double
 
 static void write_zero(dx_overlap *out, size_t k) {
   out->area[k] = out->cx[k] = out->cy[k] = 0;
-  out->ax[k] = out->ay[k] = out->bx[k] = out->by[k] = 0;
+  if (out->ax) out->ax[k] = out->ay[k] = out->bx[k] = out->by[k] = 0;
   out->chord[k] = out->nx[k] = out->ny[k] = 0;
 }
 
@@ -350,10 +350,12 @@ static void narrow_pair(const double *xi, const double *yi, int ni, const double
   out->area[k] = area;
   out->cx[k] = cx + ox;
   out->cy[k] = cy + oy;
-  out->ax[k] = ax + ox;
-  out->ay[k] = ay + oy;
-  out->bx[k] = bx + ox;
-  out->by[k] = by + oy;
+  if (out->ax) { /* optional: only the energy law uses the end points */
+    out->ax[k] = ax + ox;
+    out->ay[k] = ay + oy;
+    out->bx[k] = bx + ox;
+    out->by[k] = by + oy;
+  }
   out->chord[k] = L;
   out->nx[k] = nx;
   out->ny[k] = ny;

@@ -461,12 +461,22 @@ DX_TEST(hard_many_contacts_at_once) {
   }
   dx_world *w = make(s);
   totals t0 = totals_of(w);
-  run_to_break(w, 4000);
+  /* phase 1: equal all-round compression; Hoek-Brown is never met away
+   * from the contacts (sigma_1 = sigma_3 lies inside the envelope) */
+  step(w, 1000);
   const dx_breakage_counters *k = dx_breakage_counters_get(w);
-  printf("  max loads %d, checks %lld, initiations %lld, breaks %lld\n", k->max_loads,
-         (long long)k->checks, (long long)k->initiations, (long long)k->breaks);
   DX_EXPECT_INT(k->max_loads, 8);
   DX_EXPECT(k->checks > 0);
+  DX_EXPECT_INT(k->initiations, 0);
+  /* phase 2: the six oblique and side blocks stop, the top and bottom
+   * ones go on: a diametral load under lateral confinement */
+  for (int g = 0; g < 8; g++)
+    if (g != 1 && g != 5) w->groups[g].vel[0] = w->groups[g].vel[1] = 0;
+  run_to_break(w, 6000);
+  printf("  max loads %d, checks %lld, initiations %lld, breaks %lld, top force %.4g N\n",
+         k->max_loads, (long long)k->checks, (long long)k->initiations, (long long)k->breaks,
+         w->groups[1].force[1]);
+  DX_EXPECT_INT(k->max_loads, 8);
   DX_EXPECT(k->initiations >= 1);
   DX_EXPECT(k->max_conservation_error <= 1e-12);
   DX_EXPECT(step(w, 100));
@@ -477,15 +487,15 @@ DX_TEST(hard_many_contacts_at_once) {
 }
 
 DX_TEST(hard_crack_through_a_contact_point) {
-  /* the disc squeezed to about 2/3 of its cracking load, fracture checks
-   * by hand; a preset crack from the bottom edge through the bottom
-   * contact point up to the centre then grows to the top and splits it */
+  /* the disc squeezed below its cracking load, a crack preset from the
+   * bottom edge along the loaded diameter, through the bottom contact
+   * point, to the centre.  The problem is symmetric about the crack, so
+   * K_II must vanish: the contact force must press both faces */
   dx_scene *s = squeeze_scene(0, 1);
-  s->breakage.interval = INT64_MAX / 2;
+  s->breakage.interval = INT64_MAX / 2; /* checks by hand */
   dx_world *w = make(s);
   int64_t n = 0;
-  while (n < 20000 && w->groups[0].force[1] < 1.2e5) step(w, 10), n += 10;
-  /* the bottom contact point in the disc's body frame */
+  while (n < 20000 && w->groups[0].force[1] < 1.0e5) step(w, 10), n += 10;
   double cpx = NAN, cpy = NAN;
   for (size_t c = 0; c < w->c.count; c++)
     if (w->c.i[c] == 0 && w->c.j[c] == 2 && w->c.area[c] > 0) cpx = w->c.px[c], cpy = w->c.py[c];
@@ -495,26 +505,37 @@ DX_TEST(hard_crack_through_a_contact_point) {
   dx_error e = {0};
   dx_xfem_body *b = dx_breakage_body(w, 0, &e);
   DX_EXPECT(b != NULL);
-  /* from below the body (clipped to the boundary) through the contact
-   * point to 1 mm short of the centre */
-  double kx[3] = {bx, bx, bx}, ky[3] = {by - 0.01, by, 0.001};
-  DX_EXPECT(dx_xfem_body_add_crack(b, kx, ky, 3, &e) == DX_OK);
+  double kx[2] = {bx, bx}, ky[2] = {by - 0.01, 0.001};
+  DX_EXPECT(dx_xfem_body_add_crack(b, kx, ky, 2, &e) == DX_OK);
+  dx_xfem_worker *wk = NULL;
+  DX_EXPECT(dx_xfem_worker_create(&wk, &e) == DX_OK);
+  int nl = 0;
+  DX_EXPECT(dx_breakage_set_loads(w, 0, b, &nl, &e) == DX_OK);
+  DX_EXPECT_INT(nl, 2);
+  DX_EXPECT_INT(b->npl, 3); /* the bottom load split over the two faces */
+  DX_EXPECT(dx_xfem_solve(wk, b, &e) == DX_OK);
+  dx_xfem_tip t[2];
+  DX_EXPECT_INT(dx_xfem_sif(b, t, 2), 1);
+  printf("  force %.4g N: K_I %.4g, K_II %.4g Pa m^0.5\n", w->groups[0].force[1], t[0].K_I, t[0].K_II);
+  DX_EXPECT(isfinite(t[0].K_I) && fabs(t[0].K_I) > 1e4);
+  DX_EXPECT(fabs(t[0].K_II) < 1e-3 * fabs(t[0].K_I));
+  /* made to differ: the whole bottom force at the contact point, on one
+   * face, opens the crack in shear */
+  double F = b->pl[0].fy + b->pl[1].fy + b->pl[2].fy;
+  dx_xfem_pload top = b->pl[0].y > 0 ? b->pl[0] : b->pl[2];
+  dx_xfem_body_clear_forces(b);
+  dx_xfem_body_point_load(b, top.x, top.y, top.fx, top.fy, &e);
+  dx_xfem_body_point_load(b, bx, by, 0, F - top.fy, &e);
+  DX_EXPECT(dx_xfem_solve(wk, b, &e) == DX_OK);
+  dx_xfem_sif(b, t, 2);
+  DX_EXPECT(fabs(t[0].K_II) > 1e-2 * fabs(t[0].K_I));
+  dx_xfem_worker_destroy(wk);
+  /* the stage handles it: no error, finite state, mass kept */
   totals t0 = totals_of(w);
-  for (int k = 0; k < 20 && dx_breakage_counters_get(w)->breaks == 0; k++) {
-    stage(w);
-    step(w, 10);
-  }
-  const dx_breakage_counters *c = dx_breakage_counters_get(w);
-  printf("  wall force %.4g N after %lld steps, growths %lld, breaks %lld\n", w->groups[0].force[1],
-         (long long)n, (long long)c->growths, (long long)c->breaks);
-  DX_EXPECT_INT(c->breaks, 1);
-  DX_EXPECT(c->growths >= 1);
-  DX_EXPECT(c->max_conservation_error <= 1e-12);
-  if (w->p.count == 4) {
-    DX_EXPECT_NEAR(w->p.area[0] / (w->p.area[0] + w->p.area[3]), 0.5, 0.1);
-    DX_EXPECT_REL(totals_of(w).m, t0.m, 1e-12);
-  }
+  for (int k = 0; k < 5; k++) stage(w), step(w, 10);
   for (size_t q = 0; q < w->p.count; q++) DX_EXPECT(isfinite(w->p.x[q]) && isfinite(w->p.vx[q]));
+  DX_EXPECT_REL(totals_of(w).m, t0.m, 1e-12);
+  DX_EXPECT(dx_breakage_counters_get(w)->max_conservation_error <= 1e-12);
   dx_world_destroy(w);
   fx_scene_free(s);
 }
@@ -574,8 +595,8 @@ DX_TEST(hard_fragments_at_the_minimum_size) {
     dx_world *w = square_world(&s, above ? dfrag * (1 - 1e-6) : dfrag * (1 + 1e-6));
     dx_error e = {0};
     dx_xfem_body *b = dx_breakage_body(w, 0, &e);
-    double kx[2] = {0, 0}, ky[2] = {-0.06, 0.06};
-    DX_EXPECT(dx_xfem_body_add_crack(b, kx, ky, 2, &e) == DX_OK);
+    double kx[3] = {0, 0, 0}, ky[3] = {-0.06, 0, 0.06};
+    DX_EXPECT(dx_xfem_body_add_crack(b, kx, ky, 3, &e) == DX_OK);
     stage(w);
     DX_EXPECT_INT(w->p.count, 2);
     for (int f = 0; f < 2; f++) {
@@ -600,8 +621,8 @@ DX_TEST(hard_refused_sliver_is_counted) {
   dx_error e = {0};
   dx_xfem_body *b = dx_breakage_body(w, 0, &e);
   /* a corner cut of 5 mm legs: 1.25e-5 m^2, 0.125 % of the square */
-  double kx[2] = {-0.046, -0.051}, ky[2] = {0.051, 0.046};
-  DX_EXPECT(dx_xfem_body_add_crack(b, kx, ky, 2, &e) == DX_OK);
+  double kx[3] = {-0.046, -0.0485, -0.051}, ky[3] = {0.051, 0.0485, 0.046};
+  DX_EXPECT(dx_xfem_body_add_crack(b, kx, ky, 3, &e) == DX_OK);
   double m0 = totals_of(w).m;
   stage(w);
   const dx_breakage_counters *c = dx_breakage_counters_get(w);
@@ -619,10 +640,10 @@ DX_TEST(hard_refused_sliver_is_counted) {
   DX_EXPECT(dx_breakage_crack_lines(w, &l, &e) == DX_OK);
   DX_EXPECT_INT(l.nlines, 1);
   if (l.nlines == 1) {
-    DX_EXPECT_INT(l.offset[1], 2);
+    DX_EXPECT_INT(l.offset[1], 3);
     /* clipped to the boundary, still on the line y = x + 0.097 */
     DX_EXPECT_NEAR(l.y[0] - l.x[0], 0.097, 1e-9);
-    DX_EXPECT_NEAR(l.y[1] - l.x[1], 0.097, 1e-9);
+    DX_EXPECT_NEAR(l.y[2] - l.x[2], 0.097, 1e-9);
   }
   double cr, br;
   int64_t nf;

@@ -2,6 +2,7 @@
  * outside the envelope, tension cut-off) and the maximum circumferential
  * stress angle and K_eq (eqs. 14-15); one growth step. */
 #include <math.h>
+#include <stdlib.h>
 
 #include "engine/xfem.h"
 #include "harness.h"
@@ -65,4 +66,106 @@ DX_TEST(principal_stresses) {
   double c = cos(ang), si = sin(ang);
   DX_EXPECT_NEAR(s[0] * c + s[2] * si, mx * c, 1e-6);
   DX_EXPECT_NEAR(s[2] * c + s[1] * si, mx * si, 1e-6);
+}
+
+/* The assembly keeps caches (standard block, unenriched element stiffness,
+ * pattern, node ordering).  After growth steps its K must equal a dense
+ * assembly done here from the shape functions and integration points
+ * alone; the same comparison must fail for a body whose K is stale. */
+static double dense_k_error(dx_xfem_body *b, const dx_xfem_body *ref) {
+  /* ref: the body whose integration points and shape functions define K */
+  int n = ref->ndof;
+  double *Kd = calloc((size_t)n * (size_t)n, sizeof(double));
+  double D[9];
+  dx_xfem_elasticity(&ref->mat, D);
+  int dofs[DX_XFEM_MAXLOC];
+  double N[DX_XFEM_MAXLOC], Nx[DX_XFEM_MAXLOC], Ny[DX_XFEM_MAXLOC];
+  for (int e = 0; e < ref->mesh->ne; e++)
+    for (int g = ref->gp_ptr[e]; g < ref->gp_ptr[e + 1]; g++) {
+      const dx_xfem_gp *p = &ref->gp[g];
+      int nf = dx_xfem_shape(ref, e, p->x, p->y, dofs, N, Nx, Ny);
+      double w = p->w * ref->mat.thickness;
+      for (int i = 0; i < nf; i++)
+        for (int j = 0; j < nf; j++) {
+          /* B_i = [[Nx,0],[0,Ny],[Ny,Nx]]; K_ij = B_i^T D B_j */
+          double Bi[3][2] = {{Nx[i], 0}, {0, Ny[i]}, {Ny[i], Nx[i]}};
+          double Bj[3][2] = {{Nx[j], 0}, {0, Ny[j]}, {Ny[j], Nx[j]}};
+          for (int a = 0; a < 2; a++)
+            for (int c = 0; c < 2; c++) {
+              double v = 0;
+              for (int r = 0; r < 3; r++)
+                for (int s = 0; s < 3; s++) v += Bi[r][a] * D[3 * r + s] * Bj[s][c];
+              Kd[(size_t)(dofs[i] + a) * (size_t)n + (size_t)(dofs[j] + c)] += w * v;
+            }
+        }
+    }
+  /* compare the free-free upper triangle; K of b is CSC upper */
+  const cholmod_sparse *K = b->K;
+  const int *Kp = K->p, *Ki = K->i;
+  const double *Kx = K->x;
+  double worst = 0, scale = 0;
+  for (int j = 0; j < n; j++)
+    for (int i = 0; i <= j; i++) scale = fmax(scale, fabs(Kd[(size_t)i * (size_t)n + (size_t)j]));
+  double *Ks = calloc((size_t)n * (size_t)n, sizeof(double));
+  for (int j = 0; j < n && j < (int)K->ncol; j++)
+    for (int p = Kp[j]; p < Kp[j + 1]; p++) Ks[(size_t)Ki[p] * (size_t)n + (size_t)j] = Kx[p];
+  for (int j = 0; j < n; j++)
+    for (int i = 0; i <= j; i++) {
+      if (b->dof_fix[i] >= 0 || b->dof_fix[j] >= 0) continue;
+      worst = fmax(worst, fabs(Ks[(size_t)i * (size_t)n + (size_t)j] -
+                               Kd[(size_t)i * (size_t)n + (size_t)j]));
+    }
+  free(Kd);
+  free(Ks);
+  return worst / scale;
+}
+
+DX_TEST(cached_assembly_equals_dense_assembly) {
+  double px[6], py[6];
+  for (int i = 0; i < 6; i++) {
+    px[i] = 0.3 * cos(2 * M_PI * i / 6 + 0.1);
+    py[i] = 0.3 * sin(2 * M_PI * i / 6 + 0.1);
+  }
+  dx_xfem_material mat = {.E = 20e9, .nu = 0.2, .K_IC = 0.2e6, .sigma_ci = 30e6, .m_i = 25,
+                          .thickness = 0.5};
+  dx_xfem_options o;
+  dx_xfem_options_default(&o);
+  o.h = 0.07;
+  dx_xfem_worker *w;
+  dx_error err;
+  DX_EXPECT(dx_xfem_worker_create(&w, &err) == DX_OK);
+  dx_xfem_body *b;
+  DX_EXPECT(dx_xfem_body_create(px, py, 6, &mat, &o, &b, &err) == DX_OK);
+  dx_xfem_body_free(b, -1, -1);
+  DX_EXPECT(dx_xfem_body_point_load(b, 0.25, 0.0, -1e5, 0, &err) == DX_OK);
+  DX_EXPECT(dx_xfem_body_point_load(b, -0.25, 0.05, 1e5, 0, &err) == DX_OK);
+  DX_EXPECT(dx_xfem_solve(w, b, &err) == DX_OK);
+  DX_EXPECT(dense_k_error(b, b) < 1e-12); /* uncracked */
+  double cx[2] = {-0.06, 0.05}, cy[2] = {0.013, -0.021};
+  DX_EXPECT(dx_xfem_body_add_crack(b, cx, cy, 2, &err) == DX_OK);
+  dx_xfem_body *stale = NULL;
+  for (int step = 0; step < 3; step++) {
+    DX_EXPECT(dx_xfem_solve(w, b, &err) == DX_OK);
+    double e = dense_k_error(b, b);
+    DX_EXPECT_MSG(e < 1e-12, "step %d: relative K error %.3g (%d DOFs)", step, e, b->ndof);
+    dx_xfem_tip tips[4];
+    int nt = dx_xfem_sif(b, tips, 4), grown;
+    DX_EXPECT(nt == 2);
+    DX_EXPECT(dx_xfem_grow(b, tips, nt, 1e30, &grown, &err) == DX_OK && grown == 2);
+  }
+  /* the comparison sees a wrong cache: spoil one standard entry (+1 %) of
+   * the cached block and reassemble */
+  DX_EXPECT(dx_xfem_solve(w, b, &err) == DX_OK);
+  DX_EXPECT(dense_k_error(b, b) < 1e-12);
+  int j = b->mesh->nn; /* a column in the middle, its diagonal */
+  b->kss_x[b->kss_p[j + 1] - 1] *= 1.01;
+  DX_EXPECT(dx_xfem_assemble(w, b, &err) == DX_OK);
+  if (b->dof_fix[j] < 0) DX_EXPECT(dense_k_error(b, b) > 1e-4);
+  /* a copy builds its caches afresh and matches */
+  DX_EXPECT(dx_xfem_body_copy(b, &stale, &err) == DX_OK);
+  DX_EXPECT(dx_xfem_solve(w, stale, &err) == DX_OK);
+  DX_EXPECT(dense_k_error(stale, stale) < 1e-12);
+  dx_xfem_body_destroy(stale);
+  dx_xfem_body_destroy(b);
+  dx_xfem_worker_destroy(w);
 }
