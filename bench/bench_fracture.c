@@ -1,5 +1,6 @@
 /* dexfem bench fracture [--threads LIST] [--reps N] [--n PARTICLES] [--h FRAC]
  *                       [--accuracy-csv FILE] [--only particle,batch,refactor,accuracy]
+ *                       [--malloc-keep]
  * The XFEM fracture module (engine/xfem_*.c) at the sizes the DEM coupling
  * uses.  CSV on stdout, one table after another (each with its header):
  *  1. a typical particle (irregular 9-gon ~0.6 m across, h = FRAC x size,
@@ -12,7 +13,11 @@
  *  4. accuracy vs cost of the central crack (a/W = 1/4): K_I error against
  *     sqrt(sec(pi a/W)) vs h, q radius and enrichment, with the time
  *     (to --accuracy-csv FILE if given, else stdout).
- * Medians (and minima) over --reps repetitions. */
+ * Medians (and minima) over --reps repetitions.  --malloc-keep makes glibc
+ * keep freed memory (mallopt: no mmap below 64 MiB, no trimming below
+ * 128 MiB): on the development VM a fresh page costs a slow fault, and a
+ * crack step's new factor lands on fresh pages otherwise. */
+#include <malloc.h>
 #include <math.h>
 #include <omp.h>
 #include <stdio.h>
@@ -29,7 +34,8 @@
 
 static int usage(void) {
   fprintf(stderr, "usage: dexfem bench fracture [--threads LIST] [--reps N] [--n PARTICLES] "
-                  "[--h FRAC] [--accuracy-csv FILE] [--only particle,batch,refactor,accuracy]\n");
+                  "[--h FRAC] [--accuracy-csv FILE] [--only particle,batch,refactor,accuracy] "
+                  "[--malloc-keep]\n");
   return 2;
 }
 
@@ -353,6 +359,9 @@ int dx_bench_fracture(int argc, char **argv) {
       if (*end || !(frac > 0.01) || !(frac <= 1)) return usage();
     } else if (!strcmp(argv[a], "--accuracy-csv") && a + 1 < argc) {
       csv = argv[++a];
+    } else if (!strcmp(argv[a], "--malloc-keep")) {
+      mallopt(M_MMAP_THRESHOLD, 64 << 20);
+      mallopt(M_TRIM_THRESHOLD, 128 << 20);
     } else if (!strcmp(argv[a], "--only") && a + 1 < argc) {
       only = argv[++a];
     } else {

@@ -14,7 +14,8 @@ const char *const dx_series_columns[] = {
     "servo_error", "inertial_number", "a", "theta_a", "an", "theta_n", "at", "theta_t", "f0",
     "phi_micro_wang", "phi_micro_rb", "phi_micro_rb_simple", "gamma", "n_strong", "n_medium",
     "n_weak", "cracked_pct", "broken_pct", "n_fragments", "s11_fabric", "s22_fabric",
-    "s12_fabric", "dx_height_slope", "dy_std", "rotation_mean_abs", "rotation_relative_mean", NULL};
+    "s12_fabric", "dx_height_slope", "dy_std", "rotation_mean_abs", "rotation_relative_mean", "overlap_mean",
+    "overlap_max", NULL};
 
 int dx_series_ncolumns(void) {
   int n = 0;

@@ -8,6 +8,7 @@
 #include <string.h>
 
 #include "analysis.h"
+#include "breakage.h"
 #include "error.h"
 #include "run.h"
 
@@ -18,7 +19,7 @@ static void arr_begin(FILE *f, const char *type, const char *name, int ncomp) {
 static void arr_end(FILE *f) { fprintf(f, "\n        </DataArray>\n"); }
 
 static dx_status open_tmp(const char *path, FILE **f, dx_error *err) {
-  char tmp[1100];
+  char tmp[1300];
   snprintf(tmp, sizeof tmp, "%s.tmp", path);
   *f = fopen(tmp, "w");
   if (!*f) return dx_error_set(err, DX_ERR_IO, "cannot write %s: %s", tmp, strerror(errno));
@@ -26,7 +27,7 @@ static dx_status open_tmp(const char *path, FILE **f, dx_error *err) {
 }
 
 static dx_status close_rename(const char *path, FILE *f, dx_error *err) {
-  char tmp[1100];
+  char tmp[1300];
   snprintf(tmp, sizeof tmp, "%s.tmp", path);
   int bad = ferror(f);
   if (fclose(f) != 0 || bad) return dx_error_set(err, DX_ERR_IO, "cannot write %s", tmp);
@@ -178,6 +179,38 @@ static dx_status contacts_vtp(const dx_world *w, const char *path, dx_error *err
   return close_rename(path, f, err);
 }
 
+/* Crack paths as polylines (breakage runs only). */
+static dx_status cracks_vtp(const dx_world *w, const char *path, dx_error *err) {
+  dx_crack_lines cl = {0};
+  DX_CHECK(dx_breakage_crack_lines(w, &cl, err));
+  FILE *f;
+  dx_status st = open_tmp(path, &f, err);
+  if (st != DX_OK) {
+    dx_crack_lines_free(&cl);
+    return st;
+  }
+  fprintf(f, "<?xml version=\"1.0\"?>\n<VTKFile type=\"PolyData\" version=\"0.1\" byte_order=\"LittleEndian\">\n"
+             "  <PolyData>\n    <Piece NumberOfPoints=\"%zu\" NumberOfVerts=\"0\" NumberOfLines=\"%zu\" "
+             "NumberOfStrips=\"0\" NumberOfPolys=\"0\">\n      <Points>\n", cl.npoints, cl.nlines);
+  arr_begin(f, "Float64", "Points", 3);
+  for (size_t q = 0; q < cl.npoints; q++) fprintf(f, "%.9g %.9g 0 ", cl.x[q], cl.y[q]);
+  arr_end(f);
+  fprintf(f, "      </Points>\n      <Lines>\n");
+  arr_begin(f, "Int64", "connectivity", 1);
+  for (size_t q = 0; q < cl.npoints; q++) fprintf(f, "%zu ", q);
+  arr_end(f);
+  arr_begin(f, "Int64", "offsets", 1);
+  for (size_t l = 0; l < cl.nlines; l++) fprintf(f, "%zu ", cl.offset[l + 1]);
+  arr_end(f);
+  fprintf(f, "      </Lines>\n      <CellData Scalars=\"particle\">\n");
+  arr_begin(f, "Int32", "particle", 1);
+  for (size_t l = 0; l < cl.nlines; l++) fprintf(f, "%d ", cl.particle[l]);
+  arr_end(f);
+  fprintf(f, "      </CellData>\n    </Piece>\n  </PolyData>\n</VTKFile>\n");
+  dx_crack_lines_free(&cl);
+  return close_rename(path, f, err);
+}
+
 dx_status dx_vtk_snapshot(const dx_world *w, const char *dir, int k, dx_error *err) {
   char path[1200];
   snprintf(path, sizeof path, "%s/snapshots", dir);
@@ -185,12 +218,16 @@ dx_status dx_vtk_snapshot(const dx_world *w, const char *dir, int k, dx_error *e
   snprintf(path, sizeof path, "%s/snapshots/particles_%d.vtp", dir, k);
   DX_CHECK(particles_vtp(w, path, err));
   snprintf(path, sizeof path, "%s/snapshots/contacts_%d.vtp", dir, k);
-  return contacts_vtp(w, path, err);
+  DX_CHECK(contacts_vtp(w, path, err));
+  if (!w->xfem) return DX_OK;
+  snprintf(path, sizeof path, "%s/snapshots/cracks_%d.vtp", dir, k);
+  return cracks_vtp(w, path, err);
 }
 
-dx_status dx_vtk_collections(const char *dir, int n, const double *times, dx_error *err) {
-  const char *kinds[] = {"particles", "contacts"};
-  for (int q = 0; q < 2; q++) {
+dx_status dx_vtk_collections(const char *dir, int n, const double *times, bool cracks,
+                             dx_error *err) {
+  const char *kinds[] = {"particles", "contacts", "cracks"};
+  for (int q = 0; q < (cracks ? 3 : 2); q++) {
     size_t cap = 256 + (size_t)n * 160, len = 0;
     char *buf = malloc(cap);
     if (!buf) return dx_error_set(err, DX_ERR_NOMEM, "out of memory");

@@ -14,6 +14,7 @@
 #include <cjson/cJSON.h>
 
 #include "analysis.h"
+#include "breakage.h"
 #include "checkpoint.h"
 #include "error.h"
 #include "protocol.h"
@@ -72,8 +73,9 @@ static dx_status write_row(driver *d, const dx_proto_info *info, dx_error *err) 
     ctx.tau = ctx.sigma_v = ctx.servo_error = ctx.inertial_number = NAN;
     ctx.area = free_area(d->w);
   }
-  ctx.cracked_pct = ctx.broken_pct = 0;
-  ctx.n_fragments = 0;
+  int64_t nfrag = 0;
+  dx_breakage_stats(d->w, &ctx.cracked_pct, &ctx.broken_pct, &nfrag);
+  ctx.n_fragments = (double)nfrag;
   DX_CHECK(dx_row_compute(d->w, &ctx, d->row, err));
   d->rows++;
   return dx_series_row(d->series, d->row, err);
@@ -88,7 +90,7 @@ static dx_status snapshot(driver *d, const char *label, double rld, int phase, d
   d->snap_rld[k] = rld;
   d->snap_step[k] = d->w->step;
   d->snap_phase[k] = phase;
-  if (d->scene->output.vtk) DX_CHECK(dx_vtk_collections(d->dir, d->nsnap, d->snap_time, err));
+  if (d->scene->output.vtk) DX_CHECK(dx_vtk_collections(d->dir, d->nsnap, d->snap_time, d->w->xfem != NULL, err));
   /* the index is rewritten whole each time: small, and always consistent */
   size_t cap = 64 + (size_t)d->nsnap * 96, len = 0;
   char *buf = malloc(cap);
@@ -178,6 +180,27 @@ static dx_status run_json(driver *d, dx_run_summary *sum, dx_error *err) {
   cJSON_AddNumberToObject(ctr, "contacts", (double)dx_world_contact_count(d->w));
   cJSON_AddNumberToObject(ctr, "broad_phase_rebuilds", (double)d->w->broad_builds);
   cJSON_AddNumberToObject(ctr, "series_rows", (double)d->rows);
+  const dx_breakage_counters *bc = dx_breakage_counters_get(d->w);
+  if (bc) {
+    cJSON *b = cJSON_AddObjectToObject(root, "breakage");
+    cJSON_AddNumberToObject(b, "original_particles", (double)bc->n_original);
+    cJSON_AddNumberToObject(b, "checks", (double)bc->checks);
+    cJSON_AddNumberToObject(b, "screened", (double)bc->screened);
+    cJSON_AddNumberToObject(b, "solves", (double)bc->solves);
+    cJSON_AddNumberToObject(b, "factorizations", (double)bc->factorizations);
+    cJSON_AddNumberToObject(b, "factorizations_reused", (double)(bc->solves - bc->factorizations));
+    cJSON_AddNumberToObject(b, "initiations", (double)bc->initiations);
+    cJSON_AddNumberToObject(b, "growths", (double)bc->growths);
+    cJSON_AddNumberToObject(b, "breaks", (double)bc->breaks);
+    cJSON_AddNumberToObject(b, "fragments", (double)bc->fragments);
+    cJSON_AddNumberToObject(b, "refused_splits", (double)bc->refused);
+    cJSON_AddNumberToObject(b, "max_conservation_error", bc->max_conservation_error);
+    double fs = 0;
+    for (int k = 0; k < d->w->prof.n; k++)
+      if (!strcmp(d->w->prof.name[k], "fracture")) fs = d->w->prof.seconds[k];
+    cJSON_AddNumberToObject(b, "fracture_seconds", fs);
+    cJSON_AddNumberToObject(b, "checks_per_second", fs > 0 ? (double)bc->checks / fs : 0);
+  }
   cJSON_AddNumberToObject(ctr, "snapshots", d->nsnap);
   double wall = dx_now() - d->t_start;
   cJSON_AddNumberToObject(ctr, "wall_s", wall);

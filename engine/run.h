@@ -49,7 +49,8 @@ int dx_series_ncolumns(void);
 /* Writes snapshots/particles_<k>.vtp and contacts_<k>.vtp under dir. */
 dx_status dx_vtk_snapshot(const dx_world *w, const char *dir, int k, dx_error *err);
 /* (Re)writes the .pvd collections for snapshots 0..n-1 with their times. */
-dx_status dx_vtk_collections(const char *dir, int n, const double *times, dx_error *err);
+dx_status dx_vtk_collections(const char *dir, int n, const double *times, bool cracks,
+                             dx_error *err);
 
 /* mkdir -p */
 dx_status dx_mkdirs(const char *path, dx_error *err);

@@ -85,6 +85,20 @@ dx_status dx_row_compute(const dx_world *w, const dx_row_context *ctx, double *v
     v[28] = (double)counts[2], v[29] = (double)counts[1], v[30] = (double)counts[0];
   }
   v[31] = ctx->cracked_pct, v[32] = ctx->broken_pct, v[33] = ctx->n_fragments;
+  /* overlap depth A/L relative to the smaller particle's equal-area
+   * diameter: how far the soft-contact idealization is stretched */
+  double osum = 0, omax = 0;
+  size_t on = 0;
+  for (size_t k = 0; k < c->count; k++) {
+    if (!(c->area[k] > 0) || !(c->chord[k] > 0)) continue;
+    int32_t i = c->i[k], j = c->j[k];
+    double ai = p->flags[i] & DX_PF_KINEMATIC ? INFINITY : p->area[i];
+    double aj = p->flags[j] & DX_PF_KINEMATIC ? INFINITY : p->area[j];
+    double d = sqrt(4 * fmin(ai, aj) / M_PI);
+    double r = c->area[k] / c->chord[k] / d;
+    osum += r, omax = fmax(omax, r), on++;
+  }
+  if (on) v[41] = osum / (double)on, v[42] = omax;
   /* displacement and rotation fields since the reference (start of
    * shearing): slope of the best-fit line of the horizontal displacement
    * against height (Fig. 10), spread of the vertical displacement, mean
