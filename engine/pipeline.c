@@ -94,7 +94,7 @@ dx_status dx_world_step_once(dx_world *w, dx_error *err) {
   w->t += w->dt;
   w->step++;
   /* fracture checks (DESIGN §4 stage 8): only when breakage is on */
-  if (w->xfem && w->step % w->scene->breakage.interval == 0)
+  if (w->xfem && w->fracture_armed && w->step % w->scene->breakage.interval == 0)
     STAGE(w, "fracture", DX_CHECK(dx_breakage_stage(w, err)));
   /* a cheap O(n) scan; NaN must never travel silently into results */
   if ((w->step & 255) == 0) DX_CHECK(check_finite(w, err));

@@ -360,6 +360,8 @@ dx_status dx_protocol_step(dx_protocol *p, dx_world *w, dx_proto_info *info, dx_
   if (p->pending == PENDING_FULL_FRICTION) DX_CHECK(refresh_contacts(p, w, false, err));
   if (p->pending == PENDING_RESTART) DX_CHECK(restart_preparation(p, w, err));
   p->pending = PENDING_NONE;
+  /* also right after a checkpoint was read mid-shearing */
+  w->fracture_armed = p->phase >= DX_PHASE_SHEARING;
   dx_wall_group *gu = &w->groups[p->gu], *gt = &w->groups[p->gt];
   const double vsh = shear_velocity(p, w);
   const bool reduced = p->phase == DX_PHASE_COMPACTION || p->phase == DX_PHASE_RELAXATION;
@@ -451,6 +453,7 @@ dx_status dx_protocol_step(dx_protocol *p, dx_world *w, dx_proto_info *info, dx_
     p->last_row = 0;
     p->rld4_done = 0;
     dx_world_mark_reference(w);
+    w->fracture_armed = true; /* breakage (when on) acts from the start of shearing */
     set_phase(p, w, DX_PHASE_SHEARING);
     break;
   }

@@ -334,6 +334,9 @@ dx_status dx_world_create(const dx_scene *scene, dx_world **out, dx_error *err) 
   if (!w) return dx_error_set(err, DX_ERR_NOMEM, "out of memory creating the world");
   dx_status st;
   DX_GOTO(world_init(w, scene, err), fail);
+  /* without a protocol, breakage acts from the first step; a protocol arms
+   * it when shearing starts */
+  w->fracture_armed = w->protocol == NULL;
   DX_GOTO(dx_world_finish(w, err), fail);
   *out = w;
   return DX_OK;

@@ -62,6 +62,9 @@ struct dx_world {
   struct dx_protocol *protocol;
   /* breakage state (NULL when breakage is off) */
   void *xfem;
+  /* false while a protocol prepares the sample: the paper's BD and BE tests
+   * share one confined state, so particles may break only while shearing */
+  bool fracture_armed;
   /* initial poses for displacement/rotation fields */
   double *x_ref, *y_ref, *th_ref;
 };
