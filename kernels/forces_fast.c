@@ -53,7 +53,7 @@ static inline void one(const dx_particles *p, const dx_overlap *ov,
 void DX_FN(dx_forces_fast)(const dx_particles *p, const dx_overlap *ov,
                            const dx_contact_params *cp, dx_contacts *c) {
   const long n = (long)c->count, nchunks = (n + CHUNK - 1) / CHUNK;
-#pragma omp parallel for schedule(static) if (nchunks > 2)
+#pragma omp parallel for schedule(static) if (n >= DX_OMP_MIN_CHEAP)
   for (long ch = 0; ch < nchunks; ch++) {
     size_t k = (size_t)ch * CHUNK, end = k + CHUNK < (size_t)n ? k + CHUNK : (size_t)n;
 #if DX_W > 1

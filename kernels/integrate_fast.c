@@ -21,7 +21,7 @@ static inline dx_wd damp(dx_wd f, dx_wd v, dx_wd alpha) {
 
 void DX_FN(dx_integrate_fast)(dx_particles *p, double dt, double alpha) {
   const long n = (long)p->count, nchunks = (n + CHUNK - 1) / CHUNK;
-#pragma omp parallel for schedule(static) if (nchunks > 2)
+#pragma omp parallel for schedule(static) if (n >= DX_OMP_MIN_CHEAP)
   for (long ch = 0; ch < nchunks; ch++) {
     size_t k = (size_t)ch * CHUNK, end = k + CHUNK < (size_t)n ? k + CHUNK : (size_t)n;
 #if DX_W > 1

@@ -11,6 +11,12 @@
 #include "dexfem/dexfem.h"
 #include "soa.h"
 
+/* Below this many items a cheap kernel (a few ns an item: forces,
+ * integration) runs on one thread: a parallel region costs microseconds,
+ * and far more when the cores are shared, which would dominate a small
+ * scene's step (a 1000-particle shear test has ~4000 candidate pairs). */
+#define DX_OMP_MIN_CHEAP 16384
+
 /* ---- SIMD dispatch -------------------------------------------------- */
 /* The level the fast kernels run at now (resolved, never AUTO). */
 dx_simd_level dx_simd_active(void);

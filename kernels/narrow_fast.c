@@ -63,7 +63,7 @@
 #define CHUNK 128
 /* fewer pairs than this run on the calling thread only (~0.4 ms of work at
  * ~100 ns per pair, well above a thread wake-up) */
-#define OMP_MIN 4096
+#define OMP_MIN 2048
 /* overlap polygon of the generic case: at most ni + nj + 2 vertices */
 #define OV_CAP (2 * DX_MAX_VERTS + 2)
 

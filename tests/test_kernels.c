@@ -18,8 +18,8 @@ static double urand(void) { /* xorshift64*, uniform in [0, 1) */
 }
 static double sym(double a) { return a * (2 * urand() - 1); }
 
-#define NP 1000
-#define NC 3001 /* not a multiple of any lane count: exercises the tails */
+#define NP 20000 /* above DX_OMP_MIN_CHEAP: the threaded paths run */
+#define NC 40001 /* not a multiple of any lane count: exercises the tails */
 
 typedef struct {
   dx_particles p;
@@ -97,7 +97,7 @@ static void fill(fixture *f) {
   memset(f->off, 0, sizeof f->off);
   for (int k = 0; k < NC; k++) f->off[c->i[k] + 1]++, f->off[c->j[k] + 1]++;
   for (int k = 0; k < NP; k++) f->off[k + 1] += f->off[k];
-  int32_t cur[NP];
+  static int32_t cur[NP];
   memcpy(cur, f->off, sizeof cur);
   for (int k = 0; k < NC; k++) f->cidx[cur[c->i[k]]++] = k, f->cidx[cur[c->j[k]]++] = k;
 }

@@ -1,0 +1,98 @@
+#!/usr/bin/python3
+"""Compare a breakage-disabled (BD) and a breakage-enabled (BE) results folder
+the way the paper's section 5 does, as Markdown on stdout:
+
+    compare.py BD_DIR BE_DIR
+
+Peak and residual mobilized friction angle (eq. 28), maximum dilation, void
+ratio at the start and at the end, Cr % and Br % at 4 % and 18 % RLD, number
+of particles at the end, Table 4 (strong contacts and participation number at
+0, 4 and 18 % RLD), and the anisotropies at the peak.  Every number is read
+from the folders' series.csv, so the table is reproducible from the runs.
+"""
+import csv
+import math
+import sys
+
+
+def load(d):
+    with open(f"{d}/series.csv") as f:
+        rows = [r for r in csv.DictReader(f)]
+    out = {k: [float(r[k]) for r in rows] for k in rows[0]} if rows else {}
+    shear = [i for i, p in enumerate(out.get("phase", [])) if p == 4]
+    return {k: [v[i] for i in shear] for k, v in out.items()}
+
+
+def at(s, key, rld):
+    """Value of key at the row nearest to rld (fraction)."""
+    r = s["rld"]
+    i = min(range(len(r)), key=lambda k: abs(r[k] - rld))
+    return s[key][i]
+
+
+def fmt(x, nd=3):
+    return "–" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{nd}g}"
+
+
+def summary(s):
+    phi = s["phi_macro"]
+    ip = max(range(len(phi)), key=lambda k: phi[k])
+    e = s["void_ratio"]
+    end = s["rld"][-1]
+    tail = [phi[k] for k in range(len(phi)) if s["rld"][k] >= end - 0.02]
+    return {
+        "peak_phi": phi[ip], "peak_rld": 100 * s["rld"][ip],
+        "residual_phi": sum(tail) / len(tail),
+        "e0": e[0], "emin": min(e), "emax": max(e), "e_end": e[-1],
+        "dilation": max(e) - min(e),
+        "cr4": at(s, "cracked_pct", 0.04), "br4": at(s, "broken_pct", 0.04),
+        "cr18": at(s, "cracked_pct", end), "br18": at(s, "broken_pct", end),
+        "n_end": s["n_particles"][-1], "end_rld": 100 * end,
+        "strong": [at(s, "n_strong", x) for x in (0.0, 0.04, end)],
+        "gamma": [at(s, "gamma", x) for x in (0.0, 0.04, end)],
+        "aniso": [s[k][ip] for k in ("a", "an", "at")],
+        "sb_peak": max(s["sb_shear"]) / max(1e-300, s["sb_vertical"][ip]),
+    }
+
+
+def main():
+    if len(sys.argv) != 3:
+        print(__doc__, file=sys.stderr)
+        return 2
+    bd, be = (summary(load(d)) for d in sys.argv[1:])
+    end = bd["end_rld"]
+    print("| quantity | BD | BE |")
+    print("|---|---|---|")
+    rows = [
+        ("peak mobilized friction angle φ (eq. 28), °", "peak_phi"),
+        ("RLD at the peak, %", "peak_rld"),
+        ("residual φ (mean over the last 2 % RLD), °", "residual_phi"),
+        ("void ratio at the start of shearing", "e0"),
+        ("minimum void ratio (contraction)", "emin"),
+        ("maximum dilation (e_max − e_min)", "dilation"),
+        ("final void ratio", "e_end"),
+        ("Cr % at 4 % RLD", "cr4"), ("Br % at 4 % RLD", "br4"),
+        (f"Cr % at {end:.0f} % RLD", "cr18"), (f"Br % at {end:.0f} % RLD", "br18"),
+        ("particles at the end", "n_end"),
+        ("peak boundary τ/σv", "sb_peak"),
+    ]
+    for label, k in rows:
+        print(f"| {label} | {fmt(bd[k], 4)} | {fmt(be[k], 4)} |")
+    print()
+    print(f"Table 4 layout (RLD 0 %, 4 %, {end:.0f} %):")
+    print()
+    print("| sample | strong contacts 0 | 4 | end | Γ 0 | 4 | end |")
+    print("|---|---|---|---|---|---|---|")
+    for name, s in (("BD", bd), ("BE", be)):
+        print(f"| {name} | " + " | ".join(fmt(x, 4) for x in s["strong"]) + " | " +
+              " | ".join(fmt(x, 3) for x in s["gamma"]) + " |")
+    print()
+    print("| anisotropy at the peak | a | a_n | a_t |")
+    print("|---|---|---|---|")
+    for name, s in (("BD", bd), ("BE", be)):
+        print(f"| {name} | " + " | ".join(fmt(x, 3) for x in s["aniso"]) + " |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
