@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Installs what is missing (Debian packages), builds dexfem in build/, then
-#   tools/setup.sh run [ARGS...]   runs `dexfem run` (default: the paper's direct shear scene)
+#   tools/setup.sh run             runs the paper's direct shear job (BD and BE, tools/direct_shear.sh)
+#   tools/setup.sh run ARGS...     runs `dexfem run ARGS...`
 #   tools/setup.sh test            runs the whole test suite
 #   tools/setup.sh build           only builds
 set -euo pipefail
@@ -28,7 +29,8 @@ what="${1:-build}"
 case "$what" in
   build) ;;
   run)
-    if [ $# -eq 0 ]; then set -- scenes/direct-shear.json; fi
+    # no arguments: the paper's job, BD and BE from one confined sample
+    if [ $# -eq 0 ]; then exec bash tools/direct_shear.sh; fi
     exec ./build/dexfem run "$@" ;;
   test)
     exec meson test -C build --print-errorlogs --num-processes 2 "$@" ;;
