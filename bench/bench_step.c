@@ -22,14 +22,28 @@ static long rss_kib(void) {
   return kb;
 }
 
-/* Bytes the world's own arrays hold (capacity, not count). */
+/* Bytes the world's own arrays hold (capacity, not count); arrays a scene
+ * does not need (energy-law, viscous) are NULL and count nothing. */
 static double world_bytes(const dx_world *w) {
   double b = 0;
-  b += (double)w->p.capacity * (17 * 8 + 8 * 4);
-  b += (double)w->v.capacity * 4 * 8;
-  b += (double)w->c.capacity * (13 * 8 + 2 * 4 + 1 + 4 + 10 * 8 + 4 * 8 + 2 * 4);
-  b += (double)w->cand.capacity * 8;
-  b += (double)w->p.count * (7 * 8 + 1 + 3 * 8);
+  const dx_particles *p = &w->p;
+  const void *pd[] = {p->x, p->y, p->theta, p->vx, p->vy, p->omega, p->fx, p->fy, p->torque,
+                      p->mass, p->inertia, p->inv_mass, p->inv_inertia, p->area, p->radius};
+  const void *pi[] = {p->vert_begin, p->vert_count, p->material, p->flags, p->id, p->parent,
+                      p->crack, p->group};
+  for (size_t k = 0; k < sizeof pd / sizeof pd[0]; k++) b += pd[k] ? 8.0 * (double)p->capacity : 0;
+  for (size_t k = 0; k < sizeof pi / sizeof pi[0]; k++) b += pi[k] ? 4.0 * (double)p->capacity : 0;
+  b += 4 * 8.0 * (double)w->v.capacity;
+  const dx_contacts *c = &w->c;
+  const void *cd[] = {c->nx, c->ny, c->px, c->py, c->area, c->chord, c->fn, c->ft, c->fx, c->fy,
+                      c->l0, w->ov.ax, w->ov.ay, w->ov.bx, w->ov.by, w->c_kn, w->c_ks, w->c_mu,
+                      w->c_cn};
+  for (size_t k = 0; k < sizeof cd / sizeof cd[0]; k++) b += cd[k] ? 8.0 * (double)c->capacity : 0;
+  b += (4 + 4 + 1 + 4) * (double)c->capacity;     /* i, j, slip, age */
+  b += 8.0 * (double)w->cand.capacity;            /* broad phase pairs */
+  b += 4.0 * 2 * (double)c->count + 4.0 * (double)p->count; /* incidence */
+  b += (7 * 8.0 + 1) * (double)p->count;          /* boxes, rebuild poses, skip flags */
+  b += 3 * 8.0 * (double)p->count;                /* reference poses */
   return b;
 }
 
@@ -125,6 +139,11 @@ int dx_bench_step(int argc, char **argv) {
         return 1;
       }
       w->use_ref = ref;
+      /* the explicit body list is input (600 bytes a body), not world
+       * state: the world copied what it needs */
+      free(s->bodies);
+      s->bodies = NULL;
+      s->nbodies = 0;
       /* untimed: the lattice's initial overlaps relax (damped) and the
        * contact network settles, as in a compacted sample */
       dx_world_step(w, warmup, &e);
