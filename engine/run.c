@@ -35,6 +35,9 @@ typedef struct driver {
   int snap_phase[4096];
   size_t rows;
   double t_start, t_last_progress;
+  /* per protocol phase: steps and wall seconds (run.json) */
+  int64_t phase_steps[6];
+  double phase_seconds[6];
   int64_t step_last_progress;
 } driver;
 
@@ -205,6 +208,26 @@ static dx_status run_json(driver *d, dx_run_summary *sum, dx_error *err) {
   double wall = dx_now() - d->t_start;
   cJSON_AddNumberToObject(ctr, "wall_s", wall);
   cJSON_AddNumberToObject(ctr, "steps_per_s", wall > 0 ? (double)d->w->step / wall : 0);
+  if (d->w->protocol) {
+    cJSON *ph = cJSON_AddArrayToObject(root, "phases");
+    for (int k = 0; k < 6; k++) {
+      if (!d->phase_steps[k]) continue;
+      cJSON *o = cJSON_CreateObject();
+      cJSON_AddStringToObject(o, "name", phase_name(k));
+      cJSON_AddNumberToObject(o, "steps", (double)d->phase_steps[k]);
+      cJSON_AddNumberToObject(o, "seconds", d->phase_seconds[k]);
+      cJSON_AddNumberToObject(o, "steps_per_s", d->phase_seconds[k] > 0 ? d->phase_steps[k] / d->phase_seconds[k] : 0);
+      cJSON_AddItemToArray(ph, o);
+    }
+    dx_proto_stats ps;
+    dx_protocol_stats(d->w->protocol, d->w, &ps);
+    cJSON *pr = cJSON_AddObjectToObject(root, "preparation");
+    cJSON_AddNumberToObject(pr, "void_ratio_start_of_shearing", ps.void_ratio_start);
+    cJSON_AddNumberToObject(pr, "compaction_friction", ps.compaction_friction);
+    cJSON_AddNumberToObject(pr, "preparations", ps.attempts);
+    cJSON_AddNumberToObject(pr, "solid_area_m2", ps.solid_area);
+    cJSON_AddNumberToObject(pr, "mean_size_m", ps.mean_size);
+  }
   cJSON *stages = cJSON_AddArrayToObject(root, "stages");
   double tot = 0;
   for (int k = 0; k < d->w->prof.n; k++) tot += d->w->prof.seconds[k];
@@ -236,8 +259,15 @@ static dx_status run_json(driver *d, dx_run_summary *sum, dx_error *err) {
 static dx_status run_protocol(driver *d, dx_error *err) {
   dx_world *w = d->w;
   dx_proto_info info;
+  double t_prev = dx_now();
   for (;;) {
     DX_CHECK(dx_protocol_step(w->protocol, w, &info, err));
+    double t_now = dx_now();
+    if (info.phase >= 0 && info.phase <= 5) {
+      d->phase_steps[info.phase]++;
+      d->phase_seconds[info.phase] += t_now - t_prev;
+    }
+    t_prev = t_now;
     if (info.row_due) DX_CHECK(write_row(d, &info, err));
     if (info.snapshot_due) DX_CHECK(snapshot(d, info.snapshot_label ? info.snapshot_label : "interval", info.rld, (int)info.phase, err));
     if (info.checkpoint_due) {
