@@ -30,6 +30,7 @@ static struct {
   size_t n0, n1;
   double e_start, target_e, tol_e, sigma_target;
   int attempts, nonfinite;
+  row confined;              /* the stresses at the end of confinement (equilibrated) */
   int64_t steps[6];
   double sv_inst_max_err;
 } R;
@@ -110,6 +111,7 @@ static void ensure_run(void) {
       R.sv_inst_max_err = fmax(R.sv_inst_max_err, fabs(in.servo_error));
     }
     if (in.checkpoint_due) {
+      stresses(w, in.box_length, in.box_height, &R.confined);
       dx_proto_stats st;
       dx_protocol_stats(w->protocol, w, &st);
       R.e_start = st.void_ratio_start;
@@ -190,6 +192,20 @@ DX_TEST(shear_contact_stress_equals_boundary_stress) {
    * vertical load, as in a real box (Janssen).  The full wall tensor above
    * is the equilibrium identity; this ratio is reported only. */
   (void)worst_v;
+}
+
+DX_TEST(contact_stress_equals_boundary_stress_at_equilibrium) {
+  /* at the end of confinement the sample is in equilibrium (out-of-balance
+   * ratio below the tolerance): the contact stress and the stress from the
+   * wall forces must agree closely, not only within the 5 % of shearing */
+  ensure_run();
+  const row *r = &R.confined;
+  double p = 0.5 * (r->b11 + r->b22);
+  double d = fmax(fabs(r->c11 - r->b11), fmax(fabs(r->c22 - r->b22), fabs(r->c12 - r->b12))) / p;
+  fprintf(stderr, "  confined: contact (%.4g, %.4g, %.4g) vs walls (%.4g, %.4g, %.4g) MPa, %.3g %%\n",
+          r->c11 / 1e6, r->c22 / 1e6, r->c12 / 1e6, r->b11 / 1e6, r->b22 / 1e6, r->b12 / 1e6, 100 * d);
+  DX_EXPECT(p > 1e5);
+  DX_EXPECT_MSG(d <= 0.02, "equilibrated contact and boundary stress differ by %.3g %%", 100 * d);
 }
 
 DX_TEST(shear_contracts_then_dilates) {

@@ -349,7 +349,7 @@ def fig_participation(results, out):
             drawn += 1
             # the values of Table 4 at RLD 0, 4, 18 %
             for r in (0.0, 4.0, 18.0):
-                if len(x) and np.nanmin(np.abs(x - r)) < 0.25:
+                if len(x) and np.nanmin(np.abs(x - r)) < 0.25 and np.isfinite(y[int(np.nanargmin(np.abs(x - r)))]):
                     j = int(np.nanargmin(np.abs(x - r)))
                     ax.plot(x[j], y[j], "o", color=c)
                     ax.annotate(f"{y[j]:.2f}" if col == "gamma" else f"{int(y[j])}", (x[j], y[j]),
@@ -592,7 +592,7 @@ def fig_force_chains(results, out):
         except Skip:
             pd = cd
         segs = [cd.points[c, :2] for c in cd.lines]
-        fmax = max(np.max(fn), 1e-300)
+        fmax = max(np.max(fn), 1e-300) if len(fn) else 1.0  # a snapshot may have no contact
         # thickness proportional to fn; weak ones drawn first, strong on top
         order = np.argsort(fn)
         lc = LineCollection([segs[i] for i in order], colors=[CLASS_COLOURS.get(cls[i], "k") for i in order],
