@@ -44,6 +44,49 @@ dx_status dx_series_open(const char *path, dx_series **out, dx_error *err) {
   return DX_OK;
 }
 
+dx_status dx_series_reopen(const char *path, int64_t last_step, dx_series **out, dx_error *err) {
+  FILE *f = fopen(path, "r");
+  if (!f) return dx_error_set(err, DX_ERR_IO, "cannot resume: cannot read %s: %s", path, strerror(errno));
+  size_t cap = 1 << 16, len = 0;
+  char *keep = malloc(cap), line[8192];
+  if (!keep) {
+    fclose(f);
+    return dx_error_set(err, DX_ERR_NOMEM, "out of memory");
+  }
+  int first = 1;
+  while (fgets(line, sizeof line, f)) {
+    /* the header, then rows whose first column (step) is <= last_step */
+    if (!first && strtoll(line, NULL, 10) > last_step) continue;
+    first = 0;
+    size_t n = strlen(line);
+    if (len + n + 1 > cap) {
+      char *q = realloc(keep, cap = 2 * (len + n + 1));
+      if (!q) {
+        free(keep);
+        fclose(f);
+        return dx_error_set(err, DX_ERR_NOMEM, "out of memory");
+      }
+      keep = q;
+    }
+    memcpy(keep + len, line, n);
+    len += n;
+  }
+  fclose(f);
+  dx_status st = dx_write_atomic(path, keep, len, err);
+  free(keep);
+  if (st != DX_OK) return st;
+  dx_series *s = calloc(1, sizeof *s);
+  if (!s) return dx_error_set(err, DX_ERR_NOMEM, "out of memory");
+  snprintf(s->path, sizeof s->path, "%s", path);
+  s->f = fopen(path, "a");
+  if (!s->f) {
+    free(s);
+    return dx_error_set(err, DX_ERR_IO, "cannot append to %s: %s", path, strerror(errno));
+  }
+  *out = s;
+  return DX_OK;
+}
+
 dx_status dx_series_row(dx_series *s, const double *v, dx_error *err) {
   int n = dx_series_ncolumns();
   for (int k = 0; k < n; k++) fprintf(s->f, k ? ",%.10g" : "%.10g", v[k]);

@@ -29,7 +29,7 @@ typedef struct driver {
   double *row;
   int nsnap;
   double snap_time[4096];
-  char snap_label[4096][20];
+  char snap_label[4096][32];
   double snap_rld[4096];
   int64_t snap_step[4096];
   int snap_phase[4096];
@@ -115,7 +115,7 @@ static dx_status snapshot(driver *d, const char *label, double rld, int phase, d
 static void progress(driver *d, const char *phase, double rld, double fraction, int force) {
   if (!d->opt->progress) return;
   double now = dx_now();
-  double iv = d->opt->progress_interval > 0 ? d->opt->progress_interval : 1.0;
+  double iv = d->opt->progress_interval >= 0 ? d->opt->progress_interval : 1.0;
   if (!force && now - d->t_last_progress < iv) return;
   dx_progress pr = {phase, rld, fraction, 0, -1, d->w->step};
   double dt = now - d->t_last_progress;
@@ -125,6 +125,36 @@ static void progress(driver *d, const char *phase, double rld, double fraction, 
   d->t_last_progress = now;
   d->step_last_progress = d->w->step;
   d->opt->progress(d->opt->progress_user, &pr);
+}
+
+/* Resuming: the snapshots taken up to the checkpoint, from index.csv. */
+static dx_status resume_snapshots(driver *d, dx_error *err) {
+  char path[1200], line[512];
+  snprintf(path, sizeof path, "%s/snapshots/index.csv", d->dir);
+  FILE *f = fopen(path, "r");
+  if (!f) return DX_OK; /* none taken yet */
+  int first = 1;
+  while (fgets(line, sizeof line, f) && d->nsnap < 4096) {
+    if (first) {
+      first = 0;
+      continue;
+    }
+    int k, phase;
+    long long step;
+    double time, rld;
+    char label[32];
+    if (sscanf(line, "%d,%lld,%lf,%d,%lf,%31s", &k, &step, &time, &phase, &rld, label) != 6 || k != d->nsnap) {
+      fclose(f);
+      return dx_error_set(err, DX_ERR_PARSE, "cannot resume: %s: malformed line '%.60s'", path, line);
+    }
+    if (step > d->w->step) break;
+    d->snap_time[k] = time, d->snap_step[k] = step, d->snap_phase[k] = phase, d->snap_rld[k] = rld;
+    snprintf(d->snap_label[k], sizeof d->snap_label[k], "%s", label);
+    d->nsnap++;
+  }
+  fclose(f);
+  /* rows already written count towards the periodic checkpoints */
+  return DX_OK;
 }
 
 static dx_status gradation_csv(driver *d, dx_error *err) {
@@ -177,6 +207,9 @@ static dx_status run_json(driver *d, dx_run_summary *sum, dx_error *err) {
   }
   cJSON *ctr = cJSON_AddObjectToObject(root, "counters");
   cJSON_AddNumberToObject(ctr, "steps", (double)d->w->step);
+  char hash[24];
+  snprintf(hash, sizeof hash, "%016llx", (unsigned long long)dx_world_hash(d->w));
+  cJSON_AddStringToObject(ctr, "state_hash", hash);
   cJSON_AddNumberToObject(ctr, "simulated_time_s", d->w->t);
   cJSON_AddNumberToObject(ctr, "dt_s", d->w->dt);
   cJSON_AddNumberToObject(ctr, "particles", (double)d->w->p.count);
@@ -256,6 +289,31 @@ static dx_status run_json(driver *d, dx_run_summary *sum, dx_error *err) {
   return st;
 }
 
+/* The state to resume from: written every CKPT_ROWS series rows and when
+ * the caller asks the run to stop.  Atomic (dx_checkpoint_write), so an
+ * interrupted write leaves the previous one. */
+#define CKPT_ROWS 20
+static dx_status checkpoint_last(driver *d, dx_error *err) {
+  char path[1200];
+  snprintf(path, sizeof path, "%s/checkpoint-last.dxc", d->dir);
+  return dx_checkpoint_write(d->w, path, err);
+}
+
+/* After a row: a periodic checkpoint, and the caller's stop request. */
+static dx_status after_row(driver *d, dx_error *err) {
+  if (d->rows % CKPT_ROWS == 0) DX_CHECK(checkpoint_last(d, err));
+  return DX_OK;
+}
+
+static dx_status check_stop(driver *d, dx_error *err) {
+  if (!d->opt->stop || !*d->opt->stop) return DX_OK;
+  DX_CHECK(checkpoint_last(d, err));
+  return dx_error_set(err, DX_ERR_INTERRUPTED,
+                      "stopped at step %lld; %s/checkpoint-last.dxc holds the state: continue with "
+                      "dexfem run SCENE --resume --out %s",
+                      (long long)d->w->step, d->dir, d->dir);
+}
+
 static dx_status run_protocol(driver *d, dx_error *err) {
   dx_world *w = d->w;
   dx_proto_info info;
@@ -268,7 +326,11 @@ static dx_status run_protocol(driver *d, dx_error *err) {
       d->phase_seconds[info.phase] += t_now - t_prev;
     }
     t_prev = t_now;
-    if (info.row_due) DX_CHECK(write_row(d, &info, err));
+    if (info.row_due) {
+      DX_CHECK(write_row(d, &info, err));
+      DX_CHECK(after_row(d, err));
+    }
+    DX_CHECK(check_stop(d, err));
     if (info.snapshot_due) DX_CHECK(snapshot(d, info.snapshot_label ? info.snapshot_label : "interval", info.rld, (int)info.phase, err));
     if (info.checkpoint_due) {
       char path[1200];
@@ -289,14 +351,21 @@ static dx_status run_free(driver *d, dx_error *err) {
   int64_t total = s->steps > 0 ? s->steps : (int64_t)ceil(s->duration / w->dt);
   int64_t every = s->output.interval > 0 ? s->output.interval : 1000;
   int64_t snap = s->output.snapshot_interval;
-  DX_CHECK(write_row(d, NULL, err));
-  DX_CHECK(snapshot(d, "start", 0, DX_PHASE_FREE, err));
-  for (int64_t k = 1; k <= total; k++) {
+  if (w->step == 0) { /* not when resuming */
+    DX_CHECK(write_row(d, NULL, err));
+    DX_CHECK(snapshot(d, "start", 0, DX_PHASE_FREE, err));
+  }
+  while (w->step < total) {
     DX_CHECK(dx_world_step_once(w, err));
-    if (k % every == 0 || k == total) DX_CHECK(write_row(d, NULL, err));
+    int64_t k = w->step;
+    if (k % every == 0 || k == total) {
+      DX_CHECK(write_row(d, NULL, err));
+      DX_CHECK(after_row(d, err));
+    }
     if ((snap > 0 && k % snap == 0) || k == total)
       DX_CHECK(snapshot(d, k == total ? "end" : "interval", 0, DX_PHASE_FREE, err));
     progress(d, "run", 0, (double)k / (double)total, 0);
+    DX_CHECK(check_stop(d, err));
   }
   return DX_OK;
 }
@@ -324,9 +393,17 @@ dx_status dx_run(const dx_scene *scene, const dx_run_options *opt, dx_run_summar
     goto done;
   }
   DX_GOTO(dx_world_create(scene, &d->w, err), done);
-  if (opt->from) DX_GOTO(dx_checkpoint_read(d->w, opt->from, err), done);
-  snprintf(path, sizeof path, "%s/series.csv", d->dir);
-  DX_GOTO(dx_series_open(path, &d->series, err), done);
+  if (opt->resume) {
+    snprintf(path, sizeof path, "%s/checkpoint-last.dxc", d->dir);
+    DX_GOTO(dx_checkpoint_read(d->w, path, err), done);
+    snprintf(path, sizeof path, "%s/series.csv", d->dir);
+    DX_GOTO(dx_series_reopen(path, d->w->step, &d->series, err), done);
+    DX_GOTO(resume_snapshots(d, err), done);
+  } else {
+    if (opt->from) DX_GOTO(dx_checkpoint_read(d->w, opt->from, err), done);
+    snprintf(path, sizeof path, "%s/series.csv", d->dir);
+    DX_GOTO(dx_series_open(path, &d->series, err), done);
+  }
   if (d->w->protocol)
     DX_GOTO(run_protocol(d, err), done);
   else

@@ -23,8 +23,16 @@ typedef struct dx_run_options {
   const char *from;         /* checkpoint to start from, or NULL */
   dx_progress_fn progress;  /* may be NULL */
   void *progress_user;
-  double progress_interval; /* s of wall time between progress calls (default 1) */
+  double progress_interval; /* s of wall time between progress calls (0: every step; < 0: 1 s) */
   const char *command_line; /* recorded in run.json */
+  /* Continue an interrupted run in out_dir from its checkpoint-last.dxc:
+   * series rows and snapshots after the checkpoint are dropped, the rest
+   * kept, and the run goes on as if it had not stopped. */
+  bool resume;
+  /* Set (to nonzero) by the caller, e.g. from a signal handler, to stop the
+   * run cleanly: checkpoint-last.dxc is written and dx_run returns
+   * DX_ERR_INTERRUPTED.  May be NULL. */
+  volatile int *stop;
 } dx_run_options;
 
 typedef struct dx_run_summary {
@@ -40,6 +48,9 @@ dx_status dx_run(const dx_scene *scene, const dx_run_options *opt, dx_run_summar
 /* ---- the writers (engine/output_*.c) ---- */
 typedef struct dx_series dx_series;
 dx_status dx_series_open(const char *path, dx_series **out, dx_error *err);
+/* Opens an existing series for appending after dropping its rows of a
+ * step greater than last_step (a resumed run repeats those). */
+dx_status dx_series_reopen(const char *path, int64_t last_step, dx_series **out, dx_error *err);
 /* One row; values in the column order of docs/output-format.md. */
 dx_status dx_series_row(dx_series *s, const double *values, dx_error *err);
 void dx_series_close(dx_series *s);

@@ -32,7 +32,7 @@ static dx_status run_scene(const char *path, const char **sets, int nsets, dx_er
   dx_scene *s = NULL;
   dx_status st = dx_scene_load(path, sets, nsets, &s, e);
   if (st != DX_OK) return st;
-  dx_run_options opt = {dir, NULL, NULL, NULL, 1.0, "test"};
+  dx_run_options opt = {.out_dir = dir, .progress_interval = 1.0, .command_line = "test"};
   dx_run_summary sum;
   st = dx_run(s, &opt, &sum, e);
   dx_scene_destroy(s);
@@ -118,4 +118,78 @@ DX_TEST(bad_scene_is_refused_before_any_output) {
   DX_EXPECT_INT(run_scene("scenes/examples/falling-box.json", sets, 1, &e), DX_ERR_SCENE);
   DX_EXPECT_MSG(strstr(e.message, "kn") != NULL, "message: %s", e.message);
   DX_EXPECT(file_size(dir) < 0);
+}
+
+/* Stops the run once it reaches step `stop_at` (the progress callback is
+ * called every step with progress_interval 0). */
+static volatile int stop_flag;
+static int64_t stop_at;
+static void stopper(void *user, const dx_progress *p) {
+  (void)user;
+  if (p->step >= stop_at) stop_flag = 1;
+}
+
+static char *slurp(const char *path) {
+  FILE *f = fopen(path, "rb");
+  if (!f) return NULL;
+  fseek(f, 0, SEEK_END);
+  long n = ftell(f);
+  fseek(f, 0, SEEK_SET);
+  char *b = malloc((size_t)n + 1);
+  if (b && fread(b, 1, (size_t)n, f) != (size_t)n) n = 0;
+  if (b) b[n] = 0;
+  fclose(f);
+  return b;
+}
+
+static dx_status run_opts(const char *dirname, const char **sets, int nsets, bool resume,
+                          dx_progress_fn cb, dx_error *e) {
+  dx_scene *s = NULL;
+  dx_status st = dx_scene_load("scenes/examples/falling-box.json", sets, nsets, &s, e);
+  if (st != DX_OK) return st;
+  dx_run_options opt = {.out_dir = dirname, .progress = cb, .progress_interval = 0,
+                        .command_line = "test", .resume = resume, .stop = &stop_flag};
+  dx_run_summary sum;
+  st = dx_run(s, &opt, &sum, e);
+  dx_scene_destroy(s);
+  return st;
+}
+
+DX_TEST(interrupted_run_resumes_to_the_same_result) {
+  char a[200], b[200], p[512];
+  snprintf(a, sizeof a, "/tmp/dexfem-test-straight-%d", (int)getpid());
+  snprintf(b, sizeof b, "/tmp/dexfem-test-resumed-%d", (int)getpid());
+  const char *sets[] = {"time.duration=0.6", "output.interval=200", "output.snapshot_interval=800",
+                        "output.vtk=false"};
+  dx_error e = {0};
+  stop_flag = 0;
+  DX_EXPECT_INT(run_opts(a, sets, 4, false, NULL, &e), DX_OK);
+  /* stopped part way: DX_ERR_INTERRUPTED, a checkpoint, no run.json */
+  stop_flag = 0;
+  stop_at = 1234;
+  DX_EXPECT_INT(run_opts(b, sets, 4, false, stopper, &e), DX_ERR_INTERRUPTED);
+  DX_EXPECT_MSG(strstr(e.message, "--resume") != NULL, "message: %s", e.message);
+  snprintf(p, sizeof p, "%s/run.json", b);
+  DX_EXPECT(file_size(p) < 0);
+  snprintf(p, sizeof p, "%s/checkpoint-last.dxc", b);
+  DX_EXPECT(file_size(p) > 0);
+  stop_flag = 0;
+  DX_EXPECT_MSG(run_opts(b, sets, 4, true, NULL, &e) == DX_OK, "resume: %s", e.message);
+  /* the same rows and the same final state as the run that never stopped */
+  char pa[512], pb[512];
+  snprintf(pa, sizeof pa, "%s/series.csv", a);
+  snprintf(pb, sizeof pb, "%s/series.csv", b);
+  char *sa = slurp(pa), *sb = slurp(pb);
+  DX_EXPECT(sa && sb && strlen(sa) > 100);
+  if (sa && sb) DX_EXPECT_MSG(strcmp(sa, sb) == 0, "series.csv differs after resume");
+  free(sa), free(sb);
+  snprintf(pa, sizeof pa, "%s/run.json", a);
+  snprintf(pb, sizeof pb, "%s/run.json", b);
+  sa = slurp(pa), sb = slurp(pb);
+  const char *ha = sa ? strstr(sa, "state_hash") : NULL, *hb = sb ? strstr(sb, "state_hash") : NULL;
+  DX_EXPECT(ha && hb);
+  if (ha && hb) DX_EXPECT_MSG(strncmp(ha, hb, 40) == 0, "final state differs: %.40s vs %.40s", ha, hb);
+  free(sa), free(sb);
+  snprintf(p, sizeof p, "rm -rf %s %s", a, b);
+  if (system(p) != 0) fprintf(stderr, "  could not remove the test folders\n");
 }

@@ -1,6 +1,7 @@
 /* dexfem run SCENE [--set k=v ...] [--out DIR] [--threads N] [--from CKPT]
  *                  [--quiet] [--profile] [--simd none|avx2|avx512] [--no-figures] */
 #include <omp.h>
+#include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -13,6 +14,17 @@
 #ifndef DX_SOURCE_ROOT
 #define DX_SOURCE_ROOT "."
 #endif
+
+/* Ctrl-C or a kill asks the run to stop cleanly (checkpoint, then exit);
+ * a second one ends the process at once. */
+static volatile int stop_requested;
+static void on_signal(int sig) {
+  if (stop_requested) {
+    signal(sig, SIG_DFL);
+    raise(sig);
+  }
+  stop_requested = 1;
+}
 
 static void on_progress(void *user, const dx_progress *p) {
   (void)user;
@@ -35,7 +47,8 @@ static int usage(void) {
   fprintf(stderr,
           "usage: dexfem run SCENE [--set key.path=value ...] [--out DIR] [--threads N]\n"
           "                  [--from CHECKPOINT] [--quiet] [--profile] [--simd none|avx2|avx512]\n"
-          "                  [--no-figures]\n");
+          "                  [--no-figures] [--resume]\n"
+          "  --resume: continue an interrupted run in --out DIR from DIR/checkpoint-last.dxc\n");
   return 2;
 }
 
@@ -53,7 +66,7 @@ static void print_profile(const char *dir) {
 int dx_cmd_run(int argc, char **argv) {
   const char *scene_path = NULL, *out = NULL, *from = NULL, *simd = NULL;
   const char **sets = calloc((size_t)argc + 1, sizeof *sets);
-  int nsets = 0, threads = 0, quiet = 0, profile = 0, figures = 1;
+  int nsets = 0, threads = 0, quiet = 0, profile = 0, figures = 1, resume = 0;
   for (int k = 0; k < argc; k++) {
     const char *a = argv[k];
     if (!strcmp(a, "--set") && k + 1 < argc) sets[nsets++] = argv[++k];
@@ -65,6 +78,7 @@ int dx_cmd_run(int argc, char **argv) {
     else if (!strcmp(a, "--quiet")) quiet = 1;
     else if (!strcmp(a, "--profile")) profile = 1;
     else if (!strcmp(a, "--no-figures")) figures = 0;
+    else if (!strcmp(a, "--resume")) resume = 1;
     else if (a[0] == '-') {
       fprintf(stderr, "dexfem run: unknown option '%s'\n", a);
       free(sets);
@@ -105,7 +119,16 @@ int dx_cmd_run(int argc, char **argv) {
   size_t len = (size_t)snprintf(cmdline, sizeof cmdline, "dexfem run");
   for (int k = 0; k < argc && len < sizeof cmdline - 1; k++)
     len += (size_t)snprintf(cmdline + len, sizeof cmdline - len, " %s", argv[k]);
-  dx_run_options opt = {out, from, quiet ? NULL : on_progress, NULL, 1.0, cmdline};
+  if (resume && from) {
+    fprintf(stderr, "dexfem run: --resume and --from exclude each other\n");
+    dx_scene_destroy(scene);
+    return 2;
+  }
+  dx_run_options opt = {.out_dir = out, .from = from, .progress = quiet ? NULL : on_progress,
+                        .progress_interval = 1.0, .command_line = cmdline, .resume = resume,
+                        .stop = &stop_requested};
+  signal(SIGINT, on_signal);
+  signal(SIGTERM, on_signal);
   dx_run_summary sum = {0};
   dx_status st = dx_run(scene, &opt, &sum, &err);
   if (st != DX_OK) {
