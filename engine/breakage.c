@@ -281,10 +281,17 @@ dx_status dx_breakage_set_loads(const dx_world *w, int32_t k, dx_xfem_body *b, i
     double fx = sgn * c->fx[m], fy = sgn * c->fy[m];
     double dx = c->px[m] - p->x[k], dy = c->py[m] - p->y[k];
     double bx = cs * dx + sn * dy, by = -sn * dx + cs * dy;
+    /* The contact point was found before this step's integration and the
+     * particle has moved since (by v dt): a point at a corner of a shallow
+     * contact can fall just outside the body.  Such a point moves toward
+     * the centroid until it is 1e-5 of the size inside (a radial move
+     * shortens the distance to an oblique edge by less than its length,
+     * hence the loop; the force itself is unchanged). */
     double d = dx_xfem_poly_dist(b, bx, by), r = hypot(bx, by);
-    if (d > -1e-7 * size && r > 0) {
-      double lam = fmax(0.0, 1 - (d + 1e-6 * size) / r);
+    for (int it = 0; it < 16 && d > -1e-5 * size && r > 0; it++) {
+      double lam = fmax(0.0, 1 - (d + 2e-5 * size * (1 << it)) / r);
       bx *= lam, by *= lam;
+      d = dx_xfem_poly_dist(b, bx, by), r = hypot(bx, by);
     }
     double lfx = cs * fx + sn * fy, lfy = -sn * fx + cs * fy;
     /* a contact on a crack presses both faces: half the force on each
@@ -391,8 +398,12 @@ static dx_status check_one(const dx_world *w, dx_xfem_body *b, dx_xfem_worker *w
      * at a contact) */
     DX_CHECK(dx_xfem_hb_worst(b, fmax(1.5 * h, 0.4 * R), &hp, err));
     if (hp.elem >= 0 && hp.ratio >= 1) {
-      DX_CHECK(dx_xfem_initiate(b, &hp, err));
-      j->inits++;
+      /* a one-element crack that cannot fit (a thin fragment: both ends
+       * outside) is refused by the solver; the particle is then too thin to
+       * hold a crack at this mesh size, and no crack starts */
+      dx_status st = dx_xfem_initiate(b, &hp, err);
+      if (st == DX_OK) j->inits++;
+      else if (st != DX_ERR_GEOMETRY) return st;
     }
   }
   int max_steps = (int)ceil(4 * R / (b->opt.growth * h)) + 4;
@@ -416,9 +427,126 @@ static dx_status check_one(const dx_world *w, dx_xfem_body *b, dx_xfem_worker *w
   return DX_OK;
 }
 
+
+/* ---- secondary cracks carried into the fragments --------------------------- */
+
+/* True when crack c has an end at p (the chord's ends are copies of crack
+ * ends, so such a crack is part of the path the split follows). */
+static bool crack_ends_at(const dx_xfem_crack *c, const double p[2], double tol) {
+  return hypot(c->x[0] - p[0], c->y[0] - p[1]) <= tol ||
+         hypot(c->x[c->n - 1] - p[0], c->y[c->n - 1] - p[1]) <= tol;
+}
+
+/* One run of a carried crack (parent frame) into fragment body fb. */
+static dx_status add_piece(dx_xfem_body *fb, double *xs, double *ys, int n, double cx, double cy,
+                           double minlen, int *added, dx_error *err) {
+  double len = 0;
+  for (int r = 0; r + 1 < n; r++) len += hypot(xs[r + 1] - xs[r], ys[r + 1] - ys[r]);
+  if (n < 2 || !(len > minlen) || fb->ncrack >= DX_BREAK_MAX_CRACKS) return DX_OK;
+  /* a crossing next to a vertex would leave a segment too short for the
+   * solver: such points merge */
+  int m = 0;
+  for (int r = 0; r < n; r++) {
+    if (m && hypot(xs[r] - cx - xs[m - 1], ys[r] - cy - ys[m - 1]) <= 1e-3 * minlen) {
+      if (r == n - 1) xs[m - 1] = xs[r] - cx, ys[m - 1] = ys[r] - cy; /* keep the cut end */
+      continue;
+    }
+    xs[m] = xs[r] - cx, ys[m] = ys[r] - cy;
+    m++;
+  }
+  if (m < 2) return DX_OK;
+  /* the piece was a valid crack of the parent; a geometry refusal here
+   * (an interior vertex within rounding of the chord) only drops the piece */
+  dx_status st = dx_xfem_body_add_crack(fb, xs, ys, m, err);
+  if (st == DX_ERR_GEOMETRY) return DX_OK;
+  DX_CHECK(st);
+  (*added)++;
+  return DX_OK;
+}
+
+/* Adds to fragment body fb (centroid (cx, cy) in the parent's body frame)
+ * the parts of the parent's crack ck on the fragment's side of the chord
+ * line a-b (side: +1 left of a->b).  Each run of the polyline that stays on
+ * that side becomes one crack; an end cut by the chord lies on the
+ * fragment's boundary and is no tip.  Pieces shorter than a tenth of an
+ * element are dropped (they cannot be enriched).  *added counts cracks. */
+static dx_status carry_crack(dx_xfem_body *fb, double cx, double cy, const dx_xfem_crack *ck,
+                             const double a[2], const double b[2], double side, int *added,
+                             dx_error *err) {
+  double ex = b[0] - a[0], ey = b[1] - a[1];
+  /* a run holds at most every vertex plus two crossings */
+  double *xs = malloc(2 * ((size_t)ck->n + 2) * sizeof *xs), *ys = xs + ck->n + 2;
+  if (!xs) return dx_error_set(err, DX_ERR_NOMEM, "breakage: out of memory (carried crack)");
+  dx_status st = DX_OK;
+  int n = 0;
+  double minlen = 0.1 * fb->opt.h;
+  for (int q = 0; q < ck->n; q++) {
+    double d = side * (ex * (ck->y[q] - a[1]) - ey * (ck->x[q] - a[0]));
+    double dprev = q ? side * (ex * (ck->y[q - 1] - a[1]) - ey * (ck->x[q - 1] - a[0])) : d;
+    bool in = d > 0, was_in = dprev > 0;
+    if (q && in != was_in) {
+      /* the segment crosses the chord line: its crossing ends or starts a run */
+      double t = dprev / (dprev - d);
+      double ix = ck->x[q - 1] + t * (ck->x[q] - ck->x[q - 1]);
+      double iy = ck->y[q - 1] + t * (ck->y[q] - ck->y[q - 1]);
+      xs[n] = ix, ys[n] = iy, n++;
+      if (was_in) {
+        double len = 0;
+        for (int r = 0; r + 1 < n; r++) len += hypot(xs[r + 1] - xs[r], ys[r + 1] - ys[r]);
+        st = add_piece(fb, xs, ys, n, cx, cy, minlen, added, err);
+        if (st != DX_OK) break;
+        n = 0;
+      }
+    }
+    if (in) xs[n] = ck->x[q], ys[n] = ck->y[q], n++;
+  }
+  if (st == DX_OK) st = add_piece(fb, xs, ys, n, cx, cy, minlen, added, err);
+  free(xs);
+  return st;
+}
+
 /* ---- the split -------------------------------------------------------------- */
 
 typedef struct totals { double m, px, py, L; } totals;
+
+/* Refusal beyond the split geometry: a fragment that would sit deeper in
+ * one of the parent's neighbours than DX_BREAK_MAX_DEPTH of its own size.
+ * The parent's overlap stays where it was, so a small fragment cut off at a
+ * contact can lie almost wholly inside the neighbour; the contact law then
+ * launches it (its energy, about kn depth^2 / 2, goes into a small mass):
+ * with depth comparable to its size it moves farther than its size in one
+ * step, the instability the run driver stops on. */
+#define DX_SPLIT_OVERLAP ((dx_split_result)100)
+static bool too_deep(const dx_world *w, int32_t k, const double *ax, const double *ay, int na,
+                     const double *bx, const double *by, int nb) {
+  const dx_particles *p = &w->p;
+  double cs = cos(p->theta[k]), sn = sin(p->theta[k]);
+  double fx[2 * DX_MAX_VERTS], fy[2 * DX_MAX_VERTS];
+  for (int f = 0; f < 2; f++) {
+    const double *x = f ? bx : ax, *y = f ? by : ay;
+    int n = f ? nb : na;
+    double area, cx, cy, J;
+    dx_polygon_props(x, y, n, &area, &cx, &cy, &J);
+    double lim = DX_BREAK_MAX_DEPTH * eq_diameter(area);
+    for (int q = 0; q < n; q++) {
+      fx[q] = p->x[k] + cs * x[q] - sn * y[q];
+      fy[q] = p->y[k] + sn * x[q] + cs * y[q];
+    }
+    for (int32_t q = w->inc_off[k]; q < w->inc_off[k + 1]; q++) {
+      int32_t m = w->inc_idx[q], o = w->c.i[m] == k ? w->c.j[m] : w->c.i[m];
+      if (!(w->c.area[m] > 0)) continue;
+      int32_t ob = p->vert_begin[o], on = p->vert_count[o];
+      for (int v = 0; v < on; v++) fx[n + v] = w->v.wx[ob + v], fy[n + v] = w->v.wy[ob + v];
+      int32_t beg[2] = {0, n}, cnt[2] = {n, on}, i0 = 0, j0 = 1;
+      dx_polys polys = {fx, fy, beg, cnt};
+      double A = 0, ocx, ocy, L = 0, onx, ony;
+      dx_overlap ov = {&A, &ocx, &ocy, NULL, NULL, NULL, NULL, &L, &onx, &ony};
+      dx_narrow_ref(&polys, &i0, &j0, 1, &ov);
+      if (A > 0 && L > 0 && A / L > lim) return true;
+    }
+  }
+  return false;
+}
 
 static void add_totals(totals *t, double m, double I, double x, double y, double vx, double vy,
                        double om) {
@@ -439,6 +567,7 @@ dx_status dx_breakage_split(dx_world *w, int32_t k, const double p0[2], const do
   int na, nb;
   dx_split_result r = dx_split_polygon(w->v.lx + vb, w->v.ly + vb, n, p0, p1, DX_BREAK_MIN_FRACTION,
                                        ax, ay, &na, bx, by, &nb);
+  if (r == DX_SPLIT_OK && too_deep(w, k, ax, ay, na, bx, by, nb)) r = DX_SPLIT_OVERLAP;
   if (r != DX_SPLIT_OK) {
     /* refused: the particle keeps its through crack but is checked no
      * more (its body would have a loose piece); counted once */
@@ -516,20 +645,49 @@ dx_status dx_breakage_split(dx_world *w, int32_t k, const double p0[2], const do
     }
     add_totals(&after, p->mass[q], p->inertia[q], p->x[q], p->y[q], p->vx[q], p->vy[q], om);
   }
-  /* the parent's crack is spent: its body goes; fragments large enough
-   * get their own, intact */
+  /* the crack the split follows is spent; the parent's other cracks are
+   * carried into the fragments they lie in (clipped at the chord), so a
+   * fragment keeps its damage.  Fragments large enough get their own
+   * body; the parent's body goes once its cracks are copied. */
   int32_t slot = p->crack[k];
-  if (slot >= 0) {
-    dx_xfem_body_destroy(s->body[slot]);
-    s->body[slot] = NULL;
-  }
+  dx_xfem_body *old = slot >= 0 ? s->body[slot] : NULL;
+  if (slot >= 0) s->body[slot] = NULL;
   p->crack[k] = p->crack[kb] = -1;
-  for (int f = 0; f < 2; f++) {
+  /* the fragments' shared chord edge, as dx_split_polygon placed it:
+   * a runs p0' .. p1', b runs p1' .. p0' */
+  const double ca[2] = {ax[0], ay[0]}, cb[2] = {ax[na - 1], ay[na - 1]};
+  double ptol = 1e-9 * 2 * p->radius[k] + 1e-300;
+  dx_status st = DX_OK;
+  for (int f = 0; f < 2 && st == DX_OK; f++) {
     int32_t q = frag[f];
     if (!(p->flags[q] & DX_PF_BREAKABLE)) continue;
     if (f == 0 && slot >= 0) p->crack[q] = slot;
-    else DX_CHECK(new_slot(s, &p->crack[q], err));
-    DX_CHECK(make_body(w, q, &s->body[p->crack[q]], err));
+    else if ((st = new_slot(s, &p->crack[q], err)) != DX_OK) break;
+    dx_xfem_body **fb = &s->body[p->crack[q]];
+    if ((st = make_body(w, q, fb, err)) != DX_OK) break;
+    int added = 0;
+    for (int c = 0; old && c < old->ncrack && st == DX_OK; c++) {
+      const dx_xfem_crack *ck = &old->cracks[c];
+      if (crack_ends_at(ck, p0, ptol) || crack_ends_at(ck, p1, ptol)) continue;
+      /* a flaw just initiated (not grown past its first element) is not
+       * carried: it says only that the parent's stress met Hoek-Brown there,
+       * which the fragment's own check finds again if its stress does; a
+       * one-element crack of the parent's mesh is several elements of a
+       * smaller fragment's and would run through it at once */
+      double clen = 0;
+      for (int v = 0; v + 1 < ck->n; v++)
+        clen += hypot(ck->x[v + 1] - ck->x[v], ck->y[v + 1] - ck->y[v]);
+      if (clen <= 1.5 * old->opt.h) continue;
+      /* fragment a lies left of p1'->p0' (its closing edge), b left of p0'->p1' */
+      st = carry_crack(*fb, cfx[f], cfy[f], ck, ca, cb, f == 0 ? -1.0 : 1.0, &added, err);
+    }
+    if (added) p->flags[q] |= DX_PF_CRACKED;
+    s->ctr.carried += added;
+  }
+  dx_xfem_body_destroy(old);
+  if (st != DX_OK) {
+    dx_error_prefix(err, "split of particle %d", pid);
+    return st;
   }
   s->orig_broken[root] = 1;
   s->orig_cracked[root] = 1;
@@ -550,6 +708,47 @@ dx_status dx_breakage_split(dx_world *w, int32_t k, const double p0[2], const do
   DX_CHECK(dx_contacts_rebuild(w, err));
   dx_world_update_dt(w);
   *done = true;
+  return DX_OK;
+}
+
+/* ---- forces after a break ---------------------------------------------------- */
+
+/* The contact rebuild of a split zeroes every contact force, and the world
+ * vertices of the other particles still hold the poses from before this
+ * step's integration; whatever reads forces between this stage and the
+ * next narrow phase (series rows, the stress tensor, a checkpoint) would
+ * see a world without contact forces.  So: vertices, overlaps, forces and
+ * resultants for the current poses, as the next step's first stages will
+ * compute them.  The tangential history and contact ages are put back, so
+ * the next step starts from exactly the state it would have without this
+ * (the trajectory does not change; only what is read in between does). */
+static dx_status refresh_forces(dx_world *w, dx_error *err) {
+  bk_state *s = w->xfem;
+  const size_t nc = w->c.count;
+  double *ft = malloc((nc + 1) * sizeof *ft);
+  int32_t *age = malloc((nc + 1) * sizeof *age);
+  if (!ft || !age) {
+    free(ft), free(age);
+    return dx_error_set(err, DX_ERR_NOMEM, "breakage: out of memory (%zu contacts)", nc);
+  }
+  if (nc) memcpy(ft, w->c.ft, nc * sizeof *ft), memcpy(age, w->c.age, nc * sizeof *age);
+  const int ref = w->use_ref;
+  (ref ? dx_transform_ref : dx_transform_fast)(&w->p, &w->v);
+  dx_polys polys = {w->v.wx, w->v.wy, w->p.vert_begin, w->p.vert_count};
+  (ref ? dx_narrow_ref : dx_narrow_fast)(&polys, w->c.i, w->c.j, nc, &w->ov);
+  dx_contact_params cp = {w->scene->law, w->dt, w->c_kn, w->c_ks, w->c_mu, w->c_cn};
+  (ref ? dx_forces_ref : dx_forces_fast)(&w->p, &w->ov, &cp, &w->c);
+  dx_incidence inc = {w->inc_off, w->inc_idx};
+  (ref ? dx_reduce_ref : dx_reduce_fast)(&w->p, &w->c, &inc);
+  if (w->has_gravity)
+    for (size_t k = 0; k < w->p.count; k++)
+      if (!(w->p.flags[k] & DX_PF_KINEMATIC)) {
+        w->p.fx[k] += w->p.mass[k] * w->gravity[0];
+        w->p.fy[k] += w->p.mass[k] * w->gravity[1];
+      }
+  if (nc) memcpy(w->c.ft, ft, nc * sizeof *ft), memcpy(w->c.age, age, nc * sizeof *age);
+  free(ft), free(age);
+  s->ctr.force_refreshes++;
   return DX_OK;
 }
 
@@ -606,11 +805,19 @@ dx_status dx_breakage_stage(dx_world *w, dx_error *err) {
   }
   /* splits last: they append particles and move p->crack slots, which the
    * loop above no longer needs; job indices below count are untouched */
+  bool broke = false, any = false;
+  for (size_t q = 0; q < nj; q++) any |= jobs[q].through;
+  /* the world vertices still hold the poses from before this step's
+   * integration: the overlap test of a split (too_deep) needs the current
+   * ones (the next step's transform computes the same) */
+  if (any) (w->use_ref ? dx_transform_ref : dx_transform_fast)(&w->p, &w->v);
   for (size_t q = 0; q < nj; q++) {
     if (!jobs[q].through) continue;
     bool done;
     DX_CHECK(dx_breakage_split(w, jobs[q].k, jobs[q].p0, jobs[q].p1, &done, err));
+    broke |= done;
   }
+  if (broke) DX_CHECK(refresh_forces(w, err));
   return DX_OK;
 }
 
@@ -674,4 +881,257 @@ dx_status dx_breakage_crack_lines(const dx_world *w, dx_crack_lines *out, dx_err
     }
   }
   return DX_OK;
+}
+
+/* ---- checkpoint state ----------------------------------------------------------
+ *
+ * Layout (host byte order, like the rest of the checkpoint), version 1:
+ *   u32 version, u32 reserved; i64 next_id, known;
+ *   13 x i64 counters (n_original .. force_refreshes, max_loads), f64 worst error;
+ *   u64 norig, u8 orig_cracked[norig], u8 orig_broken[norig];
+ *   u64 nroot, i32 root[nroot]; u64 nbody (slots);
+ *   u64 nrec, then per body with cracks: i32 particle, i32 slot, i32 ncrack,
+ *   i32 reserved; per crack i32 n, u8 tip0, u8 tip1, u16 reserved,
+ *   f64 x[n], f64 y[n] (body frame).
+ * Intact bodies are not written: the stage makes them again on the next
+ * check (a body is a function of its particle's polygon and its cracks). */
+
+#define BK_SAVE_VERSION 1u
+#define BK_MAX_CRACK_POINTS 10000 /* the placeholder below spans 2e-6 x this of the size */
+
+typedef struct wbuf { unsigned char *p; size_t n, cap; } wbuf;
+
+static void wput(wbuf *b, const void *data, size_t n) {
+  if (b->p && b->n + n <= b->cap) memcpy(b->p + b->n, data, n);
+  b->n += n;
+}
+
+static void counters_io(dx_breakage_counters *c, int64_t v[14], double *worst, bool out) {
+  int64_t *f[13] = {&c->n_original, &c->checks, &c->screened, &c->solves, &c->factorizations,
+                    &c->initiations, &c->growths, &c->junctions, &c->breaks, &c->fragments,
+                    &c->refused, &c->carried, &c->force_refreshes};
+  for (int k = 0; k < 13; k++) {
+    if (out) v[k] = *f[k];
+    else *f[k] = v[k];
+  }
+  if (out) v[13] = c->max_loads, *worst = c->max_conservation_error;
+  else c->max_loads = (int)v[13], c->max_conservation_error = *worst;
+}
+
+size_t dx_breakage_save(const dx_world *w, void *buf, size_t cap) {
+  const bk_state *s = w->xfem;
+  if (!s) return 0;
+  const dx_particles *p = &w->p;
+  wbuf b = {buf, 0, buf ? cap : 0};
+  uint32_t ver[2] = {BK_SAVE_VERSION, 0};
+  wput(&b, ver, sizeof ver);
+  int64_t ids[2] = {s->next_id, (int64_t)s->known};
+  wput(&b, ids, sizeof ids);
+  dx_breakage_counters c = s->ctr;
+  int64_t cv[14];
+  double worst;
+  counters_io(&c, cv, &worst, true);
+  wput(&b, cv, sizeof cv);
+  wput(&b, &worst, sizeof worst);
+  uint64_t u = s->norig;
+  wput(&b, &u, 8);
+  wput(&b, s->orig_cracked, s->norig);
+  wput(&b, s->orig_broken, s->norig);
+  u = p->count;
+  wput(&b, &u, 8);
+  wput(&b, s->root, p->count * sizeof *s->root);
+  u = s->nbody;
+  wput(&b, &u, 8);
+  uint64_t nrec = 0;
+  for (size_t k = 0; k < p->count; k++) {
+    const dx_xfem_body *bd = p->crack[k] >= 0 ? s->body[p->crack[k]] : NULL;
+    nrec += bd && bd->ncrack > 0;
+  }
+  wput(&b, &nrec, 8);
+  for (size_t k = 0; k < p->count; k++) {
+    const dx_xfem_body *bd = p->crack[k] >= 0 ? s->body[p->crack[k]] : NULL;
+    if (!bd || bd->ncrack == 0) continue;
+    int32_t rec[4] = {(int32_t)k, p->crack[k], bd->ncrack, 0};
+    wput(&b, rec, sizeof rec);
+    for (int q = 0; q < bd->ncrack; q++) {
+      const dx_xfem_crack *ck = &bd->cracks[q];
+      int32_t n = ck->n;
+      uint8_t t[4] = {ck->tip[0], ck->tip[1], 0, 0};
+      wput(&b, &n, 4);
+      wput(&b, t, 4);
+      wput(&b, ck->x, (size_t)n * sizeof(double));
+      wput(&b, ck->y, (size_t)n * sizeof(double));
+    }
+  }
+  return b.n;
+}
+
+typedef struct rbuf { const unsigned char *p; size_t n, at; bool bad; } rbuf;
+
+static const void *rtake(rbuf *r, uint64_t bytes) {
+  if (r->bad || bytes > r->n - r->at) {
+    r->bad = true;
+    return NULL;
+  }
+  const void *q = r->p + r->at;
+  r->at += (size_t)bytes;
+  return q;
+}
+
+static void rget(rbuf *r, void *dst, size_t bytes) {
+  const void *q = rtake(r, bytes);
+  if (q) memcpy(dst, q, bytes);
+  else memset(dst, 0, bytes);
+}
+
+/* One pass over a saved state: checks everything against the particle
+ * count np and the particles' body slots (crack[], as in the checkpoint),
+ * and when w is given, rebuilds the state into it. */
+static dx_status parse_state(const unsigned char *data, size_t len, size_t np,
+                             const int32_t *crack, dx_world *w, dx_error *err) {
+  rbuf r = {data, len, 0, false};
+  uint32_t ver[2];
+  rget(&r, ver, sizeof ver);
+  if (r.bad) return dx_error_set(err, DX_ERR_CHECKPOINT, "crack state: truncated header");
+  if (ver[0] != BK_SAVE_VERSION)
+    return dx_error_set(err, DX_ERR_CHECKPOINT,
+                        "crack state: version %u, this build reads version %u", ver[0],
+                        BK_SAVE_VERSION);
+  int64_t ids[2], cv[14];
+  double worst;
+  rget(&r, ids, sizeof ids);
+  rget(&r, cv, sizeof cv);
+  rget(&r, &worst, sizeof worst);
+  uint64_t norig = 0, nroot = 0, nbody = 0, nrec = 0;
+  rget(&r, &norig, 8);
+  const uint8_t *oc = rtake(&r, norig), *ob = rtake(&r, norig);
+  rget(&r, &nroot, 8);
+  const unsigned char *rootp = nroot <= len / 4 ? rtake(&r, nroot * 4) : (r.bad = true, NULL);
+  rget(&r, &nbody, 8);
+  rget(&r, &nrec, 8);
+  if (r.bad) return dx_error_set(err, DX_ERR_CHECKPOINT, "crack state: truncated");
+  if (nroot != np)
+    return dx_error_set(err, DX_ERR_CHECKPOINT,
+                        "crack state: %llu particles, the checkpoint has %zu",
+                        (unsigned long long)nroot, np);
+  /* norig and nbody are capacities (grown geometrically) */
+  if (norig > 4 * (uint64_t)np + 64 || nbody > (uint64_t)INT32_MAX || nrec > np || ids[1] < 0 ||
+      (uint64_t)ids[1] > np)
+    return dx_error_set(err, DX_ERR_CHECKPOINT, "crack state: counts out of range");
+  for (size_t k = 0; k < np; k++) {
+    int32_t rt;
+    memcpy(&rt, rootp + 4 * k, 4);
+    if (rt < -1 || (rt >= 0 && (uint64_t)rt >= norig))
+      return dx_error_set(err, DX_ERR_CHECKPOINT,
+                          "crack state: particle %zu names original %d of %llu", k, rt,
+                          (unsigned long long)norig);
+    if (crack[k] < -1 || (crack[k] >= 0 && (uint64_t)crack[k] >= nbody))
+      return dx_error_set(err, DX_ERR_CHECKPOINT,
+                          "crack state: particle %zu has body slot %d of %llu", k, crack[k],
+                          (unsigned long long)nbody);
+  }
+  bk_state *s = w ? w->xfem : NULL;
+  if (s) {
+    /* the new state replaces the old one entirely */
+    for (size_t q = 0; q < s->nbody; q++) dx_xfem_body_destroy(s->body[q]);
+    s->nbody = 0;
+    DX_CHECK(grow_bytes((void **)&s->body, &s->body_cap, (size_t)nbody + 1, sizeof *s->body, err));
+    memset(s->body, 0, s->body_cap * sizeof *s->body);
+    s->nbody = (size_t)nbody;
+    DX_CHECK(grow_bytes((void **)&s->root, &s->root_cap, np + 1, sizeof *s->root, err));
+    memcpy(s->root, rootp, np * 4);
+    free(s->orig_cracked), free(s->orig_broken);
+    s->orig_cracked = calloc(norig + 1, 1);
+    s->orig_broken = calloc(norig + 1, 1);
+    if (!s->orig_cracked || !s->orig_broken)
+      return dx_error_set(err, DX_ERR_NOMEM, "crack state: out of memory");
+    memcpy(s->orig_cracked, oc, norig), memcpy(s->orig_broken, ob, norig);
+    s->norig = (size_t)norig;
+    s->next_id = (int32_t)ids[0];
+    s->known = (size_t)ids[1];
+    counters_io(&s->ctr, cv, &worst, false);
+  }
+  for (uint64_t q = 0; q < nrec; q++) {
+    int32_t rec[4];
+    rget(&r, rec, sizeof rec);
+    if (r.bad) return dx_error_set(err, DX_ERR_CHECKPOINT, "crack state: truncated at body %llu", (unsigned long long)q);
+    int32_t k = rec[0], slot = rec[1], ncrack = rec[2];
+    if (k < 0 || (size_t)k >= np || slot < 0 || crack[k] != slot || ncrack < 1 || ncrack > 64)
+      return dx_error_set(err, DX_ERR_CHECKPOINT,
+                          "crack state: body %llu (particle %d, slot %d, %d cracks) does not match "
+                          "the particles", (unsigned long long)q, k, slot, ncrack);
+    dx_xfem_body *bd = NULL;
+    if (s) {
+      if (s->body[slot])
+        return dx_error_set(err, DX_ERR_CHECKPOINT, "crack state: slot %d written twice", slot);
+      DX_CHECK(make_body(w, k, &s->body[slot], err));
+      bd = s->body[slot];
+    }
+    for (int32_t c = 0; c < ncrack; c++) {
+      int32_t n;
+      uint8_t t[4];
+      rget(&r, &n, 4);
+      rget(&r, t, 4);
+      if (r.bad || n < 2 || n > BK_MAX_CRACK_POINTS)
+        return dx_error_set(err, DX_ERR_CHECKPOINT,
+                            "crack state: particle %d crack %d: bad point count %d", k, c, n);
+      const double *xs = rtake(&r, (uint64_t)n * 8), *ys = rtake(&r, (uint64_t)n * 8);
+      if (r.bad)
+        return dx_error_set(err, DX_ERR_CHECKPOINT, "crack state: particle %d crack %d truncated", k, c);
+      if (!bd) continue;
+      /* the saved polyline was valid in this very body; it is installed
+       * as saved (bit for bit, tips included), so the continuation is the
+       * one the writer would have run.  A placeholder polyline near the
+       * centroid, which always passes the solver's checks, reserves the
+       * crack's storage. */
+      double size = 2 * w->p.radius[k];
+      double *px = malloc(2 * (size_t)n * sizeof *px);
+      if (!px) return dx_error_set(err, DX_ERR_NOMEM, "crack state: out of memory");
+      for (int32_t i = 0; i < n; i++) px[i] = 2e-6 * size * i, px[n + i] = 0;
+      dx_status st = dx_xfem_body_add_crack(bd, px, px + n, n, err);
+      free(px);
+      if (st != DX_OK) {
+        dx_error_prefix(err, "crack state: particle %d crack %d", w->p.id[k], c);
+        return st;
+      }
+      dx_xfem_crack *ck = &bd->cracks[bd->ncrack - 1];
+      memcpy(ck->x, xs, (size_t)n * 8);
+      memcpy(ck->y, ys, (size_t)n * 8);
+      ck->n = n;
+      ck->tip[0] = t[0] != 0, ck->tip[1] = t[1] != 0;
+      bd->enr_valid = false;
+    }
+  }
+  if (r.at != r.n) return dx_error_set(err, DX_ERR_CHECKPOINT, "crack state: bytes after the last body");
+  return DX_OK;
+}
+
+dx_status dx_breakage_check_saved(const void *data, size_t len, size_t np, const int32_t *crack,
+                                  dx_error *err) {
+  return parse_state(data, len, np, crack, NULL, err);
+}
+
+dx_status dx_breakage_load(dx_world *w, const void *data, size_t len, dx_error *err) {
+  if (!w->xfem) return DX_OK;
+  return parse_state(data, len, w->p.count, w->p.crack, w, err);
+}
+
+dx_status dx_breakage_restart(dx_world *w, dx_error *err) {
+  bk_state *s = w->xfem;
+  dx_particles *p = &w->p;
+  for (size_t k = 0; k < p->count; k++) {
+    p->crack[k] = -1;
+    p->flags[k] &= ~(uint32_t)DX_PF_BREAKABLE;
+  }
+  if (!s) return DX_OK;
+  for (size_t q = 0; q < s->nbody; q++) dx_xfem_body_destroy(s->body[q]);
+  s->nbody = 0;
+  free(s->orig_cracked), free(s->orig_broken);
+  s->orig_cracked = s->orig_broken = NULL;
+  s->norig = 0;
+  s->known = 0;
+  s->next_id = 0;
+  memset(&s->ctr, 0, sizeof s->ctr);
+  /* every particle of the loaded state is an original of this run */
+  return dx_breakage_attach(w, err);
 }

@@ -20,6 +20,10 @@
 /* A split leaving a fragment below this fraction of the parent's area is
  * refused (and counted): a sliver's mass, hence dt, would collapse. */
 #define DX_BREAK_MIN_FRACTION 0.01
+/* A split leaving a fragment deeper than this fraction of its equivalent
+ * diameter (mean depth A/L) in one of the parent's neighbours is refused
+ * (and counted): the contact would launch it (engine/breakage.c, too_deep). */
+#define DX_BREAK_MAX_DEPTH 0.25
 /* At most this many cracks per particle (further initiations are not tried). */
 #define DX_BREAK_MAX_CRACKS 4
 
@@ -36,6 +40,9 @@ typedef struct dx_breakage_counters {
   int64_t breaks;       /* particles split */
   int64_t fragments;    /* fragments created (2 per break) */
   int64_t refused;      /* through cracks whose split was refused (sliver, vertex count) */
+  int64_t carried;      /* cracks of a parent carried into its fragments (other than the
+                           one the split followed) */
+  int64_t force_refreshes; /* stages that recomputed the contact forces after a break */
   int max_loads;        /* most point loads on one particle in one check */
   double max_conservation_error; /* largest relative error of mass, momentum or angular
                                     momentum over all splits */
@@ -83,6 +90,25 @@ typedef struct dx_crack_lines {
 } dx_crack_lines;
 dx_status dx_breakage_crack_lines(const dx_world *w, dx_crack_lines *out, dx_error *err);
 void dx_crack_lines_free(dx_crack_lines *l);
+
+/* Crack state in checkpoints (engine/checkpoint.c, section "XFEM"): the
+ * cracks of every cracked particle (polylines, tips), body slots, the
+ * original-particle bookkeeping behind Cr % and Br %, ids and counters.
+ * dx_breakage_save writes up to cap bytes to buf (NULL: size only) and
+ * returns the size; 0 without breakage. */
+size_t dx_breakage_save(const dx_world *w, void *buf, size_t cap);
+/* Checks a saved state against the checkpoint's particle count and body
+ * slots (crack[]) without changing anything. */
+dx_status dx_breakage_check_saved(const void *data, size_t len, size_t np, const int32_t *crack,
+                                  dx_error *err);
+/* After the checkpoint's particles are in w: replaces w's breakage state
+ * with the saved one, bodies with cracks rebuilt (no-op without breakage). */
+dx_status dx_breakage_load(dx_world *w, const void *data, size_t len, dx_error *err);
+/* After a checkpoint without crack state (written with breakage off) is in
+ * w: forgets body slots and breakable flags of the loaded particles, and
+ * with breakage on starts afresh: every loaded non-kinematic particle is an
+ * original, breakable by breakage.min_size, intact. */
+dx_status dx_breakage_restart(dx_world *w, dx_error *err);
 
 /* Through path of a body's cracks: a crack from boundary to boundary, or a
  * crack from the boundary ending on another crack that reaches the

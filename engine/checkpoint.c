@@ -9,6 +9,7 @@
 #include <string.h>
 #include <unistd.h>
 
+#include "breakage.h"
 #include "contacts.h"
 #include "error.h"
 #include "protocol.h"
@@ -22,6 +23,8 @@ static const char MAGIC[8] = {'D', 'X', 'C', 'H', 'K', 'P', 'T', '\0'};
 #define T_VERT TAG('V', 'E', 'R', 'T')
 #define T_CONT TAG('C', 'O', 'N', 'T')
 #define T_PROT TAG('P', 'R', 'O', 'T')
+/* crack state (engine/breakage.c, versioned inside), only with breakage on */
+#define T_XFEM TAG('X', 'F', 'E', 'M')
 
 typedef struct header {
   char magic[8];
@@ -170,6 +173,19 @@ static dx_status serialize(const dx_world *w, buf *b, uint32_t *nsec, dx_error *
     sec_end(b, at);
     free(tmp);
   }
+  if (w->xfem) {
+    /* required: a reader that cannot rebuild the cracks must not run on
+     * without them (this build reads it into a breakage-off world too, and
+     * drops it there) */
+    size_t need = dx_breakage_save(w, NULL, 0);
+    unsigned char *tmp = malloc(need + 1);
+    if (!tmp) return dx_error_set(err, DX_ERR_NOMEM, "out of memory (checkpoint crack state)");
+    dx_breakage_save(w, tmp, need);
+    at = sec_begin(b, T_XFEM, SEC_REQUIRED, nsec);
+    put(b, tmp, need);
+    sec_end(b, at);
+    free(tmp);
+  }
   if (b->fail) return dx_error_set(err, DX_ERR_NOMEM, "out of memory serializing the checkpoint");
   return DX_OK;
 }
@@ -312,13 +328,14 @@ static dx_status realloc_d(double **a, size_t n, dx_error *err) {
 }
 
 static dx_status apply(dx_world *w, const char *path, sec *secs, int ns, dx_error *err) {
-  const sec *sw = NULL, *sp = NULL, *sv = NULL, *sc = NULL, *spr = NULL;
+  const sec *sw = NULL, *sp = NULL, *sv = NULL, *sc = NULL, *spr = NULL, *sx = NULL;
   for (int k = 0; k < ns; k++) {
     if (secs[k].tag == T_WRLD) sw = &secs[k];
     else if (secs[k].tag == T_PART) sp = &secs[k];
     else if (secs[k].tag == T_VERT) sv = &secs[k];
     else if (secs[k].tag == T_CONT) sc = &secs[k];
     else if (secs[k].tag == T_PROT) spr = &secs[k];
+    else if (secs[k].tag == T_XFEM) sx = &secs[k];
   }
   if (!sw || !sp || !sv || !sc)
     return fail(err, path, "checkpoint %s: missing section %s", !sw ? "WRLD" : !sp ? "PART" : !sv ? "VERT" : "CONT");
@@ -360,6 +377,14 @@ static dx_status apply(dx_world *w, const char *path, sec *secs, int ns, dx_erro
     if (ci[k] < 0 || cj[k] <= ci[k] || (uint64_t)cj[k] >= np)
       return fail(err, path, "checkpoint %s: %s", "a contact names a particle that does not exist");
   npv = np;
+  /* the crack state, when both the file and the world have one */
+  if (sx && w->xfem) {
+    dx_status st = dx_breakage_check_saved(sx->data, sx->len, np, pi[5], err);
+    if (st != DX_OK) {
+      dx_error_prefix(err, "checkpoint %s", path);
+      return st;
+    }
+  }
 
   /* apply */
   dx_particles *p = &w->p;
@@ -412,6 +437,15 @@ static dx_status apply(dx_world *w, const char *path, sec *secs, int ns, dx_erro
       dx_error_prefix(err, "checkpoint %s", path);
       return st;
     }
+  }
+  /* breakage: the saved cracks into a breakage-on world; otherwise (a
+   * file written with breakage off, or a breakage-off world) the loaded
+   * particles start intact, with no body slots */
+  dx_status st = sx && w->xfem ? dx_breakage_load(w, sx->data, sx->len, err)
+                               : dx_breakage_restart(w, err);
+  if (st != DX_OK) {
+    dx_error_prefix(err, "checkpoint %s", path);
+    return st;
   }
   return DX_OK;
 }
@@ -476,7 +510,8 @@ dx_status dx_checkpoint_read(dx_world *w, const char *path, dx_error *err) {
       st = fail(err, path, "checkpoint %s: %s", "a section runs past the end of the file");
       goto done;
     }
-    bool known = tag == T_WRLD || tag == T_PART || tag == T_VERT || tag == T_CONT || tag == T_PROT;
+    bool known = tag == T_WRLD || tag == T_PART || tag == T_VERT || tag == T_CONT || tag == T_PROT ||
+                 tag == T_XFEM;
     if (!known && (flags & SEC_REQUIRED)) {
       char t4[5] = {(char)(tag & 255), (char)(tag >> 8 & 255), (char)(tag >> 16 & 255), (char)(tag >> 24), 0};
       st = dx_error_set(err, DX_ERR_CHECKPOINT, "checkpoint %s: required section '%s' unknown to this build",

@@ -7,6 +7,8 @@
  * size, a break against a wall, a refused sliver). */
 #include <omp.h>
 #include <stdio.h>
+#include <string.h>
+#include <unistd.h>
 
 #include "engine/breakage.h"
 #include "engine/contacts.h"
@@ -651,6 +653,201 @@ DX_TEST(hard_refused_sliver_is_counted) {
   DX_EXPECT_NEAR(cr, 100, 1e-12);
   DX_EXPECT_NEAR(br, 0, 1e-12);
   dx_crack_lines_free(&l);
+  dx_world_destroy(w);
+  fx_scene_free(s);
+}
+
+/* ---- the small breakable assembly (scenes/direct-shear-small-be.json) -------- */
+
+#include "engine/checkpoint.h"
+#include "engine/protocol.h"
+
+static dx_scene *be_scene(bool on, int threads) {
+  char thr[32];
+  snprintf(thr, sizeof thr, "threads=%d", threads);
+  const char *ov[2] = {on ? "breakage.enabled=true" : "breakage.enabled=false", thr};
+  dx_scene *s = NULL;
+  dx_error e = {0};
+  if (dx_scene_load("scenes/direct-shear-small-be.json", ov, 2, &s, &e) != DX_OK)
+    dx_test_fail(__FILE__, __LINE__, "scene: %s", e.message);
+  return s;
+}
+
+/* Deepest mean overlap depth A/L of particle k with any neighbour, over its
+ * equivalent diameter (narrow phase reference on the current vertices). */
+static double depth_ratio(const dx_world *w, int32_t k) {
+  double worst = 0;
+  for (size_t c = 0; c < w->c.count; c++) {
+    if (w->c.i[c] != k && w->c.j[c] != k) continue;
+    double L, A = overlap_area(w, w->c.i[c], w->c.j[c], &L);
+    if (A > 0 && L > 0) worst = fmax(worst, A / L / (2 * sqrt(w->p.area[k] / M_PI)));
+  }
+  return worst;
+}
+
+typedef struct shear_seg {
+  uint64_t hash;
+  int64_t breaks, refused, initiations, checks, steps;
+  double cr, br, worst_cons, worst_depth, parent_depth;
+  int nonfinite;
+  size_t count;
+} shear_seg;
+
+/* Shears w for n protocol steps, auditing every break: conservation (the
+ * split's own audit and the totals of the whole assembly, which change only
+ * through the contact forces of the step), finiteness, and how deep the new
+ * fragments sit in their neighbours. */
+static void shear_steps(dx_world *w, int64_t n, shear_seg *r) {
+  dx_error e = {0};
+  dx_proto_info in;
+  const dx_breakage_counters *c = dx_breakage_counters_get(w);
+  int32_t max_id = 0;
+  for (size_t k = 0; k < w->p.count; k++) max_id = w->p.id[k] > max_id ? w->p.id[k] : max_id;
+  for (int64_t s = 0; s < n; s++) {
+    int64_t b0 = c->breaks;
+    if (dx_protocol_step(w->protocol, w, &in, &e) != DX_OK) {
+      dx_test_fail(__FILE__, __LINE__, "shear step: %s", e.message);
+      return;
+    }
+    r->steps++;
+    if (c->breaks == b0) continue;
+    r->worst_cons = fmax(r->worst_cons, c->max_conservation_error);
+    for (size_t k = 0; k < w->p.count; k++) {
+      if (!isfinite(w->p.x[k] + w->p.y[k] + w->p.vx[k] + w->p.vy[k] + w->p.omega[k] + w->p.fx[k]))
+        r->nonfinite++;
+      if (w->p.id[k] > max_id) r->worst_depth = fmax(r->worst_depth, depth_ratio(w, (int32_t)k));
+    }
+    for (size_t k = 0; k < w->p.count; k++) max_id = w->p.id[k] > max_id ? w->p.id[k] : max_id;
+    if (in.finished) break;
+  }
+  r->hash = dx_world_hash(w);
+  r->breaks = c->breaks, r->refused = c->refused, r->initiations = c->initiations;
+  r->checks = c->checks;
+  r->count = w->p.count;
+  int64_t nf;
+  dx_breakage_stats(w, &r->cr, &r->br, &nf);
+}
+
+DX_TEST(small_breakable_shear) {
+  /* the BD confined state (breakage off), as the BE test starts from it */
+  dx_scene *sbd = be_scene(false, 2);
+  dx_world *bd = make(sbd);
+  dx_error e = {0};
+  dx_proto_info in;
+  int64_t prep = 0;
+  for (; prep < 3000000; prep++) {
+    if (dx_protocol_step(bd->protocol, bd, &in, &e) != DX_OK) {
+      dx_test_fail(__FILE__, __LINE__, "preparation: %s", e.message);
+      break;
+    }
+    if (in.checkpoint_due) break;
+  }
+  char path[256], path2[256];
+  snprintf(path, sizeof path, "/tmp/dx-break-small-%d.dxc", (int)getpid());
+  snprintf(path2, sizeof path2, "/tmp/dx-break-small-mid-%d.dxc", (int)getpid());
+  DX_EXPECT(dx_checkpoint_write(bd, path, &e) == DX_OK);
+  printf("  confined after %lld steps, %zu particles\n", (long long)prep, bd->p.count);
+  dx_world_destroy(bd);
+  dx_scene_destroy(sbd);
+
+  /* BE from the confined state, 2 threads and 1 thread */
+  const int64_t N1 = 2500, N2 = 1000;
+  shear_seg seg[2];
+  memset(seg, 0, sizeof seg);
+  uint64_t h_mid = 0;
+  for (int t = 0; t < 2; t++) {
+    int threads = 2 - t;
+    omp_set_num_threads(threads);
+    dx_scene *s = be_scene(true, threads);
+    dx_world *w = make(s);
+    DX_EXPECT(dx_checkpoint_read(w, path, &e) == DX_OK);
+    double m0 = totals_of(w).m;
+    shear_steps(w, N1, &seg[t]);
+    if (t == 0) {
+      /* mid-shear checkpoint with cracks: a fresh world continues the same */
+      DX_EXPECT(dx_checkpoint_write(w, path2, &e) == DX_OK);
+      h_mid = dx_world_hash(w);
+    }
+    shear_steps(w, N2, &seg[t]);
+    DX_EXPECT_REL(totals_of(w).m, m0, 1e-12);
+    printf("  %d thread(s): %lld steps, %lld checks, %lld initiations, %lld breaks, %lld refused, "
+           "Cr %.1f %%, Br %.1f %%, %zu particles, worst conservation %.2g, deepest new fragment "
+           "%.3f of its size\n",
+           threads, (long long)seg[t].steps, (long long)seg[t].checks,
+           (long long)seg[t].initiations, (long long)seg[t].breaks, (long long)seg[t].refused,
+           seg[t].cr, seg[t].br, seg[t].count, seg[t].worst_cons, seg[t].worst_depth);
+    dx_world_destroy(w);
+    dx_scene_destroy(s);
+  }
+  omp_set_num_threads(2);
+  /* particles crack and break */
+  DX_EXPECT(seg[0].initiations >= 1);
+  DX_EXPECT(seg[0].breaks >= 1);
+  DX_EXPECT(seg[0].cr > seg[0].br && seg[0].br > 0);
+  /* every break conserved mass and momenta, nothing went non-finite, and
+   * no new fragment sat deeper than the refusal limit in a neighbour */
+  DX_EXPECT(seg[0].worst_cons <= 1e-12);
+  DX_EXPECT_INT(seg[0].nonfinite, 0);
+  /* the split refuses a fragment deeper than DX_BREAK_MAX_DEPTH in a
+   * neighbour as that neighbour was; a neighbour split in the same stage
+   * can shorten the chord of that contact afterwards, so the bound measured
+   * after the stage is looser (0.279 measured) */
+  DX_EXPECT(seg[0].worst_depth <= 1.2 * DX_BREAK_MAX_DEPTH);
+  /* the thread count does not change the state */
+  DX_EXPECT(seg[0].hash == seg[1].hash);
+  DX_EXPECT_INT(seg[0].breaks, seg[1].breaks);
+
+  /* the mid-shear round trip */
+  dx_scene *s = be_scene(true, 2);
+  dx_world *w = make(s);
+  DX_EXPECT(dx_checkpoint_read(w, path2, &e) == DX_OK);
+  DX_EXPECT(dx_world_hash(w) == h_mid);
+  shear_seg rt;
+  memset(&rt, 0, sizeof rt);
+  shear_steps(w, N2, &rt);
+  DX_EXPECT(rt.hash == seg[0].hash);
+  DX_EXPECT_INT(rt.breaks, seg[0].breaks);
+  dx_world_destroy(w);
+  dx_scene_destroy(s);
+  unlink(path);
+  unlink(path2);
+}
+
+DX_TEST(forces_of_the_break_step_are_those_of_the_new_contacts) {
+  /* after the step of a break, the contact forces are those at the current
+   * poses (as the next step's narrow phase finds them), not the zeros the
+   * contact rebuild leaves: both fragments are pushed by both walls */
+  dx_scene *s = squeeze_scene(0, 1);
+  dx_world *w = make(s);
+  run_to_break(w, 20000);
+  const dx_breakage_counters *c = dx_breakage_counters_get(w);
+  DX_EXPECT_INT(c->breaks, 1);
+  DX_EXPECT(c->force_refreshes >= 1);
+  int loaded[2] = {0, 0};
+  double sum_fn = 0;
+  for (size_t q = 0; q < w->c.count; q++) {
+    int32_t i = w->c.i[q], j = w->c.j[q];
+    sum_fn += w->c.fn[q];
+    /* independent: the overlap of the pair now, and the law fn = kn A / L */
+    double L, A = overlap_area(w, i, j, &L);
+    if (A > 0) DX_EXPECT_REL(w->c.fn[q], w->c_kn[q] * A / L, 1e-9);
+    bool wall = (w->p.flags[i] | w->p.flags[j]) & DX_PF_KINEMATIC;
+    if (wall && w->c.fn[q] > 0) {
+      if (i == 0 || j == 0) loaded[0] = 1;
+      if (i == 3 || j == 3) loaded[1] = 1;
+    }
+  }
+  DX_EXPECT(sum_fn > 0);
+  DX_EXPECT(loaded[0] && loaded[1]);
+  /* the resultant on each fragment is the sum of its contact forces */
+  for (int f = 0; f < 2; f++) {
+    int32_t k = f ? 3 : 0;
+    double fy = 0;
+    for (size_t q = 0; q < w->c.count; q++)
+      if (w->c.i[q] == k) fy -= w->c.fy[q];
+      else if (w->c.j[q] == k) fy += w->c.fy[q];
+    DX_EXPECT_NEAR(w->p.fy[k], fy, 1e-9 * fabs(fy) + 1e-9);
+  }
   dx_world_destroy(w);
   fx_scene_free(s);
 }

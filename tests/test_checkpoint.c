@@ -1,16 +1,21 @@
 /* Checkpoints: an exact round trip (same state hash, same continuation as
  * the uninterrupted run, at the confined state and in mid-compaction), and
  * refusal of damaged, truncated, foreign, newer-format and other-scene
- * files; an atomic write never leaves a partial file at the path. */
+ * files; an atomic write never leaves a partial file at the path; the
+ * crack state (cracked-unbroken particles written mid-run, rebuilt on read,
+ * the same continuation through later breaks), and checkpoints crossing
+ * between breakage off and on in both directions. */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include "engine/breakage.h"
 #include "engine/checkpoint.h"
 #include "engine/protocol.h"
 #include "engine/world.h"
+#include "fixtures.h"
 #include "harness.h"
 
 /* A quick shear scene: 60 particles in a 3 m x 1.5 m box, no void ratio
@@ -222,4 +227,163 @@ DX_TEST(checkpoint_write_is_atomic) {
   dx_world_destroy(r);
   dx_world_destroy(w);
   dx_scene_destroy(s);
+}
+
+/* ---- crack state ------------------------------------------------------------ */
+
+/* Three 16-gon discs (R = 5 cm) squeezed between two walls closing at
+ * 2 cm/s, stiff contacts, checks every 10 steps: they crack within a few
+ * hundred steps and split soon after (tests/test_breakage.c). */
+static dx_scene *squeeze(bool breakage) {
+  dx_scene *s = fx_scene();
+  s->materials[0].kn = s->materials[0].ks = 1e10;
+  s->materials[0].damping = 0.7;
+  s->breakage.enabled = breakage;
+  s->breakage.interval = 10;
+  s->breakage.mesh_size = 0.1;
+  s->breakage.min_size = 0;
+  s->threads = 1;
+  const double R = 0.05, c = R * cos(M_PI / 16);
+  for (int d = 0; d < 3; d++) fx_ngon(s, 16, R, 0.12 * d, 0, M_PI / 16);
+  dx_scene_body *top = fx_wall(s, -0.1, c + 1e-6, 0.34, c + 0.05, 1);
+  dx_scene_body *bot = fx_wall(s, -0.1, -c - 0.05, 0.34, -c - 1e-6, 2);
+  top->motion = bot->motion = DX_MOTION_VELOCITY;
+  top->vel[1] = -0.01;
+  bot->vel[1] = 0.01;
+  return s;
+}
+
+static int wstep(dx_world *w, int64_t n) {
+  dx_error e = {0};
+  if (dx_world_step(w, n, &e) != DX_OK) {
+    dx_test_fail(__FILE__, __LINE__, "step: %s", e.message);
+    return 0;
+  }
+  return 1;
+}
+
+/* Crack polylines of two worlds: the same particles, points bit for bit. */
+static int same_cracks(const dx_world *a, const dx_world *b, size_t *nlines) {
+  dx_crack_lines la, lb;
+  dx_error e = {0};
+  if (dx_breakage_crack_lines(a, &la, &e) != DX_OK || dx_breakage_crack_lines(b, &lb, &e) != DX_OK)
+    return 0;
+  int same = la.nlines == lb.nlines && la.npoints == lb.npoints;
+  for (size_t l = 0; same && l < la.nlines; l++)
+    same = la.particle[l] == lb.particle[l] && la.offset[l + 1] == lb.offset[l + 1];
+  for (size_t q = 0; same && q < la.npoints; q++) same = la.x[q] == lb.x[q] && la.y[q] == lb.y[q];
+  *nlines = la.nlines;
+  dx_crack_lines_free(&la);
+  dx_crack_lines_free(&lb);
+  return same;
+}
+
+static int cracked_unbroken(const dx_world *w) {
+  int n = 0;
+  for (size_t k = 0; k < w->p.count; k++)
+    n += (w->p.flags[k] & DX_PF_CRACKED) && !(w->p.flags[k] & DX_PF_FRAGMENT);
+  return n;
+}
+
+DX_TEST(checkpoint_round_trip_with_cracks) {
+  dx_scene *s = squeeze(true);
+  dx_world *a = world(s);
+  const dx_breakage_counters *ca = dx_breakage_counters_get(a);
+  /* run until a particle has cracked, before any break */
+  while (a->step < 5000 && ca->breaks == 0 && cracked_unbroken(a) == 0)
+    if (!wstep(a, 10)) break;
+  int ncr = cracked_unbroken(a);
+  printf("  written at step %lld: %d cracked, %lld breaks, %lld initiations, %lld growths\n",
+         (long long)a->step, ncr, (long long)ca->breaks, (long long)ca->initiations,
+         (long long)ca->growths);
+  DX_EXPECT(ncr >= 1);
+  DX_EXPECT_INT(ca->breaks, 0);
+  const char *path = path_in_tmp("cracks.dxc");
+  dx_error e = {0};
+  DX_EXPECT(dx_checkpoint_write(a, path, &e) == DX_OK);
+
+  dx_world *b = world(s);
+  if (dx_checkpoint_read(b, path, &e) != DX_OK) dx_test_fail(__FILE__, __LINE__, "read: %s", e.message);
+  size_t nl = 0;
+  DX_EXPECT(dx_world_hash(a) == dx_world_hash(b));
+  DX_EXPECT(same_cracks(a, b, &nl));
+  DX_EXPECT(nl >= 1);
+  DX_EXPECT_INT(cracked_unbroken(b), ncr);
+  double cra, crb, bra, brb;
+  int64_t nfa, nfb;
+  dx_breakage_stats(a, &cra, &bra, &nfa);
+  dx_breakage_stats(b, &crb, &brb, &nfb);
+  DX_EXPECT(cra > 0 && cra == crb && bra == brb && nfa == nfb);
+  /* the continuation: the cracks grow and the discs break the same way */
+  for (int chunk = 0; chunk < 4; chunk++) {
+    wstep(a, 200);
+    wstep(b, 200);
+    DX_EXPECT(dx_world_hash(a) == dx_world_hash(b));
+    DX_EXPECT(same_cracks(a, b, &nl));
+  }
+  const dx_breakage_counters *cb = dx_breakage_counters_get(b);
+  printf("  800 steps on: %lld / %lld breaks, %zu crack lines, %zu / %zu particles\n",
+         (long long)ca->breaks, (long long)cb->breaks, nl, a->p.count, b->p.count);
+  DX_EXPECT(ca->breaks >= 1);
+  DX_EXPECT_INT(ca->breaks, cb->breaks);
+  DX_EXPECT_INT(ca->initiations, cb->initiations);
+  DX_EXPECT_INT(ca->growths, cb->growths);
+  DX_EXPECT_INT(a->p.count, b->p.count);
+  /* made to differ: the same file read, then the cracks dropped, runs
+   * another course (the crack state is what made the continuation equal) */
+  dx_world *c = world(s);
+  DX_EXPECT(dx_checkpoint_read(c, path, &e) == DX_OK);
+  for (size_t k = 0; k < c->p.count; k++) {
+    dx_xfem_body *bd = dx_breakage_body(c, (int32_t)k, &e);
+    if (bd) dx_xfem_body_clear_cracks(bd);
+  }
+  wstep(c, 800);
+  DX_EXPECT(dx_world_hash(c) != dx_world_hash(a));
+  dx_world_destroy(c);
+  dx_world_destroy(b);
+  dx_world_destroy(a);
+  fx_scene_free(s);
+}
+
+DX_TEST(checkpoint_crosses_breakage_off_and_on) {
+  dx_scene *off = squeeze(false), *on = squeeze(true);
+  dx_error e = {0};
+  /* off -> on: the breakage-disabled state starts the breakage-enabled run */
+  dx_world *bd = world(off);
+  wstep(bd, 300);
+  const char *p_off = path_in_tmp("off.dxc");
+  DX_EXPECT(dx_checkpoint_write(bd, p_off, &e) == DX_OK);
+  dx_world *be = world(on);
+  DX_EXPECT(dx_checkpoint_read(be, p_off, &e) == DX_OK);
+  DX_EXPECT(dx_world_hash(be) == dx_world_hash(bd));
+  const dx_breakage_counters *c = dx_breakage_counters_get(be);
+  DX_EXPECT(c != NULL);
+  DX_EXPECT_INT(c->n_original, 3);
+  int breakable = 0;
+  for (size_t k = 0; k < be->p.count; k++) breakable += (be->p.flags[k] & DX_PF_BREAKABLE) != 0;
+  DX_EXPECT_INT(breakable, 3);
+  while (be->step < 5000 && c->breaks == 0)
+    if (!wstep(be, 10)) break;
+  printf("  off -> on: first break at step %lld\n", (long long)be->step);
+  DX_EXPECT(c->breaks >= 1);
+  DX_EXPECT(c->max_conservation_error <= 1e-12);
+  /* on -> off: a state with cracks and fragments loads into a
+   * breakage-disabled world, which has no crack state and runs on */
+  const char *p_on = path_in_tmp("on.dxc");
+  DX_EXPECT(dx_checkpoint_write(be, p_on, &e) == DX_OK);
+  dx_world *bd2 = world(off);
+  DX_EXPECT(dx_checkpoint_read(bd2, p_on, &e) == DX_OK);
+  DX_EXPECT(dx_world_hash(bd2) == dx_world_hash(be));
+  DX_EXPECT(bd2->xfem == NULL);
+  DX_EXPECT_INT(bd2->p.count, be->p.count);
+  for (size_t k = 0; k < bd2->p.count; k++) {
+    DX_EXPECT(bd2->p.crack[k] == -1);
+    DX_EXPECT(!(bd2->p.flags[k] & DX_PF_BREAKABLE));
+  }
+  DX_EXPECT(wstep(bd2, 200));
+  dx_world_destroy(bd2);
+  dx_world_destroy(be);
+  dx_world_destroy(bd);
+  fx_scene_free(off);
+  fx_scene_free(on);
 }
