@@ -58,6 +58,13 @@ static double poly_size(const double *x, const double *y, int n) {
   return 2 * dx_polygon_radius(x, y, n, cx, cy);
 }
 
+/* Equal-area diameter of a polygon (m): the size breakage.min_size uses. */
+static double frag_diameter(const double *x, const double *y, int n) {
+  double a, cx, cy, j;
+  dx_polygon_props(x, y, n, &a, &cx, &cy, &j);
+  return eq_diameter(fabs(a));
+}
+
 static dx_status grow_bytes(void **p, size_t *cap, size_t need, size_t elem, dx_error *err) {
   if (need <= *cap) return DX_OK;
   size_t c = *cap ? *cap : 16;
@@ -568,6 +575,14 @@ dx_status dx_breakage_split(dx_world *w, int32_t k, const double p0[2], const do
   dx_split_result r = dx_split_polygon(w->v.lx + vb, w->v.ly + vb, n, p0, p1, DX_BREAK_MIN_FRACTION,
                                        ax, ay, &na, bx, by, &nb);
   if (r == DX_SPLIT_OK && too_deep(w, k, ax, ay, na, bx, by, nb)) r = DX_SPLIT_OVERLAP;
+  /* An absolute floor besides the relative one: no fragment smaller than
+   * half of breakage.min_size.  Without it a sliver of a small particle
+   * sets dt (it follows the lightest particle) and the run slows by orders
+   * of magnitude; the paper gives no minimum, so it is a scene key. */
+  if (r == DX_SPLIT_OK && w->scene->breakage.min_size > 0 &&
+      (frag_diameter(ax, ay, na) < 0.5 * w->scene->breakage.min_size ||
+       frag_diameter(bx, by, nb) < 0.5 * w->scene->breakage.min_size))
+    r = DX_SPLIT_SLIVER;
   if (r != DX_SPLIT_OK) {
     /* refused: the particle keeps its through crack but is checked no
      * more (its body would have a loose piece); counted once */
