@@ -1003,3 +1003,14 @@ dx_status dx_json_override(dx_json *doc, const char *assignment, dx_error *err) 
   cJSON_Delete(v);
   return dx_error_set(err, DX_ERR_INTERNAL, "--set '%s': empty path", assignment);
 }
+
+dx_status dx_json_fail(dx_json *doc, const cJSON *node, dx_status st, dx_error *err,
+                       const char *fmt, ...) {
+  char w[700], msg[DX_ERROR_MESSAGE_MAX];
+  dx_json_where(doc, node, w, sizeof w);
+  va_list ap;
+  va_start(ap, fmt);
+  vsnprintf(msg, sizeof msg, fmt, ap);
+  va_end(ap);
+  return dx_error_set(err, st, "%s: %s", w, msg);
+}

@@ -81,6 +81,10 @@ dx_status dx_json_vec(dx_jobj *o, const char *key, bool required, const double *
  * (known: density, kn, ks, ...)". */
 dx_status dx_json_check_unknown(dx_jobj *o, dx_error *err);
 
+/* Records status st with "file:line:col: message" positioned at node. */
+dx_status dx_json_fail(dx_json *doc, const cJSON *node, dx_status st, dx_error *err,
+                       const char *fmt, ...) __attribute__((format(printf, 5, 6)));
+
 /* "file:line:col" of a node (for messages about values checked later). */
 void dx_json_where(dx_json *doc, const cJSON *node, char *buf, size_t n);
 

@@ -46,18 +46,7 @@ static const char *type_name(const cJSON *n) {
 }
 
 /* "where: path: message" positioned at node. */
-static dx_status node_fail(dx_json *doc, const cJSON *node, dx_status st, dx_error *err,
-                           const char *fmt, ...) __attribute__((format(printf, 5, 6)));
-static dx_status node_fail(dx_json *doc, const cJSON *node, dx_status st, dx_error *err,
-                           const char *fmt, ...) {
-  char w[700], msg[DX_ERROR_MESSAGE_MAX];
-  dx_json_where(doc, node, w, sizeof w);
-  va_list ap;
-  va_start(ap, fmt);
-  vsnprintf(msg, sizeof msg, fmt, ap);
-  va_end(ap);
-  return dx_error_set(err, st, "%s: %s", w, msg);
-}
+#define node_fail dx_json_fail
 
 static void copy_name(char *dst, size_t n, const char *src) {
   snprintf(dst, n, "%s", src);

@@ -27,18 +27,7 @@ static dx_range gt0(const char *unit) { return rng(0, INF, true, false, unit); }
 static dx_range any(const char *unit) { return rng(-INF, INF, false, false, unit); }
 
 /* "file:line:col: message" positioned at node. */
-static dx_status at_fail(dx_json *doc, const cJSON *node, dx_status st, dx_error *err,
-                         const char *fmt, ...) __attribute__((format(printf, 5, 6)));
-static dx_status at_fail(dx_json *doc, const cJSON *node, dx_status st, dx_error *err,
-                         const char *fmt, ...) {
-  char w[700], msg[DX_ERROR_MESSAGE_MAX];
-  dx_json_where(doc, node, w, sizeof w);
-  va_list ap;
-  va_start(ap, fmt);
-  vsnprintf(msg, sizeof msg, fmt, ap);
-  va_end(ap);
-  return dx_error_set(err, st, "%s: %s", w, msg);
-}
+#define at_fail dx_json_fail
 
 /* Prefixes an error from a library call (geometry of a crack, a load) with
  * the position of the node it came from. */
