@@ -2,11 +2,15 @@
 # The paper's job: the breakage-disabled (BD) and breakage-enabled (BE)
 # direct shear tests from one confined sample, then their figures side by
 # side and the comparison table.
-#   tools/direct_shear.sh [SCENE] [OUT]   (defaults: scenes/direct-shear.json, results/<scene name>)
+#   tools/direct_shear.sh [SCENE] [OUT]   (defaults: scenes/direct-shear-stiff.json, results/<scene name>)
+# The default scene is the paper's test with ten times Table 3's contact
+# stiffness: with Table 3's own K_N (scenes/direct-shear.json) the BD test
+# runs (39 s) but overlaps reach 29 % of a particle's size and the BE run is
+# numerically unstable (docs/results-direct-shear.md).
 # Extra dexfem options (e.g. --threads 2, --quiet) go in DEXFEM_OPTS.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-scene="${1:-scenes/direct-shear.json}"
+scene="${1:-scenes/direct-shear-stiff.json}"
 name="$(basename "$scene" .json)"
 out="${2:-results/$name}"
 exe=./build/dexfem
