@@ -51,8 +51,12 @@ static dx_status particles_vtp(const dx_world *w, const char *path, dx_error *er
   for (size_t k = 0; k < np; k++)
     for (int q = 0; q < p->vert_count[k]; q++) fprintf(f, "%d ", p->vert_begin[k] + q);
   arr_end(f);
+  /* offsets count connectivity entries, cell by cell: a particle's vertex
+   * block need not follow the previous one (fragments reuse and append
+   * blocks), so they are not the vertex indices */
   arr_begin(f, "Int64", "offsets", 1);
-  for (size_t k = 0; k < np; k++) fprintf(f, "%d ", p->vert_begin[k] + p->vert_count[k]);
+  long long off = 0;
+  for (size_t k = 0; k < np; k++) fprintf(f, "%lld ", off += p->vert_count[k]);
   arr_end(f);
   fprintf(f, "      </Polys>\n      <CellData Scalars=\"id\">\n");
   arr_begin(f, "Int32", "id", 1);

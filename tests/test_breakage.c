@@ -851,3 +851,54 @@ DX_TEST(forces_of_the_break_step_are_those_of_the_new_contacts) {
   dx_world_destroy(w);
   fx_scene_free(s);
 }
+
+#include "engine/run.h"
+
+/* Fragments reuse and append vertex blocks, so a world after splits has
+ * particles whose blocks are out of order with gaps: the ParaView writer
+ * must still give valid polygons (offsets are connectivity counts, not
+ * vertex indices).  Checked by the independent XML reader. */
+DX_TEST(snapshot_after_splits_is_valid_vtk) {
+  if (access("/usr/bin/python3", X_OK) != 0) {
+    fprintf(stderr, "  (no /usr/bin/python3: skipped)\n");
+    return;
+  }
+  dx_scene *s = break_scene();
+  uint64_t seed = 99;
+  for (int q = 0; q < 3; q++) {
+    double x[16], y[16];
+    int n = random_convex(&seed, x, y);
+    dx_scene_body *b = &s->bodies[s->nbodies++];
+    memset(b, 0, sizeof *b);
+    b->nverts = n;
+    for (int k = 0; k < n; k++) b->vx[k] = x[k] + 3.0 * q, b->vy[k] = y[k];
+  }
+  dx_world *w = make(s);
+  DX_EXPECT(w != NULL);
+  if (!w) {
+    fx_scene_free(s);
+    return;
+  }
+  dx_error e = {0};
+  int splits = 0;
+  for (int32_t k = 0; k < 3; k++) {
+    int32_t vb = w->p.vert_begin[k], nv = w->p.vert_count[k];
+    double p0[2], p1[2];
+    boundary_point(w->v.lx + vb, w->v.ly + vb, nv, 0, 0.5, p0);
+    boundary_point(w->v.lx + vb, w->v.ly + vb, nv, nv / 2, 0.5, p1);
+    bool done = false;
+    DX_EXPECT(dx_breakage_split(w, k, p0, p1, &done, &e) == DX_OK);
+    splits += done;
+  }
+  DX_EXPECT_MSG(splits >= 2, "only %d splits", splits);
+  dx_transform_ref(&w->p, &w->v);
+  char dir[128], cmd[512];
+  snprintf(dir, sizeof dir, "/tmp/dexfem-test-vtk-%d", (int)getpid());
+  DX_EXPECT_MSG(dx_vtk_snapshot(w, dir, 0, &e) == DX_OK, "%s", e.message);
+  snprintf(cmd, sizeof cmd, "/usr/bin/python3 tools/plot/check_vtk.py %s/snapshots/particles_0.vtp", dir);
+  DX_EXPECT_MSG(system(cmd) == 0, "check_vtk.py rejects the snapshot after splits");
+  snprintf(cmd, sizeof cmd, "rm -rf %s", dir);
+  if (system(cmd) != 0) fprintf(stderr, "  could not remove %s\n", dir);
+  dx_world_destroy(w);
+  fx_scene_free(s);
+}
