@@ -11,8 +11,12 @@ of particles at the end, Table 4 (strong contacts and participation number at
 from the folders' series.csv, so the table is reproducible from the runs.
 """
 import csv
+import glob
 import math
+import os
 import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 
 def load(d):
@@ -55,6 +59,29 @@ def summary(s):
     }
 
 
+def thirds(d):
+    """Fragments per third of the sample height in the folder's last
+    particles snapshot (lower, middle, upper), or None without one."""
+    try:
+        import numpy as np
+        import vtp
+    except ImportError:
+        return None
+    files = sorted(glob.glob(f"{d}/snapshots/particles_*.vtp"),
+                   key=lambda f: int(f.rsplit("_", 1)[1].split(".")[0]))
+    if not files:
+        return None
+    pd = vtp.read(files[-1])
+    wall = pd.cell_data["wall"]
+    frag = pd.cell_data["broken"]
+    ys = np.array([pd.points[c, 1].mean() if len(c) else np.nan for c in pd.polys])
+    keep = wall == 0
+    y0, y1 = np.nanmin(ys[keep]), np.nanmax(ys[keep])
+    t = (ys - y0) / max(y1 - y0, 1e-300)
+    return [int(((frag == 1) & keep & (t >= a) & (t < b)).sum())
+            for a, b in ((0, 1 / 3), (1 / 3, 2 / 3), (2 / 3, 1.01))]
+
+
 def main():
     if len(sys.argv) != 3:
         print(__doc__, file=sys.stderr)
@@ -86,6 +113,10 @@ def main():
     for name, s in (("BD", bd), ("BE", be)):
         print(f"| {name} | " + " | ".join(fmt(x, 4) for x in s["strong"]) + " | " +
               " | ".join(fmt(x, 3) for x in s["gamma"]) + " |")
+    th = thirds(sys.argv[2])
+    if th:
+        print()
+        print(f"BE fragments per third of the height (lower, middle, upper): {th[0]}, {th[1]}, {th[2]}")
     print()
     print("| anisotropy at the peak | a | a_n | a_t |")
     print("|---|---|---|---|")
