@@ -9,7 +9,8 @@ int dx_cmd_bench(int argc, char **argv) {
   if (argc >= 1 && !strcmp(argv[0], "contact")) return dx_bench_contact(argc - 1, argv + 1);
   if (argc >= 1 && !strcmp(argv[0], "step")) return dx_bench_step(argc - 1, argv + 1);
   if (argc >= 1 && !strcmp(argv[0], "fracture")) return dx_bench_fracture(argc - 1, argv + 1);
-  fprintf(stderr, "usage: dexfem bench contact|step|fracture [options]\n");
+  if (argc >= 1 && !strcmp(argv[0], "broad")) return dx_bench_broad(argc - 1, argv + 1);
+  fprintf(stderr, "usage: dexfem bench contact|step|fracture|broad [options]\n");
   return 2;
 #else
   (void)argc;

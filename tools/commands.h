@@ -14,5 +14,6 @@ int dx_cmd_bench(int argc, char **argv);
 int dx_bench_contact(int argc, char **argv);
 int dx_bench_step(int argc, char **argv);
 int dx_bench_fracture(int argc, char **argv);
+int dx_bench_broad(int argc, char **argv);
 
 #endif

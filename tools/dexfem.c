@@ -14,7 +14,7 @@ static void usage(FILE *f) {
           "  dexfem sif SCENE [--grow]          one XFEM solve: K_I, K_II per crack tip\n"
           "  dexfem brazilian SCENE             disc test, tensile strength\n"
           "  dexfem contact --pairs FILE        narrow phase alone, one CSV row a pair\n"
-          "  dexfem bench contact|step|fracture [options]\n"
+          "  dexfem bench contact|step|fracture|broad [options]\n"
           "  dexfem --version\n",
           dx_version());
 }
