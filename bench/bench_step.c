@@ -9,18 +9,24 @@
 #include <string.h>
 
 #include "bench_util.h"
+#include "engine/contacts.h"
 #include "engine/world.h"
 #include "tools/commands.h"
 
-static long rss_kib(void) {
+/* A field of /proc/self/status in KiB: "VmRSS:" (resident now) or
+ * "VmHWM:" (the peak resident size of the process so far). */
+static long status_kib(const char *field) {
   FILE *f = fopen("/proc/self/status", "r");
   char line[256];
   long kb = -1;
+  size_t len = strlen(field);
   while (f && fgets(line, sizeof line, f))
-    if (!strncmp(line, "VmRSS:", 6)) kb = atol(line + 6);
+    if (!strncmp(line, field, len)) kb = atol(line + len);
   if (f) fclose(f);
   return kb;
 }
+
+static long rss_kib(void) { return status_kib("VmRSS:"); }
 
 /* Bytes the world's own arrays hold (capacity, not count); arrays a scene
  * does not need (energy-law, viscous) are NULL and count nothing. */
@@ -40,7 +46,6 @@ static double world_bytes(const dx_world *w) {
                       w->c_cn};
   for (size_t k = 0; k < sizeof cd / sizeof cd[0]; k++) b += cd[k] ? 8.0 * (double)c->capacity : 0;
   b += (4 + 4 + 1 + 4) * (double)c->capacity;     /* i, j, slip, age */
-  b += 8.0 * (double)w->cand.capacity;            /* broad phase pairs */
   b += 4.0 * 2 * (double)c->count + 4.0 * (double)p->count; /* incidence */
   b += (7 * 8.0 + 1) * (double)p->count;          /* boxes, rebuild poses, skip flags */
   b += 3 * 8.0 * (double)p->count;                /* reference poses */
@@ -119,6 +124,7 @@ int dx_bench_step(int argc, char **argv) {
   }
   printf("n,threads,kernels,steps,particle_steps_per_s_median,particle_steps_per_s_min,"
          "contacts,broad_rebuilds_per_step,bytes_per_particle_arrays,bytes_per_particle_rss,"
+         "bytes_per_particle_peak,"
          "stage_shares\n");
   double base = 0;
   for (int t = 0; t < nthreads; t++) {
@@ -127,7 +133,7 @@ int dx_bench_step(int argc, char **argv) {
     int nr = reps > 16 ? 16 : reps;
     char shares[512] = "";
     size_t contacts = 0;
-    double rebuilds = 0, bpp = 0, bpp_rss = 0;
+    double rebuilds = 0, bpp = 0, bpp_rss = 0, bpp_peak = 0;
     for (int r = 0; r < nr; r++) {
       long rss0 = rss_kib();
       dx_scene *s = make_scene(n, 1);
@@ -144,6 +150,17 @@ int dx_bench_step(int argc, char **argv) {
       free(s->bodies);
       s->bodies = NULL;
       s->nbodies = 0;
+      /* From here the peak resident size is the running world's: reset the
+       * process's high-water mark (Linux >= 4.0; the scene's body list,
+       * input the world has copied, has just been freed) and force one
+       * contact rebuild, whose scratch (broad phase, merge) is the peak of
+       * a run; the 1 M lattice would not rebuild within the timed steps. */
+      FILE *cr = fopen("/proc/self/clear_refs", "w");
+      if (cr) fputs("5", cr), fclose(cr);
+      if (dx_contacts_rebuild(w, &e) != DX_OK) {
+        fprintf(stderr, "bench step: %s\n", e.message);
+        return 1;
+      }
       /* untimed: the lattice's initial overlaps relax (damped) and the
        * contact network settles, as in a compacted sample */
       dx_world_step(w, warmup, &e);
@@ -160,6 +177,9 @@ int dx_bench_step(int argc, char **argv) {
       rebuilds = (double)(w->broad_builds - b0) / steps;
       bpp = world_bytes(w) / (double)n;
       bpp_rss = (double)(rss_kib() - rss0) * 1024.0 / (double)n;
+      /* peak since the reset above (where clear_refs is not writable, the
+       * process's peak: an upper bound) */
+      bpp_peak = (double)(status_kib("VmHWM:") - rss0) * 1024.0 / (double)n;
       double tot = 0;
       for (int k = 0; k < w->prof.n; k++) tot += w->prof.seconds[k];
       size_t len = 0;
@@ -173,8 +193,8 @@ int dx_bench_step(int argc, char **argv) {
     }
     double med = dx_bench_median(rate, nr), mn = dx_bench_min(rate, nr);
     if (t == 0) base = med;
-    printf("%ld,%d,%s,%d,%.6g,%.6g,%zu,%.4f,%.0f,%.0f,%s\n", n, threads[t], ref ? "ref" : "fast",
-           steps, med, mn, contacts, rebuilds, bpp, bpp_rss, shares);
+    printf("%ld,%d,%s,%d,%.6g,%.6g,%zu,%.4f,%.0f,%.0f,%.0f,%s\n", n, threads[t],
+           ref ? "ref" : "fast", steps, med, mn, contacts, rebuilds, bpp, bpp_rss, bpp_peak, shares);
     fprintf(stderr, "bench step: n %ld, %d thread(s): %.3g particle-steps/s (median of %d)%s\n", n,
             threads[t], med, nr, t ? "" : "");
     if (t > 0) fprintf(stderr, "  speedup vs %d thread(s): %.2fx\n", threads[0], med / base);

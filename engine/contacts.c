@@ -3,12 +3,18 @@
 
 #include <math.h>
 #include <stdlib.h>
+#ifdef __GLIBC__
+#include <malloc.h> /* malloc_trim */
+#endif
 #include <string.h>
 
 #include "error.h"
 
 /* particles from which the Embree broad phase is used */
 #define DX_BROAD_EMBREE_MIN 3000
+/* from this many particles on, memory freed by a rebuild goes back to the
+ * system at once (as the broad phase's TRIM_MIN_BOXES) */
+#define DX_TRIM_MIN_PARTICLES 262144
 
 static int grow_d(double **a, size_t n) {
   free(*a);
@@ -103,40 +109,37 @@ dx_status dx_contacts_rebuild(dx_world *w, dx_error *err) {
     DX_CHECK(dx_broad_ref(&boxes, &w->cand, err));
   w->broad_builds++;
 
-  /* Merge: both lists are sorted by (i, j).  New arrays for the history
-   * fields, then swap. */
+  /* Merge: both lists are sorted by (i, j).  src[k] is the old contact of
+   * candidate k (or -1), then each history field is gathered through one
+   * scratch array: 12 bytes a pair at the peak of a rebuild instead of a
+   * new copy of every field (the peak memory of a large world is here). */
   size_t nn = w->cand.count, no = w->c.count;
-  double *ft = malloc((nn + 1) * sizeof(double)), *nx = malloc((nn + 1) * sizeof(double)),
-         *ny = malloc((nn + 1) * sizeof(double));
-  int32_t *age = malloc((nn + 1) * sizeof(int32_t));
-  if (!ft || !nx || !ny || !age) {
-    free(ft), free(nx), free(ny), free(age);
+  int32_t *src = malloc((nn + 1) * sizeof(int32_t));
+  double *tmp = malloc((nn + 1) * sizeof(double));
+  if (!src || !tmp) {
+    free(src), free(tmp);
     return dx_error_set(err, DX_ERR_NOMEM, "out of memory merging %zu contacts", nn);
   }
   size_t a = 0;
   for (size_t k = 0; k < nn; k++) {
     int32_t i = w->cand.i[k], j = w->cand.j[k];
     while (a < no && (w->c.i[a] < i || (w->c.i[a] == i && w->c.j[a] < j))) a++;
-    if (a < no && w->c.i[a] == i && w->c.j[a] == j) {
-      ft[k] = w->c.ft[a];
-      age[k] = w->c.age[a];
-      nx[k] = w->c.nx[a];
-      ny[k] = w->c.ny[a];
-    } else {
-      ft[k] = 0;
-      age[k] = 0;
-      nx[k] = ny[k] = 0;
-    }
+    src[k] = a < no && w->c.i[a] == i && w->c.j[a] == j ? (int32_t)a : -1;
   }
+  /* growing keeps the old contents, which the gathers below still read */
   dx_status st = dx_world_reserve_contacts(w, nn, err);
   if (st == DX_OK && nn > 0) { /* memcpy of 0 bytes from NULL is still undefined */
+    double *hist[] = {w->c.ft, w->c.nx, w->c.ny};
+    for (int f = 0; f < 3; f++) {
+      for (size_t k = 0; k < nn; k++) tmp[k] = src[k] >= 0 ? hist[f][src[k]] : 0.0;
+      memcpy(hist[f], tmp, nn * sizeof(double));
+    }
+    /* ages through the same scratch (int32 fits a double exactly) */
+    for (size_t k = 0; k < nn; k++) tmp[k] = src[k] >= 0 ? (double)w->c.age[src[k]] : 0.0;
+    for (size_t k = 0; k < nn; k++) w->c.age[k] = (int32_t)tmp[k];
     w->c.count = nn;
     memcpy(w->c.i, w->cand.i, nn * sizeof(int32_t));
     memcpy(w->c.j, w->cand.j, nn * sizeof(int32_t));
-    memcpy(w->c.ft, ft, nn * sizeof(double));
-    memcpy(w->c.age, age, nn * sizeof(int32_t));
-    memcpy(w->c.nx, nx, nn * sizeof(double));
-    memcpy(w->c.ny, ny, nn * sizeof(double));
     for (size_t k = 0; k < nn; k++) {
       w->c.area[k] = w->c.fn[k] = w->c.fx[k] = w->c.fy[k] = 0;
       w->c.px[k] = w->c.py[k] = w->c.chord[k] = 0;
@@ -144,7 +147,18 @@ dx_status dx_contacts_rebuild(dx_world *w, dx_error *err) {
       pair_params(w, k);
     }
   }
-  free(ft), free(nx), free(ny), free(age);
+  free(src), free(tmp);
+  /* the contact list now holds the candidates (c.i, c.j): the broad phase's
+   * copy is scratch until the next rebuild (8 bytes a pair) */
+  dx_pairs_free(&w->cand);
+#ifdef __GLIBC__
+  /* A large world's rebuild scratch (broad phase, merge) was tens of MB that
+   * glibc keeps in its heap once its mmap threshold has adapted: hand the
+   * free pages back, so the resident size between rebuilds is the world's
+   * (docs/benchmarks.md, memory at 1 M particles).  Rebuilds are rare; the
+   * trim costs far less than the rebuild. */
+  if (w->p.count >= DX_TRIM_MIN_PARTICLES) malloc_trim(0);
+#endif
   if (st != DX_OK) return st;
   w->c.count = nn;
 

@@ -42,7 +42,7 @@ struct dx_world {
   size_t inc_cap;
   /* broad phase */
   dx_broad *broad;
-  dx_pairs cand;           /* candidate pairs, valid until a particle moves > skin/2 */
+  dx_pairs cand;           /* broad-phase output, only during dx_contacts_rebuild */
   double *bx0, *by0, *bth0, *bminx, *bminy, *bmaxx, *bmaxy; /* positions at last build, boxes */
   uint8_t *bskip;
   double skin;             /* m */

@@ -37,6 +37,15 @@
  * (only reachable with more worker threads than any 2-core setup has). */
 #define MAX_SLOTS 64
 
+/* From this many boxes on, the query's scratch (per-thread key buffers, the
+ * sort arrays, the packed boxes: ~50 bytes a box and ~30 a candidate pair)
+ * is released at the end of every dx_broad_find instead of being kept for
+ * the next one.  Rebuilds are rare (a particle must move half the skin), so
+ * for a large world the memory between rebuilds matters more than the page
+ * faults of allocating again; below it, keeping the buffers is cheaper and
+ * the memory small.  Either way the results are the same. */
+#define TRIM_MIN_BOXES 262144
+
 typedef struct key_slot {
   _Alignas(64) uint64_t *keys; /* own cache line: no false sharing */
   size_t count, cap;
@@ -83,9 +92,8 @@ struct dx_broad {
   size_t raw_last;                /* raw candidates of the last collide */
   int fresh;                      /* the tree was built (not refitted) this call */
 
-  uint64_t *keys;                 /* sorted keys */
-  uint64_t *tmp;                  /* radix sort scratch */
-  size_t key_cap;                 /* length of keys and tmp */
+  uint64_t *tmp;                  /* keys sorted by j (radix sort pass 1) */
+  size_t key_cap;                 /* length of tmp */
   uint32_t *hist;           /* n + 1 counters */
   size_t hist_cap;
 
@@ -173,15 +181,27 @@ static void release_tree(dx_broad *b) {
   b->n_tree = 0;
 }
 
+/* Frees the buffers of one query (not the tree, which a refit reuses). */
+static void release_scratch(dx_broad *b) {
+  for (int k = 0; k <= MAX_SLOTS; k++) {
+    free(b->slots[k].keys);
+    b->slots[k].keys = NULL;
+    b->slots[k].count = b->slots[k].cap = 0;
+  }
+  free(b->tmp);
+  free(b->hist);
+  free(b->pack);
+  b->tmp = NULL;
+  b->hist = NULL;
+  b->pack = NULL;
+  b->key_cap = b->hist_cap = b->pack_cap = 0;
+}
+
 void dx_broad_destroy(dx_broad *b) {
   if (!b) return;
   release_tree(b);
   if (b->device) rtcReleaseDevice(b->device);
-  for (int k = 0; k <= MAX_SLOTS; k++) free(b->slots[k].keys);
-  free(b->keys);
-  free(b->tmp);
-  free(b->hist);
-  free(b->pack);
+  release_scratch(b);
   free(b);
 }
 
@@ -359,17 +379,14 @@ static dx_status reserve_sort(dx_broad *b, size_t m, size_t n, dx_error *err) {
     return dx_error_set(err, DX_ERR_UNSUPPORTED, "broad phase: %zu candidate pairs, more than %u",
                         m, UINT32_MAX);
   if (m > b->key_cap) {
-    size_t cap = m + m / 4;
-    uint64_t *k = malloc(cap * sizeof *k), *t = malloc(cap * sizeof *t);
-    if (!k || !t) {
-      free(k);
-      free(t);
+    /* exactly m for a large world (released after the query anyway), a
+     * quarter more otherwise so a slowly growing count does not reallocate */
+    size_t cap = n >= TRIM_MIN_BOXES ? m : m + m / 4;
+    uint64_t *t = malloc(cap * sizeof *t);
+    if (!t)
       return dx_error_set(err, DX_ERR_NOMEM, "broad phase: cannot allocate %zu candidate pairs",
                           cap);
-    }
-    free(b->keys);
     free(b->tmp);
-    b->keys = k;
     b->tmp = t;
     b->key_cap = cap;
   }
@@ -381,16 +398,6 @@ static dx_status reserve_sort(dx_broad *b, size_t m, size_t n, dx_error *err) {
     b->hist_cap = n + 1;
   }
   return DX_OK;
-}
-
-/* One stable counting-sort pass of m keys from src to dst on the 32-bit half
- * at `shift` (values < n). */
-static void counting_pass(const uint64_t *src, uint64_t *dst, size_t m, size_t n, int shift,
-                          uint32_t *hist) {
-  memset(hist, 0, (n + 1) * sizeof *hist);
-  for (size_t k = 0; k < m; k++) hist[((src[k] >> shift) & 0xffffffffu) + 1]++;
-  for (size_t v = 0; v < n; v++) hist[v + 1] += hist[v];
-  for (size_t k = 0; k < m; k++) dst[hist[(src[k] >> shift) & 0xffffffffu]++] = src[k];
 }
 
 /* ---- the query ---------------------------------------------------------- */
@@ -466,17 +473,36 @@ dx_status dx_broad_find(dx_broad *b, const dx_boxes *boxes, dx_pairs *out, dx_er
   for (int s = 0; s < nsl; s++)
     for (size_t k = 0; k < sl[s]->count; k++)
       b->tmp[hist[sl[s]->keys[k] & 0xffffffffu]++] = sl[s]->keys[k];
-  /* pass 2: stable by i */
-  counting_pass(b->tmp, b->keys, m, n, 32, hist);
-
+  /* a large world gives the slots back before the output is allocated:
+   * the peak of a query is then slots + tmp, or tmp + output */
+  int trim = n >= TRIM_MIN_BOXES;
+  if (trim)
+    for (int k = 0; k <= MAX_SLOTS; k++) {
+      free(b->slots[k].keys);
+      b->slots[k].keys = NULL;
+      b->slots[k].count = b->slots[k].cap = 0;
+    }
+  /* pass 2: stable by i, straight into the output pairs (at most m; the
+   * duplicates are dropped in place after) */
+  DX_CHECK(dx_pairs_reserve(out, m, err));
+  memset(hist, 0, (n + 1) * sizeof *hist);
+  for (size_t k = 0; k < m; k++) hist[(b->tmp[k] >> 32) + 1]++;
+  for (size_t v = 0; v < n; v++) hist[v + 1] += hist[v];
+  for (size_t k = 0; k < m; k++) {
+    size_t d = hist[b->tmp[k] >> 32]++;
+    out->i[d] = (int32_t)(b->tmp[k] >> 32);
+    out->j[d] = (int32_t)(b->tmp[k] & 0xffffffffu);
+  }
   size_t u = 0;
   for (size_t k = 0; k < m; k++)
-    if (u == 0 || b->keys[k] != b->keys[u - 1]) b->keys[u++] = b->keys[k];
-  DX_CHECK(dx_pairs_reserve(out, u, err));
-  for (size_t k = 0; k < u; k++) {
-    out->i[k] = (int32_t)(b->keys[k] >> 32);
-    out->j[k] = (int32_t)(b->keys[k] & 0xffffffffu);
-  }
+    if (u == 0 || out->i[k] != out->i[u - 1] || out->j[k] != out->j[u - 1]) {
+      out->i[u] = out->i[k];
+      out->j[u] = out->j[k];
+      u++;
+    }
   out->count = u;
+  /* the refit's bounds callback reads pack, but dx_broad_find fills it
+   * again before every tree update, so it is scratch too */
+  if (trim) release_scratch(b);
   return DX_OK;
 }

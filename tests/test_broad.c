@@ -475,6 +475,30 @@ static void jitter(box_set *s, double amp) {
   }
 }
 
+/* From 262144 boxes on the broad phase releases its scratch after every
+ * query (kernels/broad_embree.c, TRIM_MIN_BOXES): the second and third
+ * queries of one dx_broad (a refit, then a rebuild after a move) start
+ * from empty buffers and must give the sweep's set exactly. */
+DX_TEST(broad_large_world_releases_scratch_and_stays_exact) {
+  box_set s = random_set(300000, 1e4, -1e4, 11);
+  dx_boxes b = view(&s, 1);
+  dx_broad *bp = NULL;
+  dx_pairs emb = {0}, ref = {0};
+  DX_EXPECT_INT(dx_broad_create(2, &bp, NULL), DX_OK);
+  for (int q = 0; q < 3; q++) {
+    if (q == 2) jitter(&s, 0.05);
+    DX_EXPECT_INT(dx_broad_find(bp, &b, &emb, NULL), DX_OK);
+    DX_EXPECT_INT(dx_broad_ref(&b, &ref, NULL), DX_OK);
+    DX_EXPECT_MSG(well_formed(&emb, b.n), "query %d: not sorted/unique", q);
+    DX_EXPECT_MSG(!pairs_differ(&emb, &ref, "large"), "query %d: Embree != sweep", q);
+    DX_EXPECT_MSG(ref.count >= 300000, "query %d: only %zu pairs", q, ref.count);
+  }
+  dx_broad_destroy(bp);
+  dx_pairs_free(&emb);
+  dx_pairs_free(&ref);
+  set_free(&s);
+}
+
 static void refit_case(dx_broad_update mode, const char *label) {
   box_set s = random_set(3000, 1e4, 0, 7);
   dx_boxes b = view(&s, 1);
