@@ -146,7 +146,8 @@ static dx_status serialize(const dx_world *w, buf *b, uint32_t *nsec, dx_error *
   at = sec_begin(b, T_CONT, SEC_REQUIRED, nsec);
   put(b, &nc, 8);
   PUTA(b, c->i, nc), PUTA(b, c->j, nc), PUTA(b, c->age, nc), PUTA(b, c->slip, nc);
-  const double *cd[] = {c->nx, c->ny, c->px, c->py, c->area, c->chord, c->fn, c->ft, c->fx, c->fy,
+  /* the force vector is derived from fn, ft and n (dx_contact_fx) */
+  const double *cd[] = {c->nx, c->ny, c->px, c->py, c->area, c->chord, c->fn, c->ft,
                         c->l0, w->c_kn, w->c_ks, w->c_mu, w->c_cn};
   /* l0 and c_cn exist only for the energy law and viscous damping: absent
    * arrays are written as zeros so the section layout never changes */
@@ -365,8 +366,8 @@ static dx_status apply(dx_world *w, const char *path, sec *secs, int ns, dx_erro
   get(&rc, &nc, 8);
   const int32_t *ci = arr(&rc, nc, 4), *cj = arr(&rc, nc, 4), *cage = arr(&rc, nc, 4);
   const uint8_t *cslip = arr(&rc, nc, 1);
-  const double *cd[15];
-  for (int k = 0; k < 15; k++) cd[k] = arr(&rc, nc, sizeof(double));
+  const double *cd[13];
+  for (int k = 0; k < 13; k++) cd[k] = arr(&rc, nc, sizeof(double));
   const int32_t *ioff = arr(&rc, np + 2, 4), *iidx = arr(&rc, 2 * nc, 4);
   if (rc.short_read || rc.at != rc.n) return fail(err, path, "checkpoint %s: section %s has the wrong size", "CONT");
   /* consistency: vertex ranges and contact indices inside the arrays */
@@ -421,9 +422,9 @@ static dx_status apply(dx_world *w, const char *path, sec *secs, int ns, dx_erro
   c->count = nc;
   memcpy(c->i, ci, nc * 4), memcpy(c->j, cj, nc * 4), memcpy(c->age, cage, nc * 4);
   memcpy(c->slip, cslip, nc);
-  double *cdst[] = {c->nx, c->ny, c->px, c->py, c->area, c->chord, c->fn, c->ft, c->fx, c->fy,
+  double *cdst[] = {c->nx, c->ny, c->px, c->py, c->area, c->chord, c->fn, c->ft,
                     c->l0, w->c_kn, w->c_ks, w->c_mu, w->c_cn};
-  for (int k = 0; k < 15; k++)
+  for (int k = 0; k < 13; k++)
     if (cdst[k]) memcpy(cdst[k], cd[k], nc * sizeof(double));
   memcpy(w->inc_off, ioff, (npv + 2) * 4);
   free(w->inc_idx);

@@ -19,7 +19,7 @@
 
 #include "world.h"
 
-#define DX_CHECKPOINT_FORMAT 1u
+#define DX_CHECKPOINT_FORMAT 2u /* 2: the contact force vector is no longer stored */
 
 /* Writes PATH.tmp, flushes and fsyncs it, then renames it to path: path is
  * either the old file or the complete new one, never a partial file. */

@@ -93,7 +93,7 @@ static dx_status particles_vtp(const dx_world *w, const char *path, dx_error *er
   for (size_t c = 0; c < w->c.count; c++) {
     if (!(w->c.area[c] > 0)) continue;
     int32_t i = w->c.i[c], j = w->c.j[c];
-    double fx = w->c.fx[c], fy = w->c.fy[c], px = w->c.px[c], py = w->c.py[c];
+    double fx = dx_contact_fx(&w->c, c), fy = dx_contact_fy(&w->c, c), px = w->c.px[c], py = w->c.py[c];
     ms[j] -= 0.5 * ((px - p->x[j]) * fx + (py - p->y[j]) * fy);
     ms[i] += 0.5 * ((px - p->x[i]) * fx + (py - p->y[i]) * fy);
   }

@@ -14,7 +14,7 @@ void DX_FN(dx_reduce_fast)(dx_particles *p, const dx_contacts *c, const dx_incid
     const double xk = p->x[k], yk = p->y[k];
     for (int32_t q = inc->off[k]; q < inc->off[k + 1]; q++) {
       int32_t m = inc->cidx[q];
-      double sx = c->fx[m], sy = c->fy[m];
+      double sx = dx_contact_fx(c, (size_t)m), sy = dx_contact_fy(c, (size_t)m);
       if (c->i[m] == (int32_t)k) {
         sx = -sx;
         sy = -sy;

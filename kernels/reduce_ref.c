@@ -1,7 +1,8 @@
 /* Reference force reduction: each particle sums the forces of its contacts
  * in increasing contact order (the CSR incidence fixes the order, so the sum
- * is the same for any thread count).  The force on j is (fx, fy) at (px, py);
- * i receives the opposite. */
+ * is the same for any thread count).  The force on j is (fx, fy) at (px, py),
+ * derived from fn, ft and the normal (dx_contact_fx); i receives the
+ * opposite. */
 #include "kernels.h"
 
 void dx_reduce_ref(dx_particles *p, const dx_contacts *c, const dx_incidence *inc) {
@@ -9,7 +10,7 @@ void dx_reduce_ref(dx_particles *p, const dx_contacts *c, const dx_incidence *in
     double fx = 0.0, fy = 0.0, tq = 0.0;
     for (int32_t q = inc->off[k]; q < inc->off[k + 1]; q++) {
       int32_t m = inc->cidx[q];
-      double sx = c->fx[m], sy = c->fy[m];
+      double sx = dx_contact_fx(c, (size_t)m), sy = dx_contact_fy(c, (size_t)m);
       if (c->i[m] == (int32_t)k) {
         sx = -sx;
         sy = -sy;

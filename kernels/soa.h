@@ -65,6 +65,17 @@ typedef struct dx_contacts {
   int32_t *age;           /* steps since the contact formed */
 } dx_contacts;
 
+/* The total force on j (N) of contact k, i receiving the opposite: normal
+ * along n plus tangential along t = (-ny, nx).  Derived, not stored (16
+ * bytes a candidate saved); the expression and its rounding are the ones the
+ * force kernels use, so every caller sees the same bits. */
+static inline double dx_contact_fx(const dx_contacts *c, size_t k) {
+  return c->fn[k] * c->nx[k] - c->ft[k] * c->ny[k];
+}
+static inline double dx_contact_fy(const dx_contacts *c, size_t k) {
+  return c->fn[k] * c->ny[k] + c->ft[k] * c->nx[k];
+}
+
 /* A list of index pairs (i < j), e.g. the broad phase candidates. */
 typedef struct dx_pairs {
   size_t count, capacity;

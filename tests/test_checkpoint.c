@@ -174,7 +174,9 @@ DX_TEST(checkpoint_refuses_damaged_truncated_foreign_and_other_scene) {
   uint32_t v = DX_CHECKPOINT_FORMAT + 1;
   memcpy(b + 8, &v, 4);
   put_file(bad, b, n);
-  expect_refused(s, bad, "format version 2", __LINE__);
+  char want[64];
+  snprintf(want, sizeof want, "format version %u", DX_CHECKPOINT_FORMAT + 1);
+  expect_refused(s, bad, want, __LINE__);
   v = DX_CHECKPOINT_FORMAT;
   memcpy(b + 8, &v, 4);
   put_file(bad, b, n);

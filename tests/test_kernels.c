@@ -149,8 +149,7 @@ static size_t compare_all(int level, int threads, double perturb_vx0) {
     copy_arr(ft0, A.c.ft, NC);
     dx_forces_ref(&A.p, &A.ov, &ca, &A.c);
     dx_forces_fast(&B.p, &B.ov, &cb, &B.c);
-    d += ndiff(A.c.fn, B.c.fn, NC) + ndiff(A.c.ft, B.c.ft, NC) + ndiff(A.c.fx, B.c.fx, NC) +
-         ndiff(A.c.fy, B.c.fy, NC) + ndiff(A.c.px, B.c.px, NC) + ndiff(A.c.py, B.c.py, NC);
+    d += ndiff(A.c.fn, B.c.fn, NC) + ndiff(A.c.ft, B.c.ft, NC) + ndiff(A.c.px, B.c.px, NC) + ndiff(A.c.py, B.c.py, NC);
     for (int k = 0; k < NC; k++) d += A.c.slip[k] != B.c.slip[k] || A.c.age[k] != B.c.age[k];
     copy_arr(A.c.ft, ft0, NC);
     copy_arr(B.c.ft, ft0, NC);
@@ -202,7 +201,7 @@ DX_TEST(forces_obey_the_laws) {
   dx_contact_params cp = {DX_LAW_POLY, 1e-4, F.kn, F.ks, F.mu, F.cn};
   dx_forces_ref(&F.p, &F.ov, &cp, &F.c);
   DX_EXPECT_REL(F.c.fn[0], 2e7 * 1e-4 / 0.2, 1e-15);
-  DX_EXPECT_REL(F.c.fx[0], 1e4, 1e-15);
+  DX_EXPECT_REL(dx_contact_fx(&F.c, 0), 1e4, 1e-15);
   cp.law = DX_LAW_ENERGY;
   dx_forces_ref(&F.p, &F.ov, &cp, &F.c);
   DX_EXPECT_REL(F.c.fn[0], 2e7 * 1e-4 * 0.2 / (0.4 * 0.4), 1e-15);
