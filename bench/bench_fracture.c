@@ -9,7 +9,9 @@
  *  2. batch throughput: uncracked-particle checks (new contact loads, one
  *     solve with the cached factor, the Hoek-Brown scan) per second over N
  *     particles, OpenMP parallel for, one worker (cholmod_common) per thread;
- *  3. refactorization after a crack step on a ~1000-DOF particle;
+ *  3. the re-solve after a crack step on a ~1000-DOF particle (enrichment,
+ *     assembly, analysis, factorization, solve), Schur and plain factor
+ *     paths taking turns;
  *  4. accuracy vs cost of the central crack (a/W = 1/4): K_I error against
  *     sqrt(sec(pi a/W)) vs h, q radius and enrichment, with the time
  *     (to --accuracy-csv FILE if given, else stdout).
@@ -239,53 +241,72 @@ done:
   return rc;
 }
 
-/* 3. a crack step on a ~1000-DOF particle: enrichment + assembly, analysis
- * (the pattern changed), factorization, solve */
+/* 3. a crack step on a ~1000-DOF particle: the re-solve after both tips
+ * grew, i.e. the wall time of dx_xfem_solve = enrichment update + assembly
+ * + analysis + factorization + solve.  Two factor paths, taking turns in
+ * each repetition: "schur" (the default: the standard block's factor,
+ * made by the body's first solve, is reused and only the Schur complement
+ * of the enriched DOFs is new) and "plain" (CHOLMOD factors the whole K;
+ * symbolic analysis because the pattern changed).  Each repetition is a
+ * fresh body (first solve with the crack, SIFs, growth, then the timed
+ * solve), so caches are as cold as after a DEM step's other work. */
 static int table_refactor(dx_xfem_worker *w, int reps) {
   dx_error err;
-  double tas[MAXREP], tan_[MAXREP], tfa[MAXREP], tso[MAXREP], tall[MAXREP], ten[MAXREP];
-  int ndof = 0;
+  static double tas[2][MAXREP], tan_[2][MAXREP], tfa[2][MAXREP], tso[2][MAXREP], tall[2][MAXREP],
+      ten[2][MAXREP], ratio[MAXREP];
+  int ndof[2] = {0, 0}, nenr[2] = {0, 0}, schur[2] = {0, 0};
   for (int r = 0; r < reps; r++) {
-    dx_xfem_body *b0 = make_particle(0, 1, &err);
-    double s = b0 ? size_of(b0) : 0;
-    dx_xfem_body_destroy(b0);
-    /* spokes ~0.3 m cut in 10: ~500 nodes, ~1000 DOFs */
-    dx_xfem_body *b = make_particle(0, 0.3 * 1.05 / 10, &err);
-    double cx[2] = {-0.1 * s, 0.1 * s}, cy[2] = {0.01 * s, -0.01 * s};
-    if (!b || contact_loads(b, 0, &err) != DX_OK || dx_xfem_body_add_crack(b, cx, cy, 2, &err) != DX_OK ||
-        dx_xfem_solve(w, b, &err) != DX_OK)
-      goto fail;
-    dx_xfem_tip tips[8];
-    int nt = dx_xfem_sif(b, tips, 8), grown;
-    /* grow both tips one increment (scale large: every tip grows) */
-    if (dx_xfem_grow(b, tips, nt, 1e30, &grown, &err) != DX_OK) goto fail;
-    double t0 = dx_bench_now();
-    if (dx_xfem_solve(w, b, &err) != DX_OK) goto fail;
-    tall[r] = dx_bench_now() - t0;
-    tas[r] = b->t_assemble;
-    ten[r] = b->t_enrich;
-    tan_[r] = b->t_analyze;
-    tfa[r] = b->t_factor;
-    tso[r] = b->t_solve;
-    ndof = b->ndof;
-    dx_xfem_body_destroy(b);
-    continue;
-  fail:
-    fprintf(stderr, "bench fracture: %s\n", err.message);
-    dx_xfem_body_destroy(b);
-    return 1;
+    for (int path = 0; path < 2; path++) {
+      dx_xfem_body *b0 = make_particle(0, 1, &err);
+      double s = b0 ? size_of(b0) : 0;
+      dx_xfem_body_destroy(b0);
+      /* spokes ~0.3 m cut in 10: ~500 nodes, ~1000 DOFs */
+      dx_xfem_body *b = make_particle(0, 0.3 * 1.05 / 10, &err);
+      if (b) b->plain_factor = path == 1;
+      double cx[2] = {-0.1 * s, 0.1 * s}, cy[2] = {0.01 * s, -0.01 * s};
+      if (!b || contact_loads(b, 0, &err) != DX_OK || dx_xfem_body_add_crack(b, cx, cy, 2, &err) != DX_OK ||
+          dx_xfem_solve(w, b, &err) != DX_OK)
+        goto fail;
+      dx_xfem_tip tips[8];
+      int nt = dx_xfem_sif(b, tips, 8), grown;
+      /* grow both tips one increment (scale large: every tip grows) */
+      if (dx_xfem_grow(b, tips, nt, 1e30, &grown, &err) != DX_OK) goto fail;
+      double t0 = dx_bench_now();
+      if (dx_xfem_solve(w, b, &err) != DX_OK) goto fail;
+      tall[path][r] = dx_bench_now() - t0;
+      tas[path][r] = b->t_assemble;
+      ten[path][r] = b->t_enrich;
+      tan_[path][r] = b->t_analyze;
+      tfa[path][r] = b->t_factor;
+      tso[path][r] = b->t_solve;
+      ndof[path] = b->ndof;
+      nenr[path] = b->ndof - 2 * b->mesh->nn;
+      schur[path] = b->schur;
+      dx_xfem_body_destroy(b);
+      continue;
+    fail:
+      fprintf(stderr, "bench fracture: %s\n", err.message);
+      dx_xfem_body_destroy(b);
+      return 1;
+    }
+    ratio[r] = tall[1][r] / tall[0][r];
   }
-  double m[6], n[6];
-  stat(ten, reps, &m[5], &n[5]);
-  stat(tas, reps, &m[0], &n[0]);
-  stat(tan_, reps, &m[1], &n[1]);
-  stat(tfa, reps, &m[2], &n[2]);
-  stat(tso, reps, &m[3], &n[3]);
-  stat(tall, reps, &m[4], &n[4]);
-  printf("table,dofs,enrich_s_med,enrich_assemble_s_med,analysis_s_med,factor_s_med,solve_s_med,"
-         "total_s_med,total_s_min,enrich_s_min,enrich_assemble_s_min,analysis_s_min,factor_s_min\n");
-  printf("crack_step,%d,%.3e,%.3e,%.3e,%.3e,%.3e,%.3e,%.3e,%.3e,%.3e,%.3e,%.3e\n\n", ndof, m[5], m[0],
-         m[1], m[2], m[3], m[4], n[4], n[5], n[0], n[1], n[2]);
+  printf("table,path,dofs,enriched_dofs,enrich_s_med,enrich_assemble_s_med,analysis_s_med,"
+         "factor_s_med,solve_s_med,total_s_med,total_s_min,enrich_s_min,enrich_assemble_s_min,"
+         "analysis_s_min,factor_s_min,plain_over_schur_total_med\n");
+  for (int path = 0; path < 2; path++) {
+    double m[6], n[6];
+    stat(ten[path], reps, &m[5], &n[5]);
+    stat(tas[path], reps, &m[0], &n[0]);
+    stat(tan_[path], reps, &m[1], &n[1]);
+    stat(tfa[path], reps, &m[2], &n[2]);
+    stat(tso[path], reps, &m[3], &n[3]);
+    stat(tall[path], reps, &m[4], &n[4]);
+    printf("crack_step,%s,%d,%d,%.3e,%.3e,%.3e,%.3e,%.3e,%.3e,%.3e,%.3e,%.3e,%.3e,%.3e,%.2f\n",
+           schur[path] ? "schur" : "plain", ndof[path], nenr[path], m[5], m[0], m[1], m[2], m[3],
+           m[4], n[4], n[5], n[0], n[1], n[2], dx_bench_median(ratio, reps));
+  }
+  printf("\n");
   return 0;
 }
 

@@ -7,7 +7,8 @@
  * Heaviside enrichment, nodes near a tip the four shifted branch functions;
  * cut elements are integrated on sub-triangles; the system is assembled as
  * the upper triangle of a symmetric matrix and factored by CHOLMOD
- * (simplicial).  SIFs come from the interaction integral (domain form,
+ * (simplicial) — after a crack step only the Schur complement of the
+ * enriched DOFs on the cached factor of the standard block (see Ls).  SIFs come from the interaction integral (domain form,
  * Westergaard auxiliary fields), propagation from the maximum circumferential
  * tensile stress criterion, initiation from Hoek-Brown.
  *
@@ -17,8 +18,8 @@
  *
  * Ownership: a dx_xfem_worker owns one cholmod_common and is used by one
  * thread at a time; a dx_xfem_body owns its mesh, cracks, loads, matrix and
- * factor.  Any worker may solve any body (the factor is simplicial and keeps
- * no pointer to the common). */
+ * factor.  Any worker may solve any body (the factors are simplicial, the
+ * Schur blocks plain arrays, and none keeps a pointer to the common). */
 #ifndef DX_ENGINE_XFEM_H
 #define DX_ENGINE_XFEM_H
 
@@ -189,6 +190,34 @@ typedef struct dx_xfem_body {
   int *scratch;                 /* assembly scratch, scratch_cap ints */
   size_t scratch_cap;
   double t_enrich;              /* last enrichment update (part of t_assemble), s */
+
+  /* Schur-complement factorization (engine/xfem_assemble.c, docs/xfem.md).
+   * The standard block K_ss never changes with the cracks (see kss_x), so it
+   * is factored once per constraint set (Ls, the node order) and a crack step
+   * only forms the dense Schur complement S = K_ee - K_es K_ss^-1 K_se of the
+   * enriched DOFs.  Used when the enriched DOFs are few (else L, the plain
+   * factorization of the whole K). */
+  bool plain_factor;            /* always factor the whole K with CHOLMOD (tests, bench) */
+  bool schur;                   /* the current factor is (Ls, S), not L */
+  bool ls_valid;                /* Ls is the factor of the current K_ss */
+  cholmod_factor *Ls;           /* simplicial LDL' of K_ss (constraints applied) */
+  int *ls_pinv;                 /* 2nn: position of a standard DOF in Ls */
+  int sch_ne;                   /* enriched DOFs (ndof - 2nn) of the Schur factor */
+  int sch_nr;                   /* rows of Ls reached from K_se (ancestors in the etree) */
+  int *sch_rows;                /* sch_nr positions in Ls, ascending; 2nn capacity */
+  int *sch_pos;                 /* 2nn: index into sch_rows, or -1 */
+  double *sch_Z;                /* sch_nr x sch_ne row-major, row stride sch_ld:
+                                   L^-1 P K_se on those rows */
+  int sch_ld;
+  double *sch_rv;               /* factor work: L's rows on the reach, 1/d */
+  size_t sch_rvcap;
+  double *sch_S;                /* sch_ne x sch_ne row-major: Cholesky factor (lower) of S */
+  double *sch_w;                /* solve work: 2nn + 2 sch_ne */
+  size_t sch_zcap, sch_scap, sch_wcap;
+  /* K's storage (engine/xfem_assemble.c, take_matrix): the matrix of the
+   * step before is kept and reused, so a crack step writes to memory it owns */
+  cholmod_sparse *K_spare;
+  int K_cap, K_spare_cap, K_cap_new; /* allocated columns of K, K_spare, the new one */
 } dx_xfem_body;
 
 typedef struct dx_xfem_worker {
@@ -251,6 +280,23 @@ void dx_xfem_enrichment_counts(const dx_xfem_body *b, int *n_heaviside, int *n_b
  * the value N and its gradient (dNx, dNy).  Returns the DOF count. */
 int dx_xfem_shape(const dx_xfem_body *b, int e, double x, double y, int *dofs, double *N,
                   double *dNx, double *dNy);
+/* dx_xfem_shape split in two for a quadrature loop: the per-element part
+ * (node values of the enrichment functions, tip frames) once, then the
+ * values at each point, identical to dx_xfem_shape's. */
+#define DX_XFEM_MAXENR 48   /* most enrichments on the three nodes of an element */
+typedef struct dx_xfem_shape_elem {
+  int e, nen;
+  int first[4];         /* enrichments of node a: en[first[a] .. first[a+1]) */
+  struct dx_xfem_shape_enr {
+    int kind, crack, end, dof;
+    double hn;            /* Heaviside: side of the node */
+    double Fn[4];         /* branch: F1..F4 at the node */
+    dx_xfem_tipframe f;   /* branch: the tip frame */
+  } en[DX_XFEM_MAXENR];
+} dx_xfem_shape_elem;
+void dx_xfem_shape_prep(const dx_xfem_body *b, int e, dx_xfem_shape_elem *p);
+int dx_xfem_shape_eval(const dx_xfem_body *b, const dx_xfem_shape_elem *p, double x, double y,
+                       int *dofs, double *N, double *dNx, double *dNy);
 /* Sub-triangles of element e cut along every crack (3 vertices each, and a
  * flag: vertex 0 is a crack tip).  Returns the count (at most cap). */
 int dx_xfem_partition(const dx_xfem_body *b, int e, double (*tris)[6], int *tipflag, int cap);

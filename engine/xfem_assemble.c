@@ -21,13 +21,19 @@ static double now_s(void) {
  * body (node a both components, node b the component across a-b). */
 static dx_status set_constraints(dx_xfem_body *b, dx_error *err) {
   const dx_xfem_mesh *m = b->mesh;
-  free(b->dof_fix);
+  /* the old set, to tell whether the standard factor Ls is still K_ss's
+   * (the enrichment update rebuilds the constraints at every crack step) */
+  int *old = b->dof_fix;
   free(b->fix_val);
   b->fix_val = NULL;
   b->dof_fix = malloc(sizeof(int) * (size_t)b->ndof);
   int nf = b->relief ? 3 : b->nfx;
   b->fix_val = malloc(sizeof(double) * (size_t)(nf > 0 ? nf : 1));
-  if (!b->dof_fix || !b->fix_val) return dx_error_set(err, DX_ERR_NOMEM, "xfem constraints: out of memory");
+  if (!b->dof_fix || !b->fix_val) {
+    free(old);
+    b->ls_valid = false;
+    return dx_error_set(err, DX_ERR_NOMEM, "xfem constraints: out of memory");
+  }
   for (int i = 0; i < b->ndof; i++) b->dof_fix[i] = -1;
   b->nfix = 0;
   if (b->relief) {
@@ -50,16 +56,24 @@ static dx_status set_constraints(dx_xfem_body *b, dx_error *err) {
     b->dof_fix[2 * a + 1] = b->nfix; b->fix_val[b->nfix++] = 0;
     b->dof_fix[2 * c + comp] = b->nfix; b->fix_val[b->nfix++] = 0;
   } else {
-    if (b->nfx == 0)
+    if (b->nfx == 0) {
+      free(old);
+      b->ls_valid = false;
       return dx_error_set(err, DX_ERR_SCENE,
                           "xfem body: no displacement constraints; give fixes or make it a free "
                           "body (inertia relief)");
+    }
     for (int i = 0; i < b->nfx; i++) {
       int d = 2 * b->fx[i].node + b->fx[i].comp;
       b->dof_fix[d] = b->nfix;
       b->fix_val[b->nfix++] = b->fx[i].value;
     }
   }
+  /* K_ss depends on which standard DOFs are fixed, not on the values */
+  if (!old) b->ls_valid = false;
+  for (int d = 0; d < 2 * m->nn && b->ls_valid; d++)
+    if ((old[d] >= 0) != (b->dof_fix[d] >= 0)) b->ls_valid = false;
+  free(old);
   b->bc_valid = true;
   return DX_OK;
 }
@@ -72,33 +86,52 @@ static bool same_pattern(const cholmod_sparse *A, const cholmod_sparse *B) {
   return !memcmp(A->i, B->i, sizeof(int) * (size_t)ap[n]);
 }
 
+/* B^T D B of one point added to the lower block rows of Ke (nl x nl,
+ * row-major): with DB's rows A0, A1, A2 interleaved x/y per function, row
+ * 2j of Ke gains bx A0 + by A2 and row 2j+1 by A1 + bx A2, over the columns
+ * of the functions i <= j.  Contiguous rows: compiled for AVX-512 and
+ * AVX+FMA too (chosen at load time). */
+__attribute__((target_clones("avx512f", "fma", "default")))
+static void point_stiffness(int nf, int nl, double wt, const double *Nx, const double *Ny,
+                            const double *A0, const double *A1, const double *A2,
+                            double *restrict Ke) {
+  for (int j = 0; j < nf; j++) {
+    double bx = Nx[j], by = Ny[j];
+    double *r0 = Ke + (size_t)(2 * j) * (size_t)nl, *r1 = r0 + nl;
+    int nc = 2 * j + 2;
+    for (int q = 0; q < nc; q++) {
+      r0[q] += wt * (bx * A0[q] + by * A2[q]);
+      r1[q] += wt * (by * A1[q] + bx * A2[q]);
+    }
+  }
+}
+
 /* Stiffness of element e (its dofs in ld, nl of them) on its integration
  * points into Ke (nl x nl, row-major).  Returns nl. */
 static int element_stiffness(const dx_xfem_body *b, int e, const double D[9], int *dofs,
                              double *N, double *Ke, int *ld) {
   double th = b->mat.thickness;
   double *Nx = N + DX_XFEM_MAXLOC, *Ny = N + 2 * DX_XFEM_MAXLOC;
+  double A0[DX_XFEM_MAXLOC], A1[DX_XFEM_MAXLOC], A2[DX_XFEM_MAXLOC];
   int nf = 0;
+  dx_xfem_shape_elem se;
+  dx_xfem_shape_prep(b, e, &se);
   for (int g = b->gp_ptr[e]; g < b->gp_ptr[e + 1]; g++) {
     const dx_xfem_gp *p = &b->gp[g];
-    nf = dx_xfem_shape(b, e, p->x, p->y, dofs, N, Nx, Ny);
+    nf = dx_xfem_shape_eval(b, &se, p->x, p->y, dofs, N, Nx, Ny);
     int nl = 2 * nf;
     if (g == b->gp_ptr[e]) memset(Ke, 0, sizeof(double) * (size_t)nl * (size_t)nl);
-    /* B columns: function k gives (Nx,0,Ny) for x and (0,Ny,Nx) for y; DB then B^T(DB) */
-    double wt = p->w * th;
+    /* DB: function i gives B columns (Nx,0,Ny) for x and (0,Ny,Nx) for y */
     for (int i = 0; i < nf; i++) {
       double ax = Nx[i], ay = Ny[i];
-      double dbx[3] = {D[0] * ax + D[2] * ay, D[3] * ax + D[5] * ay, D[6] * ax + D[8] * ay};
-      double dby[3] = {D[1] * ay + D[2] * ax, D[4] * ay + D[5] * ax, D[7] * ay + D[8] * ax};
-      /* the blocks j >= i; the others by symmetry below */
-      for (int j = i; j < nf; j++) {
-        double bx = Nx[j], by = Ny[j];
-        Ke[(2 * j) * nl + 2 * i] += wt * (bx * dbx[0] + by * dbx[2]);
-        Ke[(2 * j) * nl + 2 * i + 1] += wt * (bx * dby[0] + by * dby[2]);
-        Ke[(2 * j + 1) * nl + 2 * i] += wt * (by * dbx[1] + bx * dbx[2]);
-        Ke[(2 * j + 1) * nl + 2 * i + 1] += wt * (by * dby[1] + bx * dby[2]);
-      }
+      A0[2 * i] = D[0] * ax + D[2] * ay;
+      A1[2 * i] = D[3] * ax + D[5] * ay;
+      A2[2 * i] = D[6] * ax + D[8] * ay;
+      A0[2 * i + 1] = D[1] * ay + D[2] * ax;
+      A1[2 * i + 1] = D[4] * ay + D[5] * ax;
+      A2[2 * i + 1] = D[7] * ay + D[8] * ax;
     }
+    point_stiffness(nf, nl, p->w * th, Nx, Ny, A0, A1, A2, Ke);
   }
   int nl = 2 * nf;
   /* rows of block j, columns of block i <= j were accumulated (the diagonal
@@ -284,6 +317,55 @@ static int *scratch(dx_xfem_body *b, size_t n) {
   return b->scratch;
 }
 
+/* K's storage.  The matrix of the step before last (b->K_spare, kept with
+ * its allocated size in K_spare_cap) is reused when big enough: a crack
+ * step then writes to memory it already owns, not to fresh pages (on the
+ * development VM a first touch costs a slow fault, ~130 pages for K at
+ * 1270 DOFs).  A new one gets 25 % more columns and entries than asked.
+ * The live matrix has nrow = ncol = n; its allocated column count is kept
+ * in b->K_cap (restored before freeing, free_matrix). */
+static cholmod_sparse *take_matrix(dx_xfem_body *b, int n, size_t nnz, cholmod_common *c) {
+  cholmod_sparse *K = b->K_spare;
+  if (K && (b->K_spare_cap < n || K->nzmax < nnz)) {
+    K->nrow = K->ncol = (size_t)b->K_spare_cap;
+    cholmod_free_sparse(&b->K_spare, c);
+    K = NULL;
+  }
+  int cap = n;
+  if (K) {
+    cap = b->K_spare_cap;
+    b->K_spare = NULL;
+  } else {
+    cap = n + n / 4 + 8;
+    K = cholmod_allocate_sparse((size_t)cap, (size_t)cap, nnz + nnz / 4, 1, 1, 1, CHOLMOD_REAL, c);
+    if (!K) return NULL;
+    if (!b->K_spare && !b->K) {
+      /* the body's first assembly: the spare for its first crack step too,
+       * touched now (a cracked step needs more entries: half again) */
+      cholmod_sparse *S = cholmod_allocate_sparse((size_t)cap, (size_t)cap, nnz + nnz / 2, 1, 1, 1,
+                                                  CHOLMOD_REAL, c);
+      if (S) {
+        memset(S->p, 0, sizeof(int) * ((size_t)cap + 1));
+        memset(S->i, 0, sizeof(int) * S->nzmax);
+        memset(S->x, 0, sizeof(double) * S->nzmax);
+        b->K_spare = S;
+        b->K_spare_cap = cap;
+      }
+    }
+  }
+  K->nrow = K->ncol = (size_t)n;
+  b->K_cap_new = cap;
+  return K;
+}
+
+/* Frees a matrix made by take_matrix (its allocated size restored first, so
+ * that CHOLMOD's memory count stays right). */
+static void free_matrix(cholmod_sparse **K, int cap, cholmod_common *c) {
+  if (!*K) return;
+  (*K)->nrow = (*K)->ncol = (size_t)cap;
+  cholmod_free_sparse(K, c);
+}
+
 /* Sparsity of K, upper triangle, sorted columns: DOF i and j couple when
  * their nodes share an element.  Constrained DOFs keep their entries (as
  * zeros) so the pattern depends on the enrichment only. */
@@ -317,7 +399,7 @@ static cholmod_sparse *build_pattern(dx_xfem_body *b, cholmod_common *c) {
     nd[a] = s;
   }
   for (int j = 0; j < n; j++) nnz += (size_t)nd[owner[j]]; /* an upper bound */
-  cholmod_sparse *K = cholmod_allocate_sparse((size_t)n, (size_t)n, nnz, 1, 1, 1, CHOLMOD_REAL, c);
+  cholmod_sparse *K = take_matrix(b, n, nnz, c);
   if (!K) return NULL;
   int *Kp = K->p, *Ki = K->i;
   /* the standard columns come first and hold standard rows only: cached */
@@ -343,6 +425,362 @@ static cholmod_sparse *build_pattern(dx_xfem_body *b, cholmod_common *c) {
   }
   Kp[n] = (int)k;
   return K;
+}
+
+/* The plain path: CHOLMOD factors the whole K.  Symbolic analysis only when
+ * the pattern changed; the ordering is the cached node order (no AMD per
+ * crack step), a node's DOFs together. */
+static dx_status factor_plain(dx_xfem_worker *w, dx_xfem_body *b, cholmod_sparse *K,
+                              bool new_pattern, dx_error *err) {
+  cholmod_common *c = &w->c;
+  const dx_xfem_mesh *m = b->mesh;
+  double t1 = now_s();
+  if (!b->L || new_pattern) {
+    if (b->L) cholmod_free_factor(&b->L, c);
+    if (b->ndof > b->perm_cap) {
+      int *g = realloc(b->perm, sizeof(int) * (size_t)b->ndof);
+      if (!g) return dx_error_set(err, DX_ERR_NOMEM, "xfem assembly: out of memory");
+      b->perm = g;
+      b->perm_cap = b->ndof;
+    }
+    int np = 0;
+    for (int q = 0; q < m->nn; q++) np += node_dofs(b, b->node_order[q], b->perm + np);
+    assert(np == b->ndof);
+    int nm = c->nmethods, ord = c->method[0].ordering;
+    c->nmethods = 1;
+    c->method[0].ordering = CHOLMOD_GIVEN;
+    b->L = cholmod_analyze_p(K, b->perm, NULL, 0, c);
+    c->nmethods = nm;
+    c->method[0].ordering = ord;
+    if (!b->L) return dx_error_set(err, DX_ERR_NUMERIC, "xfem: CHOLMOD analysis failed (status %d)", c->status);
+    b->n_analyze++;
+  }
+  double t2 = now_s();
+  b->t_analyze = t2 - t1;
+  if (!cholmod_factorize(K, b->L, c) || c->status == CHOLMOD_NOT_POSDEF)
+    return dx_error_set(err, DX_ERR_NUMERIC,
+                        "xfem: stiffness matrix is not positive definite (%d DOFs, CHOLMOD status %d, "
+                        "column %zu): a part of the body is unconstrained or cut off by a crack",
+                        b->ndof, c->status, (size_t)b->L->minor);
+  b->n_factor++;
+  b->t_factor = now_s() - t2;
+  b->schur = false;
+  return DX_OK;
+}
+
+/* The standard factor Ls of K_ss (the first 2nn columns of K, which hold
+ * standard rows only), in the node order.  Its pattern is the mesh's, so the
+ * symbolic analysis is done once per body. */
+static dx_status factor_standard(dx_xfem_worker *w, dx_xfem_body *b, const cholmod_sparse *K,
+                                 double *t_an, double *t_fa, dx_error *err) {
+  cholmod_common *c = &w->c;
+  const dx_xfem_mesh *m = b->mesh;
+  int ns = 2 * m->nn;
+  double t0 = now_s();
+  cholmod_sparse Kss = *K; /* a view: the leading block, same arrays */
+  Kss.nrow = Kss.ncol = (size_t)ns;
+  Kss.nzmax = (size_t)((const int *)K->p)[ns];
+  if (!b->Ls) {
+    if (!b->ls_pinv) {
+      b->ls_pinv = malloc(sizeof(int) * (size_t)ns);
+      b->sch_rows = malloc(sizeof(int) * (size_t)ns);
+      b->sch_pos = malloc(sizeof(int) * (size_t)ns);
+      if (!b->ls_pinv || !b->sch_rows || !b->sch_pos)
+        return dx_error_set(err, DX_ERR_NOMEM, "xfem standard factor: out of memory (%d DOFs)", ns);
+      for (int k = 0; k < ns; k++) b->sch_pos[k] = -1;
+      b->sch_nr = 0;
+    }
+    int *perm = b->ls_pinv; /* as scratch: the order given, then overwritten */
+    for (int q = 0; q < m->nn; q++) {
+      perm[2 * q] = 2 * b->node_order[q];
+      perm[2 * q + 1] = 2 * b->node_order[q] + 1;
+    }
+    int nm = c->nmethods, ord = c->method[0].ordering;
+    c->nmethods = 1;
+    c->method[0].ordering = CHOLMOD_GIVEN;
+    b->Ls = cholmod_analyze_p(&Kss, perm, NULL, 0, c);
+    c->nmethods = nm;
+    c->method[0].ordering = ord;
+    if (!b->Ls)
+      return dx_error_set(err, DX_ERR_NUMERIC, "xfem: CHOLMOD analysis of the standard block failed (status %d)",
+                          c->status);
+  }
+  double t1 = now_s();
+  b->ls_valid = false;
+  if (!cholmod_factorize(&Kss, b->Ls, c) || c->status == CHOLMOD_NOT_POSDEF)
+    return dx_error_set(err, DX_ERR_NUMERIC,
+                        "xfem: standard stiffness block is not positive definite (%d DOFs, CHOLMOD "
+                        "status %d, column %zu): the body is not held by its constraints",
+                        ns, c->status, (size_t)b->Ls->minor);
+  /* the solves below read the simplicial LDL' directly */
+  assert(!b->Ls->is_super && !b->Ls->is_ll && b->Ls->xtype == CHOLMOD_REAL);
+  const int *P = b->Ls->Perm;
+  for (int k = 0; k < ns; k++) b->ls_pinv[P[k]] = k;
+  b->ls_valid = true;
+  *t_an += t1 - t0;
+  *t_fa += now_s() - t1;
+  return DX_OK;
+}
+
+/* Grows a double buffer (contents not kept) to twice what is asked,
+ * and touches all of it now: the crack steps that follow then find their
+ * pages mapped (a first touch is a slow fault on the development VM). */
+static double *grow_doubles(double **p, size_t *cap, size_t n) {
+  if (n > *cap) {
+    free(*p);
+    *cap = 2 * n + 16;
+    *p = calloc(*cap, sizeof(double));
+    if (!*p) *cap = 0;
+    else memset(*p, 0, sizeof(double) * *cap); /* calloc may hand out untouched zero pages */
+  }
+  return *p;
+}
+
+/* Forward solve L Z = P K_se on the reach, row by row ("pull"): row t of
+ * Z (ld doubles, zero outside columns lo[t]..hi[t]) loses l z_s for each
+ * earlier row s of the reach with L(t, s) = l (sources ri[rp[t]..rp[t+1]),
+ * ascending, values rv), accumulated in registers a chunk of 32 (or 8)
+ * columns at a time; a row's range is the union of its sources' ranges.
+ * The hot loop of a crack step: compiled for AVX-512 and AVX+FMA too
+ * (chosen at load time). */
+__attribute__((target_clones("avx512f", "fma", "default")))
+static void schur_forward(int nr, int ld, const int *rp, const int *ri, const double *rv, int *lo,
+                          int *hi, double *restrict Z) {
+  for (int t = 0; t < nr; t++) {
+    for (int e = rp[t]; e < rp[t + 1]; e++) {
+      int s = ri[e];
+      if (hi[s] < lo[s]) continue;
+      if (lo[s] < lo[t]) lo[t] = lo[s];
+      if (hi[s] > hi[t]) hi[t] = hi[s];
+    }
+    if (hi[t] < lo[t]) continue;
+    double *zt = Z + (size_t)t * (size_t)ld;
+    int c = lo[t] & ~7;
+    for (; c <= hi[t] && c + 32 <= ld; c += 32) {
+      double acc[32];
+      for (int j = 0; j < 32; j++) acc[j] = zt[c + j];
+      for (int e = rp[t]; e < rp[t + 1]; e++) {
+        int s = ri[e];
+        if (hi[s] < c || lo[s] > c + 31) continue;
+        const double *zs = Z + (size_t)s * (size_t)ld + c;
+        double l = rv[e];
+        for (int j = 0; j < 32; j++) acc[j] -= l * zs[j];
+      }
+      for (int j = 0; j < 32; j++) zt[c + j] = acc[j];
+    }
+    for (; c <= hi[t]; c += 8) {
+      double acc[8];
+      for (int j = 0; j < 8; j++) acc[j] = zt[c + j];
+      for (int e = rp[t]; e < rp[t + 1]; e++) {
+        int s = ri[e];
+        if (hi[s] < c || lo[s] > c + 7) continue;
+        const double *zs = Z + (size_t)s * (size_t)ld + c;
+        double l = rv[e];
+        for (int j = 0; j < 8; j++) acc[j] -= l * zs[j];
+      }
+      for (int j = 0; j < 8; j++) zt[c + j] = acc[j];
+    }
+  }
+}
+
+/* S -= Z' D^-1 Z on S's lower triangle (ne x ne, row-major), in tiles of 4
+ * rows by 32 (or 8) columns summed in registers over the rows of Z (dinv:
+ * 1/d per row; rows whose range misses the tile are skipped). */
+__attribute__((target_clones("avx512f", "fma", "default")))
+static void schur_syrk(int nr, int ne, int ld, const int *lo, const int *hi, const double *dinv,
+                       const double *restrict Z, double *restrict S) {
+  for (int a0 = 0; a0 < ne; a0 += 4) {
+    for (int q0 = 0; q0 <= a0 + 3 && q0 < ne; ) {
+      int w = q0 + 32 <= ld ? 32 : 8;
+      double acc[4][32];
+      for (int i = 0; i < 4; i++)
+        for (int j = 0; j < 32; j++) acc[i][j] = 0;
+      for (int t = 0; t < nr; t++) {
+        if (hi[t] < a0 || lo[t] > a0 + 3 || hi[t] < q0 || lo[t] > q0 + w - 1) continue;
+        const double *zt = Z + (size_t)t * (size_t)ld;
+        if (w == 32) {
+          for (int i = 0; i < 4; i++) {
+            double za = zt[a0 + i] * dinv[t];
+            for (int j = 0; j < 32; j++) acc[i][j] += za * zt[q0 + j];
+          }
+        } else {
+          for (int i = 0; i < 4; i++) {
+            double za = zt[a0 + i] * dinv[t];
+            for (int j = 0; j < 8; j++) acc[i][j] += za * zt[q0 + j];
+          }
+        }
+      }
+      for (int i = 0; i < 4 && a0 + i < ne; i++) {
+        double *Sa = S + (size_t)(a0 + i) * (size_t)ne;
+        for (int j = 0; j < w && q0 + j <= a0 + i; j++) Sa[q0 + j] -= acc[i][j];
+      }
+      q0 += w;
+    }
+  }
+}
+
+/* Right-looking Cholesky of the n x n lower triangle of S (row-major), in
+ * place: after column j is scaled, row i > j loses S_ij times the column
+ * (copied to col so that the update is a contiguous axpy).  Returns -1, or
+ * the column whose pivot fell to <= 1e-13 of its original diagonal (S not
+ * positive definite; the pivot is left in S_jj). */
+__attribute__((target_clones("avx512f", "fma", "default")))
+static int dense_cholesky(double *restrict S, int n, double *restrict col) {
+  for (int j = 0; j < n; j++) col[j] = S[(size_t)j * (size_t)n + (size_t)j]; /* originals */
+  double *d0 = col + n;
+  for (int j = 0; j < n; j++) d0[j] = col[j];
+  for (int j = 0; j < n; j++) {
+    double *Sj = S + (size_t)j * (size_t)n, d = Sj[j];
+    if (!(d > 1e-13 * fabs(d0[j]))) return j;
+    d = sqrt(d);
+    Sj[j] = d;
+    for (int i = j + 1; i < n; i++) {
+      double *Si = S + (size_t)i * (size_t)n;
+      Si[j] /= d;
+      col[i] = Si[j];
+    }
+    for (int i = j + 1; i < n; i++) {
+      double *Si = S + (size_t)i * (size_t)n, l = col[i];
+      for (int q = j + 1; q <= i; q++) Si[q] -= l * col[q];
+    }
+  }
+  return -1;
+}
+
+/* The Schur path.  With K_ss = P' L D L' P (Ls) and Z = L^-1 P K_se, the
+ * enriched DOFs see S = K_ee - Z' D^-1 Z.  Z is nonzero only on the rows of
+ * Ls reachable from K_se's rows in the elimination tree (their ancestors),
+ * a small set for the few enriched nodes of a crack: Z is kept dense on
+ * those rows (the forward solve is then n_e-wide axpys), S dense and
+ * Cholesky-factored.  *fits = false (and nothing done but Ls) when this
+ * would cost more flops than factoring K_ss afresh, or too much memory;
+ * the caller then takes the plain path. */
+static dx_status factor_schur(dx_xfem_worker *w, dx_xfem_body *b, cholmod_sparse *K,
+                              bool new_pattern, bool *fits, dx_error *err) {
+  const dx_xfem_mesh *m = b->mesh;
+  int ns = 2 * m->nn, ne = b->ndof - ns;
+  double t_an = 0, t_fa = 0;
+  bool analyzed = !b->Ls;
+  *fits = false;
+  /* many enriched DOFs (long or many cracks, radius enrichment): the dense
+   * blocks would not pay, so do not make Ls just to find that out */
+  if (ne > 256 || 10 * ne > ns) return DX_OK;
+  if (!b->ls_valid || !b->Ls) DX_CHECK(factor_standard(w, b, K, &t_an, &t_fa, err));
+  double t0 = now_s();
+  const cholmod_factor *Ls = b->Ls;
+  const int *Lp = Ls->p, *Li = Ls->i, *Lnz = Ls->nz, *pinv = b->ls_pinv;
+  const double *Lx = Ls->x;
+  const int *Kp = K->p, *Ki = K->i;
+  const double *Kx = K->x;
+  int *pos = b->sch_pos, *rows = b->sch_rows;
+  /* the reach: every row of K_se and its etree ancestors (the parent of
+   * column k is its smallest off-diagonal row) */
+  for (int t = 0; t < b->sch_nr; t++) pos[rows[t]] = -1;
+  for (int j = ns; j < b->ndof; j++)
+    for (int p = Kp[j]; p < Kp[j + 1] && Ki[p] < ns; p++) {
+      if (b->dof_fix[Ki[p]] >= 0) continue; /* a zero: the fixed DOF's coupling is in K_fc */
+      int k = pinv[Ki[p]];
+      while (k >= 0 && pos[k] < 0) {
+        pos[k] = 0;
+        int par = -1;
+        for (int q = Lp[k] + 1; q < Lp[k] + Lnz[k]; q++)
+          if (par < 0 || Li[q] < par) par = Li[q];
+        k = par;
+      }
+    }
+  int nr = 0;
+  double zflops = 0, lflops = 0;
+  for (int k = 0; k < ns; k++) {
+    lflops += (double)Lnz[k] * Lnz[k];
+    if (pos[k] < 0) continue;
+    pos[k] = nr;
+    rows[nr++] = k;
+    zflops += 2.0 * ne * (Lnz[k] - 1);
+  }
+  b->sch_nr = nr;
+  double t1 = now_s();
+  t_an += t1 - t0;
+  /* cost against a factorization of K_ss alone (a lower bound of the plain
+   * path's); memory at most 32 MiB for Z */
+  double flops = zflops + (double)nr * ne * ne + (double)ne * ne * ne / 3;
+  if (ne > 0 && (flops > 4 * lflops || (double)nr * ne > 4.0 * 1024 * 1024)) return DX_OK;
+  *fits = true;
+  int ld = (ne + 7) & ~7; /* Z's row stride: whole 8-double chunks */
+  if (!grow_doubles(&b->sch_Z, &b->sch_zcap, (size_t)nr * (size_t)ld + 1) ||
+      !grow_doubles(&b->sch_S, &b->sch_scap, (size_t)ne * (size_t)ne + 1) ||
+      !grow_doubles(&b->sch_w, &b->sch_wcap, (size_t)ns + 2 * (size_t)ne))
+    return dx_error_set(err, DX_ERR_NOMEM, "xfem Schur complement: out of memory (%d enriched DOFs, %d rows)",
+                        ne, nr);
+  double *Z = b->sch_Z, *S = b->sch_S;
+  memset(Z, 0, sizeof(double) * (size_t)nr * (size_t)ld);
+  memset(S, 0, sizeof(double) * (size_t)ne * (size_t)ne);
+  /* K_se into Z (rows permuted into Ls's order), K_ee into S's lower triangle */
+  for (int j = ns; j < b->ndof; j++)
+    for (int p = Kp[j]; p < Kp[j + 1]; p++) {
+      int i = Ki[p];
+      if (i >= ns) S[(size_t)(j - ns) * (size_t)ne + (size_t)(i - ns)] = Kx[p];
+      else if (b->dof_fix[i] < 0) Z[(size_t)pos[pinv[i]] * (size_t)ld + (size_t)(j - ns)] = Kx[p];
+    }
+  /* the rows of L restricted to the reach (sources ascending), from its
+   * columns; the columns of Z that may be nonzero on each row, as a range
+   * set by K_se (widened in schur_forward) */
+  size_t nent = 0;
+  for (int t = 0; t < nr; t++) nent += (size_t)(Lnz[rows[t]] - 1);
+  int *lo = scratch(b, 4 * (size_t)nr + 2 + nent);
+  if (!lo || !grow_doubles(&b->sch_rv, &b->sch_rvcap, nent + (size_t)nr + 1))
+    return dx_error_set(err, DX_ERR_NOMEM, "xfem Schur complement: out of memory");
+  int *hi = lo + nr, *rp = hi + nr, *fill = rp + nr + 1, *ri = fill + nr;
+  double *rv = b->sch_rv, *dinv = rv + nent;
+  for (int t = 0; t <= nr; t++) rp[t] = 0;
+  for (int t = 0; t < nr; t++) {
+    int k = rows[t];
+    for (int q = Lp[k] + 1; q < Lp[k] + Lnz[k]; q++) rp[pos[Li[q]] + 1]++;
+    dinv[t] = 1 / Lx[Lp[k]];
+  }
+  for (int t = 0; t < nr; t++) {
+    rp[t + 1] += rp[t];
+    fill[t] = rp[t];
+  }
+  for (int t = 0; t < nr; t++) {
+    int k = rows[t];
+    for (int q = Lp[k] + 1; q < Lp[k] + Lnz[k]; q++) {
+      int e = fill[pos[Li[q]]]++;
+      ri[e] = t;
+      rv[e] = Lx[q];
+    }
+  }
+  for (int t = 0; t < nr; t++) {
+    lo[t] = ne;
+    hi[t] = -1;
+  }
+  for (int j = ns; j < b->ndof; j++)
+    for (int p = Kp[j]; p < Kp[j + 1] && Ki[p] < ns; p++) {
+      if (b->dof_fix[Ki[p]] >= 0) continue;
+      int t = pos[pinv[Ki[p]]];
+      if (j - ns < lo[t]) lo[t] = j - ns;
+      if (j - ns > hi[t]) hi[t] = j - ns;
+    }
+  schur_forward(nr, ld, rp, ri, rv, lo, hi, Z);
+  schur_syrk(nr, ne, ld, lo, hi, dinv, Z, S);
+  /* dense Cholesky of S (lower, row-major) */
+  double *col = b->sch_w + ns; /* 2 ne of work: a column of S, the original diagonal */
+  int bad = dense_cholesky(S, ne, col);
+  if (bad >= 0)
+    return dx_error_set(err, DX_ERR_NUMERIC,
+                        "xfem: stiffness matrix is not positive definite (%d DOFs, Schur pivot of "
+                        "enriched DOF %d is %g): a part of the body is unconstrained or cut off by "
+                        "a crack", b->ndof, ns + bad, S[(size_t)bad * (size_t)ne + (size_t)bad]);
+  t_fa += now_s() - t1;
+  b->sch_ne = ne;
+  b->sch_ld = ld;
+  b->schur = true;
+  /* a plain factor would now be of another pattern than b->K's */
+  if (b->L) cholmod_free_factor(&b->L, &w->c);
+  if (analyzed || new_pattern) b->n_analyze++;
+  b->n_factor++;
+  b->t_analyze = t_an;
+  b->t_factor = t_fa;
+  return DX_OK;
 }
 
 dx_status dx_xfem_assemble(dx_xfem_worker *w, dx_xfem_body *b, dx_error *err) {
@@ -446,45 +884,30 @@ dx_status dx_xfem_assemble(dx_xfem_worker *w, dx_xfem_body *b, dx_error *err) {
     }
   double t1 = now_s();
   b->t_assemble = t1 - t0;
-  /* symbolic analysis only when the pattern changed; the ordering is the
-   * cached node order (no AMD per crack step), a node's DOFs together */
-  if (!b->L || !same_pattern(K, b->K)) {
-    if (b->L) cholmod_free_factor(&b->L, c);
-    if (b->ndof > b->perm_cap) {
-      int *g = realloc(b->perm, sizeof(int) * (size_t)b->ndof);
-      if (!g) { st = dx_error_set(err, DX_ERR_NOMEM, "xfem assembly: out of memory"); goto done; }
-      b->perm = g;
-      b->perm_cap = b->ndof;
-    }
-    int np = 0;
-    for (int q = 0; q < m->nn; q++) np += node_dofs(b, b->node_order[q], b->perm + np);
-    assert(np == b->ndof);
-    int nm = c->nmethods, ord = c->method[0].ordering;
-    c->nmethods = 1;
-    c->method[0].ordering = CHOLMOD_GIVEN;
-    b->L = cholmod_analyze_p(K, b->perm, NULL, 0, c);
-    c->nmethods = nm;
-    c->method[0].ordering = ord;
-    if (!b->L) { st = dx_error_set(err, DX_ERR_NUMERIC, "xfem: CHOLMOD analysis failed (status %d)", c->status); goto done; }
-    b->n_analyze++;
+  bool new_pattern = !same_pattern(K, b->K);
+  bool fits = false;
+  if (!b->plain_factor) {
+    st = factor_schur(w, b, K, new_pattern, &fits, err);
+    if (st != DX_OK) goto done;
   }
-  double t2 = now_s();
-  b->t_analyze = t2 - t1;
-  if (!cholmod_factorize(K, b->L, c) || c->status == CHOLMOD_NOT_POSDEF) {
-    st = dx_error_set(err, DX_ERR_NUMERIC,
-                      "xfem: stiffness matrix is not positive definite (%d DOFs, CHOLMOD status %d, "
-                      "column %zu): a part of the body is unconstrained or cut off by a crack",
-                      b->ndof, c->status, (size_t)b->L->minor);
-    b->factor_valid = false;
-    goto done;
+  if (!fits) {
+    st = factor_plain(w, b, K, new_pattern, err);
+    if (st != DX_OK) goto done;
   }
-  b->n_factor++;
-  b->t_factor = now_s() - t2;
-  if (b->K) cholmod_free_sparse(&b->K, c);
+  /* the old matrix becomes the spare of the next step */
+  free_matrix(&b->K_spare, b->K_spare_cap, c);
+  b->K_spare = b->K;
+  b->K_spare_cap = b->K_cap;
   b->K = K;
+  b->K_cap = b->K_cap_new;
   K = NULL;
   b->factor_valid = true;
 done:
-  if (K) cholmod_free_sparse(&K, c);
+  if (K) { /* back to the spare: it is the bigger */
+    free_matrix(&b->K_spare, b->K_spare_cap, c);
+    b->K_spare = K;
+    b->K_spare_cap = b->K_cap_new;
+  }
+  if (st != DX_OK) b->factor_valid = false;
   return st;
 }

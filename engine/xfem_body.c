@@ -161,13 +161,29 @@ void dx_xfem_body_destroy(dx_xfem_body *b) {
   free(b->node_order);
   free(b->perm);
   free(b->scratch);
+  free(b->ls_pinv);
+  free(b->sch_rows);
+  free(b->sch_pos);
+  free(b->sch_Z);
+  free(b->sch_S);
+  free(b->sch_w);
+  free(b->sch_rv);
   /* CHOLMOD objects were made by some worker's common; freeing needs one */
-  if (b->K || b->L) {
+  if (b->K || b->L || b->Ls || b->K_spare) {
     cholmod_common c;
     cholmod_start(&c);
     c.print = 0;
-    if (b->K) cholmod_free_sparse(&b->K, &c);
+    /* their allocated sizes first (engine/xfem_assemble.c, take_matrix) */
+    if (b->K) {
+      b->K->nrow = b->K->ncol = (size_t)(b->K_cap > 0 ? b->K_cap : (int)b->K->ncol);
+      cholmod_free_sparse(&b->K, &c);
+    }
+    if (b->K_spare) {
+      b->K_spare->nrow = b->K_spare->ncol = (size_t)b->K_spare_cap;
+      cholmod_free_sparse(&b->K_spare, &c);
+    }
     if (b->L) cholmod_free_factor(&b->L, &c);
+    if (b->Ls) cholmod_free_factor(&b->Ls, &c);
     cholmod_finish(&c);
   }
   free(b);

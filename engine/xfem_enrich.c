@@ -5,6 +5,7 @@
  * Enrichments are shifted (N_i (psi(x) - psi(x_i))), so the standard DOFs
  * stay nodal displacements: constraints and loads at nodes need no special
  * treatment and the blending elements stay conforming. */
+#include <assert.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -114,9 +115,27 @@ static double elem_size(const double t[6]) {
               hypot(t[0] - t[4], t[1] - t[5]));
 }
 
-static bool crack_meets_elem(const dx_xfem_crack *k, const double t[6], double eps) {
+/* The bounding boxes first: most elements lie far from a crack, and the
+ * separating-axis test costs four hypot.  The margin (1e-3 of the element
+ * size, 1e7 times eps) keeps the answer that of seg_meets_tri: for boxes that
+ * far apart every edge-normal axis separates by more than eps unless the
+ * triangle has an angle within 1e-5 degrees of 0 or 180. */
+static bool seg_near_box(const double t[6], double ax, double ay, double bx, double by,
+                         double size) {
+  double g = 1e-3 * size;
+  double tx0 = (t[0] < t[2] ? (t[0] < t[4] ? t[0] : t[4]) : (t[2] < t[4] ? t[2] : t[4])) - g;
+  double tx1 = (t[0] > t[2] ? (t[0] > t[4] ? t[0] : t[4]) : (t[2] > t[4] ? t[2] : t[4])) + g;
+  double ty0 = (t[1] < t[3] ? (t[1] < t[5] ? t[1] : t[5]) : (t[3] < t[5] ? t[3] : t[5])) - g;
+  double ty1 = (t[1] > t[3] ? (t[1] > t[5] ? t[1] : t[5]) : (t[3] > t[5] ? t[3] : t[5])) + g;
+  return !((ax < tx0 && bx < tx0) || (ax > tx1 && bx > tx1) || (ay < ty0 && by < ty0) ||
+           (ay > ty1 && by > ty1));
+}
+
+static bool crack_meets_elem(const dx_xfem_crack *k, const double t[6], double size, double eps) {
   for (int s = 0; s + 1 < k->n; s++)
-    if (seg_meets_tri(t, k->x[s], k->y[s], k->x[s + 1], k->y[s + 1], eps)) return true;
+    if (seg_near_box(t, k->x[s], k->y[s], k->x[s + 1], k->y[s + 1], size) &&
+        seg_meets_tri(t, k->x[s], k->y[s], k->x[s + 1], k->y[s + 1], eps))
+      return true;
   return false;
 }
 
@@ -177,7 +196,8 @@ int dx_xfem_partition(const dx_xfem_body *b, int e, double (*tris)[6], int *tipf
   for (int c = 0; c < b->ncrack; c++) {
     const dx_xfem_crack *k = &b->cracks[c];
     for (int s = 0; s + 1 < k->n && nl < 60; s++)
-      if (seg_meets_tri(t, k->x[s], k->y[s], k->x[s + 1], k->y[s + 1], eps)) {
+      if (seg_near_box(t, k->x[s], k->y[s], k->x[s + 1], k->y[s + 1], size) &&
+          seg_meets_tri(t, k->x[s], k->y[s], k->x[s + 1], k->y[s + 1], eps)) {
         double dx = k->x[s + 1] - k->x[s], dy = k->y[s + 1] - k->y[s], l = hypot(dx, dy);
         lines[nl++] = (cutline){k->x[s], k->y[s], -dy / l, dx / l};
       }
@@ -270,9 +290,16 @@ int dx_xfem_tri_rule(const double t[6], int n, dx_xfem_gp *out) {
     out[0] = (dx_xfem_gp){(t[0] + t[2] + t[4]) / 3, (t[1] + t[3] + t[5]) / 3, a};
     return 1;
   }
-  double gx[16], gw[16];
   if (n > 16) n = 16;
-  gauss01(n, gx, gw);
+  /* the 1D rules once per thread (the Newton iteration is deterministic, so
+   * every thread's table is the same) */
+  static _Thread_local double gq_x[17][16], gq_w[17][16];
+  static _Thread_local unsigned gq_done;
+  if (!(gq_done & (1u << n))) {
+    gauss01(n, gq_x[n], gq_w[n]);
+    gq_done |= 1u << n;
+  }
+  const double *gx = gq_x[n], *gw = gq_w[n];
   double a2 = (t[2] - t[0]) * (t[5] - t[1]) - (t[4] - t[0]) * (t[3] - t[1]);
   int k = 0;
   /* collapsed square: p = v0 + xi ((1-eta)(v1-v0) + eta (v2-v0)), J = a2 * xi */
@@ -387,6 +414,96 @@ int dx_xfem_shape(const dx_xfem_body *b, int e, double x, double y, int *dofs, d
   return nf;
 }
 
+/* The same functions as dx_xfem_shape with the per-element work done once:
+ * the node values of the enrichment functions and the tip frames do not
+ * depend on the point, so an element's quadrature loop (engine/
+ * xfem_assemble.c) evaluates them once instead of at every point.  The
+ * arithmetic per point is dx_xfem_shape's, so the values are identical. */
+void dx_xfem_shape_prep(const dx_xfem_body *b, int e, dx_xfem_shape_elem *p) {
+  const dx_xfem_mesh *m = b->mesh;
+  const int *t = m->tri + 3 * e;
+  p->e = e;
+  p->nen = 0;
+  for (int a = 0; a < 3; a++) {
+    int node = t[a];
+    p->first[a] = p->nen;
+    for (int q = b->enr_ptr[node]; q < b->enr_ptr[node + 1]; q++) {
+      const dx_xfem_enr *en = &b->enr[q];
+      struct dx_xfem_shape_enr *d = &p->en[p->nen++];
+      assert(p->nen <= DX_XFEM_MAXENR);
+      d->kind = en->kind;
+      d->crack = en->crack;
+      d->end = en->end;
+      d->dof = en->dof;
+      if (en->kind == DX_ENR_HEAVISIDE) {
+        d->hn = crack_side(&b->cracks[en->crack], m->x[node], m->y[node]);
+      } else {
+        double dum1[4], dum2[4];
+        d->f = dx_xfem_tip_frame(b, en->crack, en->end);
+        branch(&d->f, m->x[node], m->y[node], d->Fn, dum1, dum2);
+      }
+    }
+  }
+  p->first[3] = p->nen;
+}
+
+int dx_xfem_shape_eval(const dx_xfem_body *b, const dx_xfem_shape_elem *p, double x, double y,
+                       int *dofs, double *N, double *dNx, double *dNy) {
+  const dx_xfem_mesh *m = b->mesh;
+  int e = p->e;
+  const int *t = m->tri + 3 * e;
+  double x0 = m->x[t[0]], y0 = m->y[t[0]], x1 = m->x[t[1]], y1 = m->y[t[1]];
+  double x2 = m->x[t[2]], y2 = m->y[t[2]];
+  double a2 = 2 * m->area[e];
+  double L[3], Lx[3], Ly[3];
+  L[0] = ((x1 - x) * (y2 - y) - (x2 - x) * (y1 - y)) / a2;
+  L[1] = ((x2 - x) * (y0 - y) - (x0 - x) * (y2 - y)) / a2;
+  L[2] = 1 - L[0] - L[1];
+  Lx[0] = (y1 - y2) / a2; Ly[0] = (x2 - x1) / a2;
+  Lx[1] = (y2 - y0) / a2; Ly[1] = (x0 - x2) / a2;
+  Lx[2] = (y0 - y1) / a2; Ly[2] = (x1 - x0) / a2;
+  int nf = 0;
+  int lc = -1, le = -1, hc = -1; /* the tip of F, the crack of hs, at (x, y) */
+  double F[4], Fx[4], Fy[4], hs = 0;
+  for (int a = 0; a < 3; a++) {
+    dofs[nf] = 2 * t[a];
+    N[nf] = L[a];
+    dNx[nf] = Lx[a];
+    dNy[nf] = Ly[a];
+    nf++;
+    for (int q = p->first[a]; q < p->first[a + 1]; q++) {
+      const struct dx_xfem_shape_enr *d = &p->en[q];
+      if (d->kind == DX_ENR_HEAVISIDE) {
+        if (d->crack != hc) { /* the side of (x, y) once per crack */
+          hs = crack_side(&b->cracks[d->crack], x, y);
+          hc = d->crack;
+        }
+        double h = hs - d->hn;
+        dofs[nf] = d->dof;
+        N[nf] = L[a] * h;
+        dNx[nf] = Lx[a] * h;
+        dNy[nf] = Ly[a] * h;
+        nf++;
+      } else {
+        if (d->crack != lc || d->end != le) {
+          branch(&d->f, x, y, F, Fx, Fy);
+          lc = d->crack;
+          le = d->end;
+        }
+        for (int j = 0; j < 4; j++) {
+          double g = F[j] - d->Fn[j];
+          dofs[nf] = d->dof + 2 * j;
+          N[nf] = L[a] * g;
+          dNx[nf] = Lx[a] * g + L[a] * Fx[j];
+          dNy[nf] = Ly[a] * g + L[a] * Fy[j];
+          nf++;
+        }
+      }
+    }
+  }
+  return nf;
+}
+
 /* ---- building the enrichment ---------------------------------------------- */
 
 void dx_xfem_enrichment_counts(const dx_xfem_body *b, int *nh, int *nb) {
@@ -471,7 +588,8 @@ dx_status dx_xfem_update_enrichment(dx_xfem_body *b, dx_error *err) {
     for (int e = 0; e < ne; e++) {
       double t[6];
       elem_coords(m, e, t);
-      if (!crack_meets_elem(k, t, 1e-10 * elem_size(t))) continue;
+      double size = elem_size(t);
+      if (!crack_meets_elem(k, t, size, 1e-10 * size)) continue;
       cut[e] = 1;
       int nt = dx_xfem_partition(b, e, tris, tflag, 256);
       double pa = 0, ma = 0;

@@ -143,6 +143,58 @@ static void inertia_relief(const dx_xfem_body *b, double *f) {
   }
 }
 
+/* K u = r with the Schur factor (engine/xfem_assemble.c, factor_schur):
+ * K = [P'L 0; Z'D^-1 I] [D 0; 0 S] [L'P D^-1 Z; 0 I], so a forward solve
+ * with L, the Z' product into the enriched right-hand side, the dense solve
+ * with S's Cholesky factor, the Z product back and a backward solve. */
+static void schur_solve(dx_xfem_body *b, const double *r, double *u) {
+  const cholmod_factor *Ls = b->Ls;
+  const int *Lp = Ls->p, *Li = Ls->i, *Lnz = Ls->nz, *P = Ls->Perm, *rows = b->sch_rows;
+  const double *Lx = Ls->x, *Z = b->sch_Z, *S = b->sch_S;
+  int ns = (int)Ls->n, ne = b->sch_ne, nr = b->sch_nr, ld = b->sch_ld;
+  double *x = b->sch_w, *xe = x + ns, *ue = xe + ne;
+  for (int k = 0; k < ns; k++) x[k] = r[P[k]];
+  for (int k = 0; k < ns; k++) {
+    double v = x[k];
+    if (v == 0) continue;
+    for (int q = Lp[k] + 1; q < Lp[k] + Lnz[k]; q++) x[Li[q]] -= Lx[q] * v;
+  }
+  for (int a = 0; a < ne; a++) xe[a] = r[ns + a];
+  for (int t = 0; t < nr; t++) {
+    int k = rows[t];
+    double s = x[k] / Lx[Lp[k]];
+    const double *zk = Z + (size_t)t * (size_t)ld;
+    for (int a = 0; a < ne; a++) xe[a] -= zk[a] * s;
+  }
+  for (int k = 0; k < ns; k++) x[k] /= Lx[Lp[k]];
+  /* S = C C': C y = xe, C' ue = y */
+  for (int i = 0; i < ne; i++) {
+    const double *Si = S + (size_t)i * (size_t)ne;
+    double s = xe[i];
+    for (int q = 0; q < i; q++) s -= Si[q] * ue[q];
+    ue[i] = s / Si[i];
+  }
+  for (int i = ne - 1; i >= 0; i--) {
+    double s = ue[i] / S[(size_t)i * (size_t)ne + (size_t)i];
+    ue[i] = s;
+    for (int q = 0; q < i; q++) ue[q] -= S[(size_t)i * (size_t)ne + (size_t)q] * s;
+  }
+  for (int t = 0; t < nr; t++) {
+    int k = rows[t];
+    const double *zk = Z + (size_t)t * (size_t)ld;
+    double s = 0;
+    for (int a = 0; a < ne; a++) s += zk[a] * ue[a];
+    x[k] -= s / Lx[Lp[k]];
+  }
+  for (int k = ns - 1; k >= 0; k--) {
+    double v = x[k];
+    for (int q = Lp[k] + 1; q < Lp[k] + Lnz[k]; q++) v -= Lx[q] * x[Li[q]];
+    x[k] = v;
+  }
+  for (int k = 0; k < ns; k++) u[P[k]] = x[k];
+  for (int a = 0; a < ne; a++) u[ns + a] = ue[a];
+}
+
 dx_status dx_xfem_solve(dx_xfem_worker *w, dx_xfem_body *b, dx_error *err) {
   cholmod_common *c = &w->c;
   if (!b->enr_valid) b->factor_valid = false;
@@ -176,10 +228,16 @@ dx_status dx_xfem_solve(dx_xfem_worker *w, dx_xfem_body *b, dx_error *err) {
   for (int k = 0; k < b->ncpl; k++) bx[b->cpl_i[k]] -= b->cpl_v[k] * b->fix_val[b->cpl_j[k]];
   for (int d = 0; d < n; d++)
     if (b->dof_fix[d] >= 0) bx[d] = b->diag_scale * b->fix_val[b->dof_fix[d]];
-  /* solve2 reshapes the worker's X, Y, E in place when they are big enough */
-  if (!cholmod_solve2(CHOLMOD_A, b->L, B, NULL, &w->X, NULL, &w->Y, &w->E, c))
-    return dx_error_set(err, DX_ERR_NUMERIC, "xfem solve: CHOLMOD solve failed (status %d)", c->status);
-  const double *xx = w->X->x;
+  const double *xx;
+  if (b->schur && b->sch_ne > 0) {
+    schur_solve(b, bx, b->u);
+    xx = b->u;
+  } else {
+    /* solve2 reshapes the worker's X, Y, E in place when they are big enough */
+    if (!cholmod_solve2(CHOLMOD_A, b->schur ? b->Ls : b->L, B, NULL, &w->X, NULL, &w->Y, &w->E, c))
+      return dx_error_set(err, DX_ERR_NUMERIC, "xfem solve: CHOLMOD solve failed (status %d)", c->status);
+    xx = w->X->x;
+  }
   for (int d = 0; d < n; d++) {
     if (!isfinite(xx[d]))
       return dx_error_set(err, DX_ERR_NUMERIC, "xfem solve: displacement DOF %d is not finite", d);

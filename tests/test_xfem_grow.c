@@ -169,3 +169,176 @@ DX_TEST(cached_assembly_equals_dense_assembly) {
   dx_xfem_body_destroy(b);
   dx_xfem_worker_destroy(w);
 }
+
+/* ---- the Schur-complement factorization against the plain one ------------ */
+
+/* Largest |u_a - u_b| over the DOFs, relative to max |u_a|. */
+static double u_diff(const dx_xfem_body *a, const dx_xfem_body *b) {
+  double d = 0, s = 0;
+  for (int i = 0; i < a->ndof; i++) {
+    d = fmax(d, fabs(a->u[i] - b->u[i]));
+    s = fmax(s, fabs(a->u[i]));
+  }
+  return d / s;
+}
+
+/* Largest SIF difference over the tips, relative to the largest |K|. */
+static double sif_diff(const dx_xfem_body *a, const dx_xfem_body *b, int *ntips) {
+  dx_xfem_tip ta[16], tb[16];
+  int na = dx_xfem_sif(a, ta, 16), nb = dx_xfem_sif(b, tb, 16);
+  *ntips = na == nb ? na : -1;
+  double d = 0, s = 0;
+  for (int i = 0; i < na && i < nb; i++) {
+    d = fmax(d, fmax(fabs(ta[i].K_I - tb[i].K_I), fabs(ta[i].K_II - tb[i].K_II)));
+    s = fmax(s, fmax(fabs(ta[i].K_I), fabs(ta[i].K_II)));
+  }
+  return s > 0 ? d / s : 1;
+}
+
+/* Irregular convex 9-gon of radius ~0.3 m (the benchmark's particle shape). */
+static void polygon9(int k, double *x, double *y) {
+  for (int i = 0; i < 9; i++) {
+    double a = 2 * M_PI * (i + 0.125 * sin(1.7 * k + 2.3 * i)) / 9 + 0.37 * k;
+    double r = 0.3 * (1 + 0.05 * cos(3.1 * k + 1.3 * i));
+    x[i] = r * cos(a);
+    y[i] = r * sin(a);
+  }
+}
+
+/* Several cracked bodies, each solved twice, by the plain CHOLMOD
+ * factorization of K and by the Schur complement on the standard factor,
+ * then grown two steps (the Schur path reuses its standard factor): the
+ * displacements and SIFs agree to 1e-10.  Bodies: free (inertia relief)
+ * and fixed; one interior crack, an edge crack, two cracks; tip and radius
+ * branch enrichment. */
+DX_TEST(schur_factor_equals_plain_factor) {
+  dx_xfem_material mat = {.E = 20e9, .nu = 0.2, .K_IC = 0.2e6, .sigma_ci = 30e6, .m_i = 25,
+                          .thickness = 1};
+  dx_xfem_worker *w;
+  dx_error err;
+  DX_EXPECT(dx_xfem_worker_create(&w, &err) == DX_OK);
+  int nschur = 0;
+  for (int cs = 0; cs < 5; cs++) {
+    double px[9], py[9];
+    polygon9(cs, px, py);
+    dx_xfem_options o;
+    dx_xfem_options_default(&o);
+    o.h = cs == 4 ? 0.06 : 0.035;
+    if (cs == 3) o.tip_radius = 2;
+    dx_xfem_body *a = NULL, *b = NULL;
+    DX_EXPECT(dx_xfem_body_create(px, py, 9, &mat, &o, &a, &err) == DX_OK);
+    if (cs == 2) { /* held at two far nodes instead of inertia relief */
+      DX_EXPECT(dx_xfem_body_fix(a, px[0], py[0], 0, 0, &err) == DX_OK);
+      DX_EXPECT(dx_xfem_body_fix(a, px[0], py[0], 1, 0, &err) == DX_OK);
+      DX_EXPECT(dx_xfem_body_fix(a, px[4], py[4], 1, 1e-6, &err) == DX_OK);
+    } else {
+      dx_xfem_body_free(a, -1, -1);
+    }
+    for (int c = 0; c < 3; c++) {
+      int v = (3 * c + cs) % 9, u = (v + 1) % 9;
+      double x = 0.5 * (px[v] + px[u]), y = 0.5 * (py[v] + py[u]), r = hypot(x, y);
+      DX_EXPECT(dx_xfem_body_point_load(a, x, y, -1e5 * x / r, -1e5 * (1 + 0.2 * c) * y / r, &err) == DX_OK);
+    }
+    double c1x[2] = {-0.08, 0.07}, c1y[2] = {0.01, -0.02};
+    double c2x[2] = {0.5, 0.1}, c2y[2] = {0.03, 0.05}; /* from outside: an edge crack */
+    double c3x[2] = {-0.05, 0.0}, c3y[2] = {0.12, 0.2};
+    if (cs == 1) DX_EXPECT(dx_xfem_body_add_crack(a, c2x, c2y, 2, &err) == DX_OK);
+    else DX_EXPECT(dx_xfem_body_add_crack(a, c1x, c1y, 2, &err) == DX_OK);
+    if (cs == 4) DX_EXPECT(dx_xfem_body_add_crack(a, c3x, c3y, 2, &err) == DX_OK);
+    DX_EXPECT(dx_xfem_body_copy(a, &b, &err) == DX_OK);
+    a->plain_factor = true;
+    for (int step = 0; step < 3; step++) {
+      long fa = a->n_factor, fb = b->n_factor;
+      DX_EXPECT(dx_xfem_solve(w, a, &err) == DX_OK);
+      DX_EXPECT(dx_xfem_solve(w, b, &err) == DX_OK);
+      DX_EXPECT_INT(a->ndof, b->ndof);
+      /* the Schur path is taken while it costs fewer flops than about 4
+       * factorizations of K_ss (the interior and edge crack here; radius
+       * enrichment and two cracks on the coarse mesh fall back) */
+      DX_EXPECT(!a->schur);
+      if (cs <= 1 || (cs == 2 && step == 0))
+        DX_EXPECT_MSG(b->schur && b->sch_ne == b->ndof - 2 * b->mesh->nn && b->sch_ne > 0,
+                      "case %d step %d: the Schur path was not taken (%d enriched DOFs of %d)", cs,
+                      step, b->ndof - 2 * b->mesh->nn, b->ndof);
+      nschur += b->schur;
+      DX_EXPECT_INT(a->n_factor, fa + 1);
+      DX_EXPECT_INT(b->n_factor, fb + 1);
+      int nt = 0;
+      double du = u_diff(a, b), dk = sif_diff(a, b, &nt);
+      DX_EXPECT_MSG(du < 1e-10 && dk < 1e-10 && nt > 0,
+                    "case %d step %d (%d DOFs, %d enriched, %d tips): rel. u diff %.3g, SIF diff %.3g",
+                    cs, step, a->ndof, b->sch_ne, nt, du, dk);
+      /* grow both alike: the tips of the plain solution */
+      dx_xfem_tip t[16];
+      int n = dx_xfem_sif(a, t, 16), ga, gb;
+      DX_EXPECT(dx_xfem_grow(a, t, n, 1e30, &ga, &err) == DX_OK);
+      DX_EXPECT(dx_xfem_grow(b, t, n, 1e30, &gb, &err) == DX_OK);
+      DX_EXPECT(ga == gb);
+      if (ga == 0) break;
+    }
+    dx_xfem_body_destroy(a);
+    dx_xfem_body_destroy(b);
+  }
+  DX_EXPECT(nschur >= 6);
+  dx_xfem_worker_destroy(w);
+}
+
+/* The comparison above sees a wrong Schur factor: a coupling row of Z
+ * spoiled by 1e-4 relative, or the enriched block of K by 1e-6 (a matrix
+ * that is not the plain one's), moves the solution by far more than 1e-10. */
+DX_TEST(schur_comparison_detects_a_wrong_factor) {
+  dx_xfem_material mat = {.E = 20e9, .nu = 0.2, .K_IC = 0.2e6, .sigma_ci = 30e6, .m_i = 25,
+                          .thickness = 1};
+  dx_xfem_worker *w;
+  dx_error err;
+  DX_EXPECT(dx_xfem_worker_create(&w, &err) == DX_OK);
+  double px[9], py[9];
+  polygon9(0, px, py);
+  dx_xfem_options o;
+  dx_xfem_options_default(&o);
+  o.h = 0.035;
+  dx_xfem_body *a = NULL, *b = NULL;
+  DX_EXPECT(dx_xfem_body_create(px, py, 9, &mat, &o, &a, &err) == DX_OK);
+  dx_xfem_body_free(a, -1, -1);
+  DX_EXPECT(dx_xfem_body_point_load(a, 0.25, 0.02, -1e5, 0, &err) == DX_OK);
+  DX_EXPECT(dx_xfem_body_point_load(a, -0.25, -0.03, 1e5, 2e4, &err) == DX_OK);
+  double cx[2] = {-0.08, 0.07}, cy[2] = {0.01, -0.02};
+  DX_EXPECT(dx_xfem_body_add_crack(a, cx, cy, 2, &err) == DX_OK);
+  DX_EXPECT(dx_xfem_body_copy(a, &b, &err) == DX_OK);
+  a->plain_factor = true;
+  DX_EXPECT(dx_xfem_solve(w, a, &err) == DX_OK && dx_xfem_solve(w, b, &err) == DX_OK);
+  DX_EXPECT(b->schur);
+  DX_EXPECT(u_diff(a, b) < 1e-10);
+  /* a spoiled row of Z: the largest entry of the last reached row (the
+   * root's, which every enriched DOF reaches) */
+  int ne = b->sch_ne;
+  double *z = b->sch_Z + (size_t)(b->sch_nr - 1) * (size_t)b->sch_ld, keep[DX_XFEM_MAXLOC * 8];
+  DX_EXPECT(ne <= (int)(sizeof keep / sizeof keep[0]));
+  for (int i = 0; i < ne; i++) {
+    keep[i] = z[i];
+    z[i] *= 1 + 1e-4;
+  }
+  b->solved = false;
+  DX_EXPECT(dx_xfem_solve(w, b, &err) == DX_OK);
+  double bad = u_diff(a, b);
+  DX_EXPECT_MSG(bad > 1e-8, "spoiled Z: rel. u diff only %.3g", bad);
+  for (int i = 0; i < ne; i++) z[i] = keep[i];
+  b->solved = false;
+  DX_EXPECT(dx_xfem_solve(w, b, &err) == DX_OK);
+  DX_EXPECT(u_diff(a, b) < 1e-10);
+  /* a perturbed matrix: the enriched diagonal of the plain body's K spoiled
+   * by 1e-6 and refactored in place (a new assembly would rebuild K) */
+  int nn2 = 2 * a->mesh->nn;
+  cholmod_sparse *K = a->K;
+  const int *Kp = K->p;
+  double *Kx = K->x;
+  for (int j = nn2; j < a->ndof; j++) Kx[Kp[j + 1] - 1] *= 1 + 1e-6;
+  DX_EXPECT(cholmod_factorize(K, a->L, &w->c));
+  a->solved = false;
+  DX_EXPECT(dx_xfem_solve(w, a, &err) == DX_OK);
+  bad = u_diff(a, b);
+  DX_EXPECT_MSG(bad > 1e-9, "perturbed K_ee: rel. u diff only %.3g", bad);
+  dx_xfem_body_destroy(a);
+  dx_xfem_body_destroy(b);
+  dx_xfem_worker_destroy(w);
+}
