@@ -6,42 +6,52 @@
  *   1. Side tests, SIMD within the pair: the side of every vertex of i with
  *      respect to every edge line of j, and of every vertex of j with respect
  *      to every edge line of i, as bit masks "vertex strictly outside".  The
- *      expression is the reference's, so the values are bitwise the
- *      reference's side values.
+ *      expression and the local coordinates are the reference's, so the
+ *      values are bitwise the reference's side values.  The masks are their
+ *      sign bits; a value 0 or -0 (where the sign bit and "< 0" differ) is
+ *      detected on the smallest |value| and sends the pair to the reference,
+ *      unless step 2 found a separating line first (a -0 counts as outside
+ *      there, which is right: with every vertex of one polygon on or outside
+ *      a line of the other, the overlap has zero area, as the reference
+ *      finds too).
  *   2. Separating-axis early exit: a row with every vertex outside separates
  *      the pair (area 0).  Many broad-phase candidates are near misses.
  *   3. Crossings from the masks: edge a of i and edge b of j cross iff the
  *      endpoints of a lie on opposite sides of line b AND the endpoints of b
  *      on opposite sides of line a (sign changes along a row are a xor of
- *      the mask with itself rotated by one bit).  No crossing and no
- *      containment means disjoint.
+ *      the mask with itself rotated by one).  No crossing and no containment
+ *      means disjoint.
  *   4. For two convex polygons with two crossings the overlap is: the entry
  *      point E (i's edge enters j), the vertices of i after it up to the
  *      exit X, then X, then the vertices of j after X's edge up to E's edge.
  *      E and X are computed on i's edges with the reference's formula
- *      t = s_p / (s_p - s_q); area and centroid by the same fan formula as
- *      the reference, so results agree with it to rounding (the reference
- *      may compute a crossing from an already clipped piece of the edge, and
- *      starts its fan at another vertex).
+ *      t = s_p / (s_p - s_q); area and centroid by the reference's fan
+ *      formula, from E, so results agree with it to rounding (the reference
+ *      may compute a crossing from an already clipped piece of the edge,
+ *      starts its fan at another vertex and sums in another order).
  *   5. Anything else (a side value exactly 0: touching, shared vertices or
  *      coincident edges; containment; more than two crossings; a zero
- *      chord) is handed to dx_narrow_ref, so both kernels agree on every
- *      degenerate case by construction.
+ *      chord; an area near the reference's noise threshold) is handed to
+ *      dx_narrow_ref, so both kernels agree on every degenerate case by
+ *      construction.
  *
  * Two implementations of steps 1-4: fast_pair8 for polygons of at most 8
  * vertices each (every generated particle, the whole benchmark file), and
- * fast_pair for larger ones.  fast_pair8 keeps the vertices in 8 lanes
- * (one AVX-512 vector, two AVX2 ones), tests one vertex against all the
- * edges of the other polygon per step, packs the masks into 64-bit 8 x 8
- * bit matrices and finds crossings with word operations and a bit
- * transpose, with fixed trip counts and table-driven indices in the wide
- * variants.  The point is branches, not flops: on the real candidate stream
- * the reference executes about as many instructions (~1470 per pair) but
- * mispredicts ~19 branches per pair, this ~0.6 (callgrind, see
- * docs/benchmarks-contact.md); the reference also runs 2x faster when the
- * same 2000 pairs are repeated and the predictor learns them.  Every
- * variant does the same arithmetic in the same order, so base, AVX2 and
- * AVX-512 give bitwise the same results (tests/test_narrow.c checks it).
+ * fast_pair for larger ones.  fast_pair8 keeps a polygon in the 8 lanes of
+ * a v8 (one AVX-512 vector, two AVX2 ones, 8 scalars in the base build) and
+ * has no loop or branch that depends on the data besides the exits of
+ * steps 2 and 5: the side masks are two 64-bit 8 x 8 bit matrices, both
+ * with a byte per vertex (edge) of i, so that the crossings come from word
+ * operations without a transpose; the fan sums are masked lane sums over
+ * the edges of the two runs, with the two pieces at X added apart.  Against
+ * the previous version of this file, which gathered the vertices through
+ * tables, built the overlap polygon and summed its fan serially: 1018
+ * instead of 1420 instructions a pair on AVX2 (callgrind) and 1.8x faster
+ * on AVX-512 (figures in docs/benchmarks-contact.md).  Every variant does
+ * the same arithmetic in the same order (lane-wise IEEE operations, one
+ * fixed tree for the lane sums), so base, AVX2 and AVX-512 give bitwise the
+ * same results (tests/test_narrow.c checks it).  Coordinates are assumed
+ * finite.
  *
  * OpenMP: static schedule over fixed chunks of pairs, and only from OMP_MIN
  * pairs on: the step pipeline calls this on every candidate every step, and
@@ -102,243 +112,454 @@ static inline uint32_t changes(uint32_t bits, int n) {
   return bits ^ next;
 }
 
-/* 8 x 8 bit-matrix transpose: bit 8r + c <-> bit 8c + r (byte r = row r). */
-static inline uint64_t transpose8(uint64_t x) {
-  uint64_t t;
-  t = (x ^ (x >> 7)) & 0x00AA00AA00AA00AAull;
-  x = x ^ t ^ (t << 7);
-  t = (x ^ (x >> 14)) & 0x0000CCCC0000CCCCull;
-  x = x ^ t ^ (t << 14);
-  t = (x ^ (x >> 28)) & 0x00000000F0F0F0F0ull;
-  x = x ^ t ^ (t << 28);
-  return x;
-}
-
-/* clamp8[n][v] = min(v, n - 1): lanes past the last vertex repeat it */
-static const uint8_t clamp8[9][8] = {
-    {0, 0, 0, 0, 0, 0, 0, 0},
-    {0, 0, 0, 0, 0, 0, 0, 0},
-    {0, 1, 1, 1, 1, 1, 1, 1},
-    {0, 1, 2, 2, 2, 2, 2, 2},
-    {0, 1, 2, 3, 3, 3, 3, 3},
-    {0, 1, 2, 3, 4, 4, 4, 4},
-    {0, 1, 2, 3, 4, 5, 5, 5},
-    {0, 1, 2, 3, 4, 5, 6, 6},
-    {0, 1, 2, 3, 4, 5, 6, 7}};
-/* next8[n][b] = the vertex after b (0 after n - 1); b itself on padded lanes */
-static const uint8_t next8[9][8] = {
-    {0, 0, 0, 0, 0, 0, 0, 0},
-    {0, 1, 2, 3, 4, 5, 6, 7},
-    {1, 0, 2, 3, 4, 5, 6, 7},
-    {1, 2, 0, 3, 4, 5, 6, 7},
-    {1, 2, 3, 0, 4, 5, 6, 7},
-    {1, 2, 3, 4, 0, 5, 6, 7},
-    {1, 2, 3, 4, 5, 0, 6, 7},
-    {1, 2, 3, 4, 5, 6, 0, 7},
-    {1, 2, 3, 4, 5, 6, 7, 0}};
-/* mod8[n][v] = v mod n */
-static const uint8_t mod8[9][8] = {
-    {0, 0, 0, 0, 0, 0, 0, 0},
-    {0, 0, 0, 0, 0, 0, 0, 0},
-    {0, 1, 0, 1, 0, 1, 0, 1},
-    {0, 1, 2, 0, 1, 2, 0, 1},
-    {0, 1, 2, 3, 0, 1, 2, 3},
-    {0, 1, 2, 3, 4, 0, 1, 2},
-    {0, 1, 2, 3, 4, 5, 0, 1},
-    {0, 1, 2, 3, 4, 5, 6, 0},
-    {0, 1, 2, 3, 4, 5, 6, 7}};
-
 /* any byte of x zero */
 static inline int has_zero_byte(uint64_t x) {
   return ((x - 0x0101010101010101ull) & ~x & 0x8080808080808080ull) != 0;
 }
 
-/* Columns of side masks: for each point v < 8 of (px, py) (padded), the
- * edges b < 8 of polygon (qx, qy) (nq real vertices) that v lies strictly
- * outside of (bit b of byte v), returned transposed: byte b = bits v (row
- * b).  Padded edge lanes get the line x = -1e300 (ex = 0, ey = -1), which
- * has every point strictly inside, so they are neither outside nor on the
- * line.  Returns 1 when some real side value is exactly 0. */
-__attribute__((always_inline)) static inline int side_cols8(const double *px, const double *py,
-                                                            int np, const double *qx,
-                                                            const double *qy, int nq,
-                                                            uint64_t *out_rows) {
-  double ax[8], ay[8], ex[8], ey[8];
-#pragma GCC unroll 8
-  for (int b = 0; b < 8; b++) {
-    /* products by 1 and 0 and sums with 0 are exact: the real lanes keep the
-     * reference's values bit for bit, without a (mispredicted) branch */
-    int b1 = next8[nq][b];
-    double valid = (double)(((unsigned)(b - nq)) >> 31), pad = 1.0 - valid; /* b < nq */
-    ax[b] = qx[b] * valid - 1e300 * pad;
-    ay[b] = qy[b] * valid;
-    ex[b] = (qx[b1] - qx[b]) * valid;
-    ey[b] = (qy[b1] - qy[b]) * valid - pad;
+/* ---- 8 lanes of doubles: one AVX-512 register, two AVX2 ones, or 8 scalars.
+ * Lane v holds vertex (or edge) v of a polygon of at most 8 vertices.  Every
+ * operation is lane-wise IEEE arithmetic, and the one horizontal operation
+ * (v8_reduce4) adds the lanes in one fixed tree in all three variants, which
+ * is what makes base, AVX2 and AVX-512 bitwise equal. */
+
+#if DX_W == 8
+typedef __m512d v8;
+static inline v8 v8_set1(double a) { return _mm512_set1_pd(a); }
+static inline v8 v8_add(v8 a, v8 b) { return _mm512_add_pd(a, b); }
+static inline v8 v8_sub(v8 a, v8 b) { return _mm512_sub_pd(a, b); }
+static inline v8 v8_mul(v8 a, v8 b) { return _mm512_mul_pd(a, b); }
+static inline v8 v8_abs(v8 a) { return _mm512_abs_pd(a); }
+/* lanes whose bit is clear become +0 */
+static inline v8 v8_keep(unsigned bits, v8 a) { return _mm512_maskz_mov_pd((__mmask8)bits, a); }
+static inline void v8_store(double *p, v8 a) { _mm512_storeu_pd(p, a); }
+/* p[clamp(v)] - o and p[next(v)] - o, reading only p[0 .. n-1]: masked
+ * loads merged into a broadcast, straight from memory (no permute on the
+ * dependency chain) */
+static inline v8 v8_load_poly(const double *p, int n, double o) {
+  const v8 v = _mm512_mask_loadu_pd(_mm512_set1_pd(p[n - 1]), (__mmask8)((1u << n) - 1u), p);
+  return _mm512_sub_pd(v, _mm512_set1_pd(o));
+}
+static inline v8 v8_load_next(const double *p, int n, double o) {
+  const v8 v = _mm512_mask_loadu_pd(_mm512_set1_pd(p[0]), (__mmask8)((1u << (n - 1)) - 1u), p + 1);
+  return _mm512_sub_pd(v, _mm512_set1_pd(o));
+}
+/* Side values of the points (px, py)[0..7] w.r.t. the 8 lines q + t e, as
+ * the reference writes them: their sign bits (bit 8v + b: point v, line b)
+ * and, in *zmin, the smallest |value| seen.  A sign bit means "< 0" only
+ * when no value is 0 or -0, which the caller checks on *zmin. */
+static inline uint64_t v8_side_bits(const double *px, const double *py, v8 qx, v8 qy, v8 ex,
+                                    v8 ey, v8 *zmin) {
+  uint64_t m = 0;
+  v8 z = *zmin;
+#pragma GCC unroll 4
+  for (int v = 0; v < 8; v += 2) {
+    const v8 d0 = _mm512_sub_pd(_mm512_mul_pd(ex, _mm512_sub_pd(_mm512_set1_pd(py[v]), qy)),
+                                _mm512_mul_pd(ey, _mm512_sub_pd(_mm512_set1_pd(px[v]), qx)));
+    const v8 d1 = _mm512_sub_pd(_mm512_mul_pd(ex, _mm512_sub_pd(_mm512_set1_pd(py[v + 1]), qy)),
+                                _mm512_mul_pd(ey, _mm512_sub_pd(_mm512_set1_pd(px[v + 1]), qx)));
+    /* vrangepd: min(|z|, |d|), sign cleared (imm 0b1010), one instruction */
+    z = _mm512_range_pd(z, d0, 0xA);
+    z = _mm512_range_pd(z, d1, 0xA);
+    const __mmask16 w = _mm512_kunpackb(_mm512_movepi64_mask(_mm512_castpd_si512(d1)),
+                                        _mm512_movepi64_mask(_mm512_castpd_si512(d0)));
+    m |= (uint64_t)_cvtmask16_u32(w) << (8 * v);
   }
-  const dx_wd zero = dx_set1(0.0);
-  dx_wd dmin = dx_set1(INFINITY); /* smallest |side| seen */
-  uint64_t lt = 0;
-  const int nv = DX_W == 1 ? np : 8; /* the scalar variant skips padded points */
-#pragma GCC unroll 8
-  for (int v = 0; v < nv; v++) {
-    const dx_wd x = dx_set1(px[v]), y = dx_set1(py[v]);
-#pragma GCC unroll 8
-    for (int c = 0; c < 8 / DX_W; c++) {
-      if (DX_W == 1 && c >= nq) break;
-      dx_wd d = dx_sub(dx_mul(dx_load(ex + c * DX_W), dx_sub(y, dx_load(ay + c * DX_W))),
-                       dx_mul(dx_load(ey + c * DX_W), dx_sub(x, dx_load(ax + c * DX_W))));
-      lt |= (uint64_t)dx_mask_bits(dx_lt(d, zero)) << (8 * v + c * DX_W);
-      dmin = dx_min(dmin, dx_max(d, dx_sub(zero, d)));
-    }
+  *zmin = z;
+  return m;
+}
+/* The same with the roles swapped: the points in the lanes (X, Y), the
+ * lines broadcast from qx[a] + t ex[a]; bit 8a + w: point w outside line a. */
+static inline uint64_t v8_side_bits_t(const double *qx, const double *qy, const double *ex,
+                                      const double *ey, v8 X, v8 Y, v8 *zmin) {
+  uint64_t m = 0;
+  v8 z = *zmin;
+#pragma GCC unroll 4
+  for (int a = 0; a < 8; a += 2) {
+    const v8 d0 = _mm512_sub_pd(
+        _mm512_mul_pd(_mm512_set1_pd(ex[a]), _mm512_sub_pd(Y, _mm512_set1_pd(qy[a]))),
+        _mm512_mul_pd(_mm512_set1_pd(ey[a]), _mm512_sub_pd(X, _mm512_set1_pd(qx[a]))));
+    const v8 d1 = _mm512_sub_pd(
+        _mm512_mul_pd(_mm512_set1_pd(ex[a + 1]), _mm512_sub_pd(Y, _mm512_set1_pd(qy[a + 1]))),
+        _mm512_mul_pd(_mm512_set1_pd(ey[a + 1]), _mm512_sub_pd(X, _mm512_set1_pd(qx[a + 1]))));
+    z = _mm512_range_pd(z, d0, 0xA);
+    z = _mm512_range_pd(z, d1, 0xA);
+    const __mmask16 w = _mm512_kunpackb(_mm512_movepi64_mask(_mm512_castpd_si512(d1)),
+                                        _mm512_movepi64_mask(_mm512_castpd_si512(d0)));
+    m |= (uint64_t)_cvtmask16_u32(w) << (8 * a);
   }
-  *out_rows = transpose8(lt);
-  return dx_any(dx_le(dmin, zero));
+  *zmin = z;
+  return m;
+}
+/* some lane <= 0 */
+static inline int v8_any_le0(v8 a) {
+  return _mm512_cmp_pd_mask(a, _mm512_setzero_pd(), _CMP_LE_OQ) != 0;
+}
+/* r[q] = the lanes of the q-th vector added as ((0+4)+(2+6)) + ((1+5)+(3+7)) */
+static inline void v8_reduce4(v8 a, v8 b, v8 c, v8 d, double r[4]) {
+  const v8 ab = _mm512_add_pd(_mm512_shuffle_f64x2(a, b, 0x44), _mm512_shuffle_f64x2(a, b, 0xEE));
+  const v8 cd = _mm512_add_pd(_mm512_shuffle_f64x2(c, d, 0x44), _mm512_shuffle_f64x2(c, d, 0xEE));
+  v8 s = _mm512_add_pd(_mm512_shuffle_f64x2(ab, cd, 0x88), _mm512_shuffle_f64x2(ab, cd, 0xDD));
+  s = _mm512_add_pd(s, _mm512_permute_pd(s, 0x55));
+  double t[8];
+  _mm512_storeu_pd(t, s);
+  r[0] = t[0], r[1] = t[2], r[2] = t[4], r[3] = t[6];
 }
 
-/* The common case, both polygons with at most 8 vertices: the same
- * arithmetic as fast_pair (so the same bits), with fixed trip counts and
- * bit-matrix logic instead of data-dependent loops, which on these sizes
- * cost more in mispredicted branches than in arithmetic.  Returns as
- * fast_pair. */
+#elif DX_W == 4
+typedef struct v8 {
+  __m256d lo, hi; /* lanes 0-3, 4-7 */
+} v8;
+/* lane v of lanes64[n]: all ones for v < n */
+static const int64_t lanes64[9][8] __attribute__((aligned(64))) = {
+    {0, 0, 0, 0, 0, 0, 0, 0},        {-1, 0, 0, 0, 0, 0, 0, 0},
+    {-1, -1, 0, 0, 0, 0, 0, 0},      {-1, -1, -1, 0, 0, 0, 0, 0},
+    {-1, -1, -1, -1, 0, 0, 0, 0},    {-1, -1, -1, -1, -1, 0, 0, 0},
+    {-1, -1, -1, -1, -1, -1, 0, 0},  {-1, -1, -1, -1, -1, -1, -1, 0},
+    {-1, -1, -1, -1, -1, -1, -1, -1}};
+static inline v8 v8_set1(double a) { return (v8){_mm256_set1_pd(a), _mm256_set1_pd(a)}; }
+static inline v8 v8_add(v8 a, v8 b) {
+  return (v8){_mm256_add_pd(a.lo, b.lo), _mm256_add_pd(a.hi, b.hi)};
+}
+static inline v8 v8_sub(v8 a, v8 b) {
+  return (v8){_mm256_sub_pd(a.lo, b.lo), _mm256_sub_pd(a.hi, b.hi)};
+}
+static inline v8 v8_mul(v8 a, v8 b) {
+  return (v8){_mm256_mul_pd(a.lo, b.lo), _mm256_mul_pd(a.hi, b.hi)};
+}
+static inline v8 v8_abs(v8 a) {
+  const __m256d m = _mm256_castsi256_pd(_mm256_set1_epi64x(0x7fffffffffffffffll));
+  return (v8){_mm256_and_pd(a.lo, m), _mm256_and_pd(a.hi, m)};
+}
+static inline v8 v8_keep(unsigned bits, v8 a) {
+  const __m256i b = _mm256_set1_epi64x(bits);
+  const __m256i l0 = _mm256_setr_epi64x(1, 2, 4, 8), l1 = _mm256_setr_epi64x(16, 32, 64, 128);
+  const __m256d m0 = _mm256_castsi256_pd(_mm256_cmpeq_epi64(_mm256_and_si256(b, l0), l0));
+  const __m256d m1 = _mm256_castsi256_pd(_mm256_cmpeq_epi64(_mm256_and_si256(b, l1), l1));
+  return (v8){_mm256_and_pd(a.lo, m0), _mm256_and_pd(a.hi, m1)};
+}
+static inline void v8_store(double *p, v8 a) {
+  _mm256_storeu_pd(p, a.lo);
+  _mm256_storeu_pd(p + 4, a.hi);
+}
+static inline v8 v8_load_poly(const double *p, int n, double o) {
+  const __m256i m0 = _mm256_load_si256((const __m256i *)lanes64[n]);
+  const __m256i m1 = _mm256_load_si256((const __m256i *)(lanes64[n] + 4));
+  const __m256d last = _mm256_set1_pd(p[n - 1]), vo = _mm256_set1_pd(o);
+  const __m256d lo = _mm256_blendv_pd(last, _mm256_maskload_pd(p, m0), _mm256_castsi256_pd(m0));
+  const __m256d hi = _mm256_blendv_pd(last, _mm256_maskload_pd(p + 4, m1), _mm256_castsi256_pd(m1));
+  return (v8){_mm256_sub_pd(lo, vo), _mm256_sub_pd(hi, vo)};
+}
+static inline v8 v8_load_next(const double *p, int n, double o) {
+  const __m256i m0 = _mm256_load_si256((const __m256i *)lanes64[n - 1]);
+  const __m256i m1 = _mm256_load_si256((const __m256i *)(lanes64[n - 1] + 4));
+  const __m256d first = _mm256_set1_pd(p[0]), vo = _mm256_set1_pd(o);
+  const __m256d lo =
+      _mm256_blendv_pd(first, _mm256_maskload_pd(p + 1, m0), _mm256_castsi256_pd(m0));
+  const __m256d hi =
+      _mm256_blendv_pd(first, _mm256_maskload_pd(p + 5, m1), _mm256_castsi256_pd(m1));
+  return (v8){_mm256_sub_pd(lo, vo), _mm256_sub_pd(hi, vo)};
+}
+/* as the AVX-512 version: sign bits, and min |value| in *zmin */
+static inline uint64_t v8_side_bits(const double *px, const double *py, v8 qx, v8 qy, v8 ex,
+                                    v8 ey, v8 *zmin) {
+  uint64_t m = 0;
+  const __m256d abs = _mm256_castsi256_pd(_mm256_set1_epi64x(0x7fffffffffffffffll));
+  __m256d z0 = zmin->lo, z1 = zmin->hi;
+#pragma GCC unroll 8
+  for (int v = 0; v < 8; v++) {
+    const __m256d vx = _mm256_set1_pd(px[v]), vy = _mm256_set1_pd(py[v]);
+    const __m256d d0 = _mm256_sub_pd(_mm256_mul_pd(ex.lo, _mm256_sub_pd(vy, qy.lo)),
+                                     _mm256_mul_pd(ey.lo, _mm256_sub_pd(vx, qx.lo)));
+    const __m256d d1 = _mm256_sub_pd(_mm256_mul_pd(ex.hi, _mm256_sub_pd(vy, qy.hi)),
+                                     _mm256_mul_pd(ey.hi, _mm256_sub_pd(vx, qx.hi)));
+    z0 = _mm256_min_pd(z0, _mm256_and_pd(d0, abs));
+    z1 = _mm256_min_pd(z1, _mm256_and_pd(d1, abs));
+    m |= (uint64_t)(_mm256_movemask_pd(d0) | (_mm256_movemask_pd(d1) << 4)) << (8 * v);
+  }
+  zmin->lo = z0, zmin->hi = z1;
+  return m;
+}
+static inline uint64_t v8_side_bits_t(const double *qx, const double *qy, const double *ex,
+                                      const double *ey, v8 X, v8 Y, v8 *zmin) {
+  uint64_t m = 0;
+  const __m256d abs = _mm256_castsi256_pd(_mm256_set1_epi64x(0x7fffffffffffffffll));
+  __m256d z0 = zmin->lo, z1 = zmin->hi;
+#pragma GCC unroll 8
+  for (int a = 0; a < 8; a++) {
+    const __m256d vqx = _mm256_set1_pd(qx[a]), vqy = _mm256_set1_pd(qy[a]);
+    const __m256d vex = _mm256_set1_pd(ex[a]), vey = _mm256_set1_pd(ey[a]);
+    const __m256d d0 = _mm256_sub_pd(_mm256_mul_pd(vex, _mm256_sub_pd(Y.lo, vqy)),
+                                     _mm256_mul_pd(vey, _mm256_sub_pd(X.lo, vqx)));
+    const __m256d d1 = _mm256_sub_pd(_mm256_mul_pd(vex, _mm256_sub_pd(Y.hi, vqy)),
+                                     _mm256_mul_pd(vey, _mm256_sub_pd(X.hi, vqx)));
+    z0 = _mm256_min_pd(z0, _mm256_and_pd(d0, abs));
+    z1 = _mm256_min_pd(z1, _mm256_and_pd(d1, abs));
+    m |= (uint64_t)(_mm256_movemask_pd(d0) | (_mm256_movemask_pd(d1) << 4)) << (8 * a);
+  }
+  zmin->lo = z0, zmin->hi = z1;
+  return m;
+}
+static inline int v8_any_le0(v8 a) {
+  const __m256d z = _mm256_setzero_pd();
+  return _mm256_movemask_pd(_mm256_or_pd(_mm256_cmp_pd(a.lo, z, _CMP_LE_OQ),
+                                         _mm256_cmp_pd(a.hi, z, _CMP_LE_OQ))) != 0;
+}
+static inline void v8_reduce4(v8 a, v8 b, v8 c, v8 d, double r[4]) {
+  const __m256d A = _mm256_add_pd(a.lo, a.hi), B = _mm256_add_pd(b.lo, b.hi);
+  const __m256d C = _mm256_add_pd(c.lo, c.hi), D = _mm256_add_pd(d.lo, d.hi);
+  const __m256d ab =
+      _mm256_add_pd(_mm256_permute2f128_pd(A, B, 0x20), _mm256_permute2f128_pd(A, B, 0x31));
+  const __m256d cd =
+      _mm256_add_pd(_mm256_permute2f128_pd(C, D, 0x20), _mm256_permute2f128_pd(C, D, 0x31));
+  double t[4];
+  _mm256_storeu_pd(t, _mm256_hadd_pd(ab, cd)); /* a, c, b, d */
+  r[0] = t[0], r[1] = t[2], r[2] = t[1], r[3] = t[3];
+}
+
+#else
+/* lane v of clamp64[n]: min(v, n - 1) (lanes past the last vertex repeat it);
+ * of next64[n]: the vertex after v, 0 after n - 1 (and on padded lanes) */
+static const int64_t clamp64[9][8] __attribute__((aligned(64))) = {
+    {0, 0, 0, 0, 0, 0, 0, 0}, {0, 0, 0, 0, 0, 0, 0, 0}, {0, 1, 1, 1, 1, 1, 1, 1},
+    {0, 1, 2, 2, 2, 2, 2, 2}, {0, 1, 2, 3, 3, 3, 3, 3}, {0, 1, 2, 3, 4, 4, 4, 4},
+    {0, 1, 2, 3, 4, 5, 5, 5}, {0, 1, 2, 3, 4, 5, 6, 6}, {0, 1, 2, 3, 4, 5, 6, 7}};
+static const int64_t next64[9][8] __attribute__((aligned(64))) = {
+    {0, 0, 0, 0, 0, 0, 0, 0}, {0, 0, 0, 0, 0, 0, 0, 0}, {1, 0, 0, 0, 0, 0, 0, 0},
+    {1, 2, 0, 0, 0, 0, 0, 0}, {1, 2, 3, 0, 0, 0, 0, 0}, {1, 2, 3, 4, 0, 0, 0, 0},
+    {1, 2, 3, 4, 5, 0, 0, 0}, {1, 2, 3, 4, 5, 6, 0, 0}, {1, 2, 3, 4, 5, 6, 7, 0}};
+
+typedef struct v8 {
+  double l[8];
+} v8;
+static inline v8 v8_set1(double a) {
+  v8 r;
+  for (int v = 0; v < 8; v++) r.l[v] = a;
+  return r;
+}
+static inline v8 v8_add(v8 a, v8 b) {
+  for (int v = 0; v < 8; v++) a.l[v] += b.l[v];
+  return a;
+}
+static inline v8 v8_sub(v8 a, v8 b) {
+  for (int v = 0; v < 8; v++) a.l[v] -= b.l[v];
+  return a;
+}
+static inline v8 v8_mul(v8 a, v8 b) {
+  for (int v = 0; v < 8; v++) a.l[v] *= b.l[v];
+  return a;
+}
+static inline v8 v8_abs(v8 a) {
+  for (int v = 0; v < 8; v++) a.l[v] = fabs(a.l[v]);
+  return a;
+}
+static inline v8 v8_keep(unsigned bits, v8 a) {
+  for (int v = 0; v < 8; v++) a.l[v] = (bits >> v) & 1u ? a.l[v] : 0.0;
+  return a;
+}
+static inline void v8_store(double *p, v8 a) {
+  for (int v = 0; v < 8; v++) p[v] = a.l[v];
+}
+static inline v8 v8_load_poly(const double *p, int n, double o) {
+  v8 r;
+  for (int v = 0; v < 8; v++) r.l[v] = p[clamp64[n][v]] - o;
+  return r;
+}
+static inline v8 v8_load_next(const double *p, int n, double o) {
+  v8 r;
+  for (int v = 0; v < 8; v++) r.l[v] = p[next64[n][v]] - o;
+  return r;
+}
+static inline uint64_t v8_side_bits(const double *px, const double *py, v8 qx, v8 qy, v8 ex,
+                                    v8 ey, v8 *zmin) {
+  uint64_t m = 0;
+  for (int v = 0; v < 8; v++)
+    for (int b = 0; b < 8; b++) {
+      const double d = ex.l[b] * (py[v] - qy.l[b]) - ey.l[b] * (px[v] - qx.l[b]);
+      const double ad = fabs(d);
+      zmin->l[b] = zmin->l[b] < ad ? zmin->l[b] : ad; /* min(|z|, |d|), as vrangepd */
+      m |= (uint64_t)(signbit(d) != 0) << (8 * v + b);
+    }
+  return m;
+}
+static inline uint64_t v8_side_bits_t(const double *qx, const double *qy, const double *ex,
+                                      const double *ey, v8 X, v8 Y, v8 *zmin) {
+  uint64_t m = 0;
+  for (int a = 0; a < 8; a++)
+    for (int w = 0; w < 8; w++) {
+      const double d = ex[a] * (Y.l[w] - qy[a]) - ey[a] * (X.l[w] - qx[a]);
+      const double ad = fabs(d);
+      zmin->l[w] = zmin->l[w] < ad ? zmin->l[w] : ad;
+      m |= (uint64_t)(signbit(d) != 0) << (8 * a + w);
+    }
+  return m;
+}
+static inline int v8_any_le0(v8 a) {
+  int r = 0;
+  for (int v = 0; v < 8; v++) r |= a.l[v] <= 0;
+  return r;
+}
+static inline double tree8(const double *l) {
+  return ((l[0] + l[4]) + (l[2] + l[6])) + ((l[1] + l[5]) + (l[3] + l[7]));
+}
+static inline void v8_reduce4(v8 a, v8 b, v8 c, v8 d, double r[4]) {
+  r[0] = tree8(a.l), r[1] = tree8(b.l), r[2] = tree8(c.l), r[3] = tree8(d.l);
+}
+#endif
+
+
+/* The common case, both polygons with at most 8 vertices, one polygon in
+ * the 8 lanes of a v8.  No loop here depends on the data: the side values
+ * are two 8 x 8 bit matrices, the crossings come from word operations on
+ * them, and the overlap area and centroid are masked lane sums, so that the
+ * only data-dependent branches are the rare exits to the reference.
+ * Returns as fast_pair. */
 static int fast_pair8(const dx_polys *polys, int32_t i, int32_t j, dx_overlap *out, size_t k) {
-  /* vertices; lanes >= n repeat the last vertex (harmless in any/all tests);
-   * xi[n .. n+7] also hold vertices 0..7 again for the cyclic runs below */
-  double xi[24], yi[24], xj[24], yj[24];
   const int32_t bi = polys->begin[i], ni = polys->count[i];
   const int32_t bj = polys->begin[j], nj = polys->count[j];
   const double ox = polys->x[bi], oy = polys->y[bi];
-#pragma GCC unroll 8
-  for (int v = 0; v < 8; v++) {
-    int vi = clamp8[ni][v], vj = clamp8[nj][v];
-    xi[v] = polys->x[bi + vi] - ox;
-    yi[v] = polys->y[bi + vi] - oy;
-    xj[v] = polys->x[bj + vj] - ox;
-    yj[v] = polys->y[bj + vj] - oy;
-  }
-  const uint32_t fulli = (1u << ni) - 1u, fullj = (1u << nj) - 1u;
+  /* local frame at i's vertex 0, as the reference; lanes >= n repeat the
+   * last vertex, N* hold the next vertex, E* the edge vectors */
+  const v8 XI = v8_load_poly(polys->x + bi, ni, ox), YI = v8_load_poly(polys->y + bi, ni, oy);
+  const v8 XJ = v8_load_poly(polys->x + bj, nj, ox), YJ = v8_load_poly(polys->y + bj, nj, oy);
+  const v8 NXI = v8_load_next(polys->x + bi, ni, ox), NYI = v8_load_next(polys->y + bi, ni, oy);
+  const v8 NXJ = v8_load_next(polys->x + bj, nj, ox), NYJ = v8_load_next(polys->y + bj, nj, oy);
+  const v8 EXI = v8_sub(NXI, XI), EYI = v8_sub(NYI, YI);
+  const v8 EXJ = v8_sub(NXJ, XJ), EYJ = v8_sub(NYJ, YJ);
+  double xi[8], yi[8], xj[8], yj[8], nxi[8], nyi[8], nxj[8], nyj[8], exi[8], eyi[8];
+  v8_store(xi, XI), v8_store(yi, YI), v8_store(xj, XJ), v8_store(yj, YJ);
+  v8_store(nxi, NXI), v8_store(nyi, NYI), v8_store(nxj, NXJ), v8_store(nyj, NYJ);
+  v8_store(exi, EXI), v8_store(eyi, EYI);
+  /* the side loops broadcast xi[v] etc. from these stores: without this the
+   * compiler rebuilds each from the register with an index vector and a
+   * lane permute, three instructions instead of one load */
+  __asm__ volatile("" ::: "memory");
+  const unsigned fulli = (1u << ni) - 1u, fullj = (1u << nj) - 1u;
 
-  /* OJ: byte b = the vertices of i strictly outside edge line b of j; OI
-   * the same with i and j swapped.  Computed a column at a time (one vertex
-   * against all the edges of the other polygon in the lanes), then
-   * transposed; the side values are those of the reference. */
-  uint64_t OJ, OI;
-  const int zero =
-      side_cols8(xi, yi, ni, xj, yj, nj, &OJ) | side_cols8(xj, yj, nj, xi, yi, ni, &OI);
+  /* Two 8 x 8 bit matrices, both with a byte per vertex (edge) of i:
+   *   A:  bit 8v + b = vertex v of i strictly outside edge line b of j,
+   *   BT: bit 8a + w = vertex w of j strictly outside edge line a of i.
+   * The side values are the reference's expression on the reference's local
+   * coordinates, so these are the signs the reference sees. */
+  v8 zmin = v8_set1(INFINITY);
   const uint64_t ones = 0x0101010101010101ull;
-  const uint64_t BITI = fulli * ones, BITJ = fullj * ones;
-  OJ &= BITI; /* rows b >= nj are 0 already (see side_cols8) */
-  OI &= BITJ;
-  /* a row with every vertex outside: some byte of OJ equals fulli */
-  const int sep = has_zero_byte(OJ ^ BITI) | has_zero_byte(OI ^ BITJ);
-  /* sign changes along each row: bit v set iff vertices v, v+1 differ */
-  const uint64_t CJ = OJ ^ (((OJ >> 1) & 0x7f7f7f7f7f7f7f7full) | ((OJ & ones) << (ni - 1)));
-  const uint64_t CI = OI ^ (((OI >> 1) & 0x7f7f7f7f7f7f7f7full) | ((OI & ones) << (nj - 1)));
-  if (sep) {
+  const uint64_t ROWI = ~0ull >> (64 - 8 * ni); /* the valid bytes */
+  const uint64_t A = v8_side_bits(xi, yi, XJ, YJ, EXJ, EYJ, &zmin) & ROWI & (fullj * ones);
+  const uint64_t BT = v8_side_bits_t(xi, yi, exi, eyi, XJ, YJ, &zmin) & ROWI & (fullj * ones);
+  /* separating axis: a line of j with every vertex of i outside (a bit set
+   * in every valid byte of A), or a line of i with every vertex of j
+   * outside (a full byte of BT) */
+  uint64_t sa = A | ~ROWI;
+  sa &= sa >> 32;
+  sa &= sa >> 16;
+  sa &= sa >> 8;
+  if ((sa & 0xff) | has_zero_byte((BT ^ (fullj * ones)) | ~ROWI)) {
     write_zero(out, k);
     return 1;
   }
-  if (zero) return 0;
-  /* crossing (a, b): bit 8b + a of CJ and bit 8a + b of CI */
-  const uint64_t C = CJ & transpose8(CI);
-  const uint64_t CE = C & OJ, CX = C & ~OJ; /* vertex a outside line b: entry */
-  const int nc = __builtin_popcountll(C);
-  if (nc == 0) {
-    uint64_t anyi = OJ, anyj = OI; /* OR of the rows */
-    anyi |= anyi >> 32;
-    anyi |= anyi >> 16;
-    anyi |= anyi >> 8;
+  if (v8_any_le0(zmin)) return 0; /* touching, shared vertex or coincident edges */
+  /* byte a of CA: the lines of j that edge a (a -> a + 1) of i crosses (its
+   * ends on opposite sides); of CB: the edges of j that cross line a of i */
+  const uint64_t CA = A ^ (((A >> 8) | (A << (8 * (ni - 1)))) & ROWI);
+  const uint64_t CB = BT ^ (((BT >> 1) & 0x7f7f7f7f7f7f7f7full) | ((BT & ones) << (nj - 1)));
+  /* bit 8a + b: edges a of i and b of j cross */
+  const uint64_t C = CA & CB;
+  if (!C) {
+    /* some vertex inside the other polygon: containment (a vertex of i with
+     * a zero byte in A, a vertex of j with a zero bit in every byte of BT) */
+    uint64_t anyj = BT;
     anyj |= anyj >> 32;
     anyj |= anyj >> 16;
     anyj |= anyj >> 8;
-    if ((anyi & 0xff) != fulli || (anyj & 0xff) != fullj) return 0; /* containment */
+    if (has_zero_byte(A | ~ROWI) || (anyj & 0xff) != fullj) return 0;
     write_zero(out, k);
     return 1;
   }
-  if (nc != 2 || __builtin_popcountll(CE) != 1) return 0;
+  const uint64_t CE = C & A, CX = C & ~A; /* vertex a outside line b: i enters j */
+  if (!CE || (CE & (CE - 1)) || !CX || (CX & (CX - 1))) return 0; /* not two crossings */
   const int pE = __builtin_ctzll(CE), pX = __builtin_ctzll(CX);
-  const int aE = pE & 7, bE = pE >> 3, aX = pX & 7, bX = pX >> 3;
+  const int aE = pE >> 3, bE = pE & 7, aX = pX >> 3, bX = pX & 7;
 
-  /* the overlap polygon E, i's aE+1 .. aX, X, j's bX+1 .. bE, then copies
-   * of E up to a fixed length (they add exact zeros to the sums) */
-#pragma GCC unroll 8
-  for (int v = 0; v < 8; v++) {
-    int ri = mod8[ni][v], rj = mod8[nj][v];
-    xi[ni + v] = xi[ri];
-    yi[ni + v] = yi[ri];
-    xj[nj + v] = xj[rj];
-    yj[nj + v] = yj[rj];
-  }
-  double px[32], py[32];
+  /* the crossing points, on i's edges, by the reference's formula */
   double Ex, Ey, Xx, Xy;
   {
-    int a1 = aE + 1, b1 = bE + 1 == nj ? 0 : bE + 1;
-    double ax = xj[bE], ay = yj[bE], ex = xj[b1] - ax, ey = yj[b1] - ay;
-    double sp = side_of(ax, ay, ex, ey, xi[aE], yi[aE]);
-    double sq = side_of(ax, ay, ex, ey, xi[a1], yi[a1]);
-    double t = sp / (sp - sq);
-    Ex = xi[aE] + t * (xi[a1] - xi[aE]);
-    Ey = yi[aE] + t * (yi[a1] - yi[aE]);
+    const double sp = side_of(xj[bE], yj[bE], nxj[bE] - xj[bE], nyj[bE] - yj[bE], xi[aE], yi[aE]);
+    const double sq = side_of(xj[bE], yj[bE], nxj[bE] - xj[bE], nyj[bE] - yj[bE], nxi[aE], nyi[aE]);
+    const double t = sp / (sp - sq);
+    Ex = xi[aE] + t * (nxi[aE] - xi[aE]);
+    Ey = yi[aE] + t * (nyi[aE] - yi[aE]);
   }
   {
-    int a1 = aX + 1, b1 = bX + 1 == nj ? 0 : bX + 1;
-    double ax = xj[bX], ay = yj[bX], ex = xj[b1] - ax, ey = yj[b1] - ay;
-    double sp = side_of(ax, ay, ex, ey, xi[aX], yi[aX]);
-    double sq = side_of(ax, ay, ex, ey, xi[a1], yi[a1]);
-    double t = sp / (sp - sq);
-    Xx = xi[aX] + t * (xi[a1] - xi[aX]);
-    Xy = yi[aX] + t * (yi[a1] - yi[aX]);
-  }
-  const int cnti = aX - aE + (aX < aE ? ni : 0), cntj = bE - bX + (bE < bX ? nj : 0);
-  const int si = aE + 1, sj = bX + 1; /* < n + 1: inside the repeated copies */
-  px[0] = Ex;
-  py[0] = Ey;
-#pragma GCC unroll 8
-  for (int v = 0; v < 8; v++) {
-    px[1 + v] = xi[si + v];
-    py[1 + v] = yi[si + v];
-  }
-  px[1 + cnti] = Xx;
-  py[1 + cnti] = Xy;
-#pragma GCC unroll 8
-  for (int v = 0; v < 8; v++) {
-    px[2 + cnti + v] = xj[sj + v];
-    py[2 + cnti + v] = yj[sj + v];
-  }
-  const int m = 2 + cnti + cntj;
-#pragma GCC unroll 8
-  for (int v = 0; v < 8; v++) {
-    px[m + v] = Ex;
-    py[m + v] = Ey;
+    const double sp = side_of(xj[bX], yj[bX], nxj[bX] - xj[bX], nyj[bX] - yj[bX], xi[aX], yi[aX]);
+    const double sq = side_of(xj[bX], yj[bX], nxj[bX] - xj[bX], nyj[bX] - yj[bX], nxi[aX], nyi[aX]);
+    const double t = sp / (sp - sq);
+    Xx = xi[aX] + t * (nxi[aX] - xi[aX]);
+    Xy = yi[aX] + t * (nyi[aX] - yi[aX]);
   }
 
-  double x0 = Ex, y0 = Ey;
-  double a2 = 0, sx = 0, sy = 0;
-  double minx = x0, maxx = x0, miny = y0, maxy = y0;
-  const int vend = m <= 8 ? 8 : 16; /* fixed trip counts; the tail adds zeros */
-  for (int v = 1; v < vend; v++) {
-    double ux = px[v] - x0, uy = py[v] - y0;
-    double wx = px[v + 1] - x0, wy = py[v + 1] - y0;
-    double c = ux * wy - wx * uy;
+  /* The overlap polygon is E, i's vertices aE+1 .. aX, X, j's vertices
+   * bX+1 .. bE.  Its area and centroid by the fan from E, term by term the
+   * reference's formula: the fan triangles on the edges that touch E are 0,
+   * which leaves the edges of i inside the run (both ends in it), the piece
+   * i_aX -> X, the piece X -> j_bX+1 and the edges of j inside its run.
+   * Ri, Rj: the runs (cyclic ranges (aE, aX] and (bX, bE]). */
+  const unsigned di = ((2u << aX) - 1u) ^ ((2u << aE) - 1u);
+  const unsigned dj = ((2u << bE) - 1u) ^ ((2u << bX) - 1u);
+  /* a run that wraps past vertex 0 is the complement (no branch: which way
+   * it goes is a coin toss from pair to pair) */
+  const unsigned Ri = di ^ (fulli & (0u - (unsigned)(aX < aE)));
+  const unsigned Rj = dj ^ (fullj & (0u - (unsigned)(bE < bX)));
+  const unsigned EMi = Ri & ~(1u << aX), EMj = Rj & ~(1u << bE);
+  double r[4];
+  {
+    const v8 ex = v8_set1(Ex), ey = v8_set1(Ey);
+    const v8 uxi = v8_sub(XI, ex), uyi = v8_sub(YI, ey);
+    const v8 wxi = v8_sub(NXI, ex), wyi = v8_sub(NYI, ey);
+    const v8 uxj = v8_sub(XJ, ex), uyj = v8_sub(YJ, ey);
+    const v8 wxj = v8_sub(NXJ, ex), wyj = v8_sub(NYJ, ey);
+    const v8 ci = v8_keep(EMi, v8_sub(v8_mul(uxi, wyi), v8_mul(wxi, uyi)));
+    const v8 cj = v8_keep(EMj, v8_sub(v8_mul(uxj, wyj), v8_mul(wxj, uyj)));
+    const v8 a2 = v8_add(ci, cj);
+    const v8 sx = v8_add(v8_mul(v8_add(uxi, wxi), ci), v8_mul(v8_add(uxj, wxj), cj));
+    const v8 sy = v8_add(v8_mul(v8_add(uyi, wyi), ci), v8_mul(v8_add(uyj, wyj), cj));
+    /* L1 length of the edges that carry the overlap's boundary (i's aE ..
+     * aX, j's bX .. bE): an upper bound of its width + height */
+    const v8 per = v8_add(v8_keep(Ri | (1u << aE), v8_add(v8_abs(EXI), v8_abs(EYI))),
+                          v8_keep(Rj | (1u << bX), v8_add(v8_abs(EXJ), v8_abs(EYJ))));
+    v8_reduce4(a2, sx, sy, per, r);
+  }
+  /* the two pieces; each multiplied by 1 or 0 (exact) as its run is empty or
+   * not, so that no branch depends on it */
+  const double hi = (double)((Ri | (0u - Ri)) >> 31), hj = (double)((Rj | (0u - Rj)) >> 31);
+  double a2, sx, sy;
+  {
+    const double ux = xi[aX] - Ex, uy = yi[aX] - Ey, wx = Xx - Ex, wy = Xy - Ey;
+    const double c = (ux * wy - wx * uy) * hi;
+    a2 = r[0] + c;
+    sx = r[1] + (ux + wx) * c;
+    sy = r[2] + (uy + wy) * c;
+  }
+  {
+    const double ux = Xx - Ex, uy = Xy - Ey, wx = nxj[bX] - Ex, wy = nyj[bX] - Ey;
+    const double c = (ux * wy - wx * uy) * hj;
     a2 += c;
     sx += (ux + wx) * c;
     sy += (uy + wy) * c;
-    double x = px[v], y = py[v];
-    minx = x < minx ? x : minx;
-    maxx = x > maxx ? x : maxx;
-    miny = y < miny ? y : miny;
-    maxy = y > maxy ? y : maxy;
   }
-  double area = 0.5 * a2;
-  if (!(area > 0) || !(area > 1e-12 * (maxx - minx) * (maxy - miny))) {
-    write_zero(out, k);
-    return 1;
-  }
-  double dx = Ex - Xx, dy = Ey - Xy;
-  double L = sqrt(dx * dx + dy * dy);
+  /* The reference drops an overlap of area <= 1e-12 w h (w, h: its bounding
+   * box) as rounding noise.  w h <= ((w + h) / 2)^2 <= per^2 / 16, so above
+   * 1e-12 per^2 / 16 the reference keeps it too; at or below, the
+   * reference decides (a sliver 1e-12 of its length thin, or less). */
+  if (!(a2 > 0.125e-12 * (r[3] * r[3]))) return 0;
+  const double dx = Ex - Xx, dy = Ey - Xy;
+  const double L = sqrt(dx * dx + dy * dy);
   if (!(L > 0)) return 0;
-  out->area[k] = area;
-  out->cx[k] = x0 + sx / (3 * a2) + ox;
-  out->cy[k] = y0 + sy / (3 * a2) + oy;
+  /* two divisions rather than four: the divider, not the adders, is the
+   * scarce unit here (with the two of t, and the square root) */
+  const double inv3a = 1 / (3 * a2), invL = 1 / L;
+  out->area[k] = 0.5 * a2;
+  out->cx[k] = Ex + sx * inv3a + ox;
+  out->cy[k] = Ey + sy * inv3a + oy;
   if (out->ax) { /* optional: only the energy law uses the end points */
     out->ax[k] = Xx + ox;
     out->ay[k] = Xy + oy;
@@ -346,8 +567,8 @@ static int fast_pair8(const dx_polys *polys, int32_t i, int32_t j, dx_overlap *o
     out->by[k] = Ey + oy;
   }
   out->chord[k] = L;
-  out->nx[k] = -dy / L;
-  out->ny[k] = dx / L;
+  out->nx[k] = -dy * invL;
+  out->ny[k] = dx * invL;
   return 1;
 }
 

@@ -608,6 +608,118 @@ DX_TEST(hard_size_ratio_1000_and_far_from_origin) {
   }
 }
 
+/* The 8-lane kernel (both polygons <= 8 vertices) by vertex count and
+ * numbering: every (ni, nj) in 3..8 x 3..8, every choice of vertex 0 of
+ * either polygon (so that the runs of the overlap boundary wrap past vertex
+ * 0 at every place, and the padded lanes change), in three poses: a shallow
+ * contact with both runs, a vertex of j poking into an edge of i (i's run
+ * empty) and the reverse (j's run empty).  At every SIMD level: within
+ * rounding of the reference, and bitwise the same across levels. */
+static int add_ngon_rot(pset *s, int n, double r, double cx, double cy, double a0, int rot) {
+  double x[DX_MAX_VERTS], y[DX_MAX_VERTS];
+  for (int v = 0; v < n; v++) {
+    int u = (v + rot) % n; /* vertex v of the polygon is corner u */
+    x[v] = cx + r * cos(a0 + 2 * M_PI * u / n);
+    y[v] = cy + r * sin(a0 + 2 * M_PI * u / n);
+  }
+  return add_poly(s, x, y, n, 0, 0);
+}
+
+DX_TEST(fast8_every_vertex_count_and_numbering) {
+  /* pose q: j's centre at distance d along angle th from i's (both radius
+   * 1); i's vertex 0 at angle ai, j's at aj.  q = 1: j's corner (angle pi
+   * from its centre) points at i's edge midpoint; q = 2: the reverse. */
+  enum { MAXP = 3 * 6 * 6 * 8 * 8 };
+  static double x[2 * MAXP * 8], y[2 * MAXP * 8], scale[MAXP];
+  static int32_t begin[2 * MAXP], count[2 * MAXP], pi[MAXP], pj[MAXP];
+  size_t np = 0, nv = 0;
+  for (int q = 0; q < 3; q++)
+    for (int ni = 3; ni <= 8; ni++)
+      for (int nj = 3; nj <= 8; nj++)
+        for (int ri = 0; ri < ni; ri++)
+          for (int rj = 0; rj < nj; rj++) {
+            pset s = {0};
+            double ai, aj, d;
+            if (q == 0) { /* shallow, generic angles */
+              ai = 0.3, aj = 1.1, d = 1.7;
+            } else if (q == 1) { /* j's corner 0.05 deep into i's edge at angle pi/ni */
+              ai = 0, aj = M_PI / ni + M_PI, d = cos(M_PI / ni) + 1 - 0.05;
+            } else { /* i's corner into j's edge */
+              ai = M_PI / nj, aj = M_PI, d = cos(M_PI / nj) + 1 - 0.05;
+            }
+            double th = q == 1 ? M_PI / ni : q == 2 ? M_PI / nj : 0.2;
+            if (q == 2) { /* i's corner (angle th) faces j's edge (midpoint at th + pi) */
+              ai = M_PI / nj, aj = M_PI, th = M_PI / nj;
+            }
+            add_ngon_rot(&s, ni, 1.0, 0, 0, ai, ri);
+            add_ngon_rot(&s, nj, 1.0, d * cos(th), d * sin(th), aj, rj);
+            for (int k = 0; k < 2; k++) {
+              begin[2 * np + k] = (int32_t)nv;
+              count[2 * np + k] = s.count[k];
+              for (int v = 0; v < s.count[k]; v++, nv++) {
+                x[nv] = s.x[s.begin[k] + v];
+                y[nv] = s.y[s.begin[k] + v];
+              }
+            }
+            pi[np] = (int32_t)(2 * np);
+            pj[np] = (int32_t)(2 * np + 1);
+            scale[np] = 1;
+            np++;
+          }
+  dx_polys p = {x, y, begin, count};
+  ovbuf ref, fast, first;
+  ovbuf_init(&ref, np);
+  ovbuf_init(&fast, np);
+  ovbuf_init(&first, np);
+  dx_narrow_ref(&p, pi, pj, np, &ref.o);
+  size_t overl = 0;
+  for (size_t k = 0; k < np; k++) overl += ref.o.area[k] > 0;
+  DX_EXPECT_INT(overl, np); /* every pose overlaps */
+  dx_simd_level saved = dx_simd_get();
+  for (int lvl = DX_SIMD_NONE; lvl <= (int)dx_simd_best(); lvl++) {
+    DX_EXPECT(dx_simd_set((dx_simd_level)lvl, NULL) == DX_OK);
+    memset(fast.o.area, 0xff, 10 * np * sizeof(double));
+    dx_narrow_fast(&p, pi, pj, np, &fast.o);
+    char msg[256] = "";
+    size_t bad = compare_ov(&fast.o, &ref.o, np, scale, msg, sizeof msg);
+    DX_EXPECT_MSG(bad == 0, "simd %s: %zu of %zu pairs differ; %s",
+                  dx_simd_name((dx_simd_level)lvl), bad, np, msg);
+    if (lvl == DX_SIMD_NONE) memcpy(first.o.area, fast.o.area, 10 * np * sizeof(double));
+    else
+      DX_EXPECT_MSG(!memcmp(first.o.area, fast.o.area, 10 * np * sizeof(double)),
+                    "simd %s: not bitwise equal to the base build",
+                    dx_simd_name((dx_simd_level)lvl));
+  }
+  /* the poke poses against the analytic tip: a corner of interior angle
+   * pi (1 - 2/n) pushed 0.05 deep through a straight edge cuts a triangle
+   * of height h = 0.05 and base 2 h tan(half angle); the corner is vertex
+   * (n/2 - rot) mod n of the poking polygon, any numbering gives the same */
+  size_t k = 0, bad_tip = 0;
+  for (int q = 0; q < 3; q++)
+    for (int ni = 3; ni <= 8; ni++)
+      for (int nj = 3; nj <= 8; nj++)
+        for (int r = 0; r < ni * nj; r++, k++) {
+          if (q == 0) continue;
+          int n = q == 1 ? nj : ni;
+          double half = M_PI / 2 * (1 - 2.0 / n), h = 0.05;
+          double A = h * h * tan(half);
+          if (!(fabs(fast.o.area[k] - A) <= 1e-12) ||
+              !(fabs(fast.o.chord[k] - 2 * h * tan(half)) <= 1e-12)) {
+            if (!bad_tip)
+              dx_test_fail(__FILE__, __LINE__,
+                           "pose %d, %d x %d: area %.17g (tip %.17g), chord %.17g", q, ni, nj,
+                           fast.o.area[k], A, fast.o.chord[k]);
+            bad_tip++;
+          }
+        }
+  DX_EXPECT_INT(bad_tip, 0);
+  printf("  %zu pairs (3..8 x 3..8 vertices, every numbering, 3 poses)\n", np);
+  dx_simd_set(saved, NULL);
+  dx_overlap_buf_free(&ref.o);
+  dx_overlap_buf_free(&fast.o);
+  dx_overlap_buf_free(&first.o);
+}
+
 /* ---- (5) orientation and magnitude of n L ------------------------------ */
 /* Moving j by h along n reduces the area by L h (the energy law's
  * identity dA/dx_j = -L n), and moving it along the chord changes nothing
