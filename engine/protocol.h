@@ -26,6 +26,8 @@ typedef struct dx_proto_info {
   double progress;         /* 0..1 of the current phase, for the progress line */
   double box_length, box_height; /* current inside dimensions (m) */
   double sigma_v;          /* vertical stress on the top wall (Pa, compression +) */
+  double sigma_h[2];       /* compaction: horizontal stress on the left and right side walls,
+                              |F_x| / h with h the top wall's lower face (Pa; NaN in other phases) */
   double tau;              /* shear stress on the boundary: horizontal force on the upper half / length (Pa) */
   double servo_error;      /* (sigma_v - target) / target */
   double inertial_number;
@@ -56,6 +58,13 @@ typedef struct dx_proto_stats {
   double mean_size;           /* mean equal-area diameter (m) */
   double balance;             /* last out-of-balance force ratio measured */
   int64_t phase_steps;        /* steps in the current phase so far */
+  double box_length;          /* current inside length (m): L from the end of compaction on */
+  /* hydrostatic compaction of the last preparation (docs/direct-shear.md) */
+  double hydro_length;        /* box length when sigma_h and sigma_v held the target (NaN: the
+                                 sides reached their stops first) */
+  double hydro_mean[3];       /* mean sigma_h left, right, sigma_v over that hold window (Pa) */
+  double creep_sigma_h_max;   /* largest sigma_h while the sides crept to the stops (Pa) */
+  double compaction_end[3];   /* sigma_h left, right, sigma_v at the end of compaction (Pa) */
 } dx_proto_stats;
 void dx_protocol_stats(const dx_protocol *p, const dx_world *w, dx_proto_stats *out);
 

@@ -260,6 +260,16 @@ static dx_status run_json(driver *d, dx_run_summary *sum, dx_error *err) {
     cJSON_AddNumberToObject(pr, "preparations", ps.attempts);
     cJSON_AddNumberToObject(pr, "solid_area_m2", ps.solid_area);
     cJSON_AddNumberToObject(pr, "mean_size_m", ps.mean_size);
+    cJSON_AddNumberToObject(pr, "box_length_m", ps.box_length);
+    /* the hydrostatic compaction of the accepted preparation: how equal the
+     * three wall stresses were (docs/direct-shear.md); null = not reached */
+    cJSON *hy = cJSON_AddObjectToObject(pr, "compaction");
+    cJSON_AddNumberToObject(hy, "hydrostatic_hold_box_length_m", ps.hydro_length);
+    cJSON *hm = cJSON_AddArrayToObject(hy, "hold_mean_sigma_left_right_top_pa");
+    for (int k = 0; k < 3; k++) cJSON_AddItemToArray(hm, cJSON_CreateNumber(ps.hydro_mean[k]));
+    cJSON_AddNumberToObject(hy, "creep_sigma_h_max_pa", ps.creep_sigma_h_max);
+    cJSON *ce = cJSON_AddArrayToObject(hy, "end_sigma_left_right_top_pa");
+    for (int k = 0; k < 3; k++) cJSON_AddItemToArray(ce, cJSON_CreateNumber(ps.compaction_end[k]));
   }
   cJSON *stages = cJSON_AddArrayToObject(root, "stages");
   double tot = 0;

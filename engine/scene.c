@@ -377,6 +377,10 @@ static dx_status read_shear(dx_jobj *top, dx_scene *sc, dx_error *err) {
   DX_CHECK(dx_json_number(&o, "void_ratio_tolerance", false, 0.01, gt0(NULL), &s->void_ratio_tol, err));
   DX_CHECK(dx_json_number(&o, "output_rld", false, 0.001, gt0(NULL), &s->output_rld, err));
   DX_CHECK(dx_json_number(&o, "inertial_max", false, 1e-3, gt0(NULL), &s->inertial_max, err));
+  DX_CHECK(dx_json_number(&o, "compaction_widening", false, 1.4, rng(1, 4, false, false, NULL),
+                          &s->compaction_widening, err));
+  DX_CHECK(dx_json_number(&o, "compaction_friction_max", false, 1.5, ge0(NULL),
+                          &s->compaction_friction_max, err));
   return dx_json_check_unknown(&o, err);
 }
 
@@ -605,6 +609,8 @@ static cJSON *resolved_json(const dx_scene *sc) {
   cJSON_AddNumberToObject(so, "void_ratio_tolerance", s->void_ratio_tol);
   cJSON_AddNumberToObject(so, "output_rld", s->output_rld);
   cJSON_AddNumberToObject(so, "inertial_max", s->inertial_max);
+  cJSON_AddNumberToObject(so, "compaction_widening", s->compaction_widening);
+  cJSON_AddNumberToObject(so, "compaction_friction_max", s->compaction_friction_max);
   cJSON *bo = cJSON_AddObjectToObject(r, "breakage");
   cJSON_AddBoolToObject(bo, "enabled", sc->breakage.enabled);
   cJSON_AddNumberToObject(bo, "min_size", sc->breakage.min_size);

@@ -91,6 +91,9 @@ typedef struct dx_shear {
   double void_ratio_tol;   /* 0.01 */
   double output_rld;       /* row interval in RLD (0.001) */
   double inertial_max;     /* quasi-static limit on the inertial number */
+  double compaction_widening;   /* generation box length / L (>= 1): the side walls start this far
+                                   apart and close to x = 0 and x = L during compaction */
+  double compaction_friction_max; /* upper end of the compaction friction search (>= mu) */
 } dx_shear;
 
 typedef struct dx_breakage {

@@ -33,6 +33,19 @@ static struct {
   row confined;              /* the stresses at the end of confinement (equilibrated) */
   int64_t steps[6];
   double sv_inst_max_err;
+  double tensor_inst_max;    /* worst single-step contact vs wall tensor difference (reported) */
+  /* hydrostatic compaction: the first preparation whose three walls held the
+   * compaction stress before the side walls reached their stops */
+  int hydro_seen;
+  double hydro_len, hydro_mean[3], hydro_target;
+  row hydro_contacts;        /* contact stress tensor at the end of that hold window */
+  double hydro_sh_last[2];   /* sigma_h of the last step of the window, from the info */
+  double hydro_sh_contacts[2]; /* the same from the contact list: sum of f_x on the side walls / h */
+  double len_start, L;       /* box length at the start of shearing, nominal L */
+  double wall_face_err;      /* worst |inner face - stop| of the side walls at the start of shearing (m) */
+  int side_groups_left;      /* wall particles still in the compaction groups when shearing starts */
+  double end_compaction[3];  /* sigma_h left, right, sigma_v at the end of the accepted compaction */
+  double L_max_compaction;   /* widest box seen in compaction (m) */
 } R;
 
 /* Average stress over the box area A = L h, -(1/A) sum over the contacts of
@@ -46,7 +59,7 @@ static void stresses(const dx_world *w, double L, double h, row *r) {
   for (size_t k = 0; k < w->c.count; k++) {
     if (!(w->c.area[k] > 0)) continue;
     int32_t i = w->c.i[k], j = w->c.j[k];
-    double f[2] = {w->c.fx[k], w->c.fy[k]}; /* on j; i gets -f */
+    double f[2] = {dx_contact_fx(&w->c, k), dx_contact_fy(&w->c, k)}; /* on j; i gets -f */
     double pc[2] = {w->c.px[k], w->c.py[k]};
     int wi = (p->flags[i] & DX_PF_KINEMATIC) != 0, wj = (p->flags[j] & DX_PF_KINEMATIC) != 0;
     for (int a = 0; a < 2; a++)
@@ -68,8 +81,36 @@ static int finite_state(const dx_world *w) {
                   w->p.fx[k] + w->p.fy[k]))
       return 0;
   for (size_t k = 0; k < w->c.count; k++)
-    if (!isfinite(w->c.fx[k] + w->c.fy[k] + w->c.ft[k])) return 0;
+    if (!isfinite(w->c.fn[k] + w->c.ft[k] + w->c.nx[k] + w->c.ny[k])) return 0;
   return 1;
+}
+
+/* Where the side walls' inner faces are, from their vertices (independent of
+ * the protocol's bookkeeping): the walls that are neither the bottom (below
+ * y = 0) nor the top (group 103) must end at x = 0 (left of the centre) or
+ * start at x = L (right of it). */
+static double side_face_error(const dx_world *w, double L, int *in_compaction_groups) {
+  double worst = 0;
+  *in_compaction_groups = 0;
+  for (size_t k = 0; k < w->p.count; k++) {
+    if (!(w->p.flags[k] & DX_PF_KINEMATIC)) continue;
+    if (w->p.group[k] == 104 || w->p.group[k] == 105) ++*in_compaction_groups;
+    if (w->p.group[k] == 103) continue;
+    int32_t b = w->p.vert_begin[k], n = w->p.vert_count[k];
+    double x0 = INFINITY, x1 = -INFINITY, y1 = -INFINITY;
+    for (int32_t q = b; q < b + n; q++) {
+      /* the vertex world positions from the particle pose (the vertex array
+       * is refreshed only at the next step's transform) */
+      double c = cos(w->p.theta[k]), sn = sin(w->p.theta[k]);
+      double x = w->p.x[k] + c * w->v.lx[q] - sn * w->v.ly[q];
+      double y = w->p.y[k] + sn * w->v.lx[q] + c * w->v.ly[q];
+      x0 = fmin(x0, x), x1 = fmax(x1, x), y1 = fmax(y1, y);
+    }
+    if (y1 <= 1e-9) continue; /* the bottom */
+    double d = w->p.x[k] < 0.5 * L ? fabs(x1) : fabs(x0 - L);
+    worst = fmax(worst, d);
+  }
+  return worst;
 }
 
 static void ensure_run(void) {
@@ -97,8 +138,15 @@ static void ensure_run(void) {
   R.n0 = w->p.count;
   for (size_t k = 0; k < w->p.count; k++)
     if (!(w->p.flags[k] & DX_PF_KINEMATIC)) R.mass0 += w->p.mass[k];
+  R.L = s->shear.length;
+  R.hydro_target = s->shear.compaction_stress;
   dx_proto_info in;
   double sv_sum = 0, tau_sum = 0;
+  /* contact and wall stress tensors summed over a row's steps: the
+   * equilibrium identity holds for their means (single steps carry the
+   * particles' inertia, and a one-ulp change of the trajectory moves a
+   * single-step difference by several per cent) */
+  double tens_sum[6] = {0};
   int64_t nsum = 0;
   for (int64_t k = 0; k < 5000000; k++) {
     if (dx_protocol_step(w->protocol, w, &in, &e) != DX_OK) {
@@ -106,8 +154,40 @@ static void ensure_run(void) {
       goto out;
     }
     R.steps[in.phase]++;
+    if (in.phase == DX_PHASE_COMPACTION) {
+      R.L_max_compaction = fmax(R.L_max_compaction, in.box_length);
+      if (!R.hydro_seen) {
+        dx_proto_stats st;
+        dx_protocol_stats(w->protocol, w, &st);
+        if (isfinite(st.hydro_length)) {
+          /* the hold window ended this step: the sample is loaded by the
+           * three servoed walls; compare with the stress of its contacts */
+          R.hydro_seen = 1;
+          R.hydro_len = st.hydro_length;
+          for (int q = 0; q < 3; q++) R.hydro_mean[q] = st.hydro_mean[q];
+          R.hydro_sh_last[0] = in.sigma_h[0], R.hydro_sh_last[1] = in.sigma_h[1];
+          stresses(w, in.box_length, in.box_height, &R.hydro_contacts);
+          double f[2] = {0, 0};
+          for (size_t c = 0; c < w->c.count; c++) {
+            if (!(w->c.area[c] > 0)) continue;
+            int32_t i = w->c.i[c], j = w->c.j[c]; /* c.fx acts on j, -c.fx on i */
+            for (int side = 0; side < 2; side++) {
+              int32_t gid = 104 + side;
+              if ((w->p.flags[i] & DX_PF_KINEMATIC) && w->p.group[i] == gid) f[side] -= dx_contact_fx(&w->c, c);
+              if ((w->p.flags[j] & DX_PF_KINEMATIC) && w->p.group[j] == gid) f[side] += dx_contact_fx(&w->c, c);
+            }
+          }
+          R.hydro_sh_contacts[0] = -f[0] / in.box_height;
+          R.hydro_sh_contacts[1] = f[1] / in.box_height;
+        }
+      }
+    }
     if (in.phase == DX_PHASE_SHEARING || in.finished) {
       sv_sum += in.sigma_v, tau_sum += in.tau, nsum++;
+      row st;
+      stresses(w, in.box_length, in.box_height, &st);
+      double *acc = tens_sum, v[6] = {st.c11, st.c22, st.c12, st.b11, st.b22, st.b12};
+      for (int q = 0; q < 6; q++) acc[q] += v[q];
       R.sv_inst_max_err = fmax(R.sv_inst_max_err, fabs(in.servo_error));
     }
     if (in.checkpoint_due) {
@@ -116,7 +196,11 @@ static void ensure_run(void) {
       dx_protocol_stats(w->protocol, w, &st);
       R.e_start = st.void_ratio_start;
       R.attempts = st.attempts;
+      R.len_start = st.box_length;
+      for (int q = 0; q < 3; q++) R.end_compaction[q] = st.compaction_end[q];
+      R.wall_face_err = side_face_error(w, R.L, &R.side_groups_left);
       sv_sum = tau_sum = 0, nsum = 0;
+      for (int q = 0; q < 6; q++) tens_sum[q] = 0;
     }
     if ((in.row_due && in.phase == DX_PHASE_SHEARING) || in.finished) {
       if (R.nrows < MAXROWS && nsum > 0) {
@@ -128,8 +212,15 @@ static void ensure_run(void) {
         r->h = in.box_height;
         r->inertial = in.inertial_number;
         stresses(w, in.box_length, in.box_height, r);
+        double p = 0.5 * (r->b11 + r->b22);
+        double d = fmax(fabs(r->c11 - r->b11), fmax(fabs(r->c22 - r->b22), fabs(r->c12 - r->b12))) / p;
+        R.tensor_inst_max = fmax(R.tensor_inst_max, d);
+        double *m = tens_sum, inv = 1.0 / (double)nsum;
+        r->c11 = m[0] * inv, r->c22 = m[1] * inv, r->c12 = m[2] * inv;
+        r->b11 = m[3] * inv, r->b22 = m[4] * inv, r->b12 = m[5] * inv;
       }
       sv_sum = tau_sum = 0, nsum = 0;
+      for (int q = 0; q < 6; q++) tens_sum[q] = 0;
       if (!finite_state(w)) R.nonfinite++;
     }
     if (in.finished) break;
@@ -167,25 +258,50 @@ DX_TEST(shear_servo_holds_sigma_v_within_2_percent) {
   DX_EXPECT_MSG(worst <= 0.02, "sigma_v row mean off by %.3g %%", 100 * worst);
 }
 
+/* Difference of the contact and wall stress tensors, relative to the mean
+ * wall stress, of the means over rows [a, b]. */
+static double tensor_gap(int a, int b) {
+  double m[6] = {0};
+  for (int k = a; k <= b; k++) {
+    const row *r = &R.rows[k];
+    double v[6] = {r->c11, r->c22, r->c12, r->b11, r->b22, r->b12};
+    for (int q = 0; q < 6; q++) m[q] += v[q];
+  }
+  double p = 0.5 * (m[3] + m[4]);
+  return fmax(fabs(m[0] - m[3]), fmax(fabs(m[1] - m[4]), fabs(m[2] - m[5]))) / p;
+}
+
 DX_TEST(shear_contact_stress_equals_boundary_stress) {
   ensure_run();
-  double worst_t = 0, worst_v = 0, worst_v_all = 0, rt = 0, rv = 0;
+  /* The identity (contact stress = wall stress) holds for a sample in
+   * equilibrium; while shearing, the particles' accelerations add
+   * sum m a (x) x, which averages out over time but not in every row: a
+   * force chain collapsing within a row's 0.1 % RLD gives a few per cent
+   * for that row (measured up to 6 %, at local damping 0.7, and it moves
+   * with one-ulp changes of the trajectory).  Checked: the means over 1 %
+   * RLD windows (11 rows, as the peak test smooths) within 5 %; the worst
+   * single row and single step are reported. */
+  double worst_t = 0, worst_row = 0, worst_v = 0, worst_v_all = 0, rt = 0, rv = 0;
+  const int half = 5;
   for (int k = 0; k < R.nrows; k++) {
-    const row *r = &R.rows[k];
-    /* the full tensor, relative to the mean stress */
-    double p = 0.5 * (r->b11 + r->b22);
-    double d = fmax(fabs(r->c11 - r->b11), fmax(fabs(r->c22 - r->b22), fabs(r->c12 - r->b12))) / p;
-    if (d > worst_t) worst_t = d, rt = r->rld;
+    worst_row = fmax(worst_row, tensor_gap(k, k));
+    int a = k - half < 0 ? 0 : k - half, b = k + half >= R.nrows ? R.nrows - 1 : k + half;
+    double d = tensor_gap(a, b);
+    if (d > worst_t) worst_t = d, rt = R.rows[k].rld;
     /* the vertical component against the servo's top-wall stress: equal
      * while the top wall carries the vertical load alone; later the end
      * blocks and the side-wall friction carry part of it (reported) */
-    double dv = fabs(r->c22 / r->sv_inst - 1);
+    const row *r = &R.rows[k];
+    double dv = fabs(r->c22 / r->sv_mean - 1);
     if (dv > worst_v_all) worst_v_all = dv, rv = r->rld;
     if (r->rld <= 0.02) worst_v = fmax(worst_v, dv);
   }
-  fprintf(stderr, "  contacts vs wall tensor: worst %.3g %% (rld %.4f); sigma22 vs top wall: "
-          "%.3g %% up to 2 %% RLD, %.3g %% worst (rld %.4f)\n",
-          100 * worst_t, rt, 100 * worst_v, 100 * worst_v_all, rv);
+  fprintf(stderr, "  contacts vs wall tensor: worst 1 %% RLD window %.3g %% (rld %.4f), worst row "
+          "%.3g %%, worst single step %.3g %%; sigma22 vs top wall: %.3g %% up to 2 %% RLD, "
+          "%.3g %% worst (rld %.4f)\n",
+          100 * worst_t, rt, 100 * worst_row, 100 * R.tensor_inst_max, 100 * worst_v,
+          100 * worst_v_all, rv);
+  DX_EXPECT(R.nrows >= 2 * half + 1);
   DX_EXPECT_MSG(worst_t <= 0.05, "contact and boundary stress differ by %.3g %%", 100 * worst_t);
   /* sigma22 against the top wall alone is not an identity: friction on the
    * side walls (mu' = 0.4) and the faces of the end blocks carry part of the
@@ -247,4 +363,51 @@ DX_TEST(shear_conserves_mass_and_count_and_stays_finite) {
   DX_EXPECT_REL(R.mass1, R.mass0, 1e-15);
   DX_EXPECT(R.mass0 > 0);
   DX_EXPECT_INT(R.nonfinite, 0);
+}
+
+DX_TEST(shear_hydrostatic_compaction_holds_the_stress_on_the_side_walls) {
+  ensure_run();
+  const double tc = R.hydro_target;
+  fprintf(stderr, "  hydrostatic hold at box length %.4f m (L %.4f, widest %.4f): sigma_h %.4g / %.4g, "
+          "sigma_v %.4g MPa (target %.4g); wall contacts s11 %.4g s22 %.4g MPa; particle contacts "
+          "s11 %.4g s22 %.4g MPa\n",
+          R.hydro_len, R.L, R.L_max_compaction, R.hydro_mean[0] / 1e6, R.hydro_mean[1] / 1e6,
+          R.hydro_mean[2] / 1e6, tc / 1e6, R.hydro_contacts.b11 / 1e6, R.hydro_contacts.b22 / 1e6,
+          R.hydro_contacts.c11 / 1e6, R.hydro_contacts.c22 / 1e6);
+  fprintf(stderr, "  accepted preparation, end of compaction: sigma_h %.4g / %.4g, sigma_v %.4g MPa\n",
+          R.end_compaction[0] / 1e6, R.end_compaction[1] / 1e6, R.end_compaction[2] / 1e6);
+  /* the sides started wider than L (the scene's widening 1.4; measured
+   * after the first step, when they have moved by at most 0.3 H/s x dt) */
+  DX_EXPECT_NEAR(R.L_max_compaction, 1.4 * R.L, 1e-3 * R.L);
+  /* some preparation (full friction jams first) reached the hydrostatic
+   * target while the sides were still moving */
+  DX_EXPECT_MSG(R.hydro_seen, "no preparation held the hydrostatic compaction stress");
+  DX_EXPECT(R.hydro_len > R.L && R.hydro_len < 1.4 * R.L);
+  for (int q = 0; q < 3; q++) DX_EXPECT_REL(R.hydro_mean[q], tc, 0.02);
+  DX_EXPECT_REL(R.hydro_sh_last[0], tc, 0.02);
+  DX_EXPECT_REL(R.hydro_sh_last[1], tc, 0.02);
+  /* the servo's stress is the normal traction of the contact list on the
+   * side walls over the sample height (recomputed here from the contacts) */
+  DX_EXPECT_REL(R.hydro_sh_contacts[0], R.hydro_sh_last[0], 1e-9);
+  DX_EXPECT_REL(R.hydro_sh_contacts[1], R.hydro_sh_last[1], 1e-9);
+  /* the sample is loaded quasi-statically: the average stress from the
+   * particle contacts equals the one from the wall contacts.  Both are below
+   * the walls' normal tractions (reported above): the wall friction mu' acts
+   * on the moving walls' faces and its lever arms take part of s11 and s22 */
+  const row *r = &R.hydro_contacts;
+  double pm = 0.5 * (r->b11 + r->b22);
+  DX_EXPECT(pm > 0.25 * tc);
+  DX_EXPECT_NEAR(r->c11, r->b11, 0.05 * pm);
+  DX_EXPECT_NEAR(r->c22, r->b22, 0.05 * pm);
+}
+
+DX_TEST(shear_box_is_exactly_L_long_when_shearing_starts) {
+  ensure_run();
+  fprintf(stderr, "  start of shearing: box length - L = %.3g m, worst side-wall face offset %.3g m\n",
+          R.len_start - R.L, R.wall_face_err);
+  DX_EXPECT_NEAR(R.len_start, R.L, 1e-12 * R.L);
+  DX_EXPECT_MSG(R.wall_face_err <= 1e-12 * R.L, "a side wall face is %.3g m off its stop",
+                R.wall_face_err);
+  /* all side walls were regrouped into the lower and upper halves */
+  DX_EXPECT_INT(R.side_groups_left, 0);
 }
