@@ -75,11 +75,28 @@ const dx_breakage_counters *dx_breakage_counters_get(const dx_world *w);
 /* The XFEM body of particle k (NULL if it has none yet); tests preset cracks. */
 dx_xfem_body *dx_breakage_body(dx_world *w, int32_t k, dx_error *err);
 
-/* Sets body b's point loads from particle k's current contact forces (the
- * force on k at each contact point, in k's body frame; a load on a crack
- * is shared by its two faces).  *nloads = contacts that carry a force. */
+/* Sets body b's point loads from particle k's current contact forces: each
+ * force on k lumped onto k's boundary inside the neighbour with the force's
+ * resultant and moment (dx_breakage_lump), in k's body frame; a load on a
+ * crack is shared by its two faces.  *nloads = contacts that carry a force. */
 dx_status dx_breakage_set_loads(const dx_world *w, int32_t k, dx_xfem_body *b, int *nloads,
                                 dx_error *err);
+
+/* Most points one contact's force is lumped onto. */
+#define DX_BREAK_MAX_LUMP 24
+
+/* Lumps a contact force (fx, fy), acting at (cx, cy) inside the convex ccw
+ * polygon P (px, py, n), onto the part of P's boundary inside the convex
+ * ccw neighbour Q (qx, qy, m): points (lx, ly) on that boundary, pieces of
+ * at most h, with weights lw >= 0 summing to 1, so that the forces
+ * lw[i] (fx, fy) at the points have the resultant (fx, fy) and the moment
+ * of (fx, fy) at (cx, cy) about any point.  When no such spread exists (no
+ * boundary of P inside Q, or the line of action misses it) one point:
+ * where the line of action leaves P on Q's side.  Returns the number of
+ * points (at most DX_BREAK_MAX_LUMP; 0 for a zero force). */
+int dx_breakage_lump(const double *px, const double *py, int n, const double *qx,
+                     const double *qy, int m, double cx, double cy, double fx, double fy,
+                     double h, double *lx, double *ly, double *lw);
 
 /* Crack polylines in world coordinates (for the VTK writer). */
 typedef struct dx_crack_lines {

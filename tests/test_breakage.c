@@ -11,6 +11,7 @@
 #include <unistd.h>
 
 #include "engine/breakage.h"
+#include "engine/xfem.h"
 #include "engine/contacts.h"
 #include "engine/polygon.h"
 #include "engine/split.h"
@@ -420,6 +421,8 @@ DX_TEST(same_hash_with_one_and_two_threads) {
     omp_set_num_threads(t + 1);
     dx_scene *s = squeeze_scene(0, 3);
     s->threads = t + 1;
+    /* the discs (0.099 m) break, their halves (0.07 m) do not */
+    s->breakage.min_size = 0.08;
     dx_world *w = make(s);
     step(w, 1500);
     const dx_breakage_counters *c = dx_breakage_counters_get(w);
@@ -514,7 +517,19 @@ DX_TEST(hard_crack_through_a_contact_point) {
   int nl = 0;
   DX_EXPECT(dx_breakage_set_loads(w, 0, b, &nl, &e) == DX_OK);
   DX_EXPECT_INT(nl, 2);
-  DX_EXPECT_INT(b->npl, 3); /* the bottom load split over the two faces */
+  /* each contact is spread over the disc's boundary inside the wall,
+   * symmetric about the crack line x = bx; no load point lies on the
+   * crack (a point within h/20 of it would be split into a pair, one on
+   * each face) */
+  int left = 0, right = 0, near = 0;
+  for (int i = 0; i < b->npl; i++) {
+    if (b->pl[i].y > 0) continue;
+    left += b->pl[i].x < bx, right += b->pl[i].x > bx;
+    near += fabs(b->pl[i].x - bx) < 0.01 * b->opt.h;
+  }
+  DX_EXPECT_INT(left, right);
+  DX_EXPECT(left >= 2);
+  DX_EXPECT(near % 2 == 0);
   DX_EXPECT(dx_xfem_solve(wk, b, &e) == DX_OK);
   dx_xfem_tip t[2];
   DX_EXPECT_INT(dx_xfem_sif(b, t, 2), 1);
@@ -523,11 +538,16 @@ DX_TEST(hard_crack_through_a_contact_point) {
   DX_EXPECT(fabs(t[0].K_II) < 1e-3 * fabs(t[0].K_I));
   /* made to differ: the whole bottom force at the contact point, on one
    * face, opens the crack in shear */
-  double F = b->pl[0].fy + b->pl[1].fy + b->pl[2].fy;
-  dx_xfem_pload top = b->pl[0].y > 0 ? b->pl[0] : b->pl[2];
+  dx_xfem_pload top[DX_BREAK_MAX_LUMP];
+  int ntop = 0;
+  double F = 0, Ftop = 0;
+  for (int i = 0; i < b->npl; i++) {
+    F += b->pl[i].fy;
+    if (b->pl[i].y > 0 && ntop < DX_BREAK_MAX_LUMP) top[ntop++] = b->pl[i], Ftop += b->pl[i].fy;
+  }
   dx_xfem_body_clear_forces(b);
-  dx_xfem_body_point_load(b, top.x, top.y, top.fx, top.fy, &e);
-  dx_xfem_body_point_load(b, bx, by, 0, F - top.fy, &e);
+  for (int i = 0; i < ntop; i++) dx_xfem_body_point_load(b, top[i].x, top[i].y, top[i].fx, top[i].fy, &e);
+  dx_xfem_body_point_load(b, bx, by, 0, F - Ftop, &e);
   DX_EXPECT(dx_xfem_solve(wk, b, &e) == DX_OK);
   dx_xfem_sif(b, t, 2);
   DX_EXPECT(fabs(t[0].K_II) > 1e-2 * fabs(t[0].K_I));
@@ -653,6 +673,265 @@ DX_TEST(hard_refused_sliver_is_counted) {
   DX_EXPECT_NEAR(cr, 100, 1e-12);
   DX_EXPECT_NEAR(br, 0, 1e-12);
   dx_crack_lines_free(&l);
+  dx_world_destroy(w);
+  fx_scene_free(s);
+}
+
+/* ---- contact loads on the boundary (dx_breakage_lump) --------------------- */
+
+/* Signed distance of (x, y) to the boundary of a convex ccw polygon (< 0 inside). */
+static double poly_sdist(const double *x, const double *y, int n, double px, double py) {
+  double out = -INFINITY;
+  for (int e = 0; e < n; e++) {
+    int f = (e + 1) % n;
+    double ex = x[f] - x[e], ey = y[f] - y[e], l = hypot(ex, ey);
+    out = fmax(out, (ex * (y[e] - py) - ey * (x[e] - px)) / l);
+  }
+  return out;
+}
+
+DX_TEST(lumped_contact_load_keeps_resultant_and_moment) {
+  /* random convex pairs overlapping, the force at the overlap centroid
+   * along the contact normal with friction: the lumped loads lie on P's
+   * boundary inside Q and have P's contact force and its moment (about
+   * P's centroid) to 1e-12 */
+  uint64_t seed = 4242;
+  int cases = 0, spread = 0;
+  double worst_f = 0, worst_m = 0, untilted_m = 0;
+  for (int it = 0; it < 400; it++) {
+    double px[DX_MAX_VERTS], py[DX_MAX_VERTS], qx[DX_MAX_VERTS], qy[DX_MAX_VERTS];
+    int n = random_convex(&seed, px, py), m = random_convex(&seed, qx, qy);
+    double a, cx, cy, J;
+    dx_polygon_props(px, py, n, &a, &cx, &cy, &J);
+    for (int v = 0; v < n; v++) px[v] -= cx, py[v] -= cy;
+    /* Q shifted so that the pair overlaps by a fraction of its size */
+    double rp = 0, rq = 0;
+    for (int v = 0; v < n; v++) rp = fmax(rp, hypot(px[v], py[v]));
+    for (int v = 0; v < m; v++) rq = fmax(rq, hypot(qx[v], qy[v]));
+    double ang = 2 * M_PI * rnd(&seed), d = (0.4 + 0.6 * rnd(&seed)) * (rp + rq);
+    for (int v = 0; v < m; v++) qx[v] += d * cos(ang), qy[v] += d * sin(ang);
+    double xs[2 * DX_MAX_VERTS], ys[2 * DX_MAX_VERTS];
+    memcpy(xs, px, n * sizeof *px), memcpy(ys, py, n * sizeof *py);
+    memcpy(xs + n, qx, m * sizeof *qx), memcpy(ys + n, qy, m * sizeof *qy);
+    int32_t beg[2] = {0, n}, cnt[2] = {n, m}, i0 = 0, j0 = 1;
+    dx_polys polys = {xs, ys, beg, cnt};
+    double A = 0, ocx, ocy, L = 0, nx, ny;
+    dx_overlap ov = {&A, &ocx, &ocy, NULL, NULL, NULL, NULL, &L, &nx, &ny};
+    dx_narrow_ref(&polys, &i0, &j0, 1, &ov);
+    if (!(A > 0)) continue;
+    cases++;
+    /* force on P: -n (away from Q) plus a tangential part up to 0.6 of it */
+    double fn = 1e6 * (0.5 + rnd(&seed)), ft = 0.6 * fn * (2 * rnd(&seed) - 1);
+    double fx = -fn * nx - ft * ny, fy = -fn * ny + ft * nx;
+    double lx[DX_BREAK_MAX_LUMP], ly[DX_BREAK_MAX_LUMP], lw[DX_BREAK_MAX_LUMP];
+    double h = 0.1 * rp;
+    int nl = dx_breakage_lump(px, py, n, qx, qy, m, ocx, ocy, fx, fy, h, lx, ly, lw);
+    DX_EXPECT(nl >= 1 && nl <= DX_BREAK_MAX_LUMP);
+    spread += nl > 1;
+    double sw = 0, rx = 0, ry = 0, mo = 0, mo0 = 0, w0 = 0;
+    for (int i = 0; i < nl; i++) {
+      DX_EXPECT(lw[i] >= 0);
+      DX_EXPECT(fabs(poly_sdist(px, py, n, lx[i], ly[i])) < 1e-12);
+      if (nl > 1) DX_EXPECT(poly_sdist(qx, qy, m, lx[i], ly[i]) < 1e-12);
+      sw += lw[i];
+      rx += lw[i] * fx, ry += lw[i] * fy;
+      mo += lw[i] * (lx[i] * fy - ly[i] * fx);
+    }
+    /* the same points with equal weights: the moment the tilt corrects */
+    for (int i = 0; i < nl; i++) w0 += 1.0 / nl, mo0 += (lx[i] * fy - ly[i] * fx) / nl;
+    double M = ocx * fy - ocy * fx, f = hypot(fx, fy), R = 0;
+    for (int v = 0; v < n; v++) R = fmax(R, hypot(px[v], py[v]));
+    DX_EXPECT_NEAR(sw, 1, 1e-12);
+    worst_f = fmax(worst_f, hypot(rx - fx, ry - fy) / f);
+    worst_m = fmax(worst_m, fabs(mo - M) / (f * R));
+    if (nl > 2) untilted_m = fmax(untilted_m, fabs(mo0 - M) / (f * R));
+  }
+  printf("  %d overlapping pairs, %d spread over several points; worst resultant error %.2g, "
+         "moment error %.2g (equal weights: %.2g)\n", cases, spread, worst_f, worst_m, untilted_m);
+  DX_EXPECT(cases > 100);
+  DX_EXPECT(spread > cases / 2);
+  DX_EXPECT(worst_f <= 1e-12);
+  DX_EXPECT(worst_m <= 1e-12);
+  /* made to differ: equal weights on the same points miss the moment */
+  DX_EXPECT(untilted_m > 1e-3);
+}
+
+/* A 32-gon disc (R = 5 cm, an edge centred at the top and bottom) pressed
+ * by two fixed walls that overlap it by `depth` (m) each: one step gives
+ * the contact forces (walls do not move, the disc barely does). */
+static dx_world *pressed_disc(dx_scene **sp, double depth) {
+  dx_scene *s = break_scene();
+  s->materials[0].kn = s->materials[0].ks = 2e7;
+  s->overlap_tol = 1; /* the overlap is the load */
+  s->breakage.interval = INT64_MAX / 2;
+  s->breakage.mesh_size = 0.05;
+  const double R = 0.05, c = R * cos(M_PI / 32);
+  fx_ngon(s, 32, R, 0, 0, M_PI / 32);
+  fx_wall(s, -0.1, c - depth, 0.1, c + 0.05, 1);
+  fx_wall(s, -0.1, -c - 0.05, 0.1, -c + depth, 2);
+  *sp = s;
+  dx_world *w = make(s);
+  step(w, 1);
+  return w;
+}
+
+/* Largest principal tension (Pa) over the integration points of b farther
+ * than r from every point load. */
+static double max_tension_away(const dx_xfem_body *b, double r) {
+  double best = -INFINITY;
+  for (int e = 0; e < b->mesh->ne; e++)
+    for (int g = b->gp_ptr[e]; g < b->gp_ptr[e + 1]; g++) {
+      const dx_xfem_gp *p = &b->gp[g];
+      bool near = false;
+      for (int i = 0; i < b->npl && !near; i++) near = hypot(p->x - b->pl[i].x, p->y - b->pl[i].y) < r;
+      if (near) continue;
+      double sig[3], smax, smin, ang;
+      dx_xfem_stress_at(b, e, p->x, p->y, sig);
+      dx_xfem_principal(sig, &smax, &smin, &ang);
+      best = fmax(best, smax);
+    }
+  return best;
+}
+
+DX_TEST(boundary_contact_loads_give_the_brazilian_centre_stress) {
+  /* overlaps of 3 % of the diameter on each side (Table 3 stiffness sees
+   * 7 % on average): F = kn A/L ~ 6e4 N per wall */
+  dx_scene *s;
+  dx_world *w = pressed_disc(&s, 0.003);
+  dx_error e = {0};
+  dx_xfem_body *b = dx_breakage_body(w, 0, &e);
+  dx_xfem_worker *wk = NULL;
+  DX_EXPECT(dx_xfem_worker_create(&wk, &e) == DX_OK);
+  int nl = 0;
+  DX_EXPECT(dx_breakage_set_loads(w, 0, b, &nl, &e) == DX_OK);
+  DX_EXPECT_INT(nl, 2);
+  /* the loads carry the two contact forces: resultant and moment (the
+   * disc did not turn; body frame = world frame up to its tiny motion) */
+  double F = 0, rx = 0, ry = 0, mo = 0, cfx = 0, cfy = 0, cm = 0;
+  for (size_t c = 0; c < w->c.count; c++) {
+    if (!(w->c.area[c] > 0)) continue;
+    double sg = w->c.j[c] == 0 ? 1 : -1;
+    F = fmax(F, w->c.fn[c]);
+    cfx += sg * dx_contact_fx(&w->c, c), cfy += sg * dx_contact_fy(&w->c, c);
+    cm += (w->c.px[c] - w->x_ref[0]) * sg * dx_contact_fy(&w->c, c) - (w->c.py[c] - w->y_ref[0]) * sg * dx_contact_fx(&w->c, c);
+  }
+  for (int i = 0; i < b->npl; i++) {
+    rx += b->pl[i].fx, ry += b->pl[i].fy;
+    mo += b->pl[i].x * b->pl[i].fy - b->pl[i].y * b->pl[i].fx;
+    /* on the disc's boundary */
+    DX_EXPECT(fabs(dx_xfem_poly_dist(b, b->pl[i].x, b->pl[i].y)) < 1e-12);
+  }
+  DX_EXPECT_NEAR(rx, cfx, 1e-12 * F);
+  DX_EXPECT_NEAR(ry, cfy, 1e-12 * F);
+  DX_EXPECT_NEAR(mo, cm, 1e-12 * F * 0.05);
+  DX_EXPECT(dx_xfem_solve(wk, b, &e) == DX_OK);
+  /* the Brazilian solution at the centre for a load spread over arcs of
+   * 2 alpha (Hondros): sigma_x = 2F/(pi D t) (sin 2a - a)/a tension,
+   * sigma_y = -2F/(pi D t) (sin 2a + a)/a; a from the contact chord
+   * (2 R sin a), D between the loaded faces */
+  double chord = 0;
+  for (size_t c = 0; c < w->c.count; c++) chord = fmax(chord, w->c.chord[c]);
+  double al = asin(0.5 * chord / 0.05);
+  double D = 2 * 0.05 * cos(M_PI / 32), s0 = 2 * F / (M_PI * D * s->thickness);
+  double st = s0 * (sin(2 * al) - al) / al, sc = s0 * (sin(2 * al) + al) / al;
+  double bary[3], sig[3];
+  int el = dx_xfem_mesh_locate(b->mesh, 1e-4, 1e-4, 1e-6, bary);
+  DX_EXPECT(el >= 0);
+  dx_xfem_stress_at(b, el, 1e-4, 1e-4, sig);
+  double tb = max_tension_away(b, 0.2 * 0.05);
+  /* where Hoek-Brown is worst with and without the stage's exclusion
+   * around loads (max(1.5 h, 0.4 R)) */
+  dx_xfem_hb_point h0, h1;
+  DX_EXPECT(dx_xfem_hb_worst(b, 0, &h0, &e) == DX_OK);
+  DX_EXPECT(dx_xfem_hb_worst(b, fmax(1.5 * b->opt.h, 0.4 * w->p.radius[0]), &h1, &e) == DX_OK);
+  printf("  Hoek-Brown worst: no exclusion (%.4g, %.4g) ratio/F %.4g; stage exclusion (%.4g, %.4g) "
+         "ratio/F %.4g per N\n", h0.x, h0.y, h0.ratio / F, h1.x, h1.y, h1.ratio / F);
+  /* the same forces as interior point loads at the overlap centroids */
+  dx_xfem_body_clear_forces(b);
+  for (size_t c = 0; c < w->c.count; c++) {
+    if (!(w->c.area[c] > 0)) continue;
+    double sg = w->c.j[c] == 0 ? 1 : -1;
+    DX_EXPECT(dx_xfem_body_point_load(b, w->c.px[c] - w->x_ref[0], w->c.py[c] - w->y_ref[0],
+                                      sg * dx_contact_fx(&w->c, c), sg * dx_contact_fy(&w->c, c), &e) == DX_OK);
+  }
+  DX_EXPECT(dx_xfem_solve(wk, b, &e) == DX_OK);
+  double ti = max_tension_away(b, 0.2 * 0.05), sigi[3];
+  dx_xfem_hb_point hi;
+  DX_EXPECT(dx_xfem_hb_worst(b, 0, &hi, &e) == DX_OK);
+  double di = INFINITY;
+  for (int i = 0; i < b->npl; i++) di = fmin(di, hypot(hi.x - b->pl[i].x, hi.y - b->pl[i].y));
+  printf("  interior loads: Hoek-Brown worst without exclusion at (%.4g, %.4g), %.3g h from a "
+         "load, ratio/F %.4g per N\n", hi.x, hi.y, di / b->opt.h, hi.ratio / F);
+  dx_xfem_stress_at(b, el, 1e-4, 1e-4, sigi);
+  printf("  F %.4g N, loaded arc %.1f deg; centre sigma_x %.4g / %.4g, sigma_y %.4g / %.4g "
+         "(boundary loads / Hondros); interior loads: centre sigma_x %.4g; largest tension beyond "
+         "R/5 of the loads: boundary %.4g, interior %.4g Pa\n", F, 2 * al * 180 / M_PI, sig[0], st,
+         sig[1], -sc, sigi[0], tb, ti);
+  DX_EXPECT_NEAR(sig[0], st, 0.08 * st);
+  DX_EXPECT_NEAR(sig[1], -sc, 0.08 * sc);
+  /* boundary loads: the centre's tension is the largest away from the
+   * loads (Brazilian); interior loads put more tension behind them */
+  DX_EXPECT(tb <= 1.1 * st);
+  DX_EXPECT(ti > 1.3 * tb);
+  dx_xfem_worker_destroy(wk);
+  dx_world_destroy(w);
+  fx_scene_free(s);
+}
+
+/* ---- a fragment born deep in a neighbour --------------------------------------- */
+
+DX_TEST(deep_fragment_refused_after_an_earlier_split_of_the_stage) {
+  /* Found in the paper-size BE run with Table 3 stiffness: a 0.1 m fragment
+   * was created wholly inside a neighbour, poked out through a corner,
+   * where the chord L -> 0 makes kn A/L ~ 1e8 N, and left at 1000 m/s.  The
+   * depth refusal read the stored contact areas, which the contact rebuild
+   * of the stage's first split had zeroed: only the first split of a stage
+   * was checked.  Here square A is split first, then square B along a chord
+   * that would leave a strip wholly inside the wall pressing B. */
+  dx_scene *s = break_scene();
+  s->materials[0].kn = s->materials[0].ks = 2e7;
+  s->overlap_tol = 1;
+  s->breakage.interval = INT64_MAX / 2;
+  fx_rect(s, -0.05, -0.05, 0.05, 0.05);                   /* A */
+  fx_rect(s, 0.95, -0.05, 1.05, 0.05);                    /* B */
+  fx_wall(s, 1.03, -0.2, 1.3, 0.2, 1);                    /* presses B by 2 cm */
+  dx_world *w = make(s);
+  step(w, 1);
+  (w->use_ref ? dx_transform_ref : dx_transform_fast)(&w->p, &w->v);
+  dx_error e = {0};
+  const dx_breakage_counters *c = dx_breakage_counters_get(w);
+  bool done = false;
+  double a0[2] = {0, -0.05}, a1[2] = {0, 0.05};
+  DX_EXPECT(dx_breakage_split(w, 0, a0, a1, &done, &e) == DX_OK);
+  DX_EXPECT(done);
+  /* the rebuild zeroed the stored overlaps: the refusal must not need them */
+  int32_t kB = 1;
+  for (size_t k = 0; k < w->p.count; k++)
+    if (w->p.id[k] == 1) kB = (int32_t)k;
+  /* B's strip x in [0.035, 0.05] (body frame) lies wholly in the wall:
+   * mean depth A/L = 0.015 m, 0.34 of its equivalent diameter 0.044 m */
+  double b0[2] = {0.035, -0.05}, b1[2] = {0.035, 0.05};
+  DX_EXPECT(dx_breakage_split(w, kB, b0, b1, &done, &e) == DX_OK);
+  DX_EXPECT(!done);
+  DX_EXPECT_INT(c->refused, 1);
+  DX_EXPECT_INT(w->p.count, 4); /* A's two fragments, B, the wall */
+  /* a shallow cut of B is allowed: halves of 0.05 m, 2 cm deep in the wall
+   * = 0.25 x 0.08 m... only the right half touches it, at A/L = 0.02 m */
+  w->p.flags[kB] |= DX_PF_BREAKABLE;
+  double c0[2] = {-0.01, -0.05}, c1[2] = {-0.01, 0.05};
+  DX_EXPECT(dx_breakage_split(w, kB, c0, c1, &done, &e) == DX_OK);
+  DX_EXPECT(done);
+  /* and the run goes on: no particle moves by more than a small fraction
+   * of its size per step (the launch moved 1.3 sizes in one step) */
+  double worst = 0;
+  for (int n = 0; n < 200; n++) {
+    step(w, 1);
+    for (size_t k = 0; k < w->p.count; k++)
+      if (!(w->p.flags[k] & DX_PF_KINEMATIC))
+        worst = fmax(worst, hypot(w->p.vx[k], w->p.vy[k]) * w->dt / w->p.radius[k]);
+  }
+  printf("  largest step over bounding radius in 200 steps after the splits: %.3g\n", worst);
+  DX_EXPECT(worst < 0.05);
   dx_world_destroy(w);
   fx_scene_free(s);
 }
@@ -791,7 +1070,8 @@ DX_TEST(small_breakable_shear) {
   /* the split refuses a fragment deeper than DX_BREAK_MAX_DEPTH in a
    * neighbour as that neighbour was; a neighbour split in the same stage
    * can shorten the chord of that contact afterwards, so the bound measured
-   * after the stage is looser (0.279 measured) */
+   * after the stage is looser (0.126 measured; 0.279 while the refusal read
+   * the stored areas that a split's contact rebuild zeroes) */
   DX_EXPECT(seg[0].worst_depth <= 1.2 * DX_BREAK_MAX_DEPTH);
   /* the thread count does not change the state */
   DX_EXPECT(seg[0].hash == seg[1].hash);
@@ -844,8 +1124,8 @@ DX_TEST(forces_of_the_break_step_are_those_of_the_new_contacts) {
     int32_t k = f ? 3 : 0;
     double fy = 0;
     for (size_t q = 0; q < w->c.count; q++)
-      if (w->c.i[q] == k) fy -= w->c.fy[q];
-      else if (w->c.j[q] == k) fy += w->c.fy[q];
+      if (w->c.i[q] == k) fy -= dx_contact_fy(&w->c, q);
+      else if (w->c.j[q] == k) fy += dx_contact_fy(&w->c, q);
     DX_EXPECT_NEAR(w->p.fy[k], fy, 1e-9 * fabs(fy) + 1e-9);
   }
   dx_world_destroy(w);
