@@ -41,7 +41,7 @@ static double world_bytes(const dx_world *w) {
   for (size_t k = 0; k < sizeof pi / sizeof pi[0]; k++) b += pi[k] ? 4.0 * (double)p->capacity : 0;
   b += 4 * 8.0 * (double)w->v.capacity;
   const dx_contacts *c = &w->c;
-  const void *cd[] = {c->nx, c->ny, c->px, c->py, c->area, c->chord, c->fn, c->ft, c->fx, c->fy,
+  const void *cd[] = {c->nx, c->ny, c->px, c->py, c->area, c->chord, c->fn, c->ft,
                       c->l0, w->ov.ax, w->ov.ay, w->ov.bx, w->ov.by, w->c_kn, w->c_ks, w->c_mu,
                       w->c_cn};
   for (size_t k = 0; k < sizeof cd / sizeof cd[0]; k++) b += cd[k] ? 8.0 * (double)c->capacity : 0;
@@ -123,18 +123,26 @@ int dx_bench_step(int argc, char **argv) {
     return 2;
   }
   printf("n,threads,kernels,steps,particle_steps_per_s_median,particle_steps_per_s_min,"
-         "contacts,broad_rebuilds_per_step,bytes_per_particle_arrays,bytes_per_particle_rss,"
-         "bytes_per_particle_peak,"
-         "stage_shares\n");
-  double base = 0;
-  for (int t = 0; t < nthreads; t++) {
-    omp_set_num_threads(threads[t]);
-    double rate[16];
-    int nr = reps > 16 ? 16 : reps;
-    char shares[512] = "";
-    size_t contacts = 0;
-    double rebuilds = 0, bpp = 0, bpp_rss = 0, bpp_peak = 0;
-    for (int r = 0; r < nr; r++) {
+         "speedup_vs_first_paired_median,contacts,broad_rebuilds_per_step,"
+         "bytes_per_particle_arrays,bytes_per_particle_rss,bytes_per_particle_peak,stage_shares\n");
+  /* One result per thread count.  The repetitions interleave the thread
+   * counts (rep 1: 1, 2 threads; rep 2: 1, 2 ...), so a slow spell of a
+   * shared machine hits every configuration, and the speedup is the median
+   * of the per-repetition ratios of runs made back to back. */
+  enum { MAXT = 16, MAXR = 16 };
+  struct result {
+    double rate[MAXR];
+    char shares[512];
+    size_t contacts;
+    double rebuilds, bpp, bpp_rss, bpp_peak;
+  } *res = calloc((size_t)nthreads, sizeof *res);
+  if (!res) return 1;
+  int nr = reps > MAXR ? MAXR : reps;
+  if (nthreads > MAXT) nthreads = MAXT;
+  for (int r = 0; r < nr; r++) {
+    for (int t = 0; t < nthreads; t++) {
+      struct result *o = &res[t];
+      omp_set_num_threads(threads[t]);
       long rss0 = rss_kib();
       dx_scene *s = make_scene(n, 1);
       s->threads = threads[t];
@@ -172,32 +180,42 @@ int dx_bench_step(int argc, char **argv) {
         return 1;
       }
       double el = dx_bench_now() - t0;
-      rate[r] = (double)n * steps / el;
-      contacts = dx_world_contact_count(w);
-      rebuilds = (double)(w->broad_builds - b0) / steps;
-      bpp = world_bytes(w) / (double)n;
-      bpp_rss = (double)(rss_kib() - rss0) * 1024.0 / (double)n;
+      o->rate[r] = (double)n * steps / el;
+      o->contacts = dx_world_contact_count(w);
+      o->rebuilds = (double)(w->broad_builds - b0) / steps;
+      o->bpp = world_bytes(w) / (double)n;
+      o->bpp_rss = (double)(rss_kib() - rss0) * 1024.0 / (double)n;
       /* peak since the reset above (where clear_refs is not writable, the
        * process's peak: an upper bound) */
-      bpp_peak = (double)(status_kib("VmHWM:") - rss0) * 1024.0 / (double)n;
+      o->bpp_peak = (double)(status_kib("VmHWM:") - rss0) * 1024.0 / (double)n;
       double tot = 0;
       for (int k = 0; k < w->prof.n; k++) tot += w->prof.seconds[k];
       size_t len = 0;
-      shares[0] = 0;
-      for (int k = 0; k < w->prof.n && len < sizeof shares - 40; k++)
-        len += (size_t)snprintf(shares + len, sizeof shares - len, "%s%s=%.1f%%", k ? ";" : "",
-                                w->prof.name[k], 100 * w->prof.seconds[k] / tot);
+      o->shares[0] = 0;
+      for (int k = 0; k < w->prof.n && len < sizeof o->shares - 40; k++)
+        len += (size_t)snprintf(o->shares + len, sizeof o->shares - len, "%s%s=%.1f%%",
+                                k ? ";" : "", w->prof.name[k], 100 * w->prof.seconds[k] / tot);
       dx_world_destroy(w);
       free(s->bodies);
       free(s);
     }
-    double med = dx_bench_median(rate, nr), mn = dx_bench_min(rate, nr);
-    if (t == 0) base = med;
-    printf("%ld,%d,%s,%d,%.6g,%.6g,%zu,%.4f,%.0f,%.0f,%.0f,%s\n", n, threads[t],
-           ref ? "ref" : "fast", steps, med, mn, contacts, rebuilds, bpp, bpp_rss, bpp_peak, shares);
-    fprintf(stderr, "bench step: n %ld, %d thread(s): %.3g particle-steps/s (median of %d)%s\n", n,
-            threads[t], med, nr, t ? "" : "");
-    if (t > 0) fprintf(stderr, "  speedup vs %d thread(s): %.2fx\n", threads[0], med / base);
   }
+  /* the pairing first: dx_bench_median sorts its argument */
+  double ratio[MAXT][MAXR];
+  for (int t = 0; t < nthreads; t++)
+    for (int r = 0; r < nr; r++) ratio[t][r] = res[t].rate[r] / res[0].rate[r];
+  for (int t = 0; t < nthreads; t++) {
+    struct result *o = &res[t];
+    double med = dx_bench_median(o->rate, nr), mn = dx_bench_min(o->rate, nr);
+    double sp = dx_bench_median(ratio[t], nr);
+    printf("%ld,%d,%s,%d,%.6g,%.6g,%.3f,%zu,%.4f,%.0f,%.0f,%.0f,%s\n", n, threads[t],
+           ref ? "ref" : "fast", steps, med, mn, sp, o->contacts, o->rebuilds, o->bpp, o->bpp_rss,
+           o->bpp_peak, o->shares);
+    fprintf(stderr, "bench step: n %ld, %d thread(s): %.3g particle-steps/s (median of %d)\n", n,
+            threads[t], med, nr);
+    if (t > 0) fprintf(stderr, "  speedup vs %d thread(s): %.2fx (median of paired ratios)\n",
+                       threads[0], sp);
+  }
+  free(res);
   return 0;
 }

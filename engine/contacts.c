@@ -15,6 +15,9 @@
 /* from this many particles on, memory freed by a rebuild goes back to the
  * system at once (as the broad phase's TRIM_MIN_BOXES) */
 #define DX_TRIM_MIN_PARTICLES 262144
+/* particles (or contacts) from which the rebuild's loops and the staleness
+ * scan run on the OpenMP team: below it, waking the team costs more */
+#define DX_OMP_MIN_ENGINE 16384
 
 static int grow_d(double **a, size_t n) {
   free(*a);
@@ -39,6 +42,8 @@ static dx_status make_boxes(dx_world *w, dx_error *err) {
     w->inc_cap = n;
   }
   const double h = 0.5 * w->skin;
+  /* each particle's box on its own: the same values for any thread count */
+#pragma omp parallel for schedule(static, 4096) if (n >= DX_OMP_MIN_ENGINE)
   for (size_t k = 0; k < n; k++) {
     int32_t b = w->p.vert_begin[k], m = w->p.vert_count[k];
     double x0 = INFINITY, y0 = INFINITY, x1 = -INFINITY, y1 = -INFINITY;
@@ -63,12 +68,18 @@ static dx_status make_boxes(dx_world *w, dx_error *err) {
 bool dx_contacts_stale(const dx_world *w) {
   const double lim = 0.5 * w->skin;
   const dx_particles *p = &w->p;
-  for (size_t k = 0; k < p->count; k++) {
+  const size_t n = p->count;
+  /* runs every step over every particle: on a large world a serial scan
+   * (hypot is ~20 ns) would be a tenth of a 2-thread step.  The answer is
+   * an OR, the same for any split of the range. */
+  int stale = 0;
+#pragma omp parallel for schedule(static, 4096) reduction(| : stale) if (n >= DX_OMP_MIN_ENGINE)
+  for (size_t k = 0; k < n; k++) {
     double d = hypot(p->x[k] - w->bx0[k], p->y[k] - w->by0[k]) +
                p->radius[k] * fabs(p->theta[k] - w->bth0[k]);
-    if (d > lim) return true;
+    stale |= d > lim;
   }
-  return false;
+  return stale != 0;
 }
 
 /* Contact parameters of a pair from the two materials: the arithmetic mean
@@ -130,7 +141,9 @@ dx_status dx_contacts_rebuild(dx_world *w, dx_error *err) {
   dx_status st = dx_world_reserve_contacts(w, nn, err);
   if (st == DX_OK && nn > 0) { /* memcpy of 0 bytes from NULL is still undefined */
     double *hist[] = {w->c.ft, w->c.nx, w->c.ny};
+    const int par = nn >= DX_OMP_MIN_ENGINE;
     for (int f = 0; f < 3; f++) {
+#pragma omp parallel for schedule(static, 4096) if (par)
       for (size_t k = 0; k < nn; k++) tmp[k] = src[k] >= 0 ? hist[f][src[k]] : 0.0;
       memcpy(hist[f], tmp, nn * sizeof(double));
     }
@@ -140,8 +153,10 @@ dx_status dx_contacts_rebuild(dx_world *w, dx_error *err) {
     w->c.count = nn;
     memcpy(w->c.i, w->cand.i, nn * sizeof(int32_t));
     memcpy(w->c.j, w->cand.j, nn * sizeof(int32_t));
+    /* per contact, independent: any thread count gives the same arrays */
+#pragma omp parallel for schedule(static, 4096) if (par)
     for (size_t k = 0; k < nn; k++) {
-      w->c.area[k] = w->c.fn[k] = w->c.fx[k] = w->c.fy[k] = 0;
+      w->c.area[k] = w->c.fn[k] = 0;
       w->c.px[k] = w->c.py[k] = w->c.chord[k] = 0;
       w->c.slip[k] = 0;
       pair_params(w, k);

@@ -74,7 +74,7 @@ dx_status dx_world_reserve_contacts(dx_world *w, size_t need, dx_error *err) {
   int ok = 1;
   GROW(c->i, n, cap); GROW(c->j, n, cap); GROW(c->nx, n, cap); GROW(c->ny, n, cap);
   GROW(c->px, n, cap); GROW(c->py, n, cap); GROW(c->area, n, cap); GROW(c->chord, n, cap);
-  GROW(c->fn, n, cap); GROW(c->ft, n, cap); GROW(c->fx, n, cap); GROW(c->fy, n, cap);
+  GROW(c->fn, n, cap); GROW(c->ft, n, cap);
   GROW(c->slip, n, cap); GROW(c->age, n, cap);
   /* arrays only some scenes need: the energy law's l0 and chord end points,
    * the viscous damping coefficient */
@@ -353,7 +353,7 @@ void dx_world_destroy(dx_world *w) {
                     p->vert_begin, p->vert_count, p->material, p->flags, p->id, p->parent,
                     p->crack, p->group, w->v.lx, w->v.ly, w->v.wx, w->v.wy, w->c.i, w->c.j, w->c.nx,
                     w->c.ny, w->c.px, w->c.py, w->c.area, w->c.chord, w->c.fn, w->c.ft,
-                    w->c.fx, w->c.fy, w->c.l0, w->c.slip, w->c.age, w->ov.ax, w->ov.ay,
+                    w->c.l0, w->c.slip, w->c.age, w->ov.ax, w->ov.ay,
                     w->ov.bx, w->ov.by, w->c_kn, w->c_ks, w->c_mu, w->c_cn, w->inc_off, w->inc_idx,
                     w->bx0, w->by0, w->bth0, w->bminx, w->bminy, w->bmaxx, w->bmaxy, w->bskip,
                     w->x_ref, w->y_ref, w->th_ref};

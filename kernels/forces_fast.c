@@ -13,7 +13,7 @@ static inline void one(const dx_particles *p, const dx_overlap *ov,
   double A = ov->area[k];
   if (!(A > 0.0)) {
     c->area[k] = 0.0;
-    c->fn[k] = c->ft[k] = c->fx[k] = c->fy[k] = 0.0;
+    c->fn[k] = c->ft[k] = 0.0;
     c->slip[k] = 0;
     c->age[k] = 0;
     return;
@@ -42,8 +42,6 @@ static inline void one(const dx_particles *p, const dx_overlap *ov,
   if (ft > lim) { ft = lim; slip = 1; } else if (ft < -lim) { ft = -lim; slip = 1; }
   c->nx[k] = nx; c->ny[k] = ny; c->px[k] = px; c->py[k] = py;
   c->area[k] = A; c->chord[k] = L; c->fn[k] = fn; c->ft[k] = ft;
-  c->fx[k] = fn * nx - ft * ny;
-  c->fy[k] = fn * ny + ft * nx;
   c->slip[k] = slip;
   c->age[k] += 1;
 }
@@ -65,7 +63,7 @@ void DX_FN(dx_forces_fast)(const dx_particles *p, const dx_overlap *ov,
       if (!dx_any(on)) {
         for (size_t q = k; q < k + DX_W; q++) {
           c->area[q] = 0.0;
-          c->fn[q] = c->ft[q] = c->fx[q] = c->fy[q] = 0.0;
+          c->fn[q] = c->ft[q] = 0.0;
           c->slip[q] = 0;
           c->age[q] = 0;
         }
@@ -100,8 +98,6 @@ void DX_FN(dx_forces_fast)(const dx_particles *p, const dx_overlap *ov,
       dx_wm hi = dx_gt(ft, lim), lo = dx_lt(ft, nlim);
       ft = dx_select(hi, lim, dx_select(lo, nlim, ft));
       int slipbits = dx_mask_bits(dx_or(hi, lo)), onbits = dx_mask_bits(on);
-      dx_wd fx = dx_sub(dx_mul(fn, nx), dx_mul(ft, ny));
-      dx_wd fy = dx_add(dx_mul(fn, ny), dx_mul(ft, nx));
       /* lanes without overlap are written as the reference does */
       dx_store(c->nx + k, dx_select(on, nx, dx_load(c->nx + k)));
       dx_store(c->ny + k, dx_select(on, ny, dx_load(c->ny + k)));
@@ -111,8 +107,6 @@ void DX_FN(dx_forces_fast)(const dx_particles *p, const dx_overlap *ov,
       dx_store(c->area + k, dx_select(on, A, zero));
       dx_store(c->fn + k, dx_select(on, fn, zero));
       dx_store(c->ft + k, dx_select(on, ft, zero));
-      dx_store(c->fx + k, dx_select(on, fx, zero));
-      dx_store(c->fy + k, dx_select(on, fy, zero));
       for (int q = 0; q < DX_W; q++) {
         int lane_on = (onbits >> q) & 1;
         c->slip[k + q] = lane_on ? (uint8_t)((slipbits >> q) & 1) : 0;

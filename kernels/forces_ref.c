@@ -17,7 +17,7 @@ void dx_forces_ref(const dx_particles *p, const dx_overlap *ov,
     double A = ov->area[k];
     if (!(A > 0.0)) {
       c->area[k] = 0.0;
-      c->fn[k] = c->ft[k] = c->fx[k] = c->fy[k] = 0.0;
+      c->fn[k] = c->ft[k] = 0.0;
       c->slip[k] = 0;
       c->age[k] = 0;
       continue;
@@ -62,8 +62,6 @@ void dx_forces_ref(const dx_particles *p, const dx_overlap *ov,
     c->chord[k] = L;
     c->fn[k] = fn;
     c->ft[k] = ft;
-    c->fx[k] = fn * nx - ft * ny;
-    c->fy[k] = fn * ny + ft * nx;
     c->slip[k] = slip;
     c->age[k] += 1;
   }

@@ -59,7 +59,6 @@ typedef struct dx_contacts {
   double *chord;          /* chord length L (m) */
   double *fn, *ft;        /* normal (>= 0, repulsive) and tangential force (N);
                              ft is along t = (-ny, nx), acting on j */
-  double *fx, *fy;        /* total force on j (N); i receives the opposite */
   double *l0;             /* energy law reference length (m), fixed per contact */
   uint8_t *slip;          /* 1 when |ft| hit the Coulomb limit this step */
   int32_t *age;           /* steps since the contact formed */

@@ -67,8 +67,7 @@ static void fill(fixture *f) {
   for (size_t q = 0; q < nv; q++) f->v.lx[q] = sym(0.5), f->v.ly[q] = sym(0.5);
   dx_contacts *c = &f->c;
   c->count = c->capacity = NC;
-  double **cd[] = {&c->nx, &c->ny, &c->px, &c->py, &c->area, &c->chord, &c->fn, &c->ft,
-                   &c->fx, &c->fy, &c->l0};
+  double **cd[] = {&c->nx, &c->ny, &c->px, &c->py, &c->area, &c->chord, &c->fn, &c->ft, &c->l0};
   for (size_t q = 0; q < sizeof cd / sizeof cd[0]; q++) *cd[q] = dalloc(NC);
   c->i = calloc(NC, 4), c->j = calloc(NC, 4), c->slip = calloc(NC, 1), c->age = calloc(NC, 4);
   dx_overlap *o = &f->ov;
@@ -107,7 +106,7 @@ static void release(fixture *f) {
   void *a[] = {p->x, p->y, p->theta, p->vx, p->vy, p->omega, p->fx, p->fy, p->torque, p->mass,
                p->inertia, p->inv_mass, p->inv_inertia, p->area, p->radius, p->vert_begin,
                p->vert_count, p->flags, f->v.lx, f->v.ly, f->v.wx, f->v.wy, f->c.nx, f->c.ny,
-               f->c.px, f->c.py, f->c.area, f->c.chord, f->c.fn, f->c.ft, f->c.fx, f->c.fy,
+               f->c.px, f->c.py, f->c.area, f->c.chord, f->c.fn, f->c.ft,
                f->c.l0, f->c.i, f->c.j, f->c.slip, f->c.age, f->ov.area, f->ov.cx, f->ov.cy,
                f->ov.ax, f->ov.ay, f->ov.bx, f->ov.by, f->ov.chord, f->ov.nx, f->ov.ny};
   for (size_t q = 0; q < sizeof a / sizeof a[0]; q++) free(a[q]);

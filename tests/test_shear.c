@@ -170,7 +170,7 @@ static void ensure_run(void) {
           double f[2] = {0, 0};
           for (size_t c = 0; c < w->c.count; c++) {
             if (!(w->c.area[c] > 0)) continue;
-            int32_t i = w->c.i[c], j = w->c.j[c]; /* c.fx acts on j, -c.fx on i */
+            int32_t i = w->c.i[c], j = w->c.j[c]; /* the force acts on j, its opposite on i */
             for (int side = 0; side < 2; side++) {
               int32_t gid = 104 + side;
               if ((w->p.flags[i] & DX_PF_KINEMATIC) && w->p.group[i] == gid) f[side] -= dx_contact_fx(&w->c, c);
