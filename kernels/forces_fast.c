@@ -1,6 +1,13 @@
 /* Fast contact law: SIMD across contacts (velocities gathered by index),
  * OpenMP across chunks.  The lane arithmetic is the reference's, operation
- * for operation, so results are bitwise equal to forces_ref.c. */
+ * for operation, so results are bitwise equal to forces_ref.c.
+ *
+ * The world's narrow phase writes its normal, chord and centroid straight
+ * into the contact arrays (engine/world.c): then writing them back here
+ * would store the values already there, 32-48 bytes a contact of pure
+ * memory traffic on a step that is memory-bound on 2 threads.  `same` says
+ * the arrays alias; the stores are skipped only then (the energy law's
+ * application point, the chord midpoint, is always stored). */
 #include "dispatch.h"
 
 void DX_FN(dx_forces_fast)(const dx_particles *p, const dx_overlap *ov,
@@ -9,7 +16,7 @@ void DX_FN(dx_forces_fast)(const dx_particles *p, const dx_overlap *ov,
 /* The scalar path for the tail of a chunk: same expression order as the
  * lanes. */
 static inline void one(const dx_particles *p, const dx_overlap *ov,
-                       const dx_contact_params *cp, dx_contacts *c, size_t k) {
+                       const dx_contact_params *cp, dx_contacts *c, size_t k, int same) {
   double A = ov->area[k];
   if (!(A > 0.0)) {
     c->area[k] = 0.0;
@@ -40,8 +47,9 @@ static inline void one(const dx_particles *p, const dx_overlap *ov,
   double ft = c->ft[k] - cp->ks[k] * vt * cp->dt, lim = cp->mu[k] * fn;
   uint8_t slip = 0;
   if (ft > lim) { ft = lim; slip = 1; } else if (ft < -lim) { ft = -lim; slip = 1; }
-  c->nx[k] = nx; c->ny[k] = ny; c->px[k] = px; c->py[k] = py;
-  c->area[k] = A; c->chord[k] = L; c->fn[k] = fn; c->ft[k] = ft;
+  if (!same) c->nx[k] = nx, c->ny[k] = ny, c->chord[k] = L;
+  if (!same || cp->law != DX_LAW_POLY) c->px[k] = px, c->py[k] = py;
+  c->area[k] = A; c->fn[k] = fn; c->ft[k] = ft;
   c->slip[k] = slip;
   c->age[k] += 1;
 }
@@ -51,6 +59,8 @@ static inline void one(const dx_particles *p, const dx_overlap *ov,
 void DX_FN(dx_forces_fast)(const dx_particles *p, const dx_overlap *ov,
                            const dx_contact_params *cp, dx_contacts *c) {
   const long n = (long)c->count, nchunks = (n + CHUNK - 1) / CHUNK;
+  const int same = ov->nx == c->nx && ov->ny == c->ny && ov->chord == c->chord &&
+                   ov->cx == c->px && ov->cy == c->py;
 #pragma omp parallel for schedule(static) if (n >= DX_OMP_MIN_CHEAP)
   for (long ch = 0; ch < nchunks; ch++) {
     size_t k = (size_t)ch * CHUNK, end = k + CHUNK < (size_t)n ? k + CHUNK : (size_t)n;
@@ -99,11 +109,15 @@ void DX_FN(dx_forces_fast)(const dx_particles *p, const dx_overlap *ov,
       ft = dx_select(hi, lim, dx_select(lo, nlim, ft));
       int slipbits = dx_mask_bits(dx_or(hi, lo)), onbits = dx_mask_bits(on);
       /* lanes without overlap are written as the reference does */
-      dx_store(c->nx + k, dx_select(on, nx, dx_load(c->nx + k)));
-      dx_store(c->ny + k, dx_select(on, ny, dx_load(c->ny + k)));
-      dx_store(c->px + k, dx_select(on, px, dx_load(c->px + k)));
-      dx_store(c->py + k, dx_select(on, py, dx_load(c->py + k)));
-      dx_store(c->chord + k, dx_select(on, L, dx_load(c->chord + k)));
+      if (!same) {
+        dx_store(c->nx + k, dx_select(on, nx, dx_load(c->nx + k)));
+        dx_store(c->ny + k, dx_select(on, ny, dx_load(c->ny + k)));
+        dx_store(c->chord + k, dx_select(on, L, dx_load(c->chord + k)));
+      }
+      if (!same || !poly) {
+        dx_store(c->px + k, dx_select(on, px, dx_load(c->px + k)));
+        dx_store(c->py + k, dx_select(on, py, dx_load(c->py + k)));
+      }
       dx_store(c->area + k, dx_select(on, A, zero));
       dx_store(c->fn + k, dx_select(on, fn, zero));
       dx_store(c->ft + k, dx_select(on, ft, zero));
@@ -114,7 +128,7 @@ void DX_FN(dx_forces_fast)(const dx_particles *p, const dx_overlap *ov,
       }
     }
 #endif
-    for (; k < end; k++) one(p, ov, cp, c, k);
+    for (; k < end; k++) one(p, ov, cp, c, k, same);
   }
 }
 

@@ -153,6 +153,34 @@ static size_t compare_all(int level, int threads, double perturb_vx0) {
     copy_arr(A.c.ft, ft0, NC);
     copy_arr(B.c.ft, ft0, NC);
   }
+  /* The world's layout: the narrow phase writes into the contact arrays, so
+   * the overlap arrays are the contact arrays and the fast kernel skips
+   * storing what is already there.  Same comparison on that layout. */
+  fixture *both[2] = {&A, &B};
+  dx_overlap keep[2] = {A.ov, B.ov};
+  for (int f = 0; f < 2; f++) {
+    fixture *x = both[f];
+    copy_arr(x->c.area, x->ov.area, NC), copy_arr(x->c.nx, x->ov.nx, NC);
+    copy_arr(x->c.ny, x->ov.ny, NC), copy_arr(x->c.chord, x->ov.chord, NC);
+    copy_arr(x->c.px, x->ov.cx, NC), copy_arr(x->c.py, x->ov.cy, NC);
+    x->ov.area = x->c.area, x->ov.nx = x->c.nx, x->ov.ny = x->c.ny, x->ov.chord = x->c.chord;
+    x->ov.cx = x->c.px, x->ov.cy = x->c.py;
+  }
+  for (int law = 0; law < 2; law++) {
+    dx_contact_params ca = {(dx_contact_law)law, 1e-4, A.kn, A.ks, A.mu, A.cn};
+    dx_contact_params cb = {(dx_contact_law)law, 1e-4, B.kn, B.ks, B.mu, B.cn};
+    double ft0[NC];
+    copy_arr(ft0, A.c.ft, NC);
+    dx_forces_ref(&A.p, &A.ov, &ca, &A.c);
+    dx_forces_fast(&B.p, &B.ov, &cb, &B.c);
+    d += ndiff(A.c.fn, B.c.fn, NC) + ndiff(A.c.ft, B.c.ft, NC) + ndiff(A.c.px, B.c.px, NC) +
+         ndiff(A.c.py, B.c.py, NC) + ndiff(A.c.nx, B.c.nx, NC) + ndiff(A.c.ny, B.c.ny, NC) +
+         ndiff(A.c.chord, B.c.chord, NC) + ndiff(A.c.area, B.c.area, NC);
+    for (int k = 0; k < NC; k++) d += A.c.slip[k] != B.c.slip[k] || A.c.age[k] != B.c.age[k];
+    copy_arr(A.c.ft, ft0, NC);
+    copy_arr(B.c.ft, ft0, NC);
+  }
+  A.ov = keep[0], B.ov = keep[1];
   if (getenv("DX_TEST_VERBOSE")) fprintf(stderr, "forces %zu\n", d);
   dx_incidence ia = {A.off, A.cidx}, ib = {B.off, B.cidx};
   dx_reduce_ref(&A.p, &A.c, &ia);
