@@ -39,6 +39,10 @@ typedef struct driver {
   int64_t phase_steps[6];
   double phase_seconds[6];
   int64_t step_last_progress;
+  /* progress fraction and time of the first progress report of this run: a
+   * run resumed or started from a checkpoint begins part way, so the ETA is
+   * the rate since then, not since fraction 0 (s, 0..1; fraction < 0: none yet) */
+  double eta_f0, eta_t0;
 } driver;
 
 static const char *phase_name(int ph) {
@@ -120,8 +124,9 @@ static void progress(driver *d, const char *phase, double rld, double fraction, 
   dx_progress pr = {phase, rld, fraction, 0, -1, d->w->step};
   double dt = now - d->t_last_progress;
   if (dt > 0) pr.steps_per_s = (double)(d->w->step - d->step_last_progress) / dt;
-  double el = now - d->t_start;
-  if (fraction > 1e-3) pr.eta_s = el * (1 - fraction) / fraction;
+  if (d->eta_f0 < 0) d->eta_f0 = fraction, d->eta_t0 = now;
+  double el = now - d->eta_t0, done = fraction - d->eta_f0;
+  if (done > 1e-3) pr.eta_s = el * (1 - fraction) / done;
   d->t_last_progress = now;
   d->step_last_progress = d->w->step;
   d->opt->progress(d->opt->progress_user, &pr);
@@ -387,6 +392,7 @@ dx_status dx_run(const dx_scene *scene, const dx_run_options *opt, dx_run_summar
   d->scene = scene;
   d->opt = opt;
   d->t_start = d->t_last_progress = dx_now();
+  d->eta_f0 = -1;
   if (opt->out_dir) snprintf(d->dir, sizeof d->dir, "%s", opt->out_dir);
   else if (scene->output.dir[0]) snprintf(d->dir, sizeof d->dir, "%s", scene->output.dir);
   else snprintf(d->dir, sizeof d->dir, "results/%s", scene->name);
