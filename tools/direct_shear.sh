@@ -2,15 +2,16 @@
 # The paper's job: the breakage-disabled (BD) and breakage-enabled (BE)
 # direct shear tests from one confined sample, then their figures side by
 # side and the comparison table.
-#   tools/direct_shear.sh [SCENE] [OUT]   (defaults: scenes/direct-shear-stiff.json, results/<scene name>)
-# The default scene is the paper's test with ten times Table 3's contact
-# stiffness: with Table 3's own K_N (scenes/direct-shear.json) the BD test
-# runs (39 s) but overlaps reach 29 % of a particle's size and the BE run is
-# numerically unstable (docs/results-direct-shear.md).
+#   tools/direct_shear.sh [SCENE] [OUT]   (defaults: scenes/direct-shear.json, results/<scene name>)
+# The default scene is the paper's test with Table 3's values.  Its contact
+# stiffness gives overlaps of 7 % of a particle's size on average, and the
+# void ratio at the start of shearing stays near 0.12 instead of the paper's
+# 0.2; scenes/direct-shear-stiff.json (ten times stiffer) reaches 0.2
+# (docs/direct-shear.md, docs/results-direct-shear.md).
 # Extra dexfem options (e.g. --threads 2, --quiet) go in DEXFEM_OPTS.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-scene="${1:-scenes/direct-shear-stiff.json}"
+scene="${1:-scenes/direct-shear.json}"
 name="$(basename "$scene" .json)"
 out="${2:-results/$name}"
 exe=./build/dexfem
