@@ -355,20 +355,28 @@ static void branch(const dx_xfem_tipframe *f, double x, double y, double F[4], d
   }
 }
 
-int dx_xfem_shape(const dx_xfem_body *b, int e, double x, double y, int *dofs, double *N,
-                  double *dNx, double *dNy) {
-  const dx_xfem_mesh *m = b->mesh;
+/* Barycentric coordinates L of (x, y) in CST element e and their
+ * derivatives (1/m): the standard shape functions and their gradients. */
+static inline void cst_shape(const dx_xfem_mesh *m, int e, double x, double y, double L[3],
+                             double Lx[3], double Ly[3]) {
   const int *t = m->tri + 3 * e;
   double x0 = m->x[t[0]], y0 = m->y[t[0]], x1 = m->x[t[1]], y1 = m->y[t[1]];
   double x2 = m->x[t[2]], y2 = m->y[t[2]];
   double a2 = 2 * m->area[e];
-  double L[3], Lx[3], Ly[3];
   L[0] = ((x1 - x) * (y2 - y) - (x2 - x) * (y1 - y)) / a2;
   L[1] = ((x2 - x) * (y0 - y) - (x0 - x) * (y2 - y)) / a2;
   L[2] = 1 - L[0] - L[1];
   Lx[0] = (y1 - y2) / a2; Ly[0] = (x2 - x1) / a2;
   Lx[1] = (y2 - y0) / a2; Ly[1] = (x0 - x2) / a2;
   Lx[2] = (y0 - y1) / a2; Ly[2] = (x1 - x0) / a2;
+}
+
+int dx_xfem_shape(const dx_xfem_body *b, int e, double x, double y, int *dofs, double *N,
+                  double *dNx, double *dNy) {
+  const dx_xfem_mesh *m = b->mesh;
+  const int *t = m->tri + 3 * e;
+  double L[3], Lx[3], Ly[3];
+  cst_shape(m, e, x, y, L, Lx, Ly);
   int nf = 0;
   int lc = -1, le = -1; /* the tip whose branch values F, Fx, Fy hold at (x, y) */
   double F[4], Fx[4], Fy[4];
@@ -452,16 +460,8 @@ int dx_xfem_shape_eval(const dx_xfem_body *b, const dx_xfem_shape_elem *p, doubl
   const dx_xfem_mesh *m = b->mesh;
   int e = p->e;
   const int *t = m->tri + 3 * e;
-  double x0 = m->x[t[0]], y0 = m->y[t[0]], x1 = m->x[t[1]], y1 = m->y[t[1]];
-  double x2 = m->x[t[2]], y2 = m->y[t[2]];
-  double a2 = 2 * m->area[e];
   double L[3], Lx[3], Ly[3];
-  L[0] = ((x1 - x) * (y2 - y) - (x2 - x) * (y1 - y)) / a2;
-  L[1] = ((x2 - x) * (y0 - y) - (x0 - x) * (y2 - y)) / a2;
-  L[2] = 1 - L[0] - L[1];
-  Lx[0] = (y1 - y2) / a2; Ly[0] = (x2 - x1) / a2;
-  Lx[1] = (y2 - y0) / a2; Ly[1] = (x0 - x2) / a2;
-  Lx[2] = (y0 - y1) / a2; Ly[2] = (x1 - x0) / a2;
+  cst_shape(m, e, x, y, L, Lx, Ly);
   int nf = 0;
   int lc = -1, le = -1, hc = -1; /* the tip of F, the crack of hs, at (x, y) */
   double F[4], Fx[4], Fy[4], hs = 0;

@@ -125,6 +125,27 @@ static size_t ndiff(const double *a, const double *b, size_t n) {
   return d;
 }
 
+/* Both contact laws, reference on a and fast on b (the tangential history
+ * put back after each), and the number of differing contact outputs. */
+static size_t forces_diff(fixture *a, fixture *b) {
+  size_t d = 0;
+  for (int law = 0; law < 2; law++) {
+    dx_contact_params ca = {(dx_contact_law)law, 1e-4, a->kn, a->ks, a->mu, a->cn};
+    dx_contact_params cb = {(dx_contact_law)law, 1e-4, b->kn, b->ks, b->mu, b->cn};
+    static double ft0[NC];
+    copy_arr(ft0, a->c.ft, NC);
+    dx_forces_ref(&a->p, &a->ov, &ca, &a->c);
+    dx_forces_fast(&b->p, &b->ov, &cb, &b->c);
+    d += ndiff(a->c.fn, b->c.fn, NC) + ndiff(a->c.ft, b->c.ft, NC) + ndiff(a->c.px, b->c.px, NC) +
+         ndiff(a->c.py, b->c.py, NC) + ndiff(a->c.nx, b->c.nx, NC) + ndiff(a->c.ny, b->c.ny, NC) +
+         ndiff(a->c.chord, b->c.chord, NC) + ndiff(a->c.area, b->c.area, NC);
+    for (int k = 0; k < NC; k++) d += a->c.slip[k] != b->c.slip[k] || a->c.age[k] != b->c.age[k];
+    copy_arr(a->c.ft, ft0, NC);
+    copy_arr(b->c.ft, ft0, NC);
+  }
+  return d;
+}
+
 /* Runs the four kernels fast at (level, threads) on f's inputs and the
  * reference on a copy, and returns the number of differing output values. */
 static size_t compare_all(int level, int threads, double perturb_vx0) {
@@ -141,18 +162,7 @@ static size_t compare_all(int level, int threads, double perturb_vx0) {
   dx_transform_fast(&B.p, &B.v);
   d += ndiff(A.v.wx, B.v.wx, A.v.count) + ndiff(A.v.wy, B.v.wy, A.v.count);
   if (getenv("DX_TEST_VERBOSE")) fprintf(stderr, "transform %zu\n", d);
-  for (int law = 0; law < 2; law++) {
-    dx_contact_params ca = {(dx_contact_law)law, 1e-4, A.kn, A.ks, A.mu, A.cn};
-    dx_contact_params cb = {(dx_contact_law)law, 1e-4, B.kn, B.ks, B.mu, B.cn};
-    double ft0[NC];
-    copy_arr(ft0, A.c.ft, NC);
-    dx_forces_ref(&A.p, &A.ov, &ca, &A.c);
-    dx_forces_fast(&B.p, &B.ov, &cb, &B.c);
-    d += ndiff(A.c.fn, B.c.fn, NC) + ndiff(A.c.ft, B.c.ft, NC) + ndiff(A.c.px, B.c.px, NC) + ndiff(A.c.py, B.c.py, NC);
-    for (int k = 0; k < NC; k++) d += A.c.slip[k] != B.c.slip[k] || A.c.age[k] != B.c.age[k];
-    copy_arr(A.c.ft, ft0, NC);
-    copy_arr(B.c.ft, ft0, NC);
-  }
+  d += forces_diff(&A, &B);
   /* The world's layout: the narrow phase writes into the contact arrays, so
    * the overlap arrays are the contact arrays and the fast kernel skips
    * storing what is already there.  Same comparison on that layout. */
