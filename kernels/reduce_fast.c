@@ -8,7 +8,7 @@ void DX_FN(dx_reduce_fast)(dx_particles *p, const dx_contacts *c, const dx_incid
 
 void DX_FN(dx_reduce_fast)(dx_particles *p, const dx_contacts *c, const dx_incidence *inc) {
   const long np = (long)p->count;
-#pragma omp parallel for schedule(static, 512) if (np > 4096)
+#pragma omp parallel for schedule(static) if (np > 4096)
   for (long k = 0; k < np; k++) {
     double fx = 0.0, fy = 0.0, tq = 0.0;
     const double xk = p->x[k], yk = p->y[k];
