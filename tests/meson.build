@@ -20,6 +20,11 @@ foreach t : dx_tests
 endforeach
 
 # The installed library and its pkg-config file, used by a program outside the tree.
-test('install', find_program('bash'),
-  args: [files('install/check_install.sh'), meson.project_build_root(), meson.project_source_root()],
-  timeout: 300, is_parallel: false)
+# Not in a sanitize build: the outside program links the instrumented library
+# without the ASan runtime first, which ASan refuses (the library itself is
+# what the other tests check under the sanitizers).
+if not get_option('sanitize')
+  test('install', find_program('bash'),
+    args: [files('install/check_install.sh'), meson.project_build_root(), meson.project_source_root()],
+    timeout: 300, is_parallel: false)
+endif
