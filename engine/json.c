@@ -441,7 +441,7 @@ dx_jobj dx_json_top(dx_json *doc) {
   return o;
 }
 
-static const char *type_name(const cJSON *n) {
+const char *dx_json_type_name(const cJSON *n) {
   if (cJSON_IsNull(n)) return "null";
   if (cJSON_IsBool(n)) return "a boolean";
   if (cJSON_IsNumber(n)) return "a number";
@@ -514,7 +514,7 @@ static dx_status member(dx_jobj *o, const char *key, cJSON **out, dx_error *err)
   if (!o->node) return DX_OK;
   if (!cJSON_IsObject(o->node))
     return fail(o, NULL, NULL, DX_ERR_SCENE, err, "expected an object, got %s",
-                type_name(o->node));
+                dx_json_type_name(o->node));
   entry *e = lookup(o->doc, o->node);
   if (!e) e = record(o->doc, o->node, -1, -1);
   if (e) add_known(e, key);
@@ -547,7 +547,7 @@ dx_status dx_json_object(dx_jobj *parent, const char *key, dx_jobj *out, dx_erro
   sub_path(out->path, sizeof out->path, parent, key);
   if (!c) return DX_OK;
   if (!cJSON_IsObject(c))
-    return fail(parent, c, key, DX_ERR_SCENE, err, "expected an object, got %s", type_name(c));
+    return fail(parent, c, key, DX_ERR_SCENE, err, "expected an object, got %s", dx_json_type_name(c));
   out->node = c;
   return DX_OK;
 }
@@ -559,7 +559,7 @@ dx_status dx_json_array(dx_jobj *parent, const char *key, cJSON **arr, int *n, d
   DX_CHECK(member(parent, key, &c, err));
   if (!c) return DX_OK;
   if (!cJSON_IsArray(c))
-    return fail(parent, c, key, DX_ERR_SCENE, err, "expected an array, got %s", type_name(c));
+    return fail(parent, c, key, DX_ERR_SCENE, err, "expected an array, got %s", dx_json_type_name(c));
   *arr = c;
   *n = cJSON_GetArraySize(c);
   return DX_OK;
@@ -582,7 +582,7 @@ dx_status dx_json_array_object(dx_jobj *parent, const char *key, cJSON *arr, int
     char w[600];
     dx_json_where(parent->doc, c, w, sizeof w);
     return dx_error_set(err, DX_ERR_SCENE, "%s: %s: expected an object, got %s", w, out->path,
-                        type_name(c));
+                        dx_json_type_name(c));
   }
   out->node = c;
   return DX_OK;
@@ -618,7 +618,7 @@ static dx_status check_number(dx_jobj *o, const cJSON *c, const char *key, dx_ra
   range_text(r, rt, sizeof rt);
   if (!cJSON_IsNumber(c))
     return fail(o, c, key, DX_ERR_SCENE, err, "expected a number (%s), got %s", rt,
-                type_name(c));
+                dx_json_type_name(c));
   double v = c->valuedouble;
   if (!isfinite(v))
     return fail(o, c, key, DX_ERR_SCENE, err, "must be finite, got %s", fmt_num(v, num, sizeof num));
@@ -655,7 +655,7 @@ dx_status dx_json_int(dx_jobj *o, const char *key, bool required, long def,
   else
     snprintf(rt, sizeof rt, "an integer in [%ld, %ld]", lo, hi);
   if (!cJSON_IsNumber(c))
-    return fail(o, c, key, DX_ERR_SCENE, err, "expected %s, got %s", rt, type_name(c));
+    return fail(o, c, key, DX_ERR_SCENE, err, "expected %s, got %s", rt, dx_json_type_name(c));
   double v = c->valuedouble;
   /* 2^53: beyond it a double no longer holds every integer exactly */
   if (!isfinite(v) || v != floor(v) || fabs(v) > 9007199254740992.0 || v < (double)lo ||
@@ -675,7 +675,7 @@ dx_status dx_json_bool(dx_jobj *o, const char *key, bool required, bool def,
     return DX_OK;
   }
   if (!cJSON_IsBool(c))
-    return fail(o, c, key, DX_ERR_SCENE, err, "expected true or false, got %s", type_name(c));
+    return fail(o, c, key, DX_ERR_SCENE, err, "expected true or false, got %s", dx_json_type_name(c));
   *out = cJSON_IsTrue(c);
   return DX_OK;
 }
@@ -703,7 +703,7 @@ dx_status dx_json_enum(dx_jobj *o, const char *key, bool required, int def,
   char list[512];
   choices_text(choices, list, sizeof list);
   if (!cJSON_IsString(c))
-    return fail(o, c, key, DX_ERR_SCENE, err, "expected one of %s, got %s", list, type_name(c));
+    return fail(o, c, key, DX_ERR_SCENE, err, "expected one of %s, got %s", list, dx_json_type_name(c));
   for (int k = 0; choices[k]; k++) {
     if (!strcmp(choices[k], c->valuestring)) {
       *out = k;
@@ -723,7 +723,7 @@ dx_status dx_json_string(dx_jobj *o, const char *key, bool required, const char 
     return DX_OK;
   }
   if (!cJSON_IsString(c))
-    return fail(o, c, key, DX_ERR_SCENE, err, "expected a string, got %s", type_name(c));
+    return fail(o, c, key, DX_ERR_SCENE, err, "expected a string, got %s", dx_json_type_name(c));
   *out = c->valuestring;
   return DX_OK;
 }
@@ -741,7 +741,7 @@ dx_status dx_json_vec(dx_jobj *o, const char *key, bool required, const double *
   }
   if (!cJSON_IsArray(c))
     return fail(o, c, key, DX_ERR_SCENE, err, "expected an array of %d numbers, got %s", n,
-                type_name(c));
+                dx_json_type_name(c));
   int m = cJSON_GetArraySize(c);
   if (m != n)
     return fail(o, c, key, DX_ERR_SCENE, err, "expected an array of %d numbers, got %d element%s",
@@ -949,7 +949,7 @@ dx_status dx_json_override(dx_json *doc, const char *assignment, dx_error *err) 
       if (!cJSON_IsObject(cur)) {
         cJSON_Delete(v);
         return dx_error_set(err, DX_ERR_SCENE, "--set '%s': %s is %s, not an object", assignment,
-                            what, type_name(cur));
+                            what, dx_json_type_name(cur));
       }
       cJSON *child = cJSON_GetObjectItemCaseSensitive(cur, steps[k].key);
       if (last) {
@@ -977,7 +977,7 @@ dx_status dx_json_override(dx_json *doc, const char *assignment, dx_error *err) 
       if (!cJSON_IsArray(cur)) {
         cJSON_Delete(v);
         return dx_error_set(err, DX_ERR_SCENE, "--set '%s': %s is %s, not an array", assignment,
-                            what, type_name(cur));
+                            what, dx_json_type_name(cur));
       }
       int size = cJSON_GetArraySize(cur);
       if (steps[k].index >= size) {

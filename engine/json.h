@@ -85,6 +85,9 @@ dx_status dx_json_check_unknown(dx_jobj *o, dx_error *err);
 dx_status dx_json_fail(dx_json *doc, const cJSON *node, dx_status st, dx_error *err,
                        const char *fmt, ...) __attribute__((format(printf, 5, 6)));
 
+/* The JSON type of a node for messages: "a number", "an array", "null"... */
+const char *dx_json_type_name(const cJSON *n);
+
 /* "file:line:col" of a node (for messages about values checked later). */
 void dx_json_where(dx_json *doc, const cJSON *node, char *buf, size_t n);
 

@@ -35,15 +35,6 @@ static dx_range any(const char *unit) { return rng(-INF, INF, false, false, unit
  * exactly, beyond 2^53). */
 #define MAX_EXACT LONG_MAX
 
-static const char *type_name(const cJSON *n) {
-  if (cJSON_IsNull(n)) return "null";
-  if (cJSON_IsBool(n)) return "a boolean";
-  if (cJSON_IsNumber(n)) return "a number";
-  if (cJSON_IsString(n)) return "a string";
-  if (cJSON_IsArray(n)) return "an array";
-  if (cJSON_IsObject(n)) return "an object";
-  return "an invalid value";
-}
 
 /* "where: path: message" positioned at node. */
 #define node_fail dx_json_fail
@@ -76,7 +67,7 @@ static dx_status material_ref(dx_jobj *o, const dx_scene *sc, int *out, dx_error
   if (c && !cJSON_IsNumber(c))
     return node_fail(o->doc, c, DX_ERR_SCENE, err,
                      "%s.material: expected a material index or name, got %s", o->path,
-                     type_name(c));
+                     dx_json_type_name(c));
   long m;
   DX_CHECK(dx_json_int(o, "material", false, 0, 0, sc->nmaterials - 1, &m, err));
   *out = (int)m;
@@ -99,7 +90,7 @@ static dx_status read_vertices(dx_jobj *o, dx_scene_body *b, dx_error *err) {
         !cJSON_IsNumber(v->child->next))
       return node_fail(o->doc, v, DX_ERR_SCENE, err,
                        "%s.vertices[%d]: expected [x, y] (two numbers, m), got %s", o->path, k,
-                       cJSON_IsArray(v) ? "another array" : type_name(v));
+                       cJSON_IsArray(v) ? "another array" : dx_json_type_name(v));
     x[k] = v->child->valuedouble;
     y[k] = v->child->next->valuedouble;
     if (!isfinite(x[k]) || !isfinite(y[k]))
@@ -129,7 +120,7 @@ static dx_status number_list(dx_jobj *o, const char *key, int max, double *out, 
   for (const cJSON *v = (*node)->child; v; v = v->next, k++) {
     if (!cJSON_IsNumber(v) || !isfinite(v->valuedouble))
       return node_fail(o->doc, v, DX_ERR_SCENE, err, "%s.%s[%d]: expected a finite number, got %s",
-                       o->path, key, k, type_name(v));
+                       o->path, key, k, dx_json_type_name(v));
     out[k] = v->valuedouble;
   }
   return DX_OK;
@@ -644,7 +635,7 @@ static dx_status read_scene(dx_json *doc, const char *path, dx_scene *sc, dx_err
   cJSON *root = dx_json_root(doc);
   if (!cJSON_IsObject(root))
     return node_fail(doc, root, DX_ERR_SCENE, err, "a scene is a JSON object {...}, got %s",
-                     type_name(root));
+                     dx_json_type_name(root));
   dx_jobj top = dx_json_top(doc);
   copy_name(sc->path, sizeof sc->path, path);
 

@@ -103,6 +103,8 @@ typedef struct dx_xfem_crack {
   bool tip[2];          /* end 0 / end n-1 is a tip inside the body;
                            false: that end lies on the boundary */
 } dx_xfem_crack;
+/* Room for n vertices (DX_ERR_NOMEM leaves the crack as it was). */
+dx_status dx_xfem_crack_reserve(dx_xfem_crack *k, int n);
 
 enum { DX_ENR_HEAVISIDE = 1, DX_ENR_BRANCH = 2 };
 

@@ -189,16 +189,21 @@ void dx_xfem_body_destroy(dx_xfem_body *b) {
   free(b);
 }
 
+dx_status dx_xfem_crack_reserve(dx_xfem_crack *k, int n) {
+  if (n <= k->cap) return DX_OK;
+  int cap = 2 * k->cap + 4 > n ? 2 * k->cap + 4 : n; /* geometric: growth appends */
+  if (cap < 8) cap = 8;
+  double *gx = realloc(k->x, sizeof(double) * (size_t)cap);
+  if (gx) k->x = gx;
+  double *gy = realloc(k->y, sizeof(double) * (size_t)cap);
+  if (gy) k->y = gy;
+  if (!gx || !gy) return DX_ERR_NOMEM;
+  k->cap = cap;
+  return DX_OK;
+}
+
 static dx_status crack_set(dx_xfem_crack *k, const double *x, const double *y, int n) {
-  if (n > k->cap) {
-    int cap = n < 8 ? 8 : 2 * n;
-    double *gx = realloc(k->x, sizeof(double) * (size_t)cap);
-    if (gx) k->x = gx;
-    double *gy = realloc(k->y, sizeof(double) * (size_t)cap);
-    if (gy) k->y = gy;
-    if (!gx || !gy) return DX_ERR_NOMEM;
-    k->cap = cap;
-  }
+  if (dx_xfem_crack_reserve(k, n) != DX_OK) return DX_ERR_NOMEM;
   memcpy(k->x, x, sizeof(double) * (size_t)n);
   memcpy(k->y, y, sizeof(double) * (size_t)n);
   k->n = n;

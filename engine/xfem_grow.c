@@ -94,15 +94,7 @@ dx_status dx_xfem_initiate(dx_xfem_body *b, const dx_xfem_hb_point *p, dx_error 
 }
 
 static dx_status crack_append(dx_xfem_crack *k, int end, double x, double y) {
-  if (k->n == k->cap) {
-    int cap = 2 * k->cap + 4;
-    double *gx = realloc(k->x, sizeof(double) * (size_t)cap);
-    if (gx) k->x = gx;
-    double *gy = realloc(k->y, sizeof(double) * (size_t)cap);
-    if (gy) k->y = gy;
-    if (!gx || !gy) return DX_ERR_NOMEM;
-    k->cap = cap;
-  }
+  if (dx_xfem_crack_reserve(k, k->n + 1) != DX_OK) return DX_ERR_NOMEM;
   if (end == 1) {
     k->x[k->n] = x;
     k->y[k->n] = y;

@@ -65,6 +65,7 @@
 
 #include "dispatch.h"
 #include "kernels.h"
+#include "narrow_common.h"
 #include "simd.h"
 
 /* padded vertex arrays: room for a whole last vector */
@@ -76,16 +77,6 @@
 #define OMP_MIN 2048
 /* overlap polygon of the generic case: at most ni + nj + 2 vertices */
 #define OV_CAP (2 * DX_MAX_VERTS + 2)
-
-static inline double side_of(double ax, double ay, double ex, double ey, double px, double py) {
-  return ex * (py - ay) - ey * (px - ax);
-}
-
-static void write_zero(dx_overlap *out, size_t k) {
-  out->area[k] = out->cx[k] = out->cy[k] = 0;
-  if (out->ax) out->ax[k] = out->ay[k] = out->bx[k] = out->by[k] = 0;
-  out->chord[k] = out->nx[k] = out->ny[k] = 0;
-}
 
 /* Side masks of the padded points (px, py), np real points, w.r.t. the line
  * a -> a + e: bit v of *out set when point v is strictly outside (right of
@@ -685,27 +676,9 @@ static int fast_pair(const dx_polys *polys, int32_t i, int32_t j, dx_overlap *ou
     m++;
   }
 
-  /* area and centroid: the reference's fan formula */
-  double x0 = px[0], y0 = py[0];
-  double a2 = 0, sx = 0, sy = 0;
-  double minx = x0, maxx = x0, miny = y0, maxy = y0;
-  for (int v = 1; v + 1 < m; v++) {
-    double ux = px[v] - x0, uy = py[v] - y0;
-    double wx = px[v + 1] - x0, wy = py[v + 1] - y0;
-    double c = ux * wy - wx * uy;
-    a2 += c;
-    sx += (ux + wx) * c;
-    sy += (uy + wy) * c;
-  }
-  for (int v = 1; v < m; v++) {
-    double x = px[v], y = py[v];
-    minx = x < minx ? x : minx;
-    maxx = x > maxx ? x : maxx;
-    miny = y < miny ? y : miny;
-    maxy = y > maxy ? y : maxy;
-  }
-  double area = 0.5 * a2;
-  if (!(area > 0) || !(area > 1e-12 * (maxx - minx) * (maxy - miny))) {
+  /* area and centroid: the reference's fan formula (narrow_common.h) */
+  double area, cx, cy;
+  if (!fan_area_centroid(px, py, m, &area, &cx, &cy)) {
     write_zero(out, k);
     return 1;
   }
@@ -716,8 +689,8 @@ static int fast_pair(const dx_polys *polys, int32_t i, int32_t j, dx_overlap *ou
   if (!(L > 0)) return 0;
 
   out->area[k] = area;
-  out->cx[k] = x0 + sx / (3 * a2) + ox;
-  out->cy[k] = y0 + sy / (3 * a2) + oy;
+  out->cx[k] = cx + ox;
+  out->cy[k] = cy + oy;
   if (out->ax) { /* optional: only the energy law uses the end points */
     out->ax[k] = ax + ox;
     out->ay[k] = ay + oy;

@@ -71,6 +71,7 @@
 #include <string.h>
 
 #include "kernels.h"
+#include "narrow_common.h"
 
 enum { ON_I = 0, ON_J = 1 };
 
@@ -85,11 +86,6 @@ typedef struct clip_poly {
   double x[CLIP_CAP], y[CLIP_CAP];
   unsigned char lab[CLIP_CAP];
 } clip_poly;
-
-/* Side of p relative to the directed line a -> a + e: > 0 left (inside). */
-static inline double side_of(double ax, double ay, double ex, double ey, double px, double py) {
-  return ex * (py - ay) - ey * (px - ax);
-}
 
 /* One Sutherland-Hodgman pass: out = in clipped by the left half-plane of
  * a -> a + e.  Keeps the edge labels (see the file comment). */
@@ -126,12 +122,6 @@ static void clip_by(const clip_poly *in, double ax, double ay, double ex, double
       out->n++;
     }
   }
-}
-
-static void write_zero(dx_overlap *out, size_t k) {
-  out->area[k] = out->cx[k] = out->cy[k] = 0;
-  if (out->ax) out->ax[k] = out->ay[k] = out->bx[k] = out->by[k] = 0;
-  out->chord[k] = out->nx[k] = out->ny[k] = 0;
 }
 
 /* Minimum-gap axis for containment: the unit outward normal of the edge of
@@ -188,30 +178,11 @@ static void narrow_pair(const double *xi, const double *yi, int ni, const double
   }
 
   /* area and centroid relative to the first clip vertex */
-  double x0 = cur->x[0], y0 = cur->y[0];
-  double a2 = 0, sx = 0, sy = 0;
-  double minx = x0, maxx = x0, miny = y0, maxy = y0;
-  for (int v = 1; v + 1 < m; v++) {
-    double ux = cur->x[v] - x0, uy = cur->y[v] - y0;
-    double wx = cur->x[v + 1] - x0, wy = cur->y[v + 1] - y0;
-    double c = ux * wy - wx * uy;
-    a2 += c;
-    sx += (ux + wx) * c;
-    sy += (uy + wy) * c;
-  }
-  for (int v = 1; v < m; v++) { /* not fmin/fmax: those are libm calls here */
-    double x = cur->x[v], y = cur->y[v];
-    minx = x < minx ? x : minx;
-    maxx = x > maxx ? x : maxx;
-    miny = y < miny ? y : miny;
-    maxy = y > maxy ? y : maxy;
-  }
-  double area = 0.5 * a2;
-  if (!(area > 0) || !(area > 1e-12 * (maxx - minx) * (maxy - miny))) {
+  double area, cx, cy;
+  if (!fan_area_centroid(cur->x, cur->y, m, &area, &cx, &cy)) {
     write_zero(out, k);
     return;
   }
-  double cx = x0 + sx / (3 * a2), cy = y0 + sy / (3 * a2);
 
   /* drop zero-length edges: vertex v goes if it coincides with v + 1 (the
    * copy at v + 1 keeps the label of the edge that really leaves there) */

@@ -8,6 +8,8 @@
 #include <string.h>
 
 #include "engine/scene.h"
+#include "engine/world.h"
+#include "harness.h"
 
 static inline dx_scene *fx_scene(void) {
   dx_scene *s = calloc(1, sizeof *s);
@@ -23,6 +25,24 @@ static inline dx_scene *fx_scene(void) {
   s->overlap_tol = 1e-3;
   s->bodies = calloc(4096, sizeof *s->bodies);
   return s;
+}
+
+/* The world of a scene, or NULL after reporting the failure. */
+static inline dx_world *fx_world(dx_scene *s) {
+  dx_world *w = NULL;
+  dx_error e = {0};
+  if (dx_world_create(s, &w, &e) != DX_OK) dx_test_fail(__FILE__, __LINE__, "world: %s", e.message);
+  return w;
+}
+
+/* n steps; 0 after reporting a failed step. */
+static inline int fx_step(dx_world *w, int64_t n) {
+  dx_error e = {0};
+  if (dx_world_step(w, n, &e) != DX_OK) {
+    dx_test_fail(__FILE__, __LINE__, "step: %s", e.message);
+    return 0;
+  }
+  return 1;
 }
 
 static inline void fx_scene_free(dx_scene *s) {

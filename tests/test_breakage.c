@@ -19,21 +19,7 @@
 #include "fixtures.h"
 #include "harness.h"
 
-static dx_world *make(dx_scene *s) {
-  dx_world *w = NULL;
-  dx_error e = {0};
-  if (dx_world_create(s, &w, &e) != DX_OK) dx_test_fail(__FILE__, __LINE__, "world: %s", e.message);
-  return w;
-}
 
-static int step(dx_world *w, int64_t n) {
-  dx_error e = {0};
-  if (dx_world_step(w, n, &e) != DX_OK) {
-    dx_test_fail(__FILE__, __LINE__, "step: %s", e.message);
-    return 0;
-  }
-  return 1;
-}
 
 static int stage(dx_world *w) {
   dx_error e = {0};
@@ -211,7 +197,7 @@ DX_TEST(split_in_world_conserves_mass_momentum_angular_momentum) {
     double ox = 10 * rnd(&seed) - 5, oy = 10 * rnd(&seed) - 5;
     for (int k = 0; k < n; k++) b->vx[k] = x[k] + ox, b->vy[k] = y[k] + oy;
     b->vel[0] = 4 * rnd(&seed) - 2, b->vel[1] = 4 * rnd(&seed) - 2, b->vel[2] = 40 * rnd(&seed) - 20;
-    dx_world *w = make(s);
+    dx_world *w = fx_world(s);
     if (!w) {
       fx_scene_free(s);
       continue;
@@ -295,7 +281,7 @@ static int64_t run_to_break(dx_world *w, int64_t max) {
   int64_t n = 0;
   const dx_breakage_counters *c = dx_breakage_counters_get(w);
   while (n < max && c->breaks == 0) {
-    if (!step(w, 10)) break;
+    if (!fx_step(w, 10)) break;
     n += 10;
   }
   return n;
@@ -303,7 +289,7 @@ static int64_t run_to_break(dx_world *w, int64_t max) {
 
 DX_TEST(diametral_squeeze_cracks_and_splits_near_loaded_diameter) {
   dx_scene *s = squeeze_scene(0, 1);
-  dx_world *w = make(s);
+  dx_world *w = fx_world(s);
   int32_t disc = 0;
   double A0 = w->p.area[disc], R = 0.05;
   totals t0 = totals_of(w);
@@ -340,9 +326,9 @@ DX_TEST(diametral_squeeze_cracks_and_splits_near_loaded_diameter) {
   DX_EXPECT_REL(w->dt, s->dt_safety * sqrt(fmin(w->p.mass[disc], w->p.mass[fb]) / 1e10), 1e-12);
   /* the break happened against the walls: both fragments touch them at
    * once, and the next steps stay finite */
-  DX_EXPECT(step(w, 1));
+  DX_EXPECT(fx_step(w, 1));
   DX_EXPECT(wall_contact(w, disc) && wall_contact(w, fb));
-  DX_EXPECT(step(w, 200));
+  DX_EXPECT(fx_step(w, 200));
   for (size_t k = 0; k < w->p.count; k++) DX_EXPECT(isfinite(w->p.x[k]) && isfinite(w->p.vy[k]));
   /* the fragments do not interpenetrate beyond rounding after the break */
   double L, Aab = overlap_area(w, disc, fb, &L);
@@ -358,7 +344,7 @@ DX_TEST(breakage_off_allocates_nothing_and_leaves_the_state_alone) {
     s->breakage.enabled = on;
     /* on: a material that cannot fail, so the stage runs and changes nothing */
     s->materials[0].sigma_ci = 1e15, s->materials[0].k_ic = 1e15;
-    dx_world *w = make(s);
+    dx_world *w = fx_world(s);
     if (!on) {
       DX_EXPECT(w->xfem == NULL);
       DX_EXPECT(dx_breakage_counters_get(w) == NULL);
@@ -368,7 +354,7 @@ DX_TEST(breakage_off_allocates_nothing_and_leaves_the_state_alone) {
       DX_EXPECT(cr == 0 && br == 0 && nf == 0);
       for (size_t k = 0; k < w->p.count; k++) DX_EXPECT(!(w->p.flags[k] & DX_PF_BREAKABLE));
     }
-    step(w, 400);
+    fx_step(w, 400);
     if (on) {
       DX_EXPECT(w->xfem != NULL);
       DX_EXPECT(dx_breakage_counters_get(w)->checks > 0);
@@ -405,8 +391,8 @@ DX_TEST(screen_skips_only_unloaded_particles) {
    * loaded disc is solved */
   dx_scene *s = squeeze_scene(0, 1);
   fx_ngon(s, 6, 0.03, 1.0, 0.5, 0);
-  dx_world *w = make(s);
-  step(w, 100);
+  dx_world *w = fx_world(s);
+  fx_step(w, 100);
   const dx_breakage_counters *c = dx_breakage_counters_get(w);
   DX_EXPECT(c->screened >= 1);
   DX_EXPECT(c->checks >= 1);
@@ -423,8 +409,8 @@ DX_TEST(same_hash_with_one_and_two_threads) {
     s->threads = t + 1;
     /* the discs (0.099 m) break, their halves (0.07 m) do not */
     s->breakage.min_size = 0.08;
-    dx_world *w = make(s);
-    step(w, 1500);
+    dx_world *w = fx_world(s);
+    fx_step(w, 1500);
     const dx_breakage_counters *c = dx_breakage_counters_get(w);
     h[t] = dx_world_hash(w);
     breaks[t] = c->breaks, solves[t] = c->solves;
@@ -464,11 +450,11 @@ DX_TEST(hard_many_contacts_at_once) {
     b->group = (uint32_t)(e + 1);
     b->vel[0] = -0.01 * nx, b->vel[1] = -0.01 * ny;
   }
-  dx_world *w = make(s);
+  dx_world *w = fx_world(s);
   totals t0 = totals_of(w);
   /* phase 1: equal all-round compression; Hoek-Brown is never met away
    * from the contacts (sigma_1 = sigma_3 lies inside the envelope) */
-  step(w, 1000);
+  fx_step(w, 1000);
   const dx_breakage_counters *k = dx_breakage_counters_get(w);
   DX_EXPECT_INT(k->max_loads, 8);
   DX_EXPECT(k->checks > 0);
@@ -484,7 +470,7 @@ DX_TEST(hard_many_contacts_at_once) {
   DX_EXPECT_INT(k->max_loads, 8);
   DX_EXPECT(k->initiations >= 1);
   DX_EXPECT(k->max_conservation_error <= 1e-12);
-  DX_EXPECT(step(w, 100));
+  DX_EXPECT(fx_step(w, 100));
   for (size_t q = 0; q < w->p.count; q++) DX_EXPECT(isfinite(w->p.x[q]) && isfinite(w->p.omega[q]));
   DX_EXPECT_REL(totals_of(w).m, t0.m, 1e-12);
   dx_world_destroy(w);
@@ -498,9 +484,9 @@ DX_TEST(hard_crack_through_a_contact_point) {
    * K_II must vanish: the contact force must press both faces */
   dx_scene *s = squeeze_scene(0, 1);
   s->breakage.interval = INT64_MAX / 2; /* checks by hand */
-  dx_world *w = make(s);
+  dx_world *w = fx_world(s);
   int64_t n = 0;
-  while (n < 20000 && w->groups[0].force[1] < 1.0e5) step(w, 10), n += 10;
+  while (n < 20000 && w->groups[0].force[1] < 1.0e5) fx_step(w, 10), n += 10;
   double cpx = NAN, cpy = NAN;
   for (size_t c = 0; c < w->c.count; c++)
     if (w->c.i[c] == 0 && w->c.j[c] == 2 && w->c.area[c] > 0) cpx = w->c.px[c], cpy = w->c.py[c];
@@ -554,7 +540,7 @@ DX_TEST(hard_crack_through_a_contact_point) {
   dx_xfem_worker_destroy(wk);
   /* the stage handles it: no error, finite state, mass kept */
   totals t0 = totals_of(w);
-  for (int k = 0; k < 5; k++) stage(w), step(w, 10);
+  for (int k = 0; k < 5; k++) stage(w), fx_step(w, 10);
   for (size_t q = 0; q < w->p.count; q++) DX_EXPECT(isfinite(w->p.x[q]) && isfinite(w->p.vx[q]));
   DX_EXPECT_REL(totals_of(w).m, t0.m, 1e-12);
   DX_EXPECT(dx_breakage_counters_get(w)->max_conservation_error <= 1e-12);
@@ -568,7 +554,7 @@ static dx_world *square_world(dx_scene **sp, double min_size) {
   s->breakage.min_size = min_size;
   fx_rect(s, -0.05, -0.05, 0.05, 0.05);
   *sp = s;
-  return make(s);
+  return fx_world(s);
 }
 
 DX_TEST(hard_two_cracks_meeting) {
@@ -770,8 +756,8 @@ static dx_world *pressed_disc(dx_scene **sp, double depth) {
   fx_wall(s, -0.1, c - depth, 0.1, c + 0.05, 1);
   fx_wall(s, -0.1, -c - 0.05, 0.1, -c + depth, 2);
   *sp = s;
-  dx_world *w = make(s);
-  step(w, 1);
+  dx_world *w = fx_world(s);
+  fx_step(w, 1);
   return w;
 }
 
@@ -895,8 +881,8 @@ DX_TEST(deep_fragment_refused_after_an_earlier_split_of_the_stage) {
   fx_rect(s, -0.05, -0.05, 0.05, 0.05);                   /* A */
   fx_rect(s, 0.95, -0.05, 1.05, 0.05);                    /* B */
   fx_wall(s, 1.03, -0.2, 1.3, 0.2, 1);                    /* presses B by 2 cm */
-  dx_world *w = make(s);
-  step(w, 1);
+  dx_world *w = fx_world(s);
+  fx_step(w, 1);
   (w->use_ref ? dx_transform_ref : dx_transform_fast)(&w->p, &w->v);
   dx_error e = {0};
   const dx_breakage_counters *c = dx_breakage_counters_get(w);
@@ -925,7 +911,7 @@ DX_TEST(deep_fragment_refused_after_an_earlier_split_of_the_stage) {
    * of its size per step (the launch moved 1.3 sizes in one step) */
   double worst = 0;
   for (int n = 0; n < 200; n++) {
-    step(w, 1);
+    fx_step(w, 1);
     for (size_t k = 0; k < w->p.count; k++)
       if (!(w->p.flags[k] & DX_PF_KINEMATIC))
         worst = fmax(worst, hypot(w->p.vx[k], w->p.vy[k]) * w->dt / w->p.radius[k]);
@@ -1010,7 +996,7 @@ static void shear_steps(dx_world *w, int64_t n, shear_seg *r) {
 DX_TEST(small_breakable_shear) {
   /* the BD confined state (breakage off), as the BE test starts from it */
   dx_scene *sbd = be_scene(false, 2);
-  dx_world *bd = make(sbd);
+  dx_world *bd = fx_world(sbd);
   dx_error e = {0};
   dx_proto_info in;
   int64_t prep = 0;
@@ -1038,7 +1024,7 @@ DX_TEST(small_breakable_shear) {
     int threads = 2 - t;
     omp_set_num_threads(threads);
     dx_scene *s = be_scene(true, threads);
-    dx_world *w = make(s);
+    dx_world *w = fx_world(s);
     DX_EXPECT(dx_checkpoint_read(w, path, &e) == DX_OK);
     double m0 = totals_of(w).m;
     shear_steps(w, N1, &seg[t]);
@@ -1079,7 +1065,7 @@ DX_TEST(small_breakable_shear) {
 
   /* the mid-shear round trip */
   dx_scene *s = be_scene(true, 2);
-  dx_world *w = make(s);
+  dx_world *w = fx_world(s);
   DX_EXPECT(dx_checkpoint_read(w, path2, &e) == DX_OK);
   DX_EXPECT(dx_world_hash(w) == h_mid);
   shear_seg rt;
@@ -1098,7 +1084,7 @@ DX_TEST(forces_of_the_break_step_are_those_of_the_new_contacts) {
    * poses (as the next step's narrow phase finds them), not the zeros the
    * contact rebuild leaves: both fragments are pushed by both walls */
   dx_scene *s = squeeze_scene(0, 1);
-  dx_world *w = make(s);
+  dx_world *w = fx_world(s);
   run_to_break(w, 20000);
   const dx_breakage_counters *c = dx_breakage_counters_get(w);
   DX_EXPECT_INT(c->breaks, 1);
@@ -1153,7 +1139,7 @@ DX_TEST(snapshot_after_splits_is_valid_vtk) {
     b->nverts = n;
     for (int k = 0; k < n; k++) b->vx[k] = x[k] + 3.0 * q, b->vy[k] = y[k];
   }
-  dx_world *w = make(s);
+  dx_world *w = fx_world(s);
   DX_EXPECT(w != NULL);
   if (!w) {
     fx_scene_free(s);

@@ -255,14 +255,6 @@ static dx_scene *squeeze(bool breakage) {
   return s;
 }
 
-static int wstep(dx_world *w, int64_t n) {
-  dx_error e = {0};
-  if (dx_world_step(w, n, &e) != DX_OK) {
-    dx_test_fail(__FILE__, __LINE__, "step: %s", e.message);
-    return 0;
-  }
-  return 1;
-}
 
 /* Crack polylines of two worlds: the same particles, points bit for bit. */
 static int same_cracks(const dx_world *a, const dx_world *b, size_t *nlines) {
@@ -293,7 +285,7 @@ DX_TEST(checkpoint_round_trip_with_cracks) {
   const dx_breakage_counters *ca = dx_breakage_counters_get(a);
   /* run until a particle has cracked, before any break */
   while (a->step < 5000 && ca->breaks == 0 && cracked_unbroken(a) == 0)
-    if (!wstep(a, 10)) break;
+    if (!fx_step(a, 10)) break;
   int ncr = cracked_unbroken(a);
   printf("  written at step %lld: %d cracked, %lld breaks, %lld initiations, %lld growths\n",
          (long long)a->step, ncr, (long long)ca->breaks, (long long)ca->initiations,
@@ -318,8 +310,8 @@ DX_TEST(checkpoint_round_trip_with_cracks) {
   DX_EXPECT(cra > 0 && cra == crb && bra == brb && nfa == nfb);
   /* the continuation: the cracks grow and the discs break the same way */
   for (int chunk = 0; chunk < 4; chunk++) {
-    wstep(a, 200);
-    wstep(b, 200);
+    fx_step(a, 200);
+    fx_step(b, 200);
     DX_EXPECT(dx_world_hash(a) == dx_world_hash(b));
     DX_EXPECT(same_cracks(a, b, &nl));
   }
@@ -339,7 +331,7 @@ DX_TEST(checkpoint_round_trip_with_cracks) {
     dx_xfem_body *bd = dx_breakage_body(c, (int32_t)k, &e);
     if (bd) dx_xfem_body_clear_cracks(bd);
   }
-  wstep(c, 800);
+  fx_step(c, 800);
   DX_EXPECT(dx_world_hash(c) != dx_world_hash(a));
   dx_world_destroy(c);
   dx_world_destroy(b);
@@ -352,7 +344,7 @@ DX_TEST(checkpoint_crosses_breakage_off_and_on) {
   dx_error e = {0};
   /* off -> on: the breakage-disabled state starts the breakage-enabled run */
   dx_world *bd = world(off);
-  wstep(bd, 300);
+  fx_step(bd, 300);
   const char *p_off = path_in_tmp("off.dxc");
   DX_EXPECT(dx_checkpoint_write(bd, p_off, &e) == DX_OK);
   dx_world *be = world(on);
@@ -365,7 +357,7 @@ DX_TEST(checkpoint_crosses_breakage_off_and_on) {
   for (size_t k = 0; k < be->p.count; k++) breakable += (be->p.flags[k] & DX_PF_BREAKABLE) != 0;
   DX_EXPECT_INT(breakable, 3);
   while (be->step < 5000 && c->breaks == 0)
-    if (!wstep(be, 10)) break;
+    if (!fx_step(be, 10)) break;
   printf("  off -> on: first break at step %lld\n", (long long)be->step);
   DX_EXPECT(c->breaks >= 1);
   DX_EXPECT(c->max_conservation_error <= 1e-12);
@@ -382,7 +374,7 @@ DX_TEST(checkpoint_crosses_breakage_off_and_on) {
     DX_EXPECT(bd2->p.crack[k] == -1);
     DX_EXPECT(!(bd2->p.flags[k] & DX_PF_BREAKABLE));
   }
-  DX_EXPECT(wstep(bd2, 200));
+  DX_EXPECT(fx_step(bd2, 200));
   dx_world_destroy(bd2);
   dx_world_destroy(be);
   dx_world_destroy(bd);

@@ -8,17 +8,7 @@
 #include "fixtures.h"
 #include "harness.h"
 
-static dx_world *make(dx_scene *s) {
-  dx_world *w = NULL;
-  dx_error e = {0};
-  if (dx_world_create(s, &w, &e) != DX_OK) dx_test_fail(__FILE__, __LINE__, "world: %s", e.message);
-  return w;
-}
 
-static void run(dx_world *w, int64_t n) {
-  dx_error e = {0};
-  if (dx_world_step(w, n, &e) != DX_OK) dx_test_fail(__FILE__, __LINE__, "step: %s", e.message);
-}
 
 DX_TEST(free_flight_under_gravity) {
   dx_scene *s = fx_scene();
@@ -26,10 +16,10 @@ DX_TEST(free_flight_under_gravity) {
   s->dt = 1e-3;
   dx_scene_body *b = fx_ngon(s, 5, 0.3, 0, 0, 0.1);
   b->vel[0] = 2.0, b->vel[1] = 5.0;
-  dx_world *w = make(s);
+  dx_world *w = fx_world(s);
   double x0 = w->p.x[0], y0 = w->p.y[0];
   int n = 1000;
-  run(w, n);
+  fx_step(w, n);
   /* leapfrog with constant acceleration: x_n = x0 + v0 n dt + g dt^2 n(n+1)/2,
    * which tends to x0 + v0 t + g t^2 / 2 as dt -> 0 */
   double t = n * 1e-3;
@@ -46,8 +36,8 @@ DX_TEST(spin_without_contact) {
   s->dt = 1e-3;
   dx_scene_body *b = fx_ngon(s, 6, 0.4, 3, 4, 0);
   b->vel[2] = 1.5;
-  dx_world *w = make(s);
-  run(w, 2000);
+  dx_world *w = fx_world(s);
+  fx_step(w, 2000);
   DX_EXPECT_REL(w->p.theta[0], 1.5 * 2.0, 1e-12);
   DX_EXPECT_REL(w->p.omega[0], 1.5, 1e-15);
   DX_EXPECT_NEAR(w->p.x[0], 3.0, 1e-12);
@@ -69,12 +59,12 @@ DX_TEST(head_on_collision_of_two_equal_particles) {
     dx_scene_body *a = fx_rect(s, -1.0, -0.25, -0.5, 0.25);
     dx_scene_body *b = fx_rect(s, 0.5, -0.25, 1.0, 0.25);
     a->vel[0] = 1.0, b->vel[0] = -1.0;
-    dx_world *w = make(s);
+    dx_world *w = fx_world(s);
     double m = w->p.mass[0];
     int64_t n = (int64_t)(2.0 / w->dt);
     double pmax = 0;
     for (int64_t k = 0; k < n; k += 100) {
-      run(w, 100);
+      fx_step(w, 100);
       pmax = fmax(pmax, fabs(momentum_x(w)));
     }
     /* symmetric, frictionless, undamped: momentum stays zero to rounding and
@@ -135,13 +125,13 @@ static dx_scene *bouncing_box(dx_contact_law law) {
 
 static void energy_drift(dx_contact_law law, double *drift, int *hits) {
   dx_scene *s = bouncing_box(law);
-  dx_world *w = make(s);
+  dx_world *w = fx_world(s);
   double el;
-  run(w, 1);
+  fx_step(w, 1);
   double e0 = total_energy(w, &el), emax = e0, emin = e0;
   int contact_steps = 0;
   for (int k = 0; k < 100000; k++) {
-    run(w, 1);
+    fx_step(w, 1);
     double e = total_energy(w, &el);
     emax = fmax(emax, e);
     emin = fmin(emin, e);
@@ -177,12 +167,12 @@ static double incline(double theta_deg, double *final_speed, double *disp) {
   fx_wall(s, -50, -1, 50, 0, 0);
   double m = 2500 * 0.2, depth = m * g * cos(th) / 2e7; /* fn = kn A / L = kn depth */
   fx_rect(s, 0, -depth, 1, 0.2 - depth);
-  dx_world *w = make(s);
+  dx_world *w = fx_world(s);
   /* the acceleration from the velocity over the second half second, after
    * the start-up transient of the tangential spring */
-  run(w, (int64_t)(0.5 / w->dt));
+  fx_step(w, (int64_t)(0.5 / w->dt));
   double v0 = w->p.vx[1], t0 = w->t, x0 = w->p.x[1];
-  run(w, (int64_t)(0.5 / w->dt));
+  fx_step(w, (int64_t)(0.5 / w->dt));
   double a = (w->p.vx[1] - v0) / (w->t - t0);
   *final_speed = w->p.vx[1];
   *disp = w->p.x[1] - x0;
@@ -214,8 +204,8 @@ DX_TEST(column_at_rest_carries_its_weight) {
     fx_rect(s, -0.25, 0.5 * k + 0.001 * k, 0.25, 0.5 * (k + 1) + 0.001 * k);
     wsum += 2500 * 0.25 * 9.81;
   }
-  dx_world *w = make(s);
-  run(w, (int64_t)(3.0 / w->dt));
+  dx_world *w = fx_world(s);
+  fx_step(w, (int64_t)(3.0 / w->dt));
   double fy = 0;
   for (int g = 0; g < w->ngroups; g++)
     if (w->groups[g].id == 7) fy = w->groups[g].force[1];

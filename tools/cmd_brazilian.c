@@ -9,6 +9,7 @@
 
 #include <cjson/cJSON.h>
 
+#include "cmd_xfem_io.h"
 #include "commands.h"
 #include "engine/xfem.h"
 
@@ -34,17 +35,9 @@ int dx_cmd_brazilian(int argc, char **argv) {
     } else path = argv[a];
   }
   if (!path) return usage();
+  dx_xfem_scene *sc = dx_cmd_xfem_load("brazilian", path, DX_XFEM_TEST_BRAZILIAN);
+  if (!sc) return 1;
   dx_error err = {0};
-  dx_xfem_scene *sc = NULL;
-  if (dx_xfem_scene_load(path, &sc, &err) != DX_OK) {
-    fprintf(stderr, "dexfem brazilian: %s\n", err.message);
-    return 1;
-  }
-  if (sc->test != DX_XFEM_TEST_BRAZILIAN) {
-    fprintf(stderr, "dexfem brazilian: %s: \"test\" is \"sif\": use dexfem sif\n", path);
-    dx_xfem_scene_destroy(sc);
-    return 1;
-  }
   if (h > 0) sc->braz.opt.h = h;
   dx_xfem_worker *w = NULL;
   dx_xfem_brazilian_result r;
@@ -87,14 +80,7 @@ int dx_cmd_brazilian(int argc, char **argv) {
     double v[2] = {r.path_x[i], r.path_y[i]};
     cJSON_AddItemToArray(path_arr, cJSON_CreateDoubleArray(v, 2));
   }
-  char *text = cJSON_Print(root);
-  int rc = 0;
-  if (!text || printf("%s\n", text) < 0) {
-    fprintf(stderr, "dexfem brazilian: could not write the result\n");
-    rc = 1;
-  }
-  free(text);
-  cJSON_Delete(root);
+  int rc = dx_cmd_print_json("brazilian", root);
   dx_xfem_brazilian_result_free(&r);
   dx_xfem_worker_destroy(w);
   dx_xfem_scene_destroy(sc);

@@ -10,6 +10,7 @@
 
 #include <cjson/cJSON.h>
 
+#include "cmd_xfem_io.h"
 #include "commands.h"
 #include "engine/xfem.h"
 
@@ -61,17 +62,9 @@ int dx_cmd_sif(int argc, char **argv) {
     } else path = argv[a];
   }
   if (!path) return usage();
+  dx_xfem_scene *sc = dx_cmd_xfem_load("sif", path, DX_XFEM_TEST_SIF);
+  if (!sc) return 1;
   dx_error err = {0};
-  dx_xfem_scene *sc = NULL;
-  if (dx_xfem_scene_load(path, &sc, &err) != DX_OK) {
-    fprintf(stderr, "dexfem sif: %s\n", err.message);
-    return 1;
-  }
-  if (sc->test != DX_XFEM_TEST_SIF) {
-    fprintf(stderr, "dexfem sif: %s: \"test\" is \"brazilian\": use dexfem brazilian\n", path);
-    dx_xfem_scene_destroy(sc);
-    return 1;
-  }
   dx_xfem_worker *w = NULL;
   dx_xfem_run r = {0};
   dx_xfem_body *b = sc->body;
@@ -130,14 +123,7 @@ int dx_cmd_sif(int argc, char **argv) {
   dx_xfem_enrichment_counts(b, &nh, &nb);
   cJSON_AddNumberToObject(mesh, "heaviside_nodes", nh);
   cJSON_AddNumberToObject(mesh, "branch_nodes", nb);
-  char *text = cJSON_Print(root);
-  int rc = 0;
-  if (!text || printf("%s\n", text) < 0) {
-    fprintf(stderr, "dexfem sif: could not write the result\n");
-    rc = 1;
-  }
-  free(text);
-  cJSON_Delete(root);
+  int rc = dx_cmd_print_json("sif", root);
   dx_xfem_run_free(&r);
   dx_xfem_worker_destroy(w);
   dx_xfem_scene_destroy(sc);

@@ -7,7 +7,8 @@ the way the paper's section 5 does, as Markdown on stdout:
 Peak and residual mobilized friction angle (eq. 28), maximum dilation, void
 ratio at the start and at the end, Cr % and Br % at 4 % and 18 % RLD, number
 of particles at the end, Table 4 (strong contacts and participation number at
-0, 4 and 18 % RLD), and the anisotropies at the peak.  Every number is read
+0, 4 and 18 % RLD), the anisotropies at the peak, the two samples along the
+test (0.1, 1, 4, 9 % and the end) and the overlap depths.  Every number is read
 from the folders' series.csv, so the table is reproducible from the runs.
 """
 import csv
@@ -86,7 +87,8 @@ def main():
     if len(sys.argv) != 3:
         print(__doc__, file=sys.stderr)
         return 2
-    bd, be = (summary(load(d)) for d in sys.argv[1:])
+    sbd, sbe = (load(d) for d in sys.argv[1:])
+    bd, be = summary(sbd), summary(sbe)
     end = bd["end_rld"]
     print("| quantity | BD | BE |")
     print("|---|---|---|")
@@ -122,7 +124,33 @@ def main():
     print("|---|---|---|---|")
     for name, s in (("BD", bd), ("BE", be)):
         print(f"| {name} | " + " | ".join(fmt(x, 3) for x in s["aniso"]) + " |")
+    print()
+    along(sbd, sbe, end)
+    print()
+    print("Overlap depth / size at the start of shearing -> at the end (mean, max):")
+    print()
+    for name, s in (("BD", sbd), ("BE", sbe)):
+        print(f"- {name}: mean {100 * s['overlap_mean'][0]:.2g} % -> {100 * s['overlap_mean'][-1]:.2g} %, "
+              f"max {100 * s['overlap_max'][0]:.2g} % -> {100 * s['overlap_max'][-1]:.2g} %")
     return 0
+
+
+def along(bd, be, end):
+    """The two samples along the test: friction angle, void ratio, slope of
+    the horizontal displacement profile, SD of the vertical displacements,
+    mean |rotation|, and BE's Cr % and Br %."""
+    print("| RLD | φ BD | φ BE | e BD | e BE | slope BD | BE | SD of Δy (m) BD | BE "
+          "| mean \\|Δθ\\| (rad) BD | BE | Cr % | Br % |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for rld in (0.001, 0.01, 0.04, 0.09, end / 100):
+        def v(s, k, f):
+            return format(at(s, k, rld), f)
+        print(f"| {100 * rld:.3g} % | {v(bd, 'phi_macro', '.1f')}° | {v(be, 'phi_macro', '.1f')}° "
+              f"| {v(bd, 'void_ratio', '.3f')} | {v(be, 'void_ratio', '.3f')} "
+              f"| {v(bd, 'dx_height_slope', '.3f')} | {v(be, 'dx_height_slope', '.3f')} "
+              f"| {v(bd, 'dy_std', '.3f')} | {v(be, 'dy_std', '.3f')} "
+              f"| {v(bd, 'rotation_mean_abs', '.3f')} | {v(be, 'rotation_mean_abs', '.3f')} "
+              f"| {v(be, 'cracked_pct', '.1f')} | {v(be, 'broken_pct', '.1f')} |")
 
 
 if __name__ == "__main__":
