@@ -21,6 +21,26 @@ static inline void write_zero(dx_overlap *out, size_t k) {
   out->chord[k] = out->nx[k] = out->ny[k] = 0;
 }
 
+/* Writes the overlap of pair k, computed in coordinates relative to
+ * (ox, oy) (m): area (m^2), centroid c, chord a -> b of length L, unit
+ * normal n.  The chord end points only where the output has them. */
+static inline void write_overlap(dx_overlap *out, size_t k, double ox, double oy, double area,
+                                 double cx, double cy, double ax, double ay, double bx,
+                                 double by, double L, double nx, double ny) {
+  out->area[k] = area;
+  out->cx[k] = cx + ox;
+  out->cy[k] = cy + oy;
+  if (out->ax) { /* optional: only the energy law uses the end points */
+    out->ax[k] = ax + ox;
+    out->ay[k] = ay + oy;
+    out->bx[k] = bx + ox;
+    out->by[k] = by + oy;
+  }
+  out->chord[k] = L;
+  out->nx[k] = nx;
+  out->ny[k] = ny;
+}
+
 /* Area and centroid of the convex polygon (x, y), m vertices, by the fan
  * from vertex 0 (relative coordinates: no cancellation far from the
  * origin).  Returns 0 for a degenerate polygon (area not positive, or below

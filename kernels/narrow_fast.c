@@ -688,18 +688,7 @@ static int fast_pair(const dx_polys *polys, int32_t i, int32_t j, dx_overlap *ou
   double L = sqrt(dx * dx + dy * dy);
   if (!(L > 0)) return 0;
 
-  out->area[k] = area;
-  out->cx[k] = cx + ox;
-  out->cy[k] = cy + oy;
-  if (out->ax) { /* optional: only the energy law uses the end points */
-    out->ax[k] = ax + ox;
-    out->ay[k] = ay + oy;
-    out->bx[k] = bx + ox;
-    out->by[k] = by + oy;
-  }
-  out->chord[k] = L;
-  out->nx[k] = -dy / L;
-  out->ny[k] = dx / L;
+  write_overlap(out, k, ox, oy, area, cx, cy, ax, ay, bx, by, L, -dy / L, dx / L);
   return 1;
 }
 

@@ -318,18 +318,7 @@ static void narrow_pair(const double *xi, const double *yi, int ni, const double
     }
   }
 
-  out->area[k] = area;
-  out->cx[k] = cx + ox;
-  out->cy[k] = cy + oy;
-  if (out->ax) { /* optional: only the energy law uses the end points */
-    out->ax[k] = ax + ox;
-    out->ay[k] = ay + oy;
-    out->bx[k] = bx + ox;
-    out->by[k] = by + oy;
-  }
-  out->chord[k] = L;
-  out->nx[k] = nx;
-  out->ny[k] = ny;
+  write_overlap(out, k, ox, oy, area, cx, cy, ax, ay, bx, by, L, nx, ny);
 }
 
 void dx_narrow_ref(const dx_polys *polys, const int32_t *pi, const int32_t *pj, size_t n,
