@@ -5,7 +5,6 @@ project('dexfem', 'c',
   default_options: ['c_std=c17', 'warning_level=2', 'buildtype=release', 'b_ndebug=if-release'])
 
 cc = meson.get_compiler('c')
-fs = import('fs')
 
 # -ffp-contract=off: the compiler must not fuse a*b+c on its own, or the AVX2
 # variant of a kernel would round differently from the scalar one and the
@@ -51,14 +50,9 @@ if get_option('simd') == 'none'
   simd_args += '-DDX_SIMD_NONE_BUILD'
 endif
 
-# ---- sources: each area lists its files in its own meson.build
-dx_engine_src = []
-dx_kernel_ref_src = []
-dx_kernel_fast_src = []
-dx_tool_src = []
-dx_bench_src = []
-dx_tests = []        # names; tests/test_<name>.c
-
+# ---- sources: each area lists its files in its own meson.build; a listed
+# file that is missing is a build error
+subdir('base')
 subdir('kernels')
 subdir('engine')
 
@@ -74,7 +68,7 @@ foreach v : variants
     c_args: v[1] + simd_args, include_directories: inc, dependencies: deps, pic: true)
 endforeach
 
-dx_lib_src = dx_engine_src + dx_kernel_ref_src
+dx_lib_src = dx_base_src + dx_kernel_ref_src + dx_engine_src
 libdexfem = both_libraries('dexfem', dx_lib_src,
   c_args: simd_args,
   include_directories: inc,
@@ -91,6 +85,7 @@ pkg.generate(libdexfem.get_shared_lib(), name: 'dexfem',
   subdirs: [], libraries_private: ['-lembree3', '-lcholmod', '-lm'])
 
 subdir('tools')
+dx_bench_src = []
 if get_option('bench')
   subdir('bench')
 endif

@@ -28,8 +28,8 @@
 #include <time.h>
 
 #include "bench_util.h"
-#include "engine/error.h"
-#include "engine/xfem.h"
+#include "base/error.h"
+#include "engine/xfem/xfem.h"
 #include "tools/commands.h"
 
 #define MAXREP 101

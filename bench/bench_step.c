@@ -9,8 +9,8 @@
 #include <string.h>
 
 #include "bench_util.h"
-#include "engine/contacts.h"
-#include "engine/world.h"
+#include "engine/dem/contacts.h"
+#include "engine/dem/world.h"
 #include "tools/commands.h"
 
 /* A field of /proc/self/status in KiB: "VmRSS:" (resident now) or

@@ -1,5 +1,2 @@
-foreach f : ['bench_util.c', 'bench_contact.c', 'bench_step.c', 'bench_fracture.c', 'bench_broad.c']
-  if fs.exists(f)
-    dx_bench_src += files(f)
-  endif
-endforeach
+dx_bench_src = files('bench_util.c', 'bench_contact.c', 'bench_step.c', 'bench_fracture.c',
+                     'bench_broad.c')

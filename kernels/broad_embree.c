@@ -29,7 +29,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "engine/error.h"
+#include "base/error.h"
 #include "kernels/broad.h"
 
 /* Per-thread key buffers: one per thread that ran a callback during the

@@ -11,7 +11,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "engine/error.h"
+#include "base/error.h"
 #include "kernels/broad.h"
 
 /* Up to this n the reference is the plain double loop: obviously correct,

@@ -4,7 +4,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "engine/error.h"
+#include "base/error.h"
 #include "kernels.h"
 
 static int active = -2; /* -2: not resolved yet */

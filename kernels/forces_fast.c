@@ -3,7 +3,7 @@
  * for operation, so results are bitwise equal to forces_ref.c.
  *
  * The world's narrow phase writes its normal, chord and centroid straight
- * into the contact arrays (engine/world.c): then writing them back here
+ * into the contact arrays (engine/dem/world.c): then writing them back here
  * would store the values already there, 32-48 bytes a contact of pure
  * memory traffic on a step that is memory-bound on 2 threads.  `same` says
  * the arrays alias; the stores are skipped only then (the energy law's

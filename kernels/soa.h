@@ -2,7 +2,7 @@
  *
  * Index = particle (or vertex, or contact).  Every array is 64-byte aligned
  * and has `capacity` slots; slots past `count` are allocated but unused.  The
- * world owns the memory (engine/world.c grows it geometrically); kernels only
+ * world owns the memory (engine/dem/world.c grows it geometrically); kernels only
  * read and write the slots below count. */
 #ifndef DX_KERNELS_SOA_H
 #define DX_KERNELS_SOA_H

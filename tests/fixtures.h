@@ -7,8 +7,8 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "engine/scene.h"
-#include "engine/world.h"
+#include "engine/input/scene.h"
+#include "engine/dem/world.h"
 #include "harness.h"
 
 static inline dx_scene *fx_scene(void) {

@@ -1,7 +1,7 @@
 # One executable per module: tests/test_<name>.c with the shared harness.
 # `meson test NAME` runs one; `build/tests/test_NAME FILTER` runs the cases
 # whose name contains FILTER.
-dx_tests = ['error', 'json', 'scene', 'narrow', 'broad', 'kernels', 'world',
+dx_tests = ['error', 'json', 'scene', 'narrow', 'broad', 'kernels',
             'physics', 'determinism', 'contact_cli', 'shear', 'checkpoint',
             'generate', 'analysis', 'output', 'breakage',
             'xfem_mesh', 'xfem_sif', 'xfem_grow', 'xfem_brazilian', 'plot']
@@ -9,14 +9,11 @@ dx_tests = ['error', 'json', 'scene', 'narrow', 'broad', 'kernels', 'world',
 slow = {'physics': 900, 'shear': 1200, 'breakage': 1200, 'xfem_sif': 900,
         'xfem_brazilian': 900, 'determinism': 600, 'plot': 600}
 foreach t : dx_tests
-  src = 'test_' + t + '.c'
-  if fs.exists(src)
-    exe = executable('test_' + t, [src, 'harness.c'], dependencies: dexfem_dep,
-      include_directories: include_directories('.'))
-    test(t, exe, workdir: meson.project_source_root(),
-      env: ['DX_BUILD_DIR=' + meson.project_build_root(), 'OMP_WAIT_POLICY=passive'],
-      timeout: slow.get(t, 300))
-  endif
+  exe = executable('test_' + t, ['test_' + t + '.c', 'harness.c'], dependencies: dexfem_dep,
+    include_directories: include_directories('.'))
+  test(t, exe, workdir: meson.project_source_root(),
+    env: ['DX_BUILD_DIR=' + meson.project_build_root(), 'OMP_WAIT_POLICY=passive'],
+    timeout: slow.get(t, 300))
 endforeach
 
 # The installed library and its pkg-config file, used by a program outside the tree.

@@ -1,4 +1,4 @@
-/* engine/analysis.c: anisotropy fits against contact sets drawn from eqs.
+/* engine/analysis/analysis.c: anisotropy fits against contact sets drawn from eqs.
  * 19-21, the contact stress against its rebuild from the anisotropies
  * (eqs. 22-25), friction angles of known tensors, Γ, force classes, line
  * fit, standard deviation, gradation and rotations on data worked by hand. */
@@ -8,7 +8,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "engine/analysis.h"
+#include "engine/analysis/analysis.h"
 #include "harness.h"
 
 #define DEG (M_PI / 180.0)

@@ -10,12 +10,12 @@
 #include <string.h>
 #include <unistd.h>
 
-#include "engine/breakage.h"
-#include "engine/xfem.h"
-#include "engine/contacts.h"
-#include "engine/polygon.h"
-#include "engine/split.h"
-#include "engine/world.h"
+#include "engine/breakage/breakage.h"
+#include "engine/xfem/xfem.h"
+#include "engine/dem/contacts.h"
+#include "engine/geom/polygon.h"
+#include "engine/geom/split.h"
+#include "engine/dem/world.h"
 #include "fixtures.h"
 #include "harness.h"
 
@@ -924,8 +924,8 @@ DX_TEST(deep_fragment_refused_after_an_earlier_split_of_the_stage) {
 
 /* ---- the small breakable assembly (scenes/direct-shear-small-be.json) -------- */
 
-#include "engine/checkpoint.h"
-#include "engine/protocol.h"
+#include "engine/sim/checkpoint.h"
+#include "engine/protocol/protocol.h"
 
 static dx_scene *be_scene(bool on, int threads) {
   char thr[32];
@@ -1118,7 +1118,7 @@ DX_TEST(forces_of_the_break_step_are_those_of_the_new_contacts) {
   fx_scene_free(s);
 }
 
-#include "engine/run.h"
+#include "engine/sim/run.h"
 
 /* Fragments reuse and append vertex blocks, so a world after splits has
  * particles whose blocks are out of order with gaps: the ParaView writer

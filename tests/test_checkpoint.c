@@ -11,10 +11,10 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
-#include "engine/breakage.h"
-#include "engine/checkpoint.h"
-#include "engine/protocol.h"
-#include "engine/world.h"
+#include "engine/breakage/breakage.h"
+#include "engine/sim/checkpoint.h"
+#include "engine/protocol/protocol.h"
+#include "engine/dem/world.h"
 #include "fixtures.h"
 #include "harness.h"
 

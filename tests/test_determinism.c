@@ -4,7 +4,7 @@
 #include <omp.h>
 #include <stdio.h>
 
-#include "engine/world.h"
+#include "engine/dem/world.h"
 #include "fixtures.h"
 #include "harness.h"
 

@@ -1,7 +1,7 @@
-/* engine/error.c: messages and status names. */
+/* base/error.c: messages and status names. */
 #include <string.h>
 
-#include "engine/error.h"
+#include "base/error.h"
 #include "harness.h"
 
 DX_TEST(error_set_formats_and_returns_status) {

@@ -1,10 +1,10 @@
-/* engine/generate.c: shapes, gradation by mass, non-overlapping placement.
+/* engine/input/generate.c: shapes, gradation by mass, non-overlapping placement.
  * The checks use their own geometry (shoelace areas, Sutherland-Hodgman
  * clipping for the overlap area), not the generator's SAT test. */
 #include <stdlib.h>
 #include <string.h>
 
-#include "engine/generate.h"
+#include "engine/input/generate.h"
 #include "harness.h"
 
 #ifndef M_PI

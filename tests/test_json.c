@@ -1,4 +1,4 @@
-/* engine/json.c: comments with positions kept, parse errors with line:col,
+/* engine/input/json.c: comments with positions kept, parse errors with line:col,
  * duplicate keys, typed getters with their messages, unknown keys and
  * --set overrides.  Expected positions are counted by hand from the
  * fixtures below (line 1 is the first line, column 1 the first byte). */
@@ -8,7 +8,7 @@
 #include <string.h>
 #include <unistd.h>
 
-#include "engine/json.h"
+#include "engine/input/json.h"
 #include "harness.h"
 
 #define CONTAINS(msg, s) DX_EXPECT_MSG(strstr((msg), (s)) != NULL, "'%s' not in '%s'", (s), (msg))

@@ -8,8 +8,8 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
-#include "engine/run.h"
-#include "engine/scene.h"
+#include "engine/sim/run.h"
+#include "engine/input/scene.h"
 #include "harness.h"
 
 static long file_size(const char *path) {

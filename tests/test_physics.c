@@ -3,8 +3,8 @@
  * a column at rest carrying its weight. */
 #include <stdio.h>
 
-#include "engine/contacts.h"
-#include "engine/world.h"
+#include "engine/dem/contacts.h"
+#include "engine/dem/world.h"
 #include "fixtures.h"
 #include "harness.h"
 

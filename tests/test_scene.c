@@ -1,4 +1,4 @@
-/* engine/scene.c and engine/polygon_check.c: a complete scene loads with
+/* engine/input/scene.c and engine/geom/polygon_check.c: a complete scene loads with
  * the values written in it, defaults fill the rest (the values of
  * docs/scene-format.md and Table 3 of the paper), polygons come out CCW,
  * the resolved JSON loads back to the same scene; then one bad scene per
@@ -9,8 +9,8 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "engine/polygon_check.h"
-#include "engine/scene.h"
+#include "engine/geom/polygon_check.h"
+#include "engine/input/scene.h"
 #include "harness.h"
 
 #define CONTAINS(msg, s) DX_EXPECT_MSG(strstr((msg), (s)) != NULL, "'%s' not in '%s'", (s), (msg))

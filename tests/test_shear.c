@@ -9,8 +9,8 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "engine/protocol.h"
-#include "engine/world.h"
+#include "engine/protocol/protocol.h"
+#include "engine/dem/world.h"
 #include "harness.h"
 
 #define MAXROWS 4096

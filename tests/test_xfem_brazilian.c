@@ -15,7 +15,7 @@
 #include <stdio.h>
 #include <string.h>
 
-#include "engine/xfem.h"
+#include "engine/xfem/xfem.h"
 #include "harness.h"
 
 typedef struct row { const char *name; double E, nu, mi, sci, kic, bts_num; bool target; } row;

@@ -4,7 +4,7 @@
 #include <math.h>
 #include <stdlib.h>
 
-#include "engine/xfem.h"
+#include "engine/xfem/xfem.h"
 #include "harness.h"
 
 DX_TEST(hoek_brown_hand_values) {

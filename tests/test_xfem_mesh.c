@@ -6,7 +6,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "engine/xfem.h"
+#include "engine/xfem/xfem.h"
 #include "harness.h"
 
 /* Shoelace area of a polygon, independent of the mesh code. */

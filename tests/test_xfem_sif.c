@@ -6,7 +6,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "engine/xfem.h"
+#include "engine/xfem/xfem.h"
 #include "harness.h"
 
 static dx_xfem_material rock(void) {

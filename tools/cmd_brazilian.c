@@ -1,5 +1,5 @@
 /* dexfem brazilian SCENE [--h H]
- * The Brazilian disc test of the paper (engine/xfem_brazilian.c): JSON on
+ * The Brazilian disc test of the paper (engine/xfem/xfem_brazilian.c): JSON on
  * stdout with the load at initiation and at failure (N), the tensile
  * strength sigma_t = 2 P / (pi D t) (Pa), the crack path and the mesh. */
 #include <math.h>
@@ -11,7 +11,7 @@
 
 #include "cmd_xfem_io.h"
 #include "commands.h"
-#include "engine/xfem.h"
+#include "engine/xfem/xfem.h"
 
 static int usage(void) {
   fprintf(stderr, "usage: dexfem brazilian SCENE [--h H]   (H: element size, m)\n");

@@ -8,8 +8,8 @@
 #include <unistd.h>
 
 #include "commands.h"
-#include "engine/run.h"
-#include "engine/scene.h"
+#include "engine/sim/run.h"
+#include "engine/input/scene.h"
 
 #ifndef DX_SOURCE_ROOT
 #define DX_SOURCE_ROOT "."

@@ -1,5 +1,5 @@
 /* dexfem sif SCENE [--grow]
- * One XFEM solve of a cracked body (engine/xfem_scene.c reads the scene):
+ * One XFEM solve of a cracked body (engine/xfem/xfem_scene.c reads the scene):
  * JSON on stdout with K_I, K_II, K_eq and the propagation angle of every
  * tip, the mesh size and counts, and the timings; with --grow the crack
  * growth steps (docs/xfem.md), the paths and how growth ended. */
@@ -12,7 +12,7 @@
 
 #include "cmd_xfem_io.h"
 #include "commands.h"
-#include "engine/xfem.h"
+#include "engine/xfem/xfem.h"
 
 static int usage(void) {
   fprintf(stderr, "usage: dexfem sif SCENE [--grow]\n");

@@ -4,7 +4,7 @@
 
 #include <cjson/cJSON.h>
 
-#include "engine/xfem.h"
+#include "engine/xfem/xfem.h"
 
 /* The XFEM scene at path for command cmd ("sif", "brazilian"), whose "test"
  * must be test (DX_XFEM_TEST_*); NULL after printing why not. */

@@ -151,7 +151,7 @@ def centroid(poly):
 
 # ------------------------------------------------- anisotropy fits (DESIGN §6)
 def fourier_fit(nx, ny, fn, ft):
-    """Discrete closed forms of DESIGN §6, as engine/analysis.c: returns
+    """Discrete closed forms of DESIGN §6, as engine/analysis/analysis.c: returns
     dict a, ta, an, tn, at, tt, f0 (directions in rad, [0, pi))."""
     r2 = nx * nx + ny * ny
     c, s = (nx * nx - ny * ny) / r2, 2 * nx * ny / r2

@@ -1,0 +1,135 @@
+/* Particle breakage in the DEM assembly (DESIGN §4 stage 8, §5;
+ * docs/breakage.md): the fracture stage that checks the breakable particles
+ * with XFEM every xfem.interval steps, and the split of a particle whose
+ * crack runs through into two convex fragments.
+ *
+ * The state hangs off dx_world.xfem and exists only when the scene enables
+ * breakage: dx_breakage_attach (called by dx_world_finish) creates it,
+ * dx_breakage_destroy (called by dx_world_destroy) frees it.  Internal
+ * header (engine/, tools/, tests/, bench/). */
+#ifndef DX_ENGINE_BREAKAGE_H
+#define DX_ENGINE_BREAKAGE_H
+
+#include <stdbool.h>
+#include <stdint.h>
+
+#include "dexfem/dexfem.h"
+#include "engine/dem/world.h"
+#include "engine/xfem/xfem.h"
+
+/* A split leaving a fragment below this fraction of the parent's area is
+ * refused (and counted): a sliver's mass, hence dt, would collapse. */
+#define DX_BREAK_MIN_FRACTION 0.01
+/* A split leaving a fragment deeper than this fraction of its equivalent
+ * diameter (mean depth A/L) in one of the parent's neighbours is refused
+ * (and counted): the contact would launch it (engine/breakage/breakage.c, too_deep). */
+#define DX_BREAK_MAX_DEPTH 0.25
+/* At most this many cracks per particle (further initiations are not tried). */
+#define DX_BREAK_MAX_CRACKS 4
+
+/* Counters since the world was created. */
+typedef struct dx_breakage_counters {
+  int64_t n_original;   /* non-kinematic particles when breakage was attached */
+  int64_t checks;       /* particles checked (solved at least once) */
+  int64_t screened;     /* particles skipped by the screen (no loaded contact) */
+  int64_t solves;       /* XFEM solves */
+  int64_t factorizations; /* numeric factorizations among them (the rest reuse the factor) */
+  int64_t initiations;  /* cracks initiated (Hoek-Brown) */
+  int64_t growths;      /* tip increments */
+  int64_t junctions;    /* tips stopped on another crack */
+  int64_t breaks;       /* particles split */
+  int64_t fragments;    /* fragments created (2 per break) */
+  int64_t refused;      /* through cracks whose split was refused (sliver, vertex count) */
+  int64_t carried;      /* cracks of a parent carried into its fragments (other than the
+                           one the split followed) */
+  int64_t force_refreshes; /* stages that recomputed the contact forces after a break */
+  int max_loads;        /* most point loads on one particle in one check */
+  double max_conservation_error; /* largest relative error of mass, momentum or angular
+                                    momentum over all splits */
+} dx_breakage_counters;
+
+/* Creates the state on first call (breakage enabled only) and marks the
+ * particles added since as breakable when larger than breakage.min_size. */
+dx_status dx_breakage_attach(dx_world *w, dx_error *err);
+void dx_breakage_destroy(void *state);
+
+/* The fracture stage: loads from the current contact forces, XFEM checks
+ * of the due particles in parallel (one worker per thread), then the
+ * results in particle order: crack flags, splits, a contact rebuild and
+ * dt when something broke.  The pipeline calls it every interval steps. */
+dx_status dx_breakage_stage(dx_world *w, dx_error *err);
+
+/* Splits particle k along the chord p0-p1 (body frame of k, both on its
+ * boundary).  *done = false (and the refusal counted) when the geometry
+ * is refused; the world is unchanged then except for k's flags. */
+dx_status dx_breakage_split(dx_world *w, int32_t k, const double p0[2], const double p1[2],
+                            bool *done, dx_error *err);
+
+/* Cr %, Br % of the original particles (an original counts as cracked
+ * once it or a fragment of it has cracked, broken once it has split), and
+ * the number of fragments now in the world.  All zero without breakage. */
+void dx_breakage_stats(const dx_world *w, double *cracked_pct, double *broken_pct,
+                       int64_t *n_fragments);
+/* NULL without breakage. */
+const dx_breakage_counters *dx_breakage_counters_get(const dx_world *w);
+/* The XFEM body of particle k (NULL if it has none yet); tests preset cracks. */
+dx_xfem_body *dx_breakage_body(dx_world *w, int32_t k, dx_error *err);
+
+/* Sets body b's point loads from particle k's current contact forces: each
+ * force on k lumped onto k's boundary inside the neighbour with the force's
+ * resultant and moment (dx_breakage_lump), in k's body frame; a load on a
+ * crack is shared by its two faces.  *nloads = contacts that carry a force. */
+dx_status dx_breakage_set_loads(const dx_world *w, int32_t k, dx_xfem_body *b, int *nloads,
+                                dx_error *err);
+
+/* Most points one contact's force is lumped onto. */
+#define DX_BREAK_MAX_LUMP 24
+
+/* Lumps a contact force (fx, fy), acting at (cx, cy) inside the convex ccw
+ * polygon P (px, py, n), onto the part of P's boundary inside the convex
+ * ccw neighbour Q (qx, qy, m): points (lx, ly) on that boundary, pieces of
+ * at most h, with weights lw >= 0 summing to 1, so that the forces
+ * lw[i] (fx, fy) at the points have the resultant (fx, fy) and the moment
+ * of (fx, fy) at (cx, cy) about any point.  When no such spread exists (no
+ * boundary of P inside Q, or the line of action misses it) one point:
+ * where the line of action leaves P on Q's side.  Returns the number of
+ * points (at most DX_BREAK_MAX_LUMP; 0 for a zero force). */
+int dx_breakage_lump(const double *px, const double *py, int n, const double *qx,
+                     const double *qy, int m, double cx, double cy, double fx, double fy,
+                     double h, double *lx, double *ly, double *lw);
+
+/* Crack polylines in world coordinates (for the VTK writer). */
+typedef struct dx_crack_lines {
+  size_t nlines, npoints;
+  size_t *offset;       /* nlines + 1: line l is points offset[l] .. offset[l+1] */
+  int32_t *particle;    /* per line: the particle's id */
+  double *x, *y;        /* m */
+} dx_crack_lines;
+dx_status dx_breakage_crack_lines(const dx_world *w, dx_crack_lines *out, dx_error *err);
+void dx_crack_lines_free(dx_crack_lines *l);
+
+/* Crack state in checkpoints (engine/sim/checkpoint.c, section "XFEM"): the
+ * cracks of every cracked particle (polylines, tips), body slots, the
+ * original-particle bookkeeping behind Cr % and Br %, ids and counters.
+ * dx_breakage_save writes up to cap bytes to buf (NULL: size only) and
+ * returns the size; 0 without breakage. */
+size_t dx_breakage_save(const dx_world *w, void *buf, size_t cap);
+/* Checks a saved state against the checkpoint's particle count and body
+ * slots (crack[]) without changing anything. */
+dx_status dx_breakage_check_saved(const void *data, size_t len, size_t np, const int32_t *crack,
+                                  dx_error *err);
+/* After the checkpoint's particles are in w: replaces w's breakage state
+ * with the saved one, bodies with cracks rebuilt (no-op without breakage). */
+dx_status dx_breakage_load(dx_world *w, const void *data, size_t len, dx_error *err);
+/* After a checkpoint without crack state (written with breakage off) is in
+ * w: forgets body slots and breakable flags of the loaded particles, and
+ * with breakage on starts afresh: every loaded non-kinematic particle is an
+ * original, breakable by breakage.min_size, intact. */
+dx_status dx_breakage_restart(dx_world *w, dx_error *err);
+
+/* Through path of a body's cracks: a crack from boundary to boundary, or a
+ * crack from the boundary ending on another crack that reaches the
+ * boundary (two cracks meeting).  Writes the chord ends (body frame). */
+bool dx_breakage_through_chord(const dx_xfem_body *b, double p0[2], double p1[2]);
+
+#endif

@@ -1,0 +1,1 @@
+dx_engine_src += files('breakage.c')

@@ -1,0 +1,194 @@
+/* Candidate pairs and persistent contact history. */
+#include "engine/dem/contacts.h"
+
+#include <math.h>
+#include <stdlib.h>
+#ifdef __GLIBC__
+#include <malloc.h> /* malloc_trim */
+#endif
+#include <string.h>
+
+#include "base/error.h"
+
+/* particles from which the Embree broad phase is used */
+#define DX_BROAD_EMBREE_MIN 3000
+/* from this many particles on, memory freed by a rebuild goes back to the
+ * system at once (as the broad phase's TRIM_MIN_BOXES) */
+#define DX_TRIM_MIN_PARTICLES 262144
+/* particles (or contacts) from which the rebuild's loops and the staleness
+ * scan run on the OpenMP team: below it, waking the team costs more */
+#define DX_OMP_MIN_ENGINE 16384
+
+static int grow_d(double **a, size_t n) {
+  free(*a);
+  *a = aligned_alloc(64, ((n * sizeof(double)) + 63) & ~(size_t)63);
+  return *a != NULL;
+}
+
+/* Boxes of the world-frame vertices inflated by skin/2 on each side: two
+ * particles that each move less than skin/2 cannot meet unseen. */
+static dx_status make_boxes(dx_world *w, dx_error *err) {
+  size_t n = w->p.count;
+  if (n > w->inc_cap || !w->bminx) {
+    int ok = grow_d(&w->bminx, n + 1) & grow_d(&w->bminy, n + 1) & grow_d(&w->bmaxx, n + 1) &
+             grow_d(&w->bmaxy, n + 1) & grow_d(&w->bx0, n + 1) & grow_d(&w->by0, n + 1) &
+             grow_d(&w->bth0, n + 1);
+    free(w->bskip);
+    w->bskip = malloc(n + 1);
+    free(w->inc_off);
+    w->inc_off = malloc((n + 2) * sizeof(int32_t));
+    if (!ok || !w->bskip || !w->inc_off)
+      return dx_error_set(err, DX_ERR_NOMEM, "out of memory (broad phase boxes, %zu particles)", n);
+    w->inc_cap = n;
+  }
+  const double h = 0.5 * w->skin;
+  /* each particle's box on its own: the same values for any thread count */
+#pragma omp parallel for schedule(static, 4096) if (n >= DX_OMP_MIN_ENGINE)
+  for (size_t k = 0; k < n; k++) {
+    int32_t b = w->p.vert_begin[k], m = w->p.vert_count[k];
+    double x0 = INFINITY, y0 = INFINITY, x1 = -INFINITY, y1 = -INFINITY;
+    for (int32_t q = b; q < b + m; q++) {
+      x0 = fmin(x0, w->v.wx[q]);
+      x1 = fmax(x1, w->v.wx[q]);
+      y0 = fmin(y0, w->v.wy[q]);
+      y1 = fmax(y1, w->v.wy[q]);
+    }
+    w->bminx[k] = x0 - h;
+    w->bminy[k] = y0 - h;
+    w->bmaxx[k] = x1 + h;
+    w->bmaxy[k] = y1 + h;
+    w->bskip[k] = (w->p.flags[k] & DX_PF_KINEMATIC) != 0;
+    w->bx0[k] = w->p.x[k];
+    w->by0[k] = w->p.y[k];
+    w->bth0[k] = w->p.theta[k];
+  }
+  return DX_OK;
+}
+
+bool dx_contacts_stale(const dx_world *w) {
+  const double lim = 0.5 * w->skin;
+  const dx_particles *p = &w->p;
+  const size_t n = p->count;
+  /* runs every step over every particle: on a large world a serial scan
+   * (hypot is ~20 ns) would be a tenth of a 2-thread step.  The answer is
+   * an OR, the same for any split of the range. */
+  int stale = 0;
+#pragma omp parallel for schedule(static, 4096) reduction(| : stale) if (n >= DX_OMP_MIN_ENGINE)
+  for (size_t k = 0; k < n; k++) {
+    double d = hypot(p->x[k] - w->bx0[k], p->y[k] - w->by0[k]) +
+               p->radius[k] * fabs(p->theta[k] - w->bth0[k]);
+    stale |= d > lim;
+  }
+  return stale != 0;
+}
+
+/* Contact parameters of a pair from the two materials: the arithmetic mean
+ * of the stiffnesses (equal materials: the material's own value, as in
+ * Table 3), mu' against a wall, and the viscous coefficient 2 beta
+ * sqrt(m_eff kn). */
+static void pair_params(dx_world *w, size_t k) {
+  const dx_scene *s = w->scene;
+  int32_t i = w->c.i[k], j = w->c.j[k];
+  const dx_material *a = &s->materials[w->p.material[i]], *b = &s->materials[w->p.material[j]];
+  int wi = (w->p.flags[i] & DX_PF_KINEMATIC) != 0, wj = (w->p.flags[j] & DX_PF_KINEMATIC) != 0;
+  /* against a wall the particle's own material decides */
+  if (wi) a = b;
+  if (wj) b = a;
+  double kn = 0.5 * (a->kn + b->kn), ks = 0.5 * (a->ks + b->ks);
+  w->c_kn[k] = kn;
+  w->c_ks[k] = ks;
+  w->c_mu[k] = (wi || wj) ? (wi ? b->mu_wall : a->mu_wall) : fmin(a->mu, b->mu);
+  double beta = 0.5 * (a->viscous + b->viscous);
+  double mi = w->p.mass[i], mj = w->p.mass[j];
+  double meff = wi ? mj : (wj ? mi : mi * mj / (mi + mj));
+  if (w->c_cn) w->c_cn[k] = beta > 0 ? 2.0 * beta * sqrt(meff * kn) : 0.0;
+  /* energy law reference length: the smaller bounding radius, fixed for the
+   * pair's lifetime so W(A) is a true potential */
+  double ri = wi ? INFINITY : w->p.radius[i], rj = wj ? INFINITY : w->p.radius[j];
+  if (w->c.l0) w->c.l0[k] = fmin(ri, rj);
+}
+
+dx_status dx_contacts_rebuild(dx_world *w, dx_error *err) {
+  DX_CHECK(make_boxes(w, err));
+  dx_boxes boxes = {w->p.count, w->bminx, w->bminy, w->bmaxx, w->bmaxy, w->bskip};
+  /* Embree's collide has a fixed cost near 1 ms; below a few thousand boxes
+   * the sort-and-sweep reference is faster (docs/broad-phase.md).  Both
+   * give the same sorted set, so the choice cannot change results. */
+  if (w->broad && w->p.count >= DX_BROAD_EMBREE_MIN)
+    DX_CHECK(dx_broad_find(w->broad, &boxes, &w->cand, err));
+  else
+    DX_CHECK(dx_broad_ref(&boxes, &w->cand, err));
+  w->broad_builds++;
+
+  /* Merge: both lists are sorted by (i, j).  src[k] is the old contact of
+   * candidate k (or -1), then each history field is gathered through one
+   * scratch array: 12 bytes a pair at the peak of a rebuild instead of a
+   * new copy of every field (the peak memory of a large world is here). */
+  size_t nn = w->cand.count, no = w->c.count;
+  int32_t *src = malloc((nn + 1) * sizeof(int32_t));
+  double *tmp = malloc((nn + 1) * sizeof(double));
+  if (!src || !tmp) {
+    free(src), free(tmp);
+    return dx_error_set(err, DX_ERR_NOMEM, "out of memory merging %zu contacts", nn);
+  }
+  size_t a = 0;
+  for (size_t k = 0; k < nn; k++) {
+    int32_t i = w->cand.i[k], j = w->cand.j[k];
+    while (a < no && (w->c.i[a] < i || (w->c.i[a] == i && w->c.j[a] < j))) a++;
+    src[k] = a < no && w->c.i[a] == i && w->c.j[a] == j ? (int32_t)a : -1;
+  }
+  /* growing keeps the old contents, which the gathers below still read */
+  dx_status st = dx_world_reserve_contacts(w, nn, err);
+  if (st == DX_OK && nn > 0) { /* memcpy of 0 bytes from NULL is still undefined */
+    double *hist[] = {w->c.ft, w->c.nx, w->c.ny};
+    const int par = nn >= DX_OMP_MIN_ENGINE;
+    for (int f = 0; f < 3; f++) {
+#pragma omp parallel for schedule(static, 4096) if (par)
+      for (size_t k = 0; k < nn; k++) tmp[k] = src[k] >= 0 ? hist[f][src[k]] : 0.0;
+      memcpy(hist[f], tmp, nn * sizeof(double));
+    }
+    /* ages through the same scratch (int32 fits a double exactly) */
+    for (size_t k = 0; k < nn; k++) tmp[k] = src[k] >= 0 ? (double)w->c.age[src[k]] : 0.0;
+    for (size_t k = 0; k < nn; k++) w->c.age[k] = (int32_t)tmp[k];
+    w->c.count = nn;
+    memcpy(w->c.i, w->cand.i, nn * sizeof(int32_t));
+    memcpy(w->c.j, w->cand.j, nn * sizeof(int32_t));
+    /* per contact, independent: any thread count gives the same arrays */
+#pragma omp parallel for schedule(static, 4096) if (par)
+    for (size_t k = 0; k < nn; k++) {
+      w->c.area[k] = w->c.fn[k] = 0;
+      w->c.px[k] = w->c.py[k] = w->c.chord[k] = 0;
+      w->c.slip[k] = 0;
+      pair_params(w, k);
+    }
+  }
+  free(src), free(tmp);
+  /* the contact list now holds the candidates (c.i, c.j): the broad phase's
+   * copy is scratch until the next rebuild (8 bytes a pair) */
+  dx_pairs_free(&w->cand);
+#ifdef __GLIBC__
+  /* A large world's rebuild scratch (broad phase, merge) was tens of MB that
+   * glibc keeps in its heap once its mmap threshold has adapted: hand the
+   * free pages back, so the resident size between rebuilds is the world's
+   * (docs/benchmarks.md, memory at 1 M particles).  Rebuilds are rare; the
+   * trim costs far less than the rebuild. */
+  if (w->p.count >= DX_TRIM_MIN_PARTICLES) malloc_trim(0);
+#endif
+  if (st != DX_OK) return st;
+  w->c.count = nn;
+
+  /* incidence, by counting sort: contact indices of each particle ascend */
+  size_t np = w->p.count;
+  int32_t *off = w->inc_off;
+  memset(off, 0, (np + 2) * sizeof(int32_t));
+  for (size_t k = 0; k < nn; k++) off[w->c.i[k] + 2]++, off[w->c.j[k] + 2]++;
+  for (size_t k = 0; k < np; k++) off[k + 2] += off[k + 1];
+  free(w->inc_idx);
+  w->inc_idx = malloc((2 * nn + 1) * sizeof(int32_t));
+  if (!w->inc_idx) return dx_error_set(err, DX_ERR_NOMEM, "out of memory (incidence)");
+  for (size_t k = 0; k < nn; k++) {
+    w->inc_idx[off[w->c.i[k] + 1]++] = (int32_t)k;
+    w->inc_idx[off[w->c.j[k] + 1]++] = (int32_t)k;
+  }
+  return DX_OK;
+}

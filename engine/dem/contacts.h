@@ -1,0 +1,17 @@
+/* Persistent contacts: the candidate pairs of the broad phase, with their
+ * history (tangential force, age, energy-law length) carried across
+ * rebuilds by matching pair keys. */
+#ifndef DX_ENGINE_CONTACTS_H
+#define DX_ENGINE_CONTACTS_H
+
+#include "engine/dem/world.h"
+
+/* Runs the broad phase on skin-inflated boxes and replaces the contact list
+ * by the new candidates, keeping the history of pairs present in both;
+ * rebuilds the particle->contact incidence and the per-contact parameters. */
+dx_status dx_contacts_rebuild(dx_world *w, dx_error *err);
+/* True when some particle moved (translation + radius x rotation) by more
+ * than half the skin since the last rebuild. */
+bool dx_contacts_stale(const dx_world *w);
+
+#endif

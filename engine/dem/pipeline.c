@@ -1,0 +1,107 @@
+/* One time step as a pipeline of stages.  Stages the scene does not call
+ * for are skipped entirely (gravity when g = 0; fracture when breakage is
+ * off), and every stage's time is recorded in the world's profile. */
+#include <math.h>
+#include <string.h>
+
+#include "engine/breakage/breakage.h"
+#include "engine/dem/contacts.h"
+#include "base/error.h"
+#include "engine/dem/world.h"
+
+#define STAGE(w, name, body)                                 \
+  do {                                                       \
+    static const char nm_[] = name;                          \
+    double t0_ = dx_now();                                   \
+    body;                                                    \
+    dx_profile_add(&(w)->prof, dx_profile_slot(&(w)->prof, nm_), dx_now() - t0_); \
+  } while (0)
+
+/* Kinematic particles take their group's prescribed velocity; the contact
+ * force on each group is summed for the servo and the boundary stress. */
+static void boundary(dx_world *w) {
+  dx_particles *p = &w->p;
+  for (int g = 0; g < w->ngroups; g++) w->groups[g].force[0] = w->groups[g].force[1] = 0;
+  for (size_t k = 0; k < p->count; k++) {
+    if (!(p->flags[k] & DX_PF_KINEMATIC)) continue;
+    /* wall groups are few (<= 16): a linear search is cheapest */
+    for (int g = 0; g < w->ngroups; g++) {
+      dx_wall_group *gr = &w->groups[g];
+      if ((uint32_t)p->group[k] != gr->id) continue;
+      p->vx[k] = gr->vel[0];
+      p->vy[k] = gr->vel[1];
+      p->omega[k] = gr->vel[2];
+      gr->force[0] += p->fx[k];
+      gr->force[1] += p->fy[k];
+      break;
+    }
+  }
+}
+
+static void gravity(dx_world *w) {
+  dx_particles *p = &w->p;
+  const double gx = w->gravity[0], gy = w->gravity[1];
+  for (size_t k = 0; k < p->count; k++) {
+    if (p->flags[k] & DX_PF_KINEMATIC) continue;
+    p->fx[k] += p->mass[k] * gx;
+    p->fy[k] += p->mass[k] * gy;
+  }
+}
+
+static dx_status check_finite(const dx_world *w, dx_error *err) {
+  const dx_particles *p = &w->p;
+  for (size_t k = 0; k < p->count; k++)
+    if (!isfinite(p->x[k]) || !isfinite(p->y[k]) || !isfinite(p->vx[k]) || !isfinite(p->vy[k]) ||
+        !isfinite(p->theta[k]) || !isfinite(p->omega[k]))
+      return dx_error_set(err, DX_ERR_NUMERIC,
+                          "particle %d: non-finite state at step %lld (x %g, y %g, vx %g, vy %g): "
+                          "dt %g s may be too large for the stiffness",
+                          p->id[k], (long long)w->step, p->x[k], p->y[k], p->vx[k], p->vy[k],
+                          w->dt);
+  /* A particle that moves by more than its bounding radius in one step
+   * tunnels through walls and neighbours: the results would be finite but
+   * meaningless, so the run stops. */
+  for (size_t k = 0; k < p->count; k++) {
+    if (p->flags[k] & DX_PF_KINEMATIC) continue;
+    double step_len = hypot(p->vx[k], p->vy[k]) * w->dt;
+    if (step_len > p->radius[k])
+      return dx_error_set(err, DX_ERR_NUMERIC,
+                          "particle %d moved %.3g m in one step at step %lld, more than its size "
+                          "(%.3g m): the state is unstable, non-finite soon (dt %g s too large for "
+                          "the stiffness?)",
+                          p->id[k], step_len, (long long)w->step, p->radius[k], w->dt);
+  }
+  return DX_OK;
+}
+
+dx_status dx_world_step_once(dx_world *w, dx_error *err) {
+  const int ref = w->use_ref;
+  STAGE(w, "transform", ref ? dx_transform_ref(&w->p, &w->v) : dx_transform_fast(&w->p, &w->v));
+  if (dx_contacts_stale(w)) STAGE(w, "broad", DX_CHECK(dx_contacts_rebuild(w, err)));
+  dx_polys polys = {w->v.wx, w->v.wy, w->p.vert_begin, w->p.vert_count};
+  STAGE(w, "narrow", (ref ? dx_narrow_ref : dx_narrow_fast)(&polys, w->c.i, w->c.j, w->c.count, &w->ov));
+  dx_contact_params cp = {w->scene->law, w->dt, w->c_kn, w->c_ks, w->c_mu, w->c_cn};
+  STAGE(w, "forces", (ref ? dx_forces_ref : dx_forces_fast)(&w->p, &w->ov, &cp, &w->c));
+  dx_incidence inc = {w->inc_off, w->inc_idx};
+  STAGE(w, "reduce", (ref ? dx_reduce_ref : dx_reduce_fast)(&w->p, &w->c, &inc));
+  if (w->has_gravity) STAGE(w, "gravity", gravity(w));
+  STAGE(w, "boundary", boundary(w));
+  STAGE(w, "integrate", (ref ? dx_integrate_ref : dx_integrate_fast)(&w->p, w->dt, w->alpha));
+  for (int g = 0; g < w->ngroups; g++) {
+    w->groups[g].disp[0] += w->groups[g].vel[0] * w->dt;
+    w->groups[g].disp[1] += w->groups[g].vel[1] * w->dt;
+  }
+  w->t += w->dt;
+  w->step++;
+  /* fracture checks (DESIGN §4 stage 8): only when breakage is on */
+  if (w->xfem && w->fracture_armed && w->step % w->scene->breakage.interval == 0)
+    STAGE(w, "fracture", DX_CHECK(dx_breakage_stage(w, err)));
+  /* a cheap O(n) scan; NaN must never travel silently into results */
+  if ((w->step & 255) == 0) DX_CHECK(check_finite(w, err));
+  return DX_OK;
+}
+
+dx_status dx_world_step(dx_world *w, int64_t n, dx_error *err) {
+  for (int64_t k = 0; k < n; k++) DX_CHECK(dx_world_step_once(w, err));
+  return check_finite(w, err);
+}

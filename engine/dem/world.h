@@ -1,0 +1,94 @@
+/* The world: SoA state, the pipeline built from the scene, and counters.
+ * Internal header (engine/, tools/, tests/ and bench/ may include it). */
+#ifndef DX_ENGINE_WORLD_H
+#define DX_ENGINE_WORLD_H
+
+#include <stdbool.h>
+#include <stdint.h>
+
+#include "dexfem/dexfem.h"
+#include "kernels/broad.h"
+#include "kernels/kernels.h"
+#include "base/profile.h"
+#include "engine/input/scene.h"
+
+/* A wall group: the walls that move together (e.g. the top wall, the
+ * upper half of a shear box). */
+typedef struct dx_wall_group {
+  uint32_t id;
+  double vel[3];        /* prescribed vx, vy (m/s), omega (rad/s) */
+  double force[2];      /* contact force the particles exert on the group (N), last step */
+  double disp[2];       /* displacement since creation (m) */
+} dx_wall_group;
+
+/* Optional pipeline stages: a stage the scene does not call for is absent
+ * and allocates nothing. */
+typedef enum dx_stage {
+  DX_STAGE_TRANSFORM, DX_STAGE_BROAD, DX_STAGE_NARROW, DX_STAGE_FORCES,
+  DX_STAGE_REDUCE, DX_STAGE_GRAVITY, DX_STAGE_INTEGRATE, DX_STAGE_BOUNDARY,
+  DX_STAGE_SERVO, DX_STAGE_FRACTURE, DX_STAGE_OUTPUT, DX_STAGE_COUNT
+} dx_stage;
+
+struct dx_world {
+  const dx_scene *scene;   /* not owned */
+  dx_particles p;
+  dx_vertices v;
+  dx_contacts c;
+  /* per-contact work arrays, capacity = c.capacity */
+  dx_overlap ov;
+  double *c_kn, *c_ks, *c_mu, *c_cn;
+  /* CSR incidence particle -> contacts (rebuilt when contacts change) */
+  int32_t *inc_off, *inc_idx;
+  size_t inc_cap;
+  /* broad phase */
+  dx_broad *broad;
+  dx_pairs cand;           /* broad-phase output, only during dx_contacts_rebuild */
+  double *bx0, *by0, *bth0, *bminx, *bminy, *bmaxx, *bmaxy; /* positions at last build, boxes */
+  uint8_t *bskip;
+  double skin;             /* m */
+  int64_t broad_builds;
+  /* walls */
+  int ngroups;
+  dx_wall_group groups[16];
+  /* time */
+  double alpha;            /* local damping coefficient of the integrator */
+  double t, dt;            /* s */
+  int64_t step;
+  double gravity[2];
+  bool use_ref;            /* run the reference kernels (tests, benchmarks) */
+  bool has_gravity;
+  dx_profile prof;
+  /* the loading protocol (NULL when the scene has none), owned */
+  struct dx_protocol *protocol;
+  /* breakage state (NULL when breakage is off) */
+  void *xfem;
+  /* false while a protocol prepares the sample: the paper's BD and BE tests
+   * share one confined state, so particles may break only while shearing */
+  bool fracture_armed;
+  /* initial poses for displacement/rotation fields */
+  double *x_ref, *y_ref, *th_ref;
+};
+
+/* Reserves particle, vertex and contact storage (geometric growth). */
+dx_status dx_world_reserve(dx_world *w, size_t np, size_t nv, size_t nc, dx_error *err);
+/* Appends one polygon (world-frame vertices, CCW) as a particle; returns its index. */
+dx_status dx_world_add_polygon(dx_world *w, const double *wx, const double *wy, int n,
+                               const dx_material *mat, int material, uint32_t flags,
+                               double thickness, int32_t *index, dx_error *err);
+dx_status dx_world_reserve_contacts(dx_world *w, size_t need, dx_error *err);
+/* Appends a scene body (particle or wall); index is for messages. */
+dx_status dx_world_add_scene_body(dx_world *w, const dx_scene_body *b, int index, dx_error *err);
+/* Appends the generator's particles. */
+dx_status dx_world_add_generated(dx_world *w, const dx_generator *g, dx_error *err);
+/* After all particles are added: reference poses, skin, dt, broad phase,
+ * first contact list.  dx_world_create calls it; so do the protocol and
+ * the checkpoint reader after they add particles. */
+dx_status dx_world_finish(dx_world *w, dx_error *err);
+/* Recomputes dt from the lightest, stiffest particle. */
+void dx_world_update_dt(dx_world *w);
+/* Time of the world's internal state, one step; dx_world_step loops it. */
+dx_status dx_world_step_once(dx_world *w, dx_error *err);
+/* Sets the reference poses (start of a phase) for displacement fields. */
+void dx_world_mark_reference(dx_world *w);
+
+#endif

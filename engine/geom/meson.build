@@ -1,0 +1,1 @@
+dx_engine_src += files('polygon.c', 'polygon_check.c', 'split.c')

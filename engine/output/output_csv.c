@@ -1,0 +1,103 @@
+/* series.csv: one row per output interval, columns of docs/output-format.md. */
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "base/error.h"
+#include "engine/sim/run.h"
+
+const char *const dx_series_columns[] = {
+    "step", "time", "phase", "rld", "s11", "s22", "s12", "sb_shear", "sb_vertical",
+    "void_ratio", "phi_macro", "n_particles", "n_contacts", "coordination", "kinetic_energy",
+    "servo_error", "inertial_number", "a", "theta_a", "an", "theta_n", "at", "theta_t", "f0",
+    "phi_micro_wang", "phi_micro_rb", "phi_micro_rb_simple", "gamma", "n_strong", "n_medium",
+    "n_weak", "cracked_pct", "broken_pct", "n_fragments", "s11_fabric", "s22_fabric",
+    "s12_fabric", "dx_height_slope", "dy_std", "rotation_mean_abs", "rotation_relative_mean", "overlap_mean",
+    "overlap_max", NULL};
+
+int dx_series_ncolumns(void) {
+  int n = 0;
+  while (dx_series_columns[n]) n++;
+  return n;
+}
+
+struct dx_series {
+  FILE *f;
+  char path[1024];
+};
+
+dx_status dx_series_open(const char *path, dx_series **out, dx_error *err) {
+  dx_series *s = calloc(1, sizeof *s);
+  if (!s) return dx_error_set(err, DX_ERR_NOMEM, "out of memory");
+  snprintf(s->path, sizeof s->path, "%s", path);
+  s->f = fopen(path, "w");
+  if (!s->f) {
+    free(s);
+    return dx_error_set(err, DX_ERR_IO, "cannot write %s: %s", path, strerror(errno));
+  }
+  for (int k = 0; dx_series_columns[k]; k++)
+    fprintf(s->f, "%s%s", k ? "," : "", dx_series_columns[k]);
+  fputc('\n', s->f);
+  *out = s;
+  return DX_OK;
+}
+
+dx_status dx_series_reopen(const char *path, int64_t last_step, dx_series **out, dx_error *err) {
+  FILE *f = fopen(path, "r");
+  if (!f) return dx_error_set(err, DX_ERR_IO, "cannot resume: cannot read %s: %s", path, strerror(errno));
+  size_t cap = 1 << 16, len = 0;
+  char *keep = malloc(cap), line[8192];
+  if (!keep) {
+    fclose(f);
+    return dx_error_set(err, DX_ERR_NOMEM, "out of memory");
+  }
+  int first = 1;
+  while (fgets(line, sizeof line, f)) {
+    /* the header, then rows whose first column (step) is <= last_step */
+    if (!first && strtoll(line, NULL, 10) > last_step) continue;
+    first = 0;
+    size_t n = strlen(line);
+    if (len + n + 1 > cap) {
+      char *q = realloc(keep, cap = 2 * (len + n + 1));
+      if (!q) {
+        free(keep);
+        fclose(f);
+        return dx_error_set(err, DX_ERR_NOMEM, "out of memory");
+      }
+      keep = q;
+    }
+    memcpy(keep + len, line, n);
+    len += n;
+  }
+  fclose(f);
+  dx_status st = dx_write_atomic(path, keep, len, err);
+  free(keep);
+  if (st != DX_OK) return st;
+  dx_series *s = calloc(1, sizeof *s);
+  if (!s) return dx_error_set(err, DX_ERR_NOMEM, "out of memory");
+  snprintf(s->path, sizeof s->path, "%s", path);
+  s->f = fopen(path, "a");
+  if (!s->f) {
+    free(s);
+    return dx_error_set(err, DX_ERR_IO, "cannot append to %s: %s", path, strerror(errno));
+  }
+  *out = s;
+  return DX_OK;
+}
+
+dx_status dx_series_row(dx_series *s, const double *v, dx_error *err) {
+  int n = dx_series_ncolumns();
+  for (int k = 0; k < n; k++) fprintf(s->f, k ? ",%.10g" : "%.10g", v[k]);
+  fputc('\n', s->f);
+  /* flushed per row so an interrupted run keeps its rows */
+  if (fflush(s->f) != 0) return dx_error_set(err, DX_ERR_IO, "cannot write %s: %s", s->path, strerror(errno));
+  return DX_OK;
+}
+
+void dx_series_close(dx_series *s) {
+  if (!s) return;
+  if (s->f) fclose(s->f);
+  free(s);
+}

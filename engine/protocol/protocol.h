@@ -1,0 +1,76 @@
+/* A loading protocol drives the walls of a world through phases (the direct
+ * shear test: compaction, relaxation, confinement, shearing) and tells the
+ * run driver when a series row, a snapshot or a checkpoint is due.
+ * engine/sim/run.c owns the loop and the output; the protocol owns the physics
+ * of the boundary. */
+#ifndef DX_ENGINE_PROTOCOL_H
+#define DX_ENGINE_PROTOCOL_H
+
+#include <stdbool.h>
+
+#include "engine/dem/world.h"
+
+typedef enum dx_phase {
+  DX_PHASE_GENERATION = 0,
+  DX_PHASE_COMPACTION = 1,
+  DX_PHASE_RELAXATION = 2,
+  DX_PHASE_CONFINEMENT = 3,
+  DX_PHASE_SHEARING = 4,
+  DX_PHASE_FREE = 5
+} dx_phase;
+
+/* What the protocol measured this step and what is due. */
+typedef struct dx_proto_info {
+  dx_phase phase;
+  double rld;              /* relative lateral displacement (fraction) */
+  double progress;         /* 0..1 of the current phase, for the progress line */
+  double box_length, box_height; /* current inside dimensions (m) */
+  double sigma_v;          /* vertical stress on the top wall (Pa, compression +) */
+  double sigma_h[2];       /* compaction: horizontal stress on the left and right side walls,
+                              |F_x| / h with h the top wall's lower face (Pa; NaN in other phases) */
+  double tau;              /* shear stress on the boundary: horizontal force on the upper half / length (Pa) */
+  double servo_error;      /* (sigma_v - target) / target */
+  double inertial_number;
+  bool row_due;            /* write a series row now */
+  bool snapshot_due;       /* write a snapshot now, labelled: */
+  const char *snapshot_label;  /* "end-compaction", "end-confinement", "rld-0", "rld-4", "rld-18", "interval" */
+  bool checkpoint_due;     /* the confined state: write checkpoint-confined.dxc */
+  bool finished;
+} dx_proto_info;
+
+typedef struct dx_protocol dx_protocol;
+
+/* Builds the shear box walls and the generated particles into w (before
+ * dx_world_finish).  scene->shear must be enabled. */
+dx_status dx_protocol_create(dx_world *w, const dx_scene *scene, dx_protocol **out, dx_error *err);
+void dx_protocol_destroy(dx_protocol *p);
+/* Sets the wall velocities for this step (servo, prescribed shear), steps
+ * the world once, measures, advances phases, fills info. */
+dx_status dx_protocol_step(dx_protocol *p, dx_world *w, dx_proto_info *info, dx_error *err);
+/* What the preparation did, for reports and tests (additive, shear protocol). */
+typedef struct dx_proto_stats {
+  double void_ratio;          /* now: pores / solids, solids = particle areas less overlaps (docs) */
+  double void_ratio_nominal;  /* (L h - sum of particle areas) / sum of particle areas */
+  double void_ratio_start;    /* at the start of shearing (NaN before) */
+  double compaction_friction; /* particle friction used in the (last) compaction */
+  int attempts;               /* preparations run (void ratio bisection) */
+  double solid_area;          /* sum of the particle areas (m^2) */
+  double mean_size;           /* mean equal-area diameter (m) */
+  double balance;             /* last out-of-balance force ratio measured */
+  int64_t phase_steps;        /* steps in the current phase so far */
+  double box_length;          /* current inside length (m): L from the end of compaction on */
+  /* hydrostatic compaction of the last preparation (docs/direct-shear.md) */
+  double hydro_length;        /* box length when sigma_h and sigma_v held the target (NaN: the
+                                 sides reached their stops first) */
+  double hydro_mean[3];       /* mean sigma_h left, right, sigma_v over that hold window (Pa) */
+  double creep_sigma_h_max;   /* largest sigma_h while the sides crept to the stops (Pa) */
+  double compaction_end[3];   /* sigma_h left, right, sigma_v at the end of compaction (Pa) */
+} dx_proto_stats;
+void dx_protocol_stats(const dx_protocol *p, const dx_world *w, dx_proto_stats *out);
+
+/* Serialized protocol state, for checkpoints (phase, servo state, reference
+ * positions...): bytes written to buf (NULL: just the size). */
+size_t dx_protocol_save(const dx_protocol *p, void *buf, size_t cap);
+dx_status dx_protocol_load(dx_protocol *p, const void *buf, size_t n, dx_error *err);
+
+#endif

@@ -1,0 +1,537 @@
+/* Checkpoint writer and reader (format in checkpoint.h). */
+#include "engine/sim/checkpoint.h"
+
+#include <cjson/cJSON.h>
+#include <errno.h>
+#include <fcntl.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "engine/breakage/breakage.h"
+#include "engine/dem/contacts.h"
+#include "base/error.h"
+#include "engine/protocol/protocol.h"
+
+static const char MAGIC[8] = {'D', 'X', 'C', 'H', 'K', 'P', 'T', '\0'};
+#define BOM 0x01020304u
+#define SEC_REQUIRED 1u
+#define TAG(a, b, c, d) ((uint32_t)(a) | (uint32_t)(b) << 8 | (uint32_t)(c) << 16 | (uint32_t)(d) << 24)
+#define T_WRLD TAG('W', 'R', 'L', 'D')
+#define T_PART TAG('P', 'A', 'R', 'T')
+#define T_VERT TAG('V', 'E', 'R', 'T')
+#define T_CONT TAG('C', 'O', 'N', 'T')
+#define T_PROT TAG('P', 'R', 'O', 'T')
+/* crack state (engine/breakage/breakage.c, versioned inside), only with breakage on */
+#define T_XFEM TAG('X', 'F', 'E', 'M')
+
+typedef struct header {
+  char magic[8];
+  uint32_t format, bom;
+  char version[16];
+  uint64_t scene_hash, payload_len, checksum;
+  uint32_t nsections, reserved0;
+  uint64_t reserved[2];
+} header;
+_Static_assert(sizeof(header) == 80, "checkpoint header is 80 bytes");
+
+/* Fixed scalars of the world. */
+typedef struct world_scalars {
+  double t, dt, alpha, skin;
+  int64_t step, broad_builds, ngroups;
+  dx_wall_group groups[16];
+} world_scalars;
+
+/* FNV-1a 64, folded: good enough to detect damage (not an adversary). */
+static uint64_t fnv64(uint64_t h, const void *data, size_t n) {
+  const unsigned char *b = data;
+  for (size_t k = 0; k < n; k++) h = (h ^ b[k]) * 1099511628211ull;
+  return h;
+}
+#define FNV0 1469598103934665603ull
+
+uint64_t dx_checkpoint_scene_hash(const dx_scene *scene) {
+  const cJSON *root = scene->json;
+  if (!root) return 0;
+  cJSON *c = cJSON_Duplicate(root, 1);
+  if (!c) return 0;
+  static const char *const drop[] = {"breakage", "xfem", "output", "threads", "name"};
+  for (size_t k = 0; k < sizeof drop / sizeof drop[0]; k++) cJSON_DeleteItemFromObjectCaseSensitive(c, drop[k]);
+  cJSON *t = cJSON_GetObjectItemCaseSensitive(c, "time");
+  if (t) {
+    cJSON_DeleteItemFromObjectCaseSensitive(t, "steps");
+    cJSON_DeleteItemFromObjectCaseSensitive(t, "duration");
+  }
+  char *s = cJSON_PrintUnformatted(c);
+  cJSON_Delete(c);
+  if (!s) return 0;
+  uint64_t h = fnv64(FNV0, s, strlen(s));
+  free(s);
+  return h ? h : 1;
+}
+
+/* ---- writing ------------------------------------------------------------- */
+
+typedef struct buf {
+  unsigned char *p;
+  size_t n, cap;
+  int fail;
+} buf;
+
+static void put(buf *b, const void *data, size_t n) {
+  if (b->fail) return;
+  if (b->n + n > b->cap) {
+    size_t cap = b->cap ? b->cap : 4096;
+    while (cap < b->n + n) cap *= 2;
+    unsigned char *q = realloc(b->p, cap);
+    if (!q) {
+      b->fail = 1;
+      return;
+    }
+    b->p = q, b->cap = cap;
+  }
+  if (n) memcpy(b->p + b->n, data, n);
+  b->n += n;
+}
+
+/* Opens a section; returns the offset of its length field to patch. */
+static size_t sec_begin(buf *b, uint32_t tag, uint32_t flags, uint32_t *nsec) {
+  uint64_t len = 0;
+  put(b, &tag, 4);
+  put(b, &flags, 4);
+  size_t at = b->n;
+  put(b, &len, 8);
+  (*nsec)++;
+  return at;
+}
+static void sec_end(buf *b, size_t at) {
+  if (b->fail) return;
+  uint64_t len = b->n - at - 8;
+  memcpy(b->p + at, &len, 8);
+}
+
+#define PUTA(b, arr, n) put(b, arr, (n) * sizeof *(arr))
+
+static dx_status serialize(const dx_world *w, buf *b, uint32_t *nsec, dx_error *err) {
+  const dx_particles *p = &w->p;
+  const dx_vertices *v = &w->v;
+  const dx_contacts *c = &w->c;
+  world_scalars ws;
+  memset(&ws, 0, sizeof ws);
+  ws.t = w->t, ws.dt = w->dt, ws.alpha = w->alpha, ws.skin = w->skin;
+  ws.step = w->step, ws.broad_builds = w->broad_builds, ws.ngroups = w->ngroups;
+  memcpy(ws.groups, w->groups, sizeof ws.groups);
+  size_t at = sec_begin(b, T_WRLD, SEC_REQUIRED, nsec);
+  put(b, &ws, sizeof ws);
+  sec_end(b, at);
+
+  uint64_t np = p->count, nv = v->count, nc = c->count;
+  at = sec_begin(b, T_PART, SEC_REQUIRED, nsec);
+  put(b, &np, 8);
+  const double *pd[] = {p->x, p->y, p->theta, p->vx, p->vy, p->omega, p->fx, p->fy, p->torque,
+                        p->mass, p->inertia, p->inv_mass, p->inv_inertia, p->area, p->radius,
+                        w->x_ref, w->y_ref, w->th_ref, w->bx0, w->by0, w->bth0};
+  for (size_t k = 0; k < sizeof pd / sizeof pd[0]; k++) PUTA(b, pd[k], np);
+  const int32_t *pi[] = {p->vert_begin, p->vert_count, p->material, p->id, p->parent, p->crack, p->group};
+  for (size_t k = 0; k < sizeof pi / sizeof pi[0]; k++) PUTA(b, pi[k], np);
+  PUTA(b, p->flags, np);
+  sec_end(b, at);
+
+  at = sec_begin(b, T_VERT, SEC_REQUIRED, nsec);
+  put(b, &nv, 8);
+  PUTA(b, v->lx, nv), PUTA(b, v->ly, nv), PUTA(b, v->wx, nv), PUTA(b, v->wy, nv);
+  sec_end(b, at);
+
+  at = sec_begin(b, T_CONT, SEC_REQUIRED, nsec);
+  put(b, &nc, 8);
+  PUTA(b, c->i, nc), PUTA(b, c->j, nc), PUTA(b, c->age, nc), PUTA(b, c->slip, nc);
+  /* the force vector is derived from fn, ft and n (dx_contact_fx) */
+  const double *cd[] = {c->nx, c->ny, c->px, c->py, c->area, c->chord, c->fn, c->ft,
+                        c->l0, w->c_kn, w->c_ks, w->c_mu, w->c_cn};
+  /* l0 and c_cn exist only for the energy law and viscous damping: absent
+   * arrays are written as zeros so the section layout never changes */
+  static const double zeros[512];
+  for (size_t k = 0; k < sizeof cd / sizeof cd[0]; k++) {
+    if (cd[k]) {
+      PUTA(b, cd[k], nc);
+      continue;
+    }
+    for (size_t q = 0; q < nc; q += 512) put(b, zeros, (nc - q < 512 ? nc - q : 512) * sizeof(double));
+  }
+  /* the particle -> contact incidence, exactly as the pipeline built it */
+  PUTA(b, w->inc_off, np + 2);
+  PUTA(b, w->inc_idx, 2 * nc);
+  sec_end(b, at);
+
+  if (w->protocol) {
+    size_t need = dx_protocol_save(w->protocol, NULL, 0);
+    unsigned char *tmp = malloc(need + 1);
+    if (!tmp) return dx_error_set(err, DX_ERR_NOMEM, "out of memory (checkpoint protocol state)");
+    dx_protocol_save(w->protocol, tmp, need);
+    at = sec_begin(b, T_PROT, SEC_REQUIRED, nsec);
+    put(b, tmp, need);
+    sec_end(b, at);
+    free(tmp);
+  }
+  if (w->xfem) {
+    /* required: a reader that cannot rebuild the cracks must not run on
+     * without them (this build reads it into a breakage-off world too, and
+     * drops it there) */
+    size_t need = dx_breakage_save(w, NULL, 0);
+    unsigned char *tmp = malloc(need + 1);
+    if (!tmp) return dx_error_set(err, DX_ERR_NOMEM, "out of memory (checkpoint crack state)");
+    dx_breakage_save(w, tmp, need);
+    at = sec_begin(b, T_XFEM, SEC_REQUIRED, nsec);
+    put(b, tmp, need);
+    sec_end(b, at);
+    free(tmp);
+  }
+  if (b->fail) return dx_error_set(err, DX_ERR_NOMEM, "out of memory serializing the checkpoint");
+  return DX_OK;
+}
+
+dx_status dx_checkpoint_write(const dx_world *w, const char *path, dx_error *err) {
+  buf b = {0};
+  uint32_t nsec = 0;
+  dx_status st = serialize(w, &b, &nsec, err);
+  if (st != DX_OK) {
+    free(b.p);
+    return st;
+  }
+  header h;
+  memset(&h, 0, sizeof h);
+  memcpy(h.magic, MAGIC, 8);
+  h.format = DX_CHECKPOINT_FORMAT;
+  h.bom = BOM;
+  snprintf(h.version, sizeof h.version, "%s", DX_VERSION_STRING);
+  h.scene_hash = dx_checkpoint_scene_hash(w->scene);
+  h.payload_len = b.n;
+  h.checksum = fnv64(FNV0, b.p, b.n);
+  h.nsections = nsec;
+
+  char tmp[4096];
+  if ((size_t)snprintf(tmp, sizeof tmp, "%s.tmp", path) >= sizeof tmp) {
+    free(b.p);
+    return dx_error_set(err, DX_ERR_IO, "checkpoint path too long: %s", path);
+  }
+  int fd = open(tmp, O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  if (fd < 0) {
+    free(b.p);
+    return dx_error_set(err, DX_ERR_IO, "cannot create checkpoint %s: %s", tmp, strerror(errno));
+  }
+  FILE *f = fdopen(fd, "wb");
+  int ok = f != NULL;
+  if (ok) ok = fwrite(&h, sizeof h, 1, f) == 1 && (b.n == 0 || fwrite(b.p, b.n, 1, f) == 1);
+  if (ok) ok = fflush(f) == 0;
+  if (ok) ok = fsync(fd) == 0;
+  int e = errno;
+  if (f) ok &= fclose(f) == 0; else close(fd);
+  free(b.p);
+  if (!ok) {
+    unlink(tmp);
+    return dx_error_set(err, DX_ERR_IO, "cannot write checkpoint %s: %s", tmp, strerror(e));
+  }
+  if (rename(tmp, path) != 0) {
+    e = errno;
+    unlink(tmp);
+    return dx_error_set(err, DX_ERR_IO, "cannot rename %s to %s: %s", tmp, path, strerror(e));
+  }
+  /* make the rename itself durable: fsync the directory */
+  char dir[4096];
+  snprintf(dir, sizeof dir, "%s", path);
+  char *slash = strrchr(dir, '/');
+  if (slash) *(slash == dir ? slash + 1 : slash) = '\0'; else snprintf(dir, sizeof dir, ".");
+  int dfd = open(dir, O_RDONLY);
+  if (dfd >= 0) {
+    fsync(dfd);
+    close(dfd);
+  }
+  return DX_OK;
+}
+
+/* ---- reading ---------------------------------------------------------------- */
+
+typedef struct rd {
+  const unsigned char *p;
+  size_t n, at;
+  int short_read;
+} rd;
+
+static const void *take(rd *r, size_t bytes) {
+  if (r->short_read || bytes > r->n - r->at) {
+    r->short_read = 1;
+    return NULL;
+  }
+  const void *q = r->p + r->at;
+  r->at += bytes;
+  return q;
+}
+
+static void get(rd *r, void *dst, size_t bytes) {
+  const void *q = take(r, bytes);
+  if (q && bytes) memcpy(dst, q, bytes);
+}
+
+/* An array field of n items of size sz, in the section. */
+static const void *arr(rd *r, uint64_t n, size_t sz) {
+  if (n > (r->n - r->at) / (sz ? sz : 1)) {
+    r->short_read = 1;
+    return NULL;
+  }
+  return take(r, (size_t)n * sz);
+}
+
+typedef struct sec {
+  uint32_t tag, flags;
+  const unsigned char *data;
+  size_t len;
+} sec;
+
+static dx_status fail(dx_error *err, const char *path, const char *fmt, const char *what) {
+  return dx_error_set(err, DX_ERR_CHECKPOINT, fmt, path, what);
+}
+
+static dx_status load_file(const char *path, unsigned char **data, size_t *n, dx_error *err) {
+  FILE *f = fopen(path, "rb");
+  if (!f) return dx_error_set(err, DX_ERR_IO, "cannot open checkpoint %s: %s", path, strerror(errno));
+  size_t cap = 1 << 16, len = 0;
+  unsigned char *b = malloc(cap);
+  while (b) {
+    size_t got = fread(b + len, 1, cap - len, f);
+    len += got;
+    if (len < cap) break;
+    unsigned char *q = realloc(b, cap * 2);
+    if (!q) {
+      free(b);
+      b = NULL;
+      break;
+    }
+    b = q, cap *= 2;
+  }
+  int bad = ferror(f);
+  fclose(f);
+  if (!b) return dx_error_set(err, DX_ERR_NOMEM, "out of memory reading checkpoint %s", path);
+  if (bad) {
+    free(b);
+    return dx_error_set(err, DX_ERR_IO, "cannot read checkpoint %s", path);
+  }
+  *data = b;
+  *n = len;
+  return DX_OK;
+}
+
+static dx_status realloc_d(double **a, size_t n, dx_error *err) {
+  free(*a);
+  *a = aligned_alloc(64, ((n + 1) * sizeof(double) + 63) & ~(size_t)63);
+  if (!*a) return dx_error_set(err, DX_ERR_NOMEM, "out of memory restoring a checkpoint");
+  return DX_OK;
+}
+
+static dx_status apply(dx_world *w, const char *path, sec *secs, int ns, dx_error *err) {
+  const sec *sw = NULL, *sp = NULL, *sv = NULL, *sc = NULL, *spr = NULL, *sx = NULL;
+  for (int k = 0; k < ns; k++) {
+    if (secs[k].tag == T_WRLD) sw = &secs[k];
+    else if (secs[k].tag == T_PART) sp = &secs[k];
+    else if (secs[k].tag == T_VERT) sv = &secs[k];
+    else if (secs[k].tag == T_CONT) sc = &secs[k];
+    else if (secs[k].tag == T_PROT) spr = &secs[k];
+    else if (secs[k].tag == T_XFEM) sx = &secs[k];
+  }
+  if (!sw || !sp || !sv || !sc)
+    return fail(err, path, "checkpoint %s: missing section %s", !sw ? "WRLD" : !sp ? "PART" : !sv ? "VERT" : "CONT");
+  if (!spr != !w->protocol)
+    return fail(err, path, "checkpoint %s: %s", spr ? "has a protocol state but the scene has no protocol"
+                                                    : "has no protocol state but the scene has a protocol");
+  /* parse everything first: nothing changes in w until every size checks */
+  world_scalars ws;
+  if (sw->len != sizeof ws) return fail(err, path, "checkpoint %s: section %s has the wrong size", "WRLD");
+  memcpy(&ws, sw->data, sizeof ws);
+  if (ws.ngroups < 0 || ws.ngroups > 16) return fail(err, path, "checkpoint %s: %s", "wall group count out of range");
+  rd r = {sp->data, sp->len, 0, 0};
+  uint64_t np = 0, nv = 0, nc = 0, npv;
+  get(&r, &np, 8);
+  const double *pd[21];
+  for (int k = 0; k < 21; k++) pd[k] = arr(&r, np, sizeof(double));
+  const int32_t *pi[7];
+  for (int k = 0; k < 7; k++) pi[k] = arr(&r, np, sizeof(int32_t));
+  const uint32_t *pf = arr(&r, np, sizeof(uint32_t));
+  if (r.short_read || r.at != r.n) return fail(err, path, "checkpoint %s: section %s has the wrong size", "PART");
+  rd rv = {sv->data, sv->len, 0, 0};
+  get(&rv, &nv, 8);
+  const double *vd[4];
+  for (int k = 0; k < 4; k++) vd[k] = arr(&rv, nv, sizeof(double));
+  if (rv.short_read || rv.at != rv.n) return fail(err, path, "checkpoint %s: section %s has the wrong size", "VERT");
+  rd rc = {sc->data, sc->len, 0, 0};
+  get(&rc, &nc, 8);
+  const int32_t *ci = arr(&rc, nc, 4), *cj = arr(&rc, nc, 4), *cage = arr(&rc, nc, 4);
+  const uint8_t *cslip = arr(&rc, nc, 1);
+  const double *cd[13];
+  for (int k = 0; k < 13; k++) cd[k] = arr(&rc, nc, sizeof(double));
+  const int32_t *ioff = arr(&rc, np + 2, 4), *iidx = arr(&rc, 2 * nc, 4);
+  if (rc.short_read || rc.at != rc.n) return fail(err, path, "checkpoint %s: section %s has the wrong size", "CONT");
+  /* consistency: vertex ranges and contact indices inside the arrays */
+  for (uint64_t k = 0; k < np; k++)
+    if (pi[0][k] < 0 || pi[1][k] < 3 || pi[1][k] > DX_MAX_VERTS || (uint64_t)pi[0][k] + (uint64_t)pi[1][k] > nv)
+      return fail(err, path, "checkpoint %s: %s", "a particle's vertex range is outside the vertex array");
+  for (uint64_t k = 0; k < nc; k++)
+    if (ci[k] < 0 || cj[k] <= ci[k] || (uint64_t)cj[k] >= np)
+      return fail(err, path, "checkpoint %s: %s", "a contact names a particle that does not exist");
+  npv = np;
+  /* the crack state, when both the file and the world have one */
+  if (sx && w->xfem) {
+    dx_status st = dx_breakage_check_saved(sx->data, sx->len, np, pi[5], err);
+    if (st != DX_OK) {
+      dx_error_prefix(err, "checkpoint %s", path);
+      return st;
+    }
+  }
+
+  /* apply */
+  dx_particles *p = &w->p;
+  DX_CHECK(dx_world_reserve(w, npv, nv, nc, err));
+  p->count = npv;
+  double *pdst[] = {p->x, p->y, p->theta, p->vx, p->vy, p->omega, p->fx, p->fy, p->torque,
+                    p->mass, p->inertia, p->inv_mass, p->inv_inertia, p->area, p->radius};
+  for (int k = 0; k < 15; k++) memcpy(pdst[k], pd[k], npv * sizeof(double));
+  int32_t *idst[] = {p->vert_begin, p->vert_count, p->material, p->id, p->parent, p->crack, p->group};
+  for (int k = 0; k < 7; k++) memcpy(idst[k], pi[k], npv * sizeof(int32_t));
+  memcpy(p->flags, pf, npv * sizeof(uint32_t));
+  w->v.count = nv;
+  double *vdst[] = {w->v.lx, w->v.ly, w->v.wx, w->v.wy};
+  for (int k = 0; k < 4; k++) memcpy(vdst[k], vd[k], nv * sizeof(double));
+  DX_CHECK(realloc_d(&w->x_ref, npv, err));
+  DX_CHECK(realloc_d(&w->y_ref, npv, err));
+  DX_CHECK(realloc_d(&w->th_ref, npv, err));
+  memcpy(w->x_ref, pd[15], npv * sizeof(double));
+  memcpy(w->y_ref, pd[16], npv * sizeof(double));
+  memcpy(w->th_ref, pd[17], npv * sizeof(double));
+  w->t = ws.t, w->dt = ws.dt, w->alpha = ws.alpha, w->skin = ws.skin;
+  w->step = ws.step;
+  w->ngroups = (int)ws.ngroups;
+  memcpy(w->groups, ws.groups, sizeof w->groups);
+  /* a rebuild sizes the broad phase boxes and incidence for this particle
+   * count (and gives the BVH the new particles); its contact list is then
+   * replaced by the saved one, history and rebuild reference included */
+  DX_CHECK(dx_contacts_rebuild(w, err));
+  memcpy(w->bx0, pd[18], npv * sizeof(double));
+  memcpy(w->by0, pd[19], npv * sizeof(double));
+  memcpy(w->bth0, pd[20], npv * sizeof(double));
+  DX_CHECK(dx_world_reserve_contacts(w, nc, err));
+  dx_contacts *c = &w->c;
+  c->count = nc;
+  memcpy(c->i, ci, nc * 4), memcpy(c->j, cj, nc * 4), memcpy(c->age, cage, nc * 4);
+  memcpy(c->slip, cslip, nc);
+  double *cdst[] = {c->nx, c->ny, c->px, c->py, c->area, c->chord, c->fn, c->ft,
+                    c->l0, w->c_kn, w->c_ks, w->c_mu, w->c_cn};
+  for (int k = 0; k < 13; k++)
+    if (cdst[k]) memcpy(cdst[k], cd[k], nc * sizeof(double));
+  memcpy(w->inc_off, ioff, (npv + 2) * 4);
+  free(w->inc_idx);
+  w->inc_idx = malloc((2 * nc + 1) * 4);
+  if (!w->inc_idx) return dx_error_set(err, DX_ERR_NOMEM, "out of memory restoring a checkpoint");
+  memcpy(w->inc_idx, iidx, 2 * nc * 4);
+  w->broad_builds = ws.broad_builds;
+  if (spr) {
+    dx_status st = dx_protocol_load(w->protocol, spr->data, spr->len, err);
+    if (st != DX_OK) {
+      dx_error_prefix(err, "checkpoint %s", path);
+      return st;
+    }
+  }
+  /* breakage: the saved cracks into a breakage-on world; otherwise (a
+   * file written with breakage off, or a breakage-off world) the loaded
+   * particles start intact, with no body slots */
+  dx_status st = sx && w->xfem ? dx_breakage_load(w, sx->data, sx->len, err)
+                               : dx_breakage_restart(w, err);
+  if (st != DX_OK) {
+    dx_error_prefix(err, "checkpoint %s", path);
+    return st;
+  }
+  return DX_OK;
+}
+
+dx_status dx_checkpoint_read(dx_world *w, const char *path, dx_error *err) {
+  unsigned char *data = NULL;
+  size_t n = 0;
+  DX_CHECK(load_file(path, &data, &n, err));
+  dx_status st = DX_OK;
+  header h;
+  sec secs[64];
+  int ns = 0;
+  if (n < sizeof h) {
+    st = dx_error_set(err, DX_ERR_CHECKPOINT, "checkpoint %s: truncated (%zu bytes, the header alone is %zu)",
+                      path, n, sizeof h);
+    goto done;
+  }
+  memcpy(&h, data, sizeof h);
+  if (memcmp(h.magic, MAGIC, 8) != 0) {
+    st = fail(err, path, "checkpoint %s: %s", "not a dexfem checkpoint (wrong magic)");
+    goto done;
+  }
+  if (h.bom != BOM) {
+    st = fail(err, path, "checkpoint %s: %s", "written on a machine of the other byte order");
+    goto done;
+  }
+  if (h.format != DX_CHECKPOINT_FORMAT) {
+    h.version[15] = '\0';
+    st = dx_error_set(err, DX_ERR_CHECKPOINT,
+                      "checkpoint %s: format version %u (dexfem %s), this build reads version %u (dexfem %s)",
+                      path, h.format, h.version, DX_CHECKPOINT_FORMAT, DX_VERSION_STRING);
+    goto done;
+  }
+  if (h.payload_len != n - sizeof h) {
+    st = dx_error_set(err, DX_ERR_CHECKPOINT,
+                      "checkpoint %s: truncated or padded: the header says %llu payload bytes, the file has %zu",
+                      path, (unsigned long long)h.payload_len, n - sizeof h);
+    goto done;
+  }
+  uint64_t sum = fnv64(FNV0, data + sizeof h, n - sizeof h);
+  if (sum != h.checksum) {
+    st = dx_error_set(err, DX_ERR_CHECKPOINT,
+                      "checkpoint %s: damaged: checksum %016llx, expected %016llx", path,
+                      (unsigned long long)sum, (unsigned long long)h.checksum);
+    goto done;
+  }
+  uint64_t sh = dx_checkpoint_scene_hash(w->scene);
+  if (sh != h.scene_hash) {
+    st = dx_error_set(err, DX_ERR_CHECKPOINT,
+                      "checkpoint %s: written for another scene (scene hash %016llx, this scene %016llx): "
+                      "only breakage, xfem, output, threads, name, time.steps and time.duration may differ",
+                      path, (unsigned long long)h.scene_hash, (unsigned long long)sh);
+    goto done;
+  }
+  rd r = {data + sizeof h, n - sizeof h, 0, 0};
+  for (uint32_t k = 0; k < h.nsections; k++) {
+    uint32_t tag = 0, flags = 0;
+    uint64_t len = 0;
+    get(&r, &tag, 4), get(&r, &flags, 4), get(&r, &len, 8);
+    const unsigned char *q = arr(&r, len, 1);
+    if (r.short_read) {
+      st = fail(err, path, "checkpoint %s: %s", "a section runs past the end of the file");
+      goto done;
+    }
+    bool known = tag == T_WRLD || tag == T_PART || tag == T_VERT || tag == T_CONT || tag == T_PROT ||
+                 tag == T_XFEM;
+    if (!known && (flags & SEC_REQUIRED)) {
+      char t4[5] = {(char)(tag & 255), (char)(tag >> 8 & 255), (char)(tag >> 16 & 255), (char)(tag >> 24), 0};
+      st = dx_error_set(err, DX_ERR_CHECKPOINT, "checkpoint %s: required section '%s' unknown to this build",
+                        path, t4);
+      goto done;
+    }
+    if (!known) continue;
+    if (ns == 64) {
+      st = fail(err, path, "checkpoint %s: %s", "too many sections");
+      goto done;
+    }
+    secs[ns++] = (sec){tag, flags, q, (size_t)len};
+  }
+  if (r.at != r.n) {
+    st = fail(err, path, "checkpoint %s: %s", "bytes after the last section");
+    goto done;
+  }
+  st = apply(w, path, secs, ns, err);
+done:
+  free(data);
+  return st;
+}

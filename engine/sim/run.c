@@ -1,0 +1,436 @@
+/* The run driver: builds the world, loops the protocol (or a free run),
+ * writes series rows, snapshots, the confined checkpoint and, last,
+ * run.json.  A folder without run.json is an incomplete run: an old
+ * run.json is removed first, and a failing run never writes one. */
+#include "engine/sim/run.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include <cjson/cJSON.h>
+
+#include "engine/analysis/analysis.h"
+#include "engine/breakage/breakage.h"
+#include "engine/sim/checkpoint.h"
+#include "base/error.h"
+#include "engine/protocol/protocol.h"
+#include "engine/output/run_row.h"
+
+typedef struct driver {
+  const dx_scene *scene;
+  const dx_run_options *opt;
+  dx_world *w;
+  dx_series *series;
+  char dir[1024];
+  double *row;
+  int nsnap;
+  double snap_time[4096];
+  char snap_label[4096][32];
+  double snap_rld[4096];
+  int64_t snap_step[4096];
+  int snap_phase[4096];
+  size_t rows;
+  double t_start, t_last_progress;
+  /* per protocol phase: steps and wall seconds (run.json) */
+  int64_t phase_steps[6];
+  double phase_seconds[6];
+  int64_t step_last_progress;
+  /* progress fraction and time of the first progress report of this run: a
+   * run resumed or started from a checkpoint begins part way, so the ETA is
+   * the rate since then, not since fraction 0 (s, 0..1; fraction < 0: none yet) */
+  double eta_f0, eta_t0;
+} driver;
+
+static const char *phase_name(int ph) {
+  static const char *n[] = {"generation", "compaction", "relaxation", "confinement", "shearing", "run"};
+  return ph >= 0 && ph <= 5 ? n[ph] : "?";
+}
+
+/* Assembly area when there is no box: the bounding box of the particles. */
+static double free_area(const dx_world *w) {
+  double x0 = INFINITY, y0 = INFINITY, x1 = -INFINITY, y1 = -INFINITY;
+  for (size_t k = 0; k < w->p.count; k++) {
+    if (w->p.flags[k] & DX_PF_KINEMATIC) continue;
+    int32_t b = w->p.vert_begin[k];
+    for (int32_t q = b; q < b + w->p.vert_count[k]; q++) {
+      x0 = fmin(x0, w->v.wx[q]), x1 = fmax(x1, w->v.wx[q]);
+      y0 = fmin(y0, w->v.wy[q]), y1 = fmax(y1, w->v.wy[q]);
+    }
+  }
+  return x1 > x0 ? (x1 - x0) * (y1 - y0) : 0;
+}
+
+static dx_status write_row(driver *d, const dx_proto_info *info, dx_error *err) {
+  dx_row_context ctx = {0};
+  if (info) {
+    ctx.phase = (int)info->phase, ctx.rld = info->rld, ctx.tau = info->tau;
+    ctx.sigma_v = info->sigma_v, ctx.servo_error = info->servo_error;
+    ctx.inertial_number = info->inertial_number;
+    ctx.area = info->box_length * info->box_height;
+    dx_proto_stats ps;
+    dx_protocol_stats(d->w->protocol, d->w, &ps);
+    ctx.void_ratio = ps.void_ratio;
+  } else {
+    ctx.void_ratio = NAN;
+    ctx.phase = DX_PHASE_FREE;
+    ctx.tau = ctx.sigma_v = ctx.servo_error = ctx.inertial_number = NAN;
+    ctx.area = free_area(d->w);
+  }
+  int64_t nfrag = 0;
+  dx_breakage_stats(d->w, &ctx.cracked_pct, &ctx.broken_pct, &nfrag);
+  ctx.n_fragments = (double)nfrag;
+  DX_CHECK(dx_row_compute(d->w, &ctx, d->row, err));
+  d->rows++;
+  return dx_series_row(d->series, d->row, err);
+}
+
+static dx_status snapshot(driver *d, const char *label, double rld, int phase, dx_error *err) {
+  if (d->nsnap >= 4096) return DX_OK; /* enough for any reading; more would be noise */
+  if (d->scene->output.vtk) DX_CHECK(dx_vtk_snapshot(d->w, d->dir, d->nsnap, err));
+  int k = d->nsnap++;
+  d->snap_time[k] = phase == DX_PHASE_SHEARING ? rld : d->w->t;
+  snprintf(d->snap_label[k], sizeof d->snap_label[k], "%s", label);
+  d->snap_rld[k] = rld;
+  d->snap_step[k] = d->w->step;
+  d->snap_phase[k] = phase;
+  if (d->scene->output.vtk) DX_CHECK(dx_vtk_collections(d->dir, d->nsnap, d->snap_time, d->w->xfem != NULL, err));
+  /* the index is rewritten whole each time: small, and always consistent */
+  size_t cap = 64 + (size_t)d->nsnap * 96, len = 0;
+  char *buf = malloc(cap);
+  if (!buf) return dx_error_set(err, DX_ERR_NOMEM, "out of memory");
+  len += (size_t)snprintf(buf, cap, "k,step,time,phase,rld,label\n");
+  for (int q = 0; q < d->nsnap; q++)
+    len += (size_t)snprintf(buf + len, cap - len, "%d,%lld,%.10g,%d,%.10g,%s\n", q,
+                            (long long)d->snap_step[q], d->snap_time[q], d->snap_phase[q],
+                            d->snap_rld[q], d->snap_label[q]);
+  char path[1200];
+  snprintf(path, sizeof path, "%s/snapshots", d->dir);
+  dx_status st = dx_mkdirs(path, err);
+  snprintf(path, sizeof path, "%s/snapshots/index.csv", d->dir);
+  if (st == DX_OK) st = dx_write_atomic(path, buf, len, err);
+  free(buf);
+  return st;
+}
+
+static void progress(driver *d, const char *phase, double rld, double fraction, int force) {
+  if (!d->opt->progress) return;
+  double now = dx_now();
+  double iv = d->opt->progress_interval >= 0 ? d->opt->progress_interval : 1.0;
+  if (!force && now - d->t_last_progress < iv) return;
+  dx_progress pr = {phase, rld, fraction, 0, -1, d->w->step};
+  double dt = now - d->t_last_progress;
+  if (dt > 0) pr.steps_per_s = (double)(d->w->step - d->step_last_progress) / dt;
+  if (d->eta_f0 < 0) d->eta_f0 = fraction, d->eta_t0 = now;
+  double el = now - d->eta_t0, done = fraction - d->eta_f0;
+  if (done > 1e-3) pr.eta_s = el * (1 - fraction) / done;
+  d->t_last_progress = now;
+  d->step_last_progress = d->w->step;
+  d->opt->progress(d->opt->progress_user, &pr);
+}
+
+/* Resuming: the snapshots taken up to the checkpoint, from index.csv. */
+static dx_status resume_snapshots(driver *d, dx_error *err) {
+  char path[1200], line[512];
+  snprintf(path, sizeof path, "%s/snapshots/index.csv", d->dir);
+  FILE *f = fopen(path, "r");
+  if (!f) return DX_OK; /* none taken yet */
+  int first = 1;
+  while (fgets(line, sizeof line, f) && d->nsnap < 4096) {
+    if (first) {
+      first = 0;
+      continue;
+    }
+    int k, phase;
+    long long step;
+    double time, rld;
+    char label[32];
+    if (sscanf(line, "%d,%lld,%lf,%d,%lf,%31s", &k, &step, &time, &phase, &rld, label) != 6 || k != d->nsnap) {
+      fclose(f);
+      return dx_error_set(err, DX_ERR_PARSE, "cannot resume: %s: malformed line '%.60s'", path, line);
+    }
+    if (step > d->w->step) break;
+    d->snap_time[k] = time, d->snap_step[k] = step, d->snap_phase[k] = phase, d->snap_rld[k] = rld;
+    snprintf(d->snap_label[k], sizeof d->snap_label[k], "%s", label);
+    d->nsnap++;
+  }
+  fclose(f);
+  /* rows already written count towards the periodic checkpoints */
+  return DX_OK;
+}
+
+static dx_status gradation_csv(driver *d, dx_error *err) {
+  const dx_particles *p = &d->w->p;
+  size_t n = 0;
+  double *size = malloc((p->count + 1) * sizeof(double)), *mass = malloc((p->count + 1) * sizeof(double));
+  double sieve[40], passing[40];
+  if (!size || !mass) {
+    free(size), free(mass);
+    return dx_error_set(err, DX_ERR_NOMEM, "out of memory");
+  }
+  double dmin = INFINITY, dmax = 0;
+  for (size_t k = 0; k < p->count; k++) {
+    if (p->flags[k] & DX_PF_KINEMATIC) continue;
+    size[n] = sqrt(4 * p->area[k] / M_PI);
+    mass[n] = p->mass[k];
+    dmin = fmin(dmin, size[n]), dmax = fmax(dmax, size[n]);
+    n++;
+  }
+  dx_status st = DX_OK;
+  if (n > 0) {
+    /* 40 sieves, log-spaced from half the smallest to the largest size */
+    double a = log(0.5 * dmin), b = log(dmax);
+    for (int q = 0; q < 40; q++) sieve[q] = exp(a + (b - a) * q / 39.0);
+    st = dx_gradation(n, size, mass, 40, sieve, passing, err);
+    if (st == DX_OK) {
+      char buf[4096];
+      size_t len = (size_t)snprintf(buf, sizeof buf, "size,passing\n");
+      for (int q = 0; q < 40; q++) len += (size_t)snprintf(buf + len, sizeof buf - len, "%.10g,%.10g\n", sieve[q], passing[q]);
+      char path[1200];
+      snprintf(path, sizeof path, "%s/gradation.csv", d->dir);
+      st = dx_write_atomic(path, buf, len, err);
+    }
+  }
+  free(size), free(mass);
+  return st;
+}
+
+static dx_status run_json(driver *d, dx_run_summary *sum, dx_error *err) {
+  cJSON *root = cJSON_CreateObject();
+  cJSON_AddStringToObject(root, "dexfem_version", dx_version());
+  if (d->opt->command_line) cJSON_AddStringToObject(root, "command", d->opt->command_line);
+  cJSON_AddStringToObject(root, "simd", dx_simd_name(dx_simd_active()));
+  cJSON_AddNumberToObject(root, "seed", (double)d->scene->seed);
+  char *scene_txt = NULL;
+  if (dx_scene_to_json(d->scene, &scene_txt, NULL) == DX_OK && scene_txt) {
+    cJSON *sj = cJSON_Parse(scene_txt);
+    if (sj) cJSON_AddItemToObject(root, "scene", sj);
+    free(scene_txt);
+  }
+  cJSON *ctr = cJSON_AddObjectToObject(root, "counters");
+  cJSON_AddNumberToObject(ctr, "steps", (double)d->w->step);
+  char hash[24];
+  snprintf(hash, sizeof hash, "%016llx", (unsigned long long)dx_world_hash(d->w));
+  cJSON_AddStringToObject(ctr, "state_hash", hash);
+  cJSON_AddNumberToObject(ctr, "simulated_time_s", d->w->t);
+  cJSON_AddNumberToObject(ctr, "dt_s", d->w->dt);
+  cJSON_AddNumberToObject(ctr, "particles", (double)d->w->p.count);
+  cJSON_AddNumberToObject(ctr, "contacts", (double)dx_world_contact_count(d->w));
+  cJSON_AddNumberToObject(ctr, "broad_phase_rebuilds", (double)d->w->broad_builds);
+  cJSON_AddNumberToObject(ctr, "series_rows", (double)d->rows);
+  const dx_breakage_counters *bc = dx_breakage_counters_get(d->w);
+  if (bc) {
+    cJSON *b = cJSON_AddObjectToObject(root, "breakage");
+    cJSON_AddNumberToObject(b, "original_particles", (double)bc->n_original);
+    cJSON_AddNumberToObject(b, "checks", (double)bc->checks);
+    cJSON_AddNumberToObject(b, "screened", (double)bc->screened);
+    cJSON_AddNumberToObject(b, "solves", (double)bc->solves);
+    cJSON_AddNumberToObject(b, "factorizations", (double)bc->factorizations);
+    cJSON_AddNumberToObject(b, "factorizations_reused", (double)(bc->solves - bc->factorizations));
+    cJSON_AddNumberToObject(b, "initiations", (double)bc->initiations);
+    cJSON_AddNumberToObject(b, "growths", (double)bc->growths);
+    cJSON_AddNumberToObject(b, "breaks", (double)bc->breaks);
+    cJSON_AddNumberToObject(b, "fragments", (double)bc->fragments);
+    cJSON_AddNumberToObject(b, "refused_splits", (double)bc->refused);
+    cJSON_AddNumberToObject(b, "max_conservation_error", bc->max_conservation_error);
+    double fs = 0;
+    for (int k = 0; k < d->w->prof.n; k++)
+      if (!strcmp(d->w->prof.name[k], "fracture")) fs = d->w->prof.seconds[k];
+    cJSON_AddNumberToObject(b, "fracture_seconds", fs);
+    cJSON_AddNumberToObject(b, "checks_per_second", fs > 0 ? (double)bc->checks / fs : 0);
+  }
+  cJSON_AddNumberToObject(ctr, "snapshots", d->nsnap);
+  double wall = dx_now() - d->t_start;
+  cJSON_AddNumberToObject(ctr, "wall_s", wall);
+  cJSON_AddNumberToObject(ctr, "steps_per_s", wall > 0 ? (double)d->w->step / wall : 0);
+  if (d->w->protocol) {
+    cJSON *ph = cJSON_AddArrayToObject(root, "phases");
+    for (int k = 0; k < 6; k++) {
+      if (!d->phase_steps[k]) continue;
+      cJSON *o = cJSON_CreateObject();
+      cJSON_AddStringToObject(o, "name", phase_name(k));
+      cJSON_AddNumberToObject(o, "steps", (double)d->phase_steps[k]);
+      cJSON_AddNumberToObject(o, "seconds", d->phase_seconds[k]);
+      cJSON_AddNumberToObject(o, "steps_per_s", d->phase_seconds[k] > 0 ? d->phase_steps[k] / d->phase_seconds[k] : 0);
+      cJSON_AddItemToArray(ph, o);
+    }
+    dx_proto_stats ps;
+    dx_protocol_stats(d->w->protocol, d->w, &ps);
+    cJSON *pr = cJSON_AddObjectToObject(root, "preparation");
+    cJSON_AddNumberToObject(pr, "void_ratio_start_of_shearing", ps.void_ratio_start);
+    cJSON_AddNumberToObject(pr, "compaction_friction", ps.compaction_friction);
+    cJSON_AddNumberToObject(pr, "preparations", ps.attempts);
+    cJSON_AddNumberToObject(pr, "solid_area_m2", ps.solid_area);
+    cJSON_AddNumberToObject(pr, "mean_size_m", ps.mean_size);
+    cJSON_AddNumberToObject(pr, "box_length_m", ps.box_length);
+    /* the hydrostatic compaction of the accepted preparation: how equal the
+     * three wall stresses were (docs/direct-shear.md); null = not reached */
+    cJSON *hy = cJSON_AddObjectToObject(pr, "compaction");
+    cJSON_AddNumberToObject(hy, "hydrostatic_hold_box_length_m", ps.hydro_length);
+    cJSON *hm = cJSON_AddArrayToObject(hy, "hold_mean_sigma_left_right_top_pa");
+    for (int k = 0; k < 3; k++) cJSON_AddItemToArray(hm, cJSON_CreateNumber(ps.hydro_mean[k]));
+    cJSON_AddNumberToObject(hy, "creep_sigma_h_max_pa", ps.creep_sigma_h_max);
+    cJSON *ce = cJSON_AddArrayToObject(hy, "end_sigma_left_right_top_pa");
+    for (int k = 0; k < 3; k++) cJSON_AddItemToArray(ce, cJSON_CreateNumber(ps.compaction_end[k]));
+  }
+  cJSON *stages = cJSON_AddArrayToObject(root, "stages");
+  double tot = 0;
+  for (int k = 0; k < d->w->prof.n; k++) tot += d->w->prof.seconds[k];
+  for (int k = 0; k < d->w->prof.n; k++) {
+    cJSON *s = cJSON_CreateObject();
+    cJSON_AddStringToObject(s, "name", d->w->prof.name[k]);
+    cJSON_AddNumberToObject(s, "seconds", d->w->prof.seconds[k]);
+    cJSON_AddNumberToObject(s, "calls", (double)d->w->prof.calls[k]);
+    cJSON_AddNumberToObject(s, "share", tot > 0 ? d->w->prof.seconds[k] / tot : 0);
+    cJSON_AddItemToArray(stages, s);
+  }
+  char *txt = cJSON_Print(root);
+  cJSON_Delete(root);
+  if (!txt) return dx_error_set(err, DX_ERR_NOMEM, "out of memory (run.json)");
+  char path[1200];
+  snprintf(path, sizeof path, "%s/run.json", d->dir);
+  dx_status st = dx_write_atomic(path, txt, strlen(txt), err);
+  free(txt);
+  if (sum) {
+    snprintf(sum->out_dir, sizeof sum->out_dir, "%s", d->dir);
+    sum->steps = d->w->step;
+    sum->wall_s = wall;
+    sum->rows = d->rows;
+    sum->snapshots = (size_t)d->nsnap;
+  }
+  return st;
+}
+
+/* The state to resume from: written every CKPT_ROWS series rows and when
+ * the caller asks the run to stop.  Atomic (dx_checkpoint_write), so an
+ * interrupted write leaves the previous one. */
+#define CKPT_ROWS 20
+static dx_status checkpoint_last(driver *d, dx_error *err) {
+  char path[1200];
+  snprintf(path, sizeof path, "%s/checkpoint-last.dxc", d->dir);
+  return dx_checkpoint_write(d->w, path, err);
+}
+
+/* After a row: a periodic checkpoint, and the caller's stop request. */
+static dx_status after_row(driver *d, dx_error *err) {
+  if (d->rows % CKPT_ROWS == 0) DX_CHECK(checkpoint_last(d, err));
+  return DX_OK;
+}
+
+static dx_status check_stop(driver *d, dx_error *err) {
+  if (!d->opt->stop || !*d->opt->stop) return DX_OK;
+  DX_CHECK(checkpoint_last(d, err));
+  return dx_error_set(err, DX_ERR_INTERRUPTED,
+                      "stopped at step %lld; %s/checkpoint-last.dxc holds the state: continue with "
+                      "dexfem run SCENE --resume --out %s",
+                      (long long)d->w->step, d->dir, d->dir);
+}
+
+static dx_status run_protocol(driver *d, dx_error *err) {
+  dx_world *w = d->w;
+  dx_proto_info info;
+  double t_prev = dx_now();
+  for (;;) {
+    DX_CHECK(dx_protocol_step(w->protocol, w, &info, err));
+    double t_now = dx_now();
+    if (info.phase >= 0 && info.phase <= 5) {
+      d->phase_steps[info.phase]++;
+      d->phase_seconds[info.phase] += t_now - t_prev;
+    }
+    t_prev = t_now;
+    if (info.row_due) {
+      DX_CHECK(write_row(d, &info, err));
+      DX_CHECK(after_row(d, err));
+    }
+    DX_CHECK(check_stop(d, err));
+    if (info.snapshot_due) DX_CHECK(snapshot(d, info.snapshot_label ? info.snapshot_label : "interval", info.rld, (int)info.phase, err));
+    if (info.checkpoint_due) {
+      char path[1200];
+      snprintf(path, sizeof path, "%s/checkpoint-confined.dxc", d->dir);
+      DX_CHECK(dx_checkpoint_write(w, path, err));
+    }
+    double frac = info.phase == DX_PHASE_SHEARING ? 0.2 + 0.8 * info.rld / d->scene->shear.rld_end
+                                                  : 0.2 * (info.phase + info.progress) / 4.0;
+    progress(d, phase_name((int)info.phase), info.rld, frac, 0);
+    if (info.finished) break;
+  }
+  return DX_OK;
+}
+
+static dx_status run_free(driver *d, dx_error *err) {
+  dx_world *w = d->w;
+  const dx_scene *s = d->scene;
+  int64_t total = s->steps > 0 ? s->steps : (int64_t)ceil(s->duration / w->dt);
+  int64_t every = s->output.interval > 0 ? s->output.interval : 1000;
+  int64_t snap = s->output.snapshot_interval;
+  if (w->step == 0) { /* not when resuming */
+    DX_CHECK(write_row(d, NULL, err));
+    DX_CHECK(snapshot(d, "start", 0, DX_PHASE_FREE, err));
+  }
+  while (w->step < total) {
+    DX_CHECK(dx_world_step_once(w, err));
+    int64_t k = w->step;
+    if (k % every == 0 || k == total) {
+      DX_CHECK(write_row(d, NULL, err));
+      DX_CHECK(after_row(d, err));
+    }
+    if ((snap > 0 && k % snap == 0) || k == total)
+      DX_CHECK(snapshot(d, k == total ? "end" : "interval", 0, DX_PHASE_FREE, err));
+    progress(d, "run", 0, (double)k / (double)total, 0);
+    DX_CHECK(check_stop(d, err));
+  }
+  return DX_OK;
+}
+
+dx_status dx_run(const dx_scene *scene, const dx_run_options *opt, dx_run_summary *sum, dx_error *err) {
+  driver *d = calloc(1, sizeof *d);
+  if (!d) return dx_error_set(err, DX_ERR_NOMEM, "out of memory");
+  dx_status st = DX_OK;
+  d->scene = scene;
+  d->opt = opt;
+  d->t_start = d->t_last_progress = dx_now();
+  d->eta_f0 = -1;
+  if (opt->out_dir) snprintf(d->dir, sizeof d->dir, "%s", opt->out_dir);
+  else if (scene->output.dir[0]) snprintf(d->dir, sizeof d->dir, "%s", scene->output.dir);
+  else snprintf(d->dir, sizeof d->dir, "results/%s", scene->name);
+  char path[1200];
+  DX_GOTO(dx_mkdirs(d->dir, err), done);
+  snprintf(path, sizeof path, "%s/run.json", d->dir);
+  if (unlink(path) != 0 && errno != ENOENT) {
+    st = dx_error_set(err, DX_ERR_IO, "cannot remove the old %s: %s", path, strerror(errno));
+    goto done;
+  }
+  d->row = calloc((size_t)dx_series_ncolumns(), sizeof(double));
+  if (!d->row) {
+    st = dx_error_set(err, DX_ERR_NOMEM, "out of memory");
+    goto done;
+  }
+  DX_GOTO(dx_world_create(scene, &d->w, err), done);
+  if (opt->resume) {
+    snprintf(path, sizeof path, "%s/checkpoint-last.dxc", d->dir);
+    DX_GOTO(dx_checkpoint_read(d->w, path, err), done);
+    snprintf(path, sizeof path, "%s/series.csv", d->dir);
+    DX_GOTO(dx_series_reopen(path, d->w->step, &d->series, err), done);
+    DX_GOTO(resume_snapshots(d, err), done);
+  } else {
+    if (opt->from) DX_GOTO(dx_checkpoint_read(d->w, opt->from, err), done);
+    snprintf(path, sizeof path, "%s/series.csv", d->dir);
+    DX_GOTO(dx_series_open(path, &d->series, err), done);
+  }
+  if (d->w->protocol)
+    DX_GOTO(run_protocol(d, err), done);
+  else
+    DX_GOTO(run_free(d, err), done);
+  progress(d, "done", 0, 1.0, 1);
+  DX_GOTO(gradation_csv(d, err), done);
+  DX_GOTO(run_json(d, sum, err), done);
+done:
+  dx_series_close(d->series);
+  dx_world_destroy(d->w);
+  free(d->row);
+  free(d);
+  return st;
+}
