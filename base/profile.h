@@ -22,4 +22,13 @@ static inline void dx_profile_add(dx_profile *p, int slot, double seconds) {
   p->calls[slot] += 1;
 }
 
+/* Runs body and adds its wall time to prof's entry `name` (a string literal). */
+#define DX_TIMED(prof, name, body)                                       \
+  do {                                                                   \
+    static const char dx_nm_[] = name;                                   \
+    double dx_t0_ = dx_now();                                            \
+    body;                                                                \
+    dx_profile_add((prof), dx_profile_slot((prof), dx_nm_), dx_now() - dx_t0_); \
+  } while (0)
+
 #endif

@@ -9,6 +9,7 @@
 
 #include "engine/input/scene.h"
 #include "engine/dem/world.h"
+#include "engine/sim/sim.h"
 #include "harness.h"
 
 static inline dx_scene *fx_scene(void) {
@@ -27,22 +28,67 @@ static inline dx_scene *fx_scene(void) {
   return s;
 }
 
-/* The world of a scene, or NULL after reporting the failure. */
+/* Tests read and poke the world's arrays, so the fixtures hand out the world
+ * of a simulation (engine/sim/sim.h: the world plus the scene's protocol and
+ * breakage state, as `dexfem run` steps it) and find the simulation again
+ * from the world: fx_sim_of(w).  A test file keeps at most FX_MAX_SIMS alive. */
+#define FX_MAX_SIMS 64
+static dx_sim *fx_sims_[FX_MAX_SIMS];
+
+static inline dx_sim *fx_sim_of(const dx_world *w) {
+  for (int k = 0; k < FX_MAX_SIMS; k++)
+    if (fx_sims_[k] && fx_sims_[k]->w == w) return fx_sims_[k];
+  dx_test_fail(__FILE__, __LINE__, "world %p has no simulation", (const void *)w);
+  return NULL;
+}
+
+/* dx_sim_create, handing out the world; the status as dx_sim_create's. */
+static inline dx_status fx_sim_create(const dx_scene *s, dx_world **w, dx_error *e) {
+  dx_sim *sim = NULL;
+  *w = NULL;
+  dx_status st = dx_sim_create(s, &sim, e);
+  if (st != DX_OK) return st;
+  for (int k = 0; k < FX_MAX_SIMS; k++)
+    if (!fx_sims_[k]) {
+      fx_sims_[k] = sim;
+      *w = sim->w;
+      return DX_OK;
+    }
+  dx_sim_destroy(sim);
+  dx_test_fail(__FILE__, __LINE__, "more than %d simulations alive", FX_MAX_SIMS);
+  return DX_ERR_INTERNAL;
+}
+
+/* The world of a scene's simulation, or NULL after reporting the failure. */
 static inline dx_world *fx_world(dx_scene *s) {
   dx_world *w = NULL;
   dx_error e = {0};
-  if (dx_world_create(s, &w, &e) != DX_OK) dx_test_fail(__FILE__, __LINE__, "world: %s", e.message);
+  if (fx_sim_create(s, &w, &e) != DX_OK) dx_test_fail(__FILE__, __LINE__, "world: %s", e.message);
   return w;
 }
 
-/* n steps; 0 after reporting a failed step. */
+/* Destroys w's simulation (or w alone, for a world made by dx_world_create). */
+static inline void fx_destroy(dx_world *w) {
+  if (!w) return;
+  for (int k = 0; k < FX_MAX_SIMS; k++)
+    if (fx_sims_[k] && fx_sims_[k]->w == w) {
+      dx_sim_destroy(fx_sims_[k]);
+      fx_sims_[k] = NULL;
+      return;
+    }
+  dx_world_destroy(w);
+}
+
+/* n simulation steps; 0 after reporting a failed step. */
 static inline int fx_step(dx_world *w, int64_t n) {
   dx_error e = {0};
-  if (dx_world_step(w, n, &e) != DX_OK) {
-    dx_test_fail(__FILE__, __LINE__, "step: %s", e.message);
-    return 0;
-  }
-  return 1;
+  dx_sim *sim = fx_sim_of(w);
+  for (int64_t k = 0; sim && k < n; k++)
+    if (dx_sim_step_once(sim, NULL, &e) != DX_OK) {
+      dx_test_fail(__FILE__, __LINE__, "step: %s", e.message);
+      return 0;
+    }
+  return sim != NULL;
 }
 
 static inline void fx_scene_free(dx_scene *s) {

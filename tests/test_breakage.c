@@ -23,7 +23,7 @@
 
 static int stage(dx_world *w) {
   dx_error e = {0};
-  if (dx_breakage_stage(w, &e) != DX_OK) {
+  if (dx_breakage_stage(fx_sim_of(w)->bk, w, &e) != DX_OK) {
     dx_test_fail(__FILE__, __LINE__, "stage: %s", e.message);
     return 0;
   }
@@ -212,7 +212,7 @@ DX_TEST(split_in_world_conserves_mass_momentum_angular_momentum) {
     int32_t id0 = w->p.id[0];
     bool done = false;
     dx_error e = {0};
-    DX_EXPECT(dx_breakage_split(w, 0, p0, p1, &done, &e) == DX_OK);
+    DX_EXPECT(dx_breakage_split(fx_sim_of(w)->bk, w, 0, p0, p1, &done, &e) == DX_OK);
     if (done) {
       done_count++;
       totals t1 = totals_of(w);
@@ -246,7 +246,7 @@ DX_TEST(split_in_world_conserves_mass_momentum_angular_momentum) {
                   w->p.inertia[f] * b->vel[2];
       if (fabs(b->vel[2]) > 1) DX_EXPECT(fabs(Lwrong - t0.L) > 1e-9 * fabs(t0.L));
     }
-    dx_world_destroy(w);
+    fx_destroy(w);
     fx_scene_free(s);
   }
   printf("  %d splits, worst angular momentum error %.3g\n", done_count, worst);
@@ -279,7 +279,7 @@ static bool wall_contact(const dx_world *w, int32_t k) {
 /* Steps until the first break (or max steps); returns the steps done. */
 static int64_t run_to_break(dx_world *w, int64_t max) {
   int64_t n = 0;
-  const dx_breakage_counters *c = dx_breakage_counters_get(w);
+  const dx_breakage_counters *c = dx_breakage_counters_get(fx_sim_of(w)->bk);
   while (n < max && c->breaks == 0) {
     if (!fx_step(w, 10)) break;
     n += 10;
@@ -294,7 +294,7 @@ DX_TEST(diametral_squeeze_cracks_and_splits_near_loaded_diameter) {
   double A0 = w->p.area[disc], R = 0.05;
   totals t0 = totals_of(w);
   int64_t n = run_to_break(w, 20000);
-  const dx_breakage_counters *c = dx_breakage_counters_get(w);
+  const dx_breakage_counters *c = dx_breakage_counters_get(fx_sim_of(w)->bk);
   printf("  broke after %lld steps (dt %.3g s), %lld solves, %lld factorizations, %lld "
          "initiations, %lld growths, top wall force %.4g N\n",
          (long long)n, w->dt, (long long)c->solves, (long long)c->factorizations,
@@ -318,7 +318,7 @@ DX_TEST(diametral_squeeze_cracks_and_splits_near_loaded_diameter) {
   DX_EXPECT_REL(totals_of(w).m, t0.m, 1e-12);
   double cr, br;
   int64_t nf;
-  dx_breakage_stats(w, &cr, &br, &nf);
+  dx_breakage_stats(fx_sim_of(w)->bk, w, &cr, &br, &nf);
   DX_EXPECT_NEAR(cr, 100, 1e-12);
   DX_EXPECT_NEAR(br, 100, 1e-12);
   DX_EXPECT_INT(nf, 2);
@@ -333,7 +333,7 @@ DX_TEST(diametral_squeeze_cracks_and_splits_near_loaded_diameter) {
   /* the fragments do not interpenetrate beyond rounding after the break */
   double L, Aab = overlap_area(w, disc, fb, &L);
   DX_EXPECT(Aab <= 1e-3 * A0);
-  dx_world_destroy(w);
+  fx_destroy(w);
   fx_scene_free(s);
 }
 
@@ -346,22 +346,22 @@ DX_TEST(breakage_off_allocates_nothing_and_leaves_the_state_alone) {
     s->materials[0].sigma_ci = 1e15, s->materials[0].k_ic = 1e15;
     dx_world *w = fx_world(s);
     if (!on) {
-      DX_EXPECT(w->xfem == NULL);
-      DX_EXPECT(dx_breakage_counters_get(w) == NULL);
+      DX_EXPECT(fx_sim_of(w)->bk == NULL);
+      DX_EXPECT(dx_breakage_counters_get(fx_sim_of(w)->bk) == NULL);
       double cr = 1, br = 1;
       int64_t nf = 1;
-      dx_breakage_stats(w, &cr, &br, &nf);
+      dx_breakage_stats(fx_sim_of(w)->bk, w, &cr, &br, &nf);
       DX_EXPECT(cr == 0 && br == 0 && nf == 0);
       for (size_t k = 0; k < w->p.count; k++) DX_EXPECT(!(w->p.flags[k] & DX_PF_BREAKABLE));
     }
     fx_step(w, 400);
     if (on) {
-      DX_EXPECT(w->xfem != NULL);
-      DX_EXPECT(dx_breakage_counters_get(w)->checks > 0);
-      DX_EXPECT_INT(dx_breakage_counters_get(w)->initiations, 0);
+      DX_EXPECT(fx_sim_of(w)->bk != NULL);
+      DX_EXPECT(dx_breakage_counters_get(fx_sim_of(w)->bk)->checks > 0);
+      DX_EXPECT_INT(dx_breakage_counters_get(fx_sim_of(w)->bk)->initiations, 0);
     }
     h[on] = dx_world_hash(w);
-    dx_world_destroy(w);
+    fx_destroy(w);
     fx_scene_free(s);
   }
   DX_EXPECT(h[0] == h[1]);
@@ -393,10 +393,10 @@ DX_TEST(screen_skips_only_unloaded_particles) {
   fx_ngon(s, 6, 0.03, 1.0, 0.5, 0);
   dx_world *w = fx_world(s);
   fx_step(w, 100);
-  const dx_breakage_counters *c = dx_breakage_counters_get(w);
+  const dx_breakage_counters *c = dx_breakage_counters_get(fx_sim_of(w)->bk);
   DX_EXPECT(c->screened >= 1);
   DX_EXPECT(c->checks >= 1);
-  dx_world_destroy(w);
+  fx_destroy(w);
   fx_scene_free(s);
 }
 
@@ -411,10 +411,10 @@ DX_TEST(same_hash_with_one_and_two_threads) {
     s->breakage.min_size = 0.08;
     dx_world *w = fx_world(s);
     fx_step(w, 1500);
-    const dx_breakage_counters *c = dx_breakage_counters_get(w);
+    const dx_breakage_counters *c = dx_breakage_counters_get(fx_sim_of(w)->bk);
     h[t] = dx_world_hash(w);
     breaks[t] = c->breaks, solves[t] = c->solves;
-    dx_world_destroy(w);
+    fx_destroy(w);
     fx_scene_free(s);
   }
   omp_set_num_threads(2);
@@ -455,7 +455,7 @@ DX_TEST(hard_many_contacts_at_once) {
   /* phase 1: equal all-round compression; Hoek-Brown is never met away
    * from the contacts (sigma_1 = sigma_3 lies inside the envelope) */
   fx_step(w, 1000);
-  const dx_breakage_counters *k = dx_breakage_counters_get(w);
+  const dx_breakage_counters *k = dx_breakage_counters_get(fx_sim_of(w)->bk);
   DX_EXPECT_INT(k->max_loads, 8);
   DX_EXPECT(k->checks > 0);
   DX_EXPECT_INT(k->initiations, 0);
@@ -473,7 +473,7 @@ DX_TEST(hard_many_contacts_at_once) {
   DX_EXPECT(fx_step(w, 100));
   for (size_t q = 0; q < w->p.count; q++) DX_EXPECT(isfinite(w->p.x[q]) && isfinite(w->p.omega[q]));
   DX_EXPECT_REL(totals_of(w).m, t0.m, 1e-12);
-  dx_world_destroy(w);
+  fx_destroy(w);
   fx_scene_free(s);
 }
 
@@ -494,7 +494,7 @@ DX_TEST(hard_crack_through_a_contact_point) {
   double th = w->p.theta[0], dx = cpx - w->p.x[0], dy = cpy - w->p.y[0];
   double bx = cos(th) * dx + sin(th) * dy, by = -sin(th) * dx + cos(th) * dy;
   dx_error e = {0};
-  dx_xfem_body *b = dx_breakage_body(w, 0, &e);
+  dx_xfem_body *b = dx_breakage_body(fx_sim_of(w)->bk, w, 0, &e);
   DX_EXPECT(b != NULL);
   double kx[2] = {bx, bx}, ky[2] = {by - 0.01, 0.001};
   DX_EXPECT(dx_xfem_body_add_crack(b, kx, ky, 2, &e) == DX_OK);
@@ -543,8 +543,8 @@ DX_TEST(hard_crack_through_a_contact_point) {
   for (int k = 0; k < 5; k++) stage(w), fx_step(w, 10);
   for (size_t q = 0; q < w->p.count; q++) DX_EXPECT(isfinite(w->p.x[q]) && isfinite(w->p.vx[q]));
   DX_EXPECT_REL(totals_of(w).m, t0.m, 1e-12);
-  DX_EXPECT(dx_breakage_counters_get(w)->max_conservation_error <= 1e-12);
-  dx_world_destroy(w);
+  DX_EXPECT(dx_breakage_counters_get(fx_sim_of(w)->bk)->max_conservation_error <= 1e-12);
+  fx_destroy(w);
   fx_scene_free(s);
 }
 
@@ -561,7 +561,7 @@ DX_TEST(hard_two_cracks_meeting) {
   dx_scene *s;
   dx_world *w = square_world(&s, 0);
   dx_error e = {0};
-  dx_xfem_body *b = dx_breakage_body(w, 0, &e);
+  dx_xfem_body *b = dx_breakage_body(fx_sim_of(w)->bk, w, 0, &e);
   /* crack B from the top edge down past the junction to a tip; crack A
    * from the left edge to a point on B */
   double Bx[2] = {0, 0}, By[2] = {0.06, -0.02}, Ax[2] = {-0.06, 0}, Ay[2] = {0.01, 0.01};
@@ -590,7 +590,7 @@ DX_TEST(hard_two_cracks_meeting) {
   DX_EXPECT_REL(t1.m, t0.m, 1e-12);
   DX_EXPECT_REL(t1.px, t0.px, 1e-12);
   DX_EXPECT_REL(t1.L, t0.L, 1e-12);
-  dx_world_destroy(w);
+  fx_destroy(w);
   fx_scene_free(s);
 }
 
@@ -602,7 +602,7 @@ DX_TEST(hard_fragments_at_the_minimum_size) {
     dx_scene *s;
     dx_world *w = square_world(&s, above ? dfrag * (1 - 1e-6) : dfrag * (1 + 1e-6));
     dx_error e = {0};
-    dx_xfem_body *b = dx_breakage_body(w, 0, &e);
+    dx_xfem_body *b = dx_breakage_body(fx_sim_of(w)->bk, w, 0, &e);
     double kx[3] = {0, 0, 0}, ky[3] = {-0.06, 0, 0.06};
     DX_EXPECT(dx_xfem_body_add_crack(b, kx, ky, 3, &e) == DX_OK);
     stage(w);
@@ -611,14 +611,14 @@ DX_TEST(hard_fragments_at_the_minimum_size) {
       DX_EXPECT_REL(w->p.area[f], 0.005, 1e-12);
       DX_EXPECT_INT((w->p.flags[f] & DX_PF_BREAKABLE) != 0, above);
       DX_EXPECT_INT(w->p.crack[f] >= 0, above);
-      DX_EXPECT_INT(dx_breakage_body(w, f, &e) != NULL, above);
+      DX_EXPECT_INT(dx_breakage_body(fx_sim_of(w)->bk, w, f, &e) != NULL, above);
     }
     /* an unbreakable fragment is never checked again */
-    int64_t checks = dx_breakage_counters_get(w)->checks + dx_breakage_counters_get(w)->screened;
+    int64_t checks = dx_breakage_counters_get(fx_sim_of(w)->bk)->checks + dx_breakage_counters_get(fx_sim_of(w)->bk)->screened;
     stage(w);
-    int64_t after = dx_breakage_counters_get(w)->checks + dx_breakage_counters_get(w)->screened;
+    int64_t after = dx_breakage_counters_get(fx_sim_of(w)->bk)->checks + dx_breakage_counters_get(fx_sim_of(w)->bk)->screened;
     DX_EXPECT_INT(after - checks, above ? 2 : 0);
-    dx_world_destroy(w);
+    fx_destroy(w);
     fx_scene_free(s);
   }
 }
@@ -627,13 +627,13 @@ DX_TEST(hard_refused_sliver_is_counted) {
   dx_scene *s;
   dx_world *w = square_world(&s, 0);
   dx_error e = {0};
-  dx_xfem_body *b = dx_breakage_body(w, 0, &e);
+  dx_xfem_body *b = dx_breakage_body(fx_sim_of(w)->bk, w, 0, &e);
   /* a corner cut of 5 mm legs: 1.25e-5 m^2, 0.125 % of the square */
   double kx[3] = {-0.046, -0.0485, -0.051}, ky[3] = {0.051, 0.0485, 0.046};
   DX_EXPECT(dx_xfem_body_add_crack(b, kx, ky, 3, &e) == DX_OK);
   double m0 = totals_of(w).m;
   stage(w);
-  const dx_breakage_counters *c = dx_breakage_counters_get(w);
+  const dx_breakage_counters *c = dx_breakage_counters_get(fx_sim_of(w)->bk);
   DX_EXPECT_INT(c->refused, 1);
   DX_EXPECT_INT(c->breaks, 0);
   DX_EXPECT_INT(w->p.count, 1);
@@ -645,7 +645,7 @@ DX_TEST(hard_refused_sliver_is_counted) {
   DX_EXPECT_INT(c->refused, 1);
   /* the crack stays listed for the VTK writer, in world coordinates */
   dx_crack_lines l;
-  DX_EXPECT(dx_breakage_crack_lines(w, &l, &e) == DX_OK);
+  DX_EXPECT(dx_breakage_crack_lines(fx_sim_of(w)->bk, w, &l, &e) == DX_OK);
   DX_EXPECT_INT(l.nlines, 1);
   if (l.nlines == 1) {
     DX_EXPECT_INT(l.offset[1], 3);
@@ -655,11 +655,11 @@ DX_TEST(hard_refused_sliver_is_counted) {
   }
   double cr, br;
   int64_t nf;
-  dx_breakage_stats(w, &cr, &br, &nf);
+  dx_breakage_stats(fx_sim_of(w)->bk, w, &cr, &br, &nf);
   DX_EXPECT_NEAR(cr, 100, 1e-12);
   DX_EXPECT_NEAR(br, 0, 1e-12);
   dx_crack_lines_free(&l);
-  dx_world_destroy(w);
+  fx_destroy(w);
   fx_scene_free(s);
 }
 
@@ -785,7 +785,7 @@ DX_TEST(boundary_contact_loads_give_the_brazilian_centre_stress) {
   dx_scene *s;
   dx_world *w = pressed_disc(&s, 0.003);
   dx_error e = {0};
-  dx_xfem_body *b = dx_breakage_body(w, 0, &e);
+  dx_xfem_body *b = dx_breakage_body(fx_sim_of(w)->bk, w, 0, &e);
   dx_xfem_worker *wk = NULL;
   DX_EXPECT(dx_xfem_worker_create(&wk, &e) == DX_OK);
   int nl = 0;
@@ -860,7 +860,7 @@ DX_TEST(boundary_contact_loads_give_the_brazilian_centre_stress) {
   DX_EXPECT(tb <= 1.1 * st);
   DX_EXPECT(ti > 1.3 * tb);
   dx_xfem_worker_destroy(wk);
-  dx_world_destroy(w);
+  fx_destroy(w);
   fx_scene_free(s);
 }
 
@@ -885,10 +885,10 @@ DX_TEST(deep_fragment_refused_after_an_earlier_split_of_the_stage) {
   fx_step(w, 1);
   (w->use_ref ? dx_transform_ref : dx_transform_fast)(&w->p, &w->v);
   dx_error e = {0};
-  const dx_breakage_counters *c = dx_breakage_counters_get(w);
+  const dx_breakage_counters *c = dx_breakage_counters_get(fx_sim_of(w)->bk);
   bool done = false;
   double a0[2] = {0, -0.05}, a1[2] = {0, 0.05};
-  DX_EXPECT(dx_breakage_split(w, 0, a0, a1, &done, &e) == DX_OK);
+  DX_EXPECT(dx_breakage_split(fx_sim_of(w)->bk, w, 0, a0, a1, &done, &e) == DX_OK);
   DX_EXPECT(done);
   /* the rebuild zeroed the stored overlaps: the refusal must not need them */
   int32_t kB = 1;
@@ -897,7 +897,7 @@ DX_TEST(deep_fragment_refused_after_an_earlier_split_of_the_stage) {
   /* B's strip x in [0.035, 0.05] (body frame) lies wholly in the wall:
    * mean depth A/L = 0.015 m, 0.34 of its equivalent diameter 0.044 m */
   double b0[2] = {0.035, -0.05}, b1[2] = {0.035, 0.05};
-  DX_EXPECT(dx_breakage_split(w, kB, b0, b1, &done, &e) == DX_OK);
+  DX_EXPECT(dx_breakage_split(fx_sim_of(w)->bk, w, kB, b0, b1, &done, &e) == DX_OK);
   DX_EXPECT(!done);
   DX_EXPECT_INT(c->refused, 1);
   DX_EXPECT_INT(w->p.count, 4); /* A's two fragments, B, the wall */
@@ -905,7 +905,7 @@ DX_TEST(deep_fragment_refused_after_an_earlier_split_of_the_stage) {
    * = 0.25 x 0.08 m... only the right half touches it, at A/L = 0.02 m */
   w->p.flags[kB] |= DX_PF_BREAKABLE;
   double c0[2] = {-0.01, -0.05}, c1[2] = {-0.01, 0.05};
-  DX_EXPECT(dx_breakage_split(w, kB, c0, c1, &done, &e) == DX_OK);
+  DX_EXPECT(dx_breakage_split(fx_sim_of(w)->bk, w, kB, c0, c1, &done, &e) == DX_OK);
   DX_EXPECT(done);
   /* and the run goes on: no particle moves by more than a small fraction
    * of its size per step (the launch moved 1.3 sizes in one step) */
@@ -918,7 +918,7 @@ DX_TEST(deep_fragment_refused_after_an_earlier_split_of_the_stage) {
   }
   printf("  largest step over bounding radius in 200 steps after the splits: %.3g\n", worst);
   DX_EXPECT(worst < 0.05);
-  dx_world_destroy(w);
+  fx_destroy(w);
   fx_scene_free(s);
 }
 
@@ -965,12 +965,12 @@ typedef struct shear_seg {
 static void shear_steps(dx_world *w, int64_t n, shear_seg *r) {
   dx_error e = {0};
   dx_proto_info in;
-  const dx_breakage_counters *c = dx_breakage_counters_get(w);
+  const dx_breakage_counters *c = dx_breakage_counters_get(fx_sim_of(w)->bk);
   int32_t max_id = 0;
   for (size_t k = 0; k < w->p.count; k++) max_id = w->p.id[k] > max_id ? w->p.id[k] : max_id;
   for (int64_t s = 0; s < n; s++) {
     int64_t b0 = c->breaks;
-    if (dx_protocol_step(w->protocol, w, &in, &e) != DX_OK) {
+    if (dx_sim_step_once(fx_sim_of(w), &in, &e) != DX_OK) {
       dx_test_fail(__FILE__, __LINE__, "shear step: %s", e.message);
       return;
     }
@@ -990,7 +990,7 @@ static void shear_steps(dx_world *w, int64_t n, shear_seg *r) {
   r->checks = c->checks;
   r->count = w->p.count;
   int64_t nf;
-  dx_breakage_stats(w, &r->cr, &r->br, &nf);
+  dx_breakage_stats(fx_sim_of(w)->bk, w, &r->cr, &r->br, &nf);
 }
 
 DX_TEST(small_breakable_shear) {
@@ -1001,7 +1001,7 @@ DX_TEST(small_breakable_shear) {
   dx_proto_info in;
   int64_t prep = 0;
   for (; prep < 3000000; prep++) {
-    if (dx_protocol_step(bd->protocol, bd, &in, &e) != DX_OK) {
+    if (dx_sim_step_once(fx_sim_of(bd), &in, &e) != DX_OK) {
       dx_test_fail(__FILE__, __LINE__, "preparation: %s", e.message);
       break;
     }
@@ -1010,9 +1010,9 @@ DX_TEST(small_breakable_shear) {
   char path[256], path2[256];
   snprintf(path, sizeof path, "/tmp/dx-break-small-%d.dxc", (int)getpid());
   snprintf(path2, sizeof path2, "/tmp/dx-break-small-mid-%d.dxc", (int)getpid());
-  DX_EXPECT(dx_checkpoint_write(bd, path, &e) == DX_OK);
+  DX_EXPECT(dx_checkpoint_write(fx_sim_of(bd), path, &e) == DX_OK);
   printf("  confined after %lld steps, %zu particles\n", (long long)prep, bd->p.count);
-  dx_world_destroy(bd);
+  fx_destroy(bd);
   dx_scene_destroy(sbd);
 
   /* BE from the confined state, 2 threads and 1 thread */
@@ -1025,12 +1025,12 @@ DX_TEST(small_breakable_shear) {
     omp_set_num_threads(threads);
     dx_scene *s = be_scene(true, threads);
     dx_world *w = fx_world(s);
-    DX_EXPECT(dx_checkpoint_read(w, path, &e) == DX_OK);
+    DX_EXPECT(dx_checkpoint_read(fx_sim_of(w), path, &e) == DX_OK);
     double m0 = totals_of(w).m;
     shear_steps(w, N1, &seg[t]);
     if (t == 0) {
       /* mid-shear checkpoint with cracks: a fresh world continues the same */
-      DX_EXPECT(dx_checkpoint_write(w, path2, &e) == DX_OK);
+      DX_EXPECT(dx_checkpoint_write(fx_sim_of(w), path2, &e) == DX_OK);
       h_mid = dx_world_hash(w);
     }
     shear_steps(w, N2, &seg[t]);
@@ -1041,7 +1041,7 @@ DX_TEST(small_breakable_shear) {
            threads, (long long)seg[t].steps, (long long)seg[t].checks,
            (long long)seg[t].initiations, (long long)seg[t].breaks, (long long)seg[t].refused,
            seg[t].cr, seg[t].br, seg[t].count, seg[t].worst_cons, seg[t].worst_depth);
-    dx_world_destroy(w);
+    fx_destroy(w);
     dx_scene_destroy(s);
   }
   omp_set_num_threads(2);
@@ -1066,14 +1066,14 @@ DX_TEST(small_breakable_shear) {
   /* the mid-shear round trip */
   dx_scene *s = be_scene(true, 2);
   dx_world *w = fx_world(s);
-  DX_EXPECT(dx_checkpoint_read(w, path2, &e) == DX_OK);
+  DX_EXPECT(dx_checkpoint_read(fx_sim_of(w), path2, &e) == DX_OK);
   DX_EXPECT(dx_world_hash(w) == h_mid);
   shear_seg rt;
   memset(&rt, 0, sizeof rt);
   shear_steps(w, N2, &rt);
   DX_EXPECT(rt.hash == seg[0].hash);
   DX_EXPECT_INT(rt.breaks, seg[0].breaks);
-  dx_world_destroy(w);
+  fx_destroy(w);
   dx_scene_destroy(s);
   unlink(path);
   unlink(path2);
@@ -1086,7 +1086,7 @@ DX_TEST(forces_of_the_break_step_are_those_of_the_new_contacts) {
   dx_scene *s = squeeze_scene(0, 1);
   dx_world *w = fx_world(s);
   run_to_break(w, 20000);
-  const dx_breakage_counters *c = dx_breakage_counters_get(w);
+  const dx_breakage_counters *c = dx_breakage_counters_get(fx_sim_of(w)->bk);
   DX_EXPECT_INT(c->breaks, 1);
   DX_EXPECT(c->force_refreshes >= 1);
   int loaded[2] = {0, 0};
@@ -1114,7 +1114,7 @@ DX_TEST(forces_of_the_break_step_are_those_of_the_new_contacts) {
       else if (w->c.j[q] == k) fy += dx_contact_fy(&w->c, q);
     DX_EXPECT_NEAR(w->p.fy[k], fy, 1e-9 * fabs(fy) + 1e-9);
   }
-  dx_world_destroy(w);
+  fx_destroy(w);
   fx_scene_free(s);
 }
 
@@ -1153,18 +1153,18 @@ DX_TEST(snapshot_after_splits_is_valid_vtk) {
     boundary_point(w->v.lx + vb, w->v.ly + vb, nv, 0, 0.5, p0);
     boundary_point(w->v.lx + vb, w->v.ly + vb, nv, nv / 2, 0.5, p1);
     bool done = false;
-    DX_EXPECT(dx_breakage_split(w, k, p0, p1, &done, &e) == DX_OK);
+    DX_EXPECT(dx_breakage_split(fx_sim_of(w)->bk, w, k, p0, p1, &done, &e) == DX_OK);
     splits += done;
   }
   DX_EXPECT_MSG(splits >= 2, "only %d splits", splits);
   dx_transform_ref(&w->p, &w->v);
   char dir[128], cmd[512];
   snprintf(dir, sizeof dir, "/tmp/dexfem-test-vtk-%d", (int)getpid());
-  DX_EXPECT_MSG(dx_vtk_snapshot(w, dir, 0, &e) == DX_OK, "%s", e.message);
+  DX_EXPECT_MSG(dx_vtk_snapshot(w, fx_sim_of(w)->bk, dir, 0, &e) == DX_OK, "%s", e.message);
   snprintf(cmd, sizeof cmd, "/usr/bin/python3 tools/plot/check_vtk.py %s/snapshots/particles_0.vtp", dir);
   DX_EXPECT_MSG(system(cmd) == 0, "check_vtk.py rejects the snapshot after splits");
   snprintf(cmd, sizeof cmd, "rm -rf %s", dir);
   if (system(cmd) != 0) fprintf(stderr, "  could not remove %s\n", dir);
-  dx_world_destroy(w);
+  fx_destroy(w);
   fx_scene_free(s);
 }

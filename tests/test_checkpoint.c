@@ -40,7 +40,7 @@ static dx_scene *scene(const char *extra) {
 static dx_world *world(const dx_scene *s) {
   dx_world *w = NULL;
   dx_error e = {0};
-  if (dx_world_create(s, &w, &e) != DX_OK) dx_test_fail(__FILE__, __LINE__, "world: %s", e.message);
+  if (fx_sim_create(s, &w, &e) != DX_OK) dx_test_fail(__FILE__, __LINE__, "world: %s", e.message);
   return w;
 }
 
@@ -49,7 +49,7 @@ static void steps(dx_world *w, int64_t n) {
   dx_proto_info in;
   dx_error e = {0};
   for (int64_t k = 0; n < 0 || k < n; k++) {
-    if (dx_protocol_step(w->protocol, w, &in, &e) != DX_OK) {
+    if (dx_sim_step_once(fx_sim_of(w), &in, &e) != DX_OK) {
       dx_test_fail(__FILE__, __LINE__, "step: %s", e.message);
       return;
     }
@@ -79,10 +79,10 @@ static void round_trip(int64_t at, const char *name) {
   char path[512];
   snprintf(path, sizeof path, "%s", path_in_tmp(name));
   dx_error e = {0};
-  DX_EXPECT_MSG(dx_checkpoint_write(a, path, &e) == DX_OK, "write: %s", e.message);
+  DX_EXPECT_MSG(dx_checkpoint_write(fx_sim_of(a), path, &e) == DX_OK, "write: %s", e.message);
   uint64_t h0 = dx_world_hash(a);
   dx_world *b = world(s);
-  DX_EXPECT_MSG(dx_checkpoint_read(b, path, &e) == DX_OK, "read: %s", e.message);
+  DX_EXPECT_MSG(dx_checkpoint_read(fx_sim_of(b), path, &e) == DX_OK, "read: %s", e.message);
   DX_EXPECT(dx_world_hash(b) == h0);
   DX_EXPECT_INT(b->step, a->step);
   DX_EXPECT_INT(b->p.count, a->p.count);
@@ -96,8 +96,8 @@ static void round_trip(int64_t at, const char *name) {
   /* and the hash does see a difference: nudge one particle */
   b->p.x[b->p.count - 1] += 1e-12;
   DX_EXPECT(dx_world_hash(b) != ha);
-  dx_world_destroy(a);
-  dx_world_destroy(b);
+  fx_destroy(a);
+  fx_destroy(b);
   dx_scene_destroy(s);
 }
 
@@ -110,8 +110,8 @@ static unsigned char *good_file(const dx_scene *s, size_t *n, const char *path) 
   dx_world *w = world(s);
   steps(w, 500);
   dx_error e = {0};
-  if (dx_checkpoint_write(w, path, &e) != DX_OK) dx_test_fail(__FILE__, __LINE__, "write: %s", e.message);
-  dx_world_destroy(w);
+  if (dx_checkpoint_write(fx_sim_of(w), path, &e) != DX_OK) dx_test_fail(__FILE__, __LINE__, "write: %s", e.message);
+  fx_destroy(w);
   FILE *f = fopen(path, "rb");
   fseek(f, 0, SEEK_END);
   *n = (size_t)ftell(f);
@@ -134,12 +134,12 @@ static void expect_refused(const dx_scene *s, const char *path, const char *want
   dx_world *w = world(s);
   uint64_t h = dx_world_hash(w);
   dx_error e = {0};
-  dx_status st = dx_checkpoint_read(w, path, &e);
+  dx_status st = dx_checkpoint_read(fx_sim_of(w), path, &e);
   if (st != DX_ERR_CHECKPOINT) dx_test_fail(__FILE__, line, "status %d, expected a checkpoint error (%s)", st, e.message);
   else if (!strstr(e.message, want)) dx_test_fail(__FILE__, line, "message '%s' lacks '%s'", e.message, want);
   else fprintf(stderr, "  refused: %s\n", e.message);
   if (dx_world_hash(w) != h) dx_test_fail(__FILE__, line, "a refused file changed the world");
-  dx_world_destroy(w);
+  fx_destroy(w);
 }
 
 DX_TEST(checkpoint_refuses_damaged_truncated_foreign_and_other_scene) {
@@ -153,8 +153,8 @@ DX_TEST(checkpoint_refuses_damaged_truncated_foreign_and_other_scene) {
   /* the good one reads */
   dx_world *w = world(s);
   dx_error e = {0};
-  DX_EXPECT_MSG(dx_checkpoint_read(w, good, &e) == DX_OK, "%s", e.message);
-  dx_world_destroy(w);
+  DX_EXPECT_MSG(dx_checkpoint_read(fx_sim_of(w), good, &e) == DX_OK, "%s", e.message);
+  fx_destroy(w);
   /* one flipped bit in the middle of the payload */
   b[80 + (n - 80) / 2] ^= 0x10;
   put_file(bad, b, n);
@@ -181,8 +181,8 @@ DX_TEST(checkpoint_refuses_damaged_truncated_foreign_and_other_scene) {
   memcpy(b + 8, &v, 4);
   put_file(bad, b, n);
   w = world(s);
-  DX_EXPECT_MSG(dx_checkpoint_read(w, bad, &e) == DX_OK, "restored bytes: %s", e.message);
-  dx_world_destroy(w);
+  DX_EXPECT_MSG(dx_checkpoint_read(fx_sim_of(w), bad, &e) == DX_OK, "restored bytes: %s", e.message);
+  fx_destroy(w);
   /* another scene: a different confinement stress */
   dx_scene *s2 = scene("shear_box.sigma_v=3e6");
   expect_refused(s2, good, "another scene", __LINE__);
@@ -190,8 +190,8 @@ DX_TEST(checkpoint_refuses_damaged_truncated_foreign_and_other_scene) {
   /* a key that may differ between the BD and BE runs is accepted */
   dx_scene *s3 = scene("output.interval=7");
   w = world(s3);
-  DX_EXPECT_MSG(dx_checkpoint_read(w, good, &e) == DX_OK, "output.interval differs: %s", e.message);
-  dx_world_destroy(w);
+  DX_EXPECT_MSG(dx_checkpoint_read(fx_sim_of(w), good, &e) == DX_OK, "output.interval differs: %s", e.message);
+  fx_destroy(w);
   dx_scene_destroy(s3);
   DX_EXPECT(dx_checkpoint_scene_hash(s) != 0);
   free(b);
@@ -209,25 +209,25 @@ DX_TEST(checkpoint_write_is_atomic) {
   /* into a folder that does not exist: fails, leaves nothing */
   char nodir[600];
   snprintf(nodir, sizeof nodir, "%s/no/such/dir/x.dxc", tmpdir);
-  DX_EXPECT(dx_checkpoint_write(w, nodir, &e) == DX_ERR_IO);
+  DX_EXPECT(dx_checkpoint_write(fx_sim_of(w), nodir, &e) == DX_ERR_IO);
   DX_EXPECT(access(nodir, F_OK) != 0);
   /* a first complete file, then a write that cannot create PATH.tmp (a
    * folder is in the way): the old file stays whole and readable */
-  DX_EXPECT(dx_checkpoint_write(w, path, &e) == DX_OK);
+  DX_EXPECT(dx_checkpoint_write(fx_sim_of(w), path, &e) == DX_OK);
   uint64_t h1 = dx_world_hash(w);
   steps(w, 100);
   DX_EXPECT(mkdir(tmp, 0755) == 0);
-  DX_EXPECT(dx_checkpoint_write(w, path, &e) == DX_ERR_IO);
+  DX_EXPECT(dx_checkpoint_write(fx_sim_of(w), path, &e) == DX_ERR_IO);
   fprintf(stderr, "  refused write: %s\n", e.message);
   dx_world *r = world(s);
-  DX_EXPECT_MSG(dx_checkpoint_read(r, path, &e) == DX_OK, "old file: %s", e.message);
+  DX_EXPECT_MSG(dx_checkpoint_read(fx_sim_of(r), path, &e) == DX_OK, "old file: %s", e.message);
   DX_EXPECT(dx_world_hash(r) == h1);
   rmdir(tmp);
   /* and a successful write leaves no .tmp behind */
-  DX_EXPECT(dx_checkpoint_write(w, path, &e) == DX_OK);
+  DX_EXPECT(dx_checkpoint_write(fx_sim_of(w), path, &e) == DX_OK);
   DX_EXPECT(access(tmp, F_OK) != 0);
-  dx_world_destroy(r);
-  dx_world_destroy(w);
+  fx_destroy(r);
+  fx_destroy(w);
   dx_scene_destroy(s);
 }
 
@@ -260,7 +260,7 @@ static dx_scene *squeeze(bool breakage) {
 static int same_cracks(const dx_world *a, const dx_world *b, size_t *nlines) {
   dx_crack_lines la, lb;
   dx_error e = {0};
-  if (dx_breakage_crack_lines(a, &la, &e) != DX_OK || dx_breakage_crack_lines(b, &lb, &e) != DX_OK)
+  if (dx_breakage_crack_lines(fx_sim_of(a)->bk, a, &la, &e) != DX_OK || dx_breakage_crack_lines(fx_sim_of(b)->bk, b, &lb, &e) != DX_OK)
     return 0;
   int same = la.nlines == lb.nlines && la.npoints == lb.npoints;
   for (size_t l = 0; same && l < la.nlines; l++)
@@ -282,7 +282,7 @@ static int cracked_unbroken(const dx_world *w) {
 DX_TEST(checkpoint_round_trip_with_cracks) {
   dx_scene *s = squeeze(true);
   dx_world *a = world(s);
-  const dx_breakage_counters *ca = dx_breakage_counters_get(a);
+  const dx_breakage_counters *ca = dx_breakage_counters_get(fx_sim_of(a)->bk);
   /* run until a particle has cracked, before any break */
   while (a->step < 5000 && ca->breaks == 0 && cracked_unbroken(a) == 0)
     if (!fx_step(a, 10)) break;
@@ -294,10 +294,10 @@ DX_TEST(checkpoint_round_trip_with_cracks) {
   DX_EXPECT_INT(ca->breaks, 0);
   const char *path = path_in_tmp("cracks.dxc");
   dx_error e = {0};
-  DX_EXPECT(dx_checkpoint_write(a, path, &e) == DX_OK);
+  DX_EXPECT(dx_checkpoint_write(fx_sim_of(a), path, &e) == DX_OK);
 
   dx_world *b = world(s);
-  if (dx_checkpoint_read(b, path, &e) != DX_OK) dx_test_fail(__FILE__, __LINE__, "read: %s", e.message);
+  if (dx_checkpoint_read(fx_sim_of(b), path, &e) != DX_OK) dx_test_fail(__FILE__, __LINE__, "read: %s", e.message);
   size_t nl = 0;
   DX_EXPECT(dx_world_hash(a) == dx_world_hash(b));
   DX_EXPECT(same_cracks(a, b, &nl));
@@ -305,8 +305,8 @@ DX_TEST(checkpoint_round_trip_with_cracks) {
   DX_EXPECT_INT(cracked_unbroken(b), ncr);
   double cra, crb, bra, brb;
   int64_t nfa, nfb;
-  dx_breakage_stats(a, &cra, &bra, &nfa);
-  dx_breakage_stats(b, &crb, &brb, &nfb);
+  dx_breakage_stats(fx_sim_of(a)->bk, a, &cra, &bra, &nfa);
+  dx_breakage_stats(fx_sim_of(b)->bk, b, &crb, &brb, &nfb);
   DX_EXPECT(cra > 0 && cra == crb && bra == brb && nfa == nfb);
   /* the continuation: the cracks grow and the discs break the same way */
   for (int chunk = 0; chunk < 4; chunk++) {
@@ -315,7 +315,7 @@ DX_TEST(checkpoint_round_trip_with_cracks) {
     DX_EXPECT(dx_world_hash(a) == dx_world_hash(b));
     DX_EXPECT(same_cracks(a, b, &nl));
   }
-  const dx_breakage_counters *cb = dx_breakage_counters_get(b);
+  const dx_breakage_counters *cb = dx_breakage_counters_get(fx_sim_of(b)->bk);
   printf("  800 steps on: %lld / %lld breaks, %zu crack lines, %zu / %zu particles\n",
          (long long)ca->breaks, (long long)cb->breaks, nl, a->p.count, b->p.count);
   DX_EXPECT(ca->breaks >= 1);
@@ -326,16 +326,16 @@ DX_TEST(checkpoint_round_trip_with_cracks) {
   /* made to differ: the same file read, then the cracks dropped, runs
    * another course (the crack state is what made the continuation equal) */
   dx_world *c = world(s);
-  DX_EXPECT(dx_checkpoint_read(c, path, &e) == DX_OK);
+  DX_EXPECT(dx_checkpoint_read(fx_sim_of(c), path, &e) == DX_OK);
   for (size_t k = 0; k < c->p.count; k++) {
-    dx_xfem_body *bd = dx_breakage_body(c, (int32_t)k, &e);
+    dx_xfem_body *bd = dx_breakage_body(fx_sim_of(c)->bk, c, (int32_t)k, &e);
     if (bd) dx_xfem_body_clear_cracks(bd);
   }
   fx_step(c, 800);
   DX_EXPECT(dx_world_hash(c) != dx_world_hash(a));
-  dx_world_destroy(c);
-  dx_world_destroy(b);
-  dx_world_destroy(a);
+  fx_destroy(c);
+  fx_destroy(b);
+  fx_destroy(a);
   fx_scene_free(s);
 }
 
@@ -346,11 +346,11 @@ DX_TEST(checkpoint_crosses_breakage_off_and_on) {
   dx_world *bd = world(off);
   fx_step(bd, 300);
   const char *p_off = path_in_tmp("off.dxc");
-  DX_EXPECT(dx_checkpoint_write(bd, p_off, &e) == DX_OK);
+  DX_EXPECT(dx_checkpoint_write(fx_sim_of(bd), p_off, &e) == DX_OK);
   dx_world *be = world(on);
-  DX_EXPECT(dx_checkpoint_read(be, p_off, &e) == DX_OK);
+  DX_EXPECT(dx_checkpoint_read(fx_sim_of(be), p_off, &e) == DX_OK);
   DX_EXPECT(dx_world_hash(be) == dx_world_hash(bd));
-  const dx_breakage_counters *c = dx_breakage_counters_get(be);
+  const dx_breakage_counters *c = dx_breakage_counters_get(fx_sim_of(be)->bk);
   DX_EXPECT(c != NULL);
   DX_EXPECT_INT(c->n_original, 3);
   int breakable = 0;
@@ -364,20 +364,20 @@ DX_TEST(checkpoint_crosses_breakage_off_and_on) {
   /* on -> off: a state with cracks and fragments loads into a
    * breakage-disabled world, which has no crack state and runs on */
   const char *p_on = path_in_tmp("on.dxc");
-  DX_EXPECT(dx_checkpoint_write(be, p_on, &e) == DX_OK);
+  DX_EXPECT(dx_checkpoint_write(fx_sim_of(be), p_on, &e) == DX_OK);
   dx_world *bd2 = world(off);
-  DX_EXPECT(dx_checkpoint_read(bd2, p_on, &e) == DX_OK);
+  DX_EXPECT(dx_checkpoint_read(fx_sim_of(bd2), p_on, &e) == DX_OK);
   DX_EXPECT(dx_world_hash(bd2) == dx_world_hash(be));
-  DX_EXPECT(bd2->xfem == NULL);
+  DX_EXPECT(fx_sim_of(bd2)->bk == NULL);
   DX_EXPECT_INT(bd2->p.count, be->p.count);
   for (size_t k = 0; k < bd2->p.count; k++) {
     DX_EXPECT(bd2->p.crack[k] == -1);
     DX_EXPECT(!(bd2->p.flags[k] & DX_PF_BREAKABLE));
   }
   DX_EXPECT(fx_step(bd2, 200));
-  dx_world_destroy(bd2);
-  dx_world_destroy(be);
-  dx_world_destroy(bd);
+  fx_destroy(bd2);
+  fx_destroy(be);
+  fx_destroy(bd);
   fx_scene_free(off);
   fx_scene_free(on);
 }

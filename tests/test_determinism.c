@@ -35,7 +35,7 @@ static uint64_t run_hash(int threads, dx_simd_level level, int steps, uint64_t *
   dx_simd_set(level, NULL);
   omp_set_num_threads(threads);
   dx_world *w = NULL;
-  if (dx_world_create(s, &w, &e) != DX_OK) {
+  if (fx_sim_create(s, &w, &e) != DX_OK) {
     dx_test_fail(__FILE__, __LINE__, "%s", e.message);
     fx_scene_free(s);
     return 0;
@@ -46,7 +46,7 @@ static uint64_t run_hash(int threads, dx_simd_level level, int steps, uint64_t *
   uint64_t h = dx_world_hash(w);
   size_t nc = dx_world_contact_count(w);
   DX_EXPECT_MSG(nc > 400, "only %zu contacts: the case does not exercise contacts", nc);
-  dx_world_destroy(w);
+  fx_destroy(w);
   fx_scene_free(s);
   return h;
 }

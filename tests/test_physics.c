@@ -27,7 +27,7 @@ DX_TEST(free_flight_under_gravity) {
   DX_EXPECT_REL(w->p.y[0] - y0, 5.0 * t - 9.81 * 1e-6 * n * (n + 1) / 2.0, 1e-12);
   DX_EXPECT_NEAR(w->p.y[0] - y0, 5.0 * t - 0.5 * 9.81 * t * t, 9.81 * t * 1e-3);
   DX_EXPECT_REL(w->p.vy[0], 5.0 - 9.81 * t, 1e-12);
-  dx_world_destroy(w);
+  fx_destroy(w);
   fx_scene_free(s);
 }
 
@@ -41,7 +41,7 @@ DX_TEST(spin_without_contact) {
   DX_EXPECT_REL(w->p.theta[0], 1.5 * 2.0, 1e-12);
   DX_EXPECT_REL(w->p.omega[0], 1.5, 1e-15);
   DX_EXPECT_NEAR(w->p.x[0], 3.0, 1e-12);
-  dx_world_destroy(w);
+  fx_destroy(w);
   fx_scene_free(s);
 }
 
@@ -73,7 +73,7 @@ DX_TEST(head_on_collision_of_two_equal_particles) {
     DX_EXPECT_NEAR(w->p.vx[0], -1.0, 0.02);
     DX_EXPECT_NEAR(w->p.vx[1], 1.0, 0.02);
     DX_EXPECT_NEAR(w->p.vy[0], 0.0, 1e-9);
-    dx_world_destroy(w);
+    fx_destroy(w);
     fx_scene_free(s);
   }
 }
@@ -139,7 +139,7 @@ static void energy_drift(dx_contact_law law, double *drift, int *hits) {
   }
   *drift = fmax(emax - e0, e0 - emin) / e0;
   *hits = contact_steps;
-  dx_world_destroy(w);
+  fx_destroy(w);
   fx_scene_free(s);
 }
 
@@ -176,7 +176,7 @@ static double incline(double theta_deg, double *final_speed, double *disp) {
   double a = (w->p.vx[1] - v0) / (w->t - t0);
   *final_speed = w->p.vx[1];
   *disp = w->p.x[1] - x0;
-  dx_world_destroy(w);
+  fx_destroy(w);
   fx_scene_free(s);
   return a;
 }
@@ -214,7 +214,7 @@ DX_TEST(column_at_rest_carries_its_weight) {
   double ke = 0;
   for (size_t k = 1; k < w->p.count; k++) ke += 0.5 * w->p.mass[k] * (w->p.vx[k] * w->p.vx[k] + w->p.vy[k] * w->p.vy[k]);
   DX_EXPECT_NEAR(ke, 0.0, 1e-6 * wsum);
-  dx_world_destroy(w);
+  fx_destroy(w);
   fx_scene_free(s);
 }
 
@@ -224,15 +224,15 @@ DX_TEST(initial_overlap_is_reported_or_resolved) {
   fx_rect(s, 0.9, 0.2, 1.9, 1.2); /* 10 % of the area overlaps */
   dx_world *w = NULL;
   dx_error e = {0};
-  DX_EXPECT_INT(dx_world_create(s, &w, &e), DX_ERR_GEOMETRY);
+  DX_EXPECT_INT(fx_sim_create(s, &w, &e), DX_ERR_GEOMETRY);
   DX_EXPECT_MSG(strstr(e.message, "particle 0 and particle 1 overlap") != NULL, "message: %s", e.message);
   DX_EXPECT(w == NULL);
   s->resolve_overlaps = true;
-  DX_EXPECT_INT(dx_world_create(s, &w, &e), DX_OK);
+  DX_EXPECT_INT(fx_sim_create(s, &w, &e), DX_OK);
   if (w) {
     /* pushed apart along x, the overlap now within the tolerance */
     DX_EXPECT(w->p.x[1] - w->p.x[0] > 0.999 - 1e-3);
-    dx_world_destroy(w);
+    fx_destroy(w);
   }
   fx_scene_free(s);
 }

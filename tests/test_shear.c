@@ -11,6 +11,7 @@
 
 #include "engine/protocol/protocol.h"
 #include "engine/dem/world.h"
+#include "fixtures.h"
 #include "harness.h"
 
 #define MAXROWS 4096
@@ -127,7 +128,7 @@ static void ensure_run(void) {
     return;
   }
   dx_world *w = NULL;
-  if (dx_world_create(s, &w, &e) != DX_OK) {
+  if (fx_sim_create(s, &w, &e) != DX_OK) {
     dx_test_fail(__FILE__, __LINE__, "world: %s", e.message);
     dx_scene_destroy(s);
     return;
@@ -149,7 +150,7 @@ static void ensure_run(void) {
   double tens_sum[6] = {0};
   int64_t nsum = 0;
   for (int64_t k = 0; k < 5000000; k++) {
-    if (dx_protocol_step(w->protocol, w, &in, &e) != DX_OK) {
+    if (dx_sim_step_once(fx_sim_of(w), &in, &e) != DX_OK) {
       dx_test_fail(__FILE__, __LINE__, "step: %s", e.message);
       goto out;
     }
@@ -158,7 +159,7 @@ static void ensure_run(void) {
       R.L_max_compaction = fmax(R.L_max_compaction, in.box_length);
       if (!R.hydro_seen) {
         dx_proto_stats st;
-        dx_protocol_stats(w->protocol, w, &st);
+        dx_protocol_stats(fx_sim_of(w)->protocol, w, &st);
         if (isfinite(st.hydro_length)) {
           /* the hold window ended this step: the sample is loaded by the
            * three servoed walls; compare with the stress of its contacts */
@@ -193,7 +194,7 @@ static void ensure_run(void) {
     if (in.checkpoint_due) {
       stresses(w, in.box_length, in.box_height, &R.confined);
       dx_proto_stats st;
-      dx_protocol_stats(w->protocol, w, &st);
+      dx_protocol_stats(fx_sim_of(w)->protocol, w, &st);
       R.e_start = st.void_ratio_start;
       R.attempts = st.attempts;
       R.len_start = st.box_length;
@@ -235,7 +236,7 @@ static void ensure_run(void) {
           (long long)R.steps[1], (long long)R.steps[2], (long long)R.steps[3], (long long)R.steps[4],
           R.attempts, R.e_start, R.nrows);
 out:
-  dx_world_destroy(w);
+  fx_destroy(w);
   dx_scene_destroy(s);
 }
 

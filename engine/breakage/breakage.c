@@ -32,7 +32,7 @@ typedef struct job {
   int nloads, solves, factors, inits, growths, junctions;
 } job;
 
-typedef struct bk_state {
+struct dx_breakage_state {
   int nworkers;
   dx_xfem_worker **workers;
   dx_xfem_body **body;     /* slots, indexed by dx_particles.crack */
@@ -46,7 +46,7 @@ typedef struct bk_state {
   job *jobs;
   size_t jobs_cap;
   dx_breakage_counters ctr;
-} bk_state;
+};
 
 /* ---- small helpers ------------------------------------------------------- */
 
@@ -119,7 +119,7 @@ static dx_status make_body(const dx_world *w, int32_t k, dx_xfem_body **out, dx_
 }
 
 /* A free slot index for particle k's body. */
-static dx_status new_slot(bk_state *s, int32_t *slot, dx_error *err) {
+static dx_status new_slot(dx_breakage_state *s, int32_t *slot, dx_error *err) {
   DX_CHECK(grow_bytes((void **)&s->body, &s->body_cap, s->nbody + 1, sizeof *s->body, err));
   s->body[s->nbody] = NULL;
   *slot = (int32_t)s->nbody++;
@@ -128,8 +128,7 @@ static dx_status new_slot(bk_state *s, int32_t *slot, dx_error *err) {
 
 /* ---- creation ------------------------------------------------------------ */
 
-void dx_breakage_destroy(void *state) {
-  bk_state *s = state;
+void dx_breakage_destroy(dx_breakage_state *s) {
   if (!s) return;
   for (int t = 0; t < s->nworkers; t++) dx_xfem_worker_destroy(s->workers ? s->workers[t] : NULL);
   free(s->workers);
@@ -142,14 +141,14 @@ void dx_breakage_destroy(void *state) {
   free(s);
 }
 
-dx_status dx_breakage_attach(dx_world *w, dx_error *err) {
+dx_status dx_breakage_attach(dx_breakage_state **sp, dx_world *w, dx_error *err) {
   const dx_scene *sc = w->scene;
   if (!sc->breakage.enabled) return DX_OK;
-  bk_state *s = w->xfem;
+  dx_breakage_state *s = *sp;
   if (!s) {
     s = calloc(1, sizeof *s);
     if (!s) return dx_error_set(err, DX_ERR_NOMEM, "breakage: out of memory");
-    w->xfem = s;
+    *sp = s;
     s->nworkers = sc->threads > 0 ? sc->threads : omp_get_max_threads();
     if (s->nworkers < 1) s->nworkers = 1;
     s->workers = calloc((size_t)s->nworkers, sizeof *s->workers);
@@ -177,13 +176,11 @@ dx_status dx_breakage_attach(dx_world *w, dx_error *err) {
   return DX_OK;
 }
 
-const dx_breakage_counters *dx_breakage_counters_get(const dx_world *w) {
-  const bk_state *s = w->xfem;
+const dx_breakage_counters *dx_breakage_counters_get(const dx_breakage_state *s) {
   return s ? &s->ctr : NULL;
 }
 
-dx_xfem_body *dx_breakage_body(dx_world *w, int32_t k, dx_error *err) {
-  bk_state *s = w->xfem;
+dx_xfem_body *dx_breakage_body(dx_breakage_state *s, dx_world *w, int32_t k, dx_error *err) {
   if (!s || !(w->p.flags[k] & DX_PF_BREAKABLE)) return NULL;
   if (w->p.crack[k] < 0) {
     int32_t slot;
@@ -748,9 +745,8 @@ static void add_totals(totals *t, double m, double I, double x, double y, double
   t->L += m * (x * vy - y * vx) + I * om;
 }
 
-dx_status dx_breakage_split(dx_world *w, int32_t k, const double p0[2], const double p1[2],
+dx_status dx_breakage_split(dx_breakage_state *s, dx_world *w, int32_t k, const double p0[2], const double p1[2],
                             bool *done, dx_error *err) {
-  bk_state *s = w->xfem;
   *done = false;
   if (!s) return dx_error_set(err, DX_ERR_INTERNAL, "breakage split without breakage state");
   dx_particles *p = &w->p;
@@ -922,8 +918,7 @@ dx_status dx_breakage_split(dx_world *w, int32_t k, const double p0[2], const do
  * compute them.  The tangential history and contact ages are put back, so
  * the next step starts from exactly the state it would have without this
  * (the trajectory does not change; only what is read in between does). */
-static dx_status refresh_forces(dx_world *w, dx_error *err) {
-  bk_state *s = w->xfem;
+static dx_status refresh_forces(dx_breakage_state *s, dx_world *w, dx_error *err) {
   const size_t nc = w->c.count;
   double *ft = malloc((nc + 1) * sizeof *ft);
   int32_t *age = malloc((nc + 1) * sizeof *age);
@@ -954,8 +949,7 @@ static dx_status refresh_forces(dx_world *w, dx_error *err) {
 
 /* ---- the stage ------------------------------------------------------------- */
 
-dx_status dx_breakage_stage(dx_world *w, dx_error *err) {
-  bk_state *s = w->xfem;
+dx_status dx_breakage_stage(dx_breakage_state *s, dx_world *w, dx_error *err) {
   if (!s) return DX_OK;
   dx_particles *p = &w->p;
   size_t nj = 0;
@@ -1014,18 +1008,17 @@ dx_status dx_breakage_stage(dx_world *w, dx_error *err) {
   for (size_t q = 0; q < nj; q++) {
     if (!jobs[q].through) continue;
     bool done;
-    DX_CHECK(dx_breakage_split(w, jobs[q].k, jobs[q].p0, jobs[q].p1, &done, err));
+    DX_CHECK(dx_breakage_split(s, w, jobs[q].k, jobs[q].p0, jobs[q].p1, &done, err));
     broke |= done;
   }
-  if (broke) DX_CHECK(refresh_forces(w, err));
+  if (broke) DX_CHECK(refresh_forces(s, w, err));
   return DX_OK;
 }
 
 /* ---- queries ---------------------------------------------------------------- */
 
-void dx_breakage_stats(const dx_world *w, double *cracked_pct, double *broken_pct,
-                       int64_t *n_fragments) {
-  const bk_state *s = w->xfem;
+void dx_breakage_stats(const dx_breakage_state *s, const dx_world *w, double *cracked_pct,
+                       double *broken_pct, int64_t *n_fragments) {
   double cr = 0, br = 0;
   int64_t nf = 0;
   if (s && s->ctr.n_original > 0) {
@@ -1048,9 +1041,9 @@ void dx_crack_lines_free(dx_crack_lines *l) {
   memset(l, 0, sizeof *l);
 }
 
-dx_status dx_breakage_crack_lines(const dx_world *w, dx_crack_lines *out, dx_error *err) {
+dx_status dx_breakage_crack_lines(const dx_breakage_state *s, const dx_world *w, dx_crack_lines *out,
+                                  dx_error *err) {
   memset(out, 0, sizeof *out);
-  const bk_state *s = w->xfem;
   if (!s) return DX_OK;
   const dx_particles *p = &w->p;
   size_t nl = 0, np = 0;
@@ -1118,8 +1111,7 @@ static void counters_io(dx_breakage_counters *c, int64_t v[14], double *worst, b
   else c->max_loads = (int)v[13], c->max_conservation_error = *worst;
 }
 
-size_t dx_breakage_save(const dx_world *w, void *buf, size_t cap) {
-  const bk_state *s = w->xfem;
+size_t dx_breakage_save(const dx_breakage_state *s, const dx_world *w, void *buf, size_t cap) {
   if (!s) return 0;
   const dx_particles *p = &w->p;
   wbuf b = {buf, 0, buf ? cap : 0};
@@ -1188,7 +1180,7 @@ static void rget(rbuf *r, void *dst, size_t bytes) {
  * count np and the particles' body slots (crack[], as in the checkpoint),
  * and when w is given, rebuilds the state into it. */
 static dx_status parse_state(const unsigned char *data, size_t len, size_t np,
-                             const int32_t *crack, dx_world *w, dx_error *err) {
+                             const int32_t *crack, dx_breakage_state *s, dx_world *w, dx_error *err) {
   rbuf r = {data, len, 0, false};
   uint32_t ver[2];
   rget(&r, ver, sizeof ver);
@@ -1230,7 +1222,6 @@ static dx_status parse_state(const unsigned char *data, size_t len, size_t np,
                           "crack state: particle %zu has body slot %d of %llu", k, crack[k],
                           (unsigned long long)nbody);
   }
-  bk_state *s = w ? w->xfem : NULL;
   if (s) {
     /* the new state replaces the old one entirely */
     for (size_t q = 0; q < s->nbody; q++) dx_xfem_body_destroy(s->body[q]);
@@ -1308,16 +1299,17 @@ static dx_status parse_state(const unsigned char *data, size_t len, size_t np,
 
 dx_status dx_breakage_check_saved(const void *data, size_t len, size_t np, const int32_t *crack,
                                   dx_error *err) {
-  return parse_state(data, len, np, crack, NULL, err);
+  return parse_state(data, len, np, crack, NULL, NULL, err);
 }
 
-dx_status dx_breakage_load(dx_world *w, const void *data, size_t len, dx_error *err) {
-  if (!w->xfem) return DX_OK;
-  return parse_state(data, len, w->p.count, w->p.crack, w, err);
+dx_status dx_breakage_load(dx_breakage_state *s, dx_world *w, const void *data, size_t len,
+                           dx_error *err) {
+  if (!s) return DX_OK;
+  return parse_state(data, len, w->p.count, w->p.crack, s, w, err);
 }
 
-dx_status dx_breakage_restart(dx_world *w, dx_error *err) {
-  bk_state *s = w->xfem;
+dx_status dx_breakage_restart(dx_breakage_state **sp, dx_world *w, dx_error *err) {
+  dx_breakage_state *s = *sp;
   dx_particles *p = &w->p;
   for (size_t k = 0; k < p->count; k++) {
     p->crack[k] = -1;
@@ -1333,5 +1325,5 @@ dx_status dx_breakage_restart(dx_world *w, dx_error *err) {
   s->next_id = 0;
   memset(&s->ctr, 0, sizeof s->ctr);
   /* every particle of the loaded state is an original of this run */
-  return dx_breakage_attach(w, err);
+  return dx_breakage_attach(sp, w, err);
 }

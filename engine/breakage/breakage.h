@@ -3,10 +3,12 @@
  * with XFEM every xfem.interval steps, and the split of a particle whose
  * crack runs through into two convex fragments.
  *
- * The state hangs off dx_world.xfem and exists only when the scene enables
- * breakage: dx_breakage_attach (called by dx_world_finish) creates it,
- * dx_breakage_destroy (called by dx_world_destroy) frees it.  Internal
- * header (engine/, tools/, tests/, bench/). */
+ * The state (dx_breakage_state) belongs to the simulation (engine/sim/sim.h), not
+ * to the world: it exists only when the scene enables breakage
+ * (dx_breakage_attach creates it, dx_breakage_destroy frees it), and every
+ * call gets it beside the world it acts on.  Breakage sits above the DEM
+ * world and the XFEM solver and calls down into both; neither knows it.
+ * Internal header (engine/, tools/, tests/, bench/). */
 #ifndef DX_ENGINE_BREAKAGE_H
 #define DX_ENGINE_BREAKAGE_H
 
@@ -48,32 +50,37 @@ typedef struct dx_breakage_counters {
                                     momentum over all splits */
 } dx_breakage_counters;
 
-/* Creates the state on first call (breakage enabled only) and marks the
- * particles added since as breakable when larger than breakage.min_size. */
-dx_status dx_breakage_attach(dx_world *w, dx_error *err);
-void dx_breakage_destroy(void *state);
+typedef struct dx_breakage_state dx_breakage_state;
+
+/* Creates *state on first call (breakage enabled only; *state stays NULL
+ * otherwise) and marks the particles of w added since as breakable when
+ * larger than breakage.min_size.  On failure *state may hold a partly built
+ * state: the caller destroys it. */
+dx_status dx_breakage_attach(dx_breakage_state **state, dx_world *w, dx_error *err);
+void dx_breakage_destroy(dx_breakage_state *state);
 
 /* The fracture stage: loads from the current contact forces, XFEM checks
  * of the due particles in parallel (one worker per thread), then the
  * results in particle order: crack flags, splits, a contact rebuild and
  * dt when something broke.  The pipeline calls it every interval steps. */
-dx_status dx_breakage_stage(dx_world *w, dx_error *err);
+dx_status dx_breakage_stage(dx_breakage_state *s, dx_world *w, dx_error *err);
 
 /* Splits particle k along the chord p0-p1 (body frame of k, both on its
  * boundary).  *done = false (and the refusal counted) when the geometry
  * is refused; the world is unchanged then except for k's flags. */
-dx_status dx_breakage_split(dx_world *w, int32_t k, const double p0[2], const double p1[2],
+dx_status dx_breakage_split(dx_breakage_state *s, dx_world *w, int32_t k, const double p0[2], const double p1[2],
                             bool *done, dx_error *err);
 
 /* Cr %, Br % of the original particles (an original counts as cracked
  * once it or a fragment of it has cracked, broken once it has split), and
- * the number of fragments now in the world.  All zero without breakage. */
-void dx_breakage_stats(const dx_world *w, double *cracked_pct, double *broken_pct,
-                       int64_t *n_fragments);
-/* NULL without breakage. */
-const dx_breakage_counters *dx_breakage_counters_get(const dx_world *w);
+ * the number of fragments now in the world.  All zero without breakage
+ * (s NULL). */
+void dx_breakage_stats(const dx_breakage_state *s, const dx_world *w, double *cracked_pct,
+                       double *broken_pct, int64_t *n_fragments);
+/* NULL without breakage (s NULL). */
+const dx_breakage_counters *dx_breakage_counters_get(const dx_breakage_state *s);
 /* The XFEM body of particle k (NULL if it has none yet); tests preset cracks. */
-dx_xfem_body *dx_breakage_body(dx_world *w, int32_t k, dx_error *err);
+dx_xfem_body *dx_breakage_body(dx_breakage_state *s, dx_world *w, int32_t k, dx_error *err);
 
 /* Sets body b's point loads from particle k's current contact forces: each
  * force on k lumped onto k's boundary inside the neighbour with the force's
@@ -105,7 +112,8 @@ typedef struct dx_crack_lines {
   int32_t *particle;    /* per line: the particle's id */
   double *x, *y;        /* m */
 } dx_crack_lines;
-dx_status dx_breakage_crack_lines(const dx_world *w, dx_crack_lines *out, dx_error *err);
+dx_status dx_breakage_crack_lines(const dx_breakage_state *s, const dx_world *w, dx_crack_lines *out,
+                                  dx_error *err);
 void dx_crack_lines_free(dx_crack_lines *l);
 
 /* Crack state in checkpoints (engine/sim/checkpoint.c, section "XFEM"): the
@@ -113,19 +121,20 @@ void dx_crack_lines_free(dx_crack_lines *l);
  * original-particle bookkeeping behind Cr % and Br %, ids and counters.
  * dx_breakage_save writes up to cap bytes to buf (NULL: size only) and
  * returns the size; 0 without breakage. */
-size_t dx_breakage_save(const dx_world *w, void *buf, size_t cap);
+size_t dx_breakage_save(const dx_breakage_state *s, const dx_world *w, void *buf, size_t cap);
 /* Checks a saved state against the checkpoint's particle count and body
  * slots (crack[]) without changing anything. */
 dx_status dx_breakage_check_saved(const void *data, size_t len, size_t np, const int32_t *crack,
                                   dx_error *err);
 /* After the checkpoint's particles are in w: replaces w's breakage state
  * with the saved one, bodies with cracks rebuilt (no-op without breakage). */
-dx_status dx_breakage_load(dx_world *w, const void *data, size_t len, dx_error *err);
+dx_status dx_breakage_load(dx_breakage_state *s, dx_world *w, const void *data, size_t len,
+                           dx_error *err);
 /* After a checkpoint without crack state (written with breakage off) is in
  * w: forgets body slots and breakable flags of the loaded particles, and
  * with breakage on starts afresh: every loaded non-kinematic particle is an
  * original, breakable by breakage.min_size, intact. */
-dx_status dx_breakage_restart(dx_world *w, dx_error *err);
+dx_status dx_breakage_restart(dx_breakage_state **s, dx_world *w, dx_error *err);
 
 /* Through path of a body's cracks: a crack from boundary to boundary, or a
  * crack from the boundary ending on another crack that reaches the

@@ -1,21 +1,15 @@
-/* One time step as a pipeline of stages.  Stages the scene does not call
- * for are skipped entirely (gravity when g = 0; fracture when breakage is
- * off), and every stage's time is recorded in the world's profile. */
+/* One bare DEM time step as a pipeline of stages.  Stages the scene does not
+ * call for are skipped entirely (gravity when g = 0), and every stage's time
+ * is recorded in the world's profile.  The fracture stage and the protocol
+ * run around this step, from the simulation (engine/sim/sim.c). */
 #include <math.h>
 #include <string.h>
 
-#include "engine/breakage/breakage.h"
 #include "engine/dem/contacts.h"
 #include "base/error.h"
 #include "engine/dem/world.h"
 
-#define STAGE(w, name, body)                                 \
-  do {                                                       \
-    static const char nm_[] = name;                          \
-    double t0_ = dx_now();                                   \
-    body;                                                    \
-    dx_profile_add(&(w)->prof, dx_profile_slot(&(w)->prof, nm_), dx_now() - t0_); \
-  } while (0)
+#define STAGE(w, name, body) DX_TIMED(&(w)->prof, name, body)
 
 /* Kinematic particles take their group's prescribed velocity; the contact
  * force on each group is summed for the servo and the boundary stress. */
@@ -93,15 +87,20 @@ dx_status dx_world_step_once(dx_world *w, dx_error *err) {
   }
   w->t += w->dt;
   w->step++;
-  /* fracture checks (DESIGN §4 stage 8): only when breakage is on */
-  if (w->xfem && w->fracture_armed && w->step % w->scene->breakage.interval == 0)
-    STAGE(w, "fracture", DX_CHECK(dx_breakage_stage(w, err)));
-  /* a cheap O(n) scan; NaN must never travel silently into results */
-  if ((w->step & 255) == 0) DX_CHECK(check_finite(w, err));
+  return DX_OK;
+}
+
+dx_status dx_world_check_finite(const dx_world *w, dx_error *err) {
+  /* a cheap O(n) scan, every 256 steps; NaN must never travel silently
+   * into results */
+  if ((w->step & 255) == 0) return check_finite(w, err);
   return DX_OK;
 }
 
 dx_status dx_world_step(dx_world *w, int64_t n, dx_error *err) {
-  for (int64_t k = 0; k < n; k++) DX_CHECK(dx_world_step_once(w, err));
+  for (int64_t k = 0; k < n; k++) {
+    DX_CHECK(dx_world_step_once(w, err));
+    DX_CHECK(dx_world_check_finite(w, err));
+  }
   return check_finite(w, err);
 }

@@ -1,17 +1,16 @@
 /* The world: creation from a scene, SoA storage and its growth, the state
- * hash.  The time step pipeline is in engine/dem/pipeline.c. */
+ * hash.  The time step pipeline is in engine/dem/pipeline.c.  The world knows
+ * nothing of protocols or breakage: the simulation (engine/sim/) owns those. */
 #include "engine/dem/world.h"
 
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
-#include "engine/breakage/breakage.h"
 #include "engine/dem/contacts.h"
 #include "base/error.h"
 #include "engine/input/generate.h"
 #include "engine/geom/polygon.h"
-#include "engine/protocol/protocol.h"
 
 /* ---- aligned, geometrically grown arrays ------------------------------ */
 
@@ -246,9 +245,9 @@ static dx_status world_init(dx_world *w, const dx_scene *scene, dx_error *err) {
   w->alpha = scene->nmaterials > 0 ? scene->materials[0].damping : 0.0;
   for (int b = 0; b < scene->nbodies; b++)
     DX_CHECK(dx_world_add_scene_body(w, &scene->bodies[b], b, err));
-  /* a shear box scene generates its particles itself (inside the box) */
+  /* a shear box scene generates its particles itself (inside the box: the
+   * protocol adds them, engine/protocol/) */
   if (scene->gen.enabled && !scene->shear.enabled) DX_CHECK(dx_world_add_generated(w, &scene->gen, err));
-  if (scene->shear.enabled) DX_CHECK(dx_protocol_create(w, scene, &w->protocol, err));
   return DX_OK;
 }
 
@@ -323,26 +322,41 @@ dx_status dx_world_finish(dx_world *w, dx_error *err) {
   dx_world_update_dt(w);
   if (!w->use_ref) DX_CHECK(dx_broad_create(s->threads, &w->broad, err));
   DX_CHECK(dx_contacts_rebuild(w, err));
-  DX_CHECK(check_initial_overlaps(w, err));
-  /* breakage state only when the scene enables it (nothing otherwise) */
-  return dx_breakage_attach(w, err);
+  return check_initial_overlaps(w, err);
+}
+
+dx_status dx_world_begin(const dx_scene *scene, dx_world **out, dx_error *err) {
+  *out = NULL;
+  dx_world *w = calloc(1, sizeof *w);
+  if (!w) return dx_error_set(err, DX_ERR_NOMEM, "out of memory creating the world");
+  dx_status st = world_init(w, scene, err);
+  if (st != DX_OK) {
+    dx_world_destroy(w);
+    return st;
+  }
+  *out = w;
+  return DX_OK;
 }
 
 dx_status dx_world_create(const dx_scene *scene, dx_world **out, dx_error *err) {
   *out = NULL;
-  dx_world *w = calloc(1, sizeof *w);
-  if (!w) return dx_error_set(err, DX_ERR_NOMEM, "out of memory creating the world");
-  dx_status st;
-  DX_GOTO(world_init(w, scene, err), fail);
-  /* without a protocol, breakage acts from the first step; a protocol arms
-   * it when shearing starts */
-  w->fracture_armed = w->protocol == NULL;
-  DX_GOTO(dx_world_finish(w, err), fail);
+  /* The world alone is the bare DEM step: a scene whose protocol would move
+   * walls or whose particles may break needs the simulation above it, or it
+   * would silently run another test than the scene describes. */
+  if (scene->shear.enabled || scene->breakage.enabled)
+    return dx_error_set(err, DX_ERR_UNSUPPORTED,
+                        "scene '%s' has %s: the world alone steps no protocol and breaks no "
+                        "particle; create it with dx_sim_create",
+                        scene->name, scene->shear.enabled ? "a shear box" : "breakage enabled");
+  dx_world *w;
+  DX_CHECK(dx_world_begin(scene, &w, err));
+  dx_status st = dx_world_finish(w, err);
+  if (st != DX_OK) {
+    dx_world_destroy(w);
+    return st;
+  }
   *out = w;
   return DX_OK;
-fail:
-  dx_world_destroy(w);
-  return st;
 }
 
 void dx_world_destroy(dx_world *w) {
@@ -360,8 +374,6 @@ void dx_world_destroy(dx_world *w) {
   for (size_t k = 0; k < sizeof arrays / sizeof arrays[0]; k++) free(arrays[k]);
   dx_pairs_free(&w->cand);
   dx_broad_destroy(w->broad);
-  dx_protocol_destroy(w->protocol);
-  dx_breakage_destroy(w->xfem);
   free(w);
 }
 

@@ -1,4 +1,4 @@
-/* The world: SoA state, the pipeline built from the scene, and counters.
+/* The world: SoA state, the bare DEM step built from the scene, and counters.
  * Internal header (engine/, tools/, tests/ and bench/ may include it). */
 #ifndef DX_ENGINE_WORLD_H
 #define DX_ENGINE_WORLD_H
@@ -58,13 +58,6 @@ struct dx_world {
   bool use_ref;            /* run the reference kernels (tests, benchmarks) */
   bool has_gravity;
   dx_profile prof;
-  /* the loading protocol (NULL when the scene has none), owned */
-  struct dx_protocol *protocol;
-  /* breakage state (NULL when breakage is off) */
-  void *xfem;
-  /* false while a protocol prepares the sample: the paper's BD and BE tests
-   * share one confined state, so particles may break only while shearing */
-  bool fracture_armed;
   /* initial poses for displacement/rotation fields */
   double *x_ref, *y_ref, *th_ref;
 };
@@ -80,14 +73,24 @@ dx_status dx_world_reserve_contacts(dx_world *w, size_t need, dx_error *err);
 dx_status dx_world_add_scene_body(dx_world *w, const dx_scene_body *b, int index, dx_error *err);
 /* Appends the generator's particles. */
 dx_status dx_world_add_generated(dx_world *w, const dx_generator *g, dx_error *err);
+/* The first half of creation: storage, the scene's bodies and (without a
+ * shear box) the generated particles.  Whoever adds more particles (the
+ * shear protocol adds its walls and sample) does so before dx_world_finish.
+ * dx_world_create is dx_world_begin + dx_world_finish for scenes that need
+ * nothing above the world. */
+dx_status dx_world_begin(const dx_scene *scene, dx_world **out, dx_error *err);
 /* After all particles are added: reference poses, skin, dt, broad phase,
- * first contact list.  dx_world_create calls it; so do the protocol and
- * the checkpoint reader after they add particles. */
+ * first contact list, the initial-overlap check. */
 dx_status dx_world_finish(dx_world *w, dx_error *err);
 /* Recomputes dt from the lightest, stiffest particle. */
 void dx_world_update_dt(dx_world *w);
-/* Time of the world's internal state, one step; dx_world_step loops it. */
+/* One bare DEM step (transform, broad phase when stale, narrow phase, contact
+ * forces, reduction, gravity, boundary, integration); dx_world_step loops it.
+ * Protocols and breakage act around it, from the simulation (engine/sim/). */
 dx_status dx_world_step_once(dx_world *w, dx_error *err);
+/* Every 256 steps (by w->step): refuses a non-finite state or a particle
+ * that moved more than its size in one step (DX_ERR_NUMERIC, naming it). */
+dx_status dx_world_check_finite(const dx_world *w, dx_error *err);
 /* Sets the reference poses (start of a phase) for displacement fields. */
 void dx_world_mark_reference(dx_world *w);
 

@@ -184,9 +184,10 @@ static dx_status contacts_vtp(const dx_world *w, const char *path, dx_error *err
 }
 
 /* Crack paths as polylines (breakage runs only). */
-static dx_status cracks_vtp(const dx_world *w, const char *path, dx_error *err) {
+static dx_status cracks_vtp(const dx_breakage_state *bk, const dx_world *w, const char *path,
+                            dx_error *err) {
   dx_crack_lines cl = {0};
-  DX_CHECK(dx_breakage_crack_lines(w, &cl, err));
+  DX_CHECK(dx_breakage_crack_lines(bk, w, &cl, err));
   FILE *f;
   dx_status st = open_tmp(path, &f, err);
   if (st != DX_OK) {
@@ -215,7 +216,8 @@ static dx_status cracks_vtp(const dx_world *w, const char *path, dx_error *err) 
   return close_rename(path, f, err);
 }
 
-dx_status dx_vtk_snapshot(const dx_world *w, const char *dir, int k, dx_error *err) {
+dx_status dx_vtk_snapshot(const dx_world *w, const dx_breakage_state *bk, const char *dir, int k,
+                          dx_error *err) {
   char path[1200];
   snprintf(path, sizeof path, "%s/snapshots", dir);
   DX_CHECK(dx_mkdirs(path, err));
@@ -223,9 +225,9 @@ dx_status dx_vtk_snapshot(const dx_world *w, const char *dir, int k, dx_error *e
   DX_CHECK(particles_vtp(w, path, err));
   snprintf(path, sizeof path, "%s/snapshots/contacts_%d.vtp", dir, k);
   DX_CHECK(contacts_vtp(w, path, err));
-  if (!w->xfem) return DX_OK;
+  if (!bk) return DX_OK;
   snprintf(path, sizeof path, "%s/snapshots/cracks_%d.vtp", dir, k);
-  return cracks_vtp(w, path, err);
+  return cracks_vtp(bk, w, path, err);
 }
 
 dx_status dx_vtk_collections(const char *dir, int n, const double *times, bool cracks,

@@ -44,9 +44,16 @@ typedef struct dx_protocol dx_protocol;
  * dx_world_finish).  scene->shear must be enabled. */
 dx_status dx_protocol_create(dx_world *w, const dx_scene *scene, dx_protocol **out, dx_error *err);
 void dx_protocol_destroy(dx_protocol *p);
-/* Sets the wall velocities for this step (servo, prescribed shear), steps
- * the world once, measures, advances phases, fills info. */
-dx_status dx_protocol_step(dx_protocol *p, dx_world *w, dx_proto_info *info, dx_error *err);
+/* One step of the protocol is two calls around the world's step (the
+ * simulation, engine/sim/sim.c, makes them): dx_protocol_begin_step applies
+ * what the last step decided (a new preparation, full friction) and sets the
+ * wall velocities (servo, prescribed shear); dx_protocol_end_step measures
+ * the step's wall forces, advances the phases and fills info.  The protocol
+ * never steps the world itself. */
+dx_status dx_protocol_begin_step(dx_protocol *p, dx_world *w, dx_error *err);
+dx_status dx_protocol_end_step(dx_protocol *p, dx_world *w, dx_proto_info *info, dx_error *err);
+/* The current phase (after dx_protocol_begin_step: the phase this step runs in). */
+dx_phase dx_protocol_phase(const dx_protocol *p);
 /* What the preparation did, for reports and tests (additive, shear protocol). */
 typedef struct dx_proto_stats {
   double void_ratio;          /* now: pores / solids, solids = particle areas less overlaps (docs) */

@@ -503,15 +503,14 @@ static double shear_velocity(const dx_protocol *p, const dx_world *w) {
   return w->scene->shear.rld_rate * p->L;
 }
 
-dx_status dx_protocol_step(dx_protocol *p, dx_world *w, dx_proto_info *info, dx_error *err) {
+dx_phase dx_protocol_phase(const dx_protocol *p) { return p->phase; }
+
+dx_status dx_protocol_begin_step(dx_protocol *p, dx_world *w, dx_error *err) {
   const dx_shear *sh = &w->scene->shear;
-  memset(info, 0, sizeof *info);
   if (!p->inited) DX_CHECK(lazy_init(p, w, err));
   if (p->pending == PENDING_FULL_FRICTION) DX_CHECK(refresh_contacts(p, w, false, err));
   if (p->pending == PENDING_RESTART) DX_CHECK(restart_preparation(p, w, err));
   p->pending = PENDING_NONE;
-  /* also right after a checkpoint was read mid-shearing */
-  w->fracture_armed = p->phase >= DX_PHASE_SHEARING;
   dx_wall_group *gu = &w->groups[p->gu], *gt = &w->groups[p->gt];
   const double vsh = shear_velocity(p, w);
   const bool reduced = p->phase == DX_PHASE_COMPACTION || p->phase == DX_PHASE_RELAXATION;
@@ -539,7 +538,17 @@ dx_status dx_protocol_step(dx_protocol *p, dx_world *w, dx_proto_info *info, dx_
     break;
   }
   if (reduced && dx_contacts_stale(w)) DX_CHECK(refresh_contacts(p, w, true, err));
-  DX_CHECK(dx_world_step_once(w, err));
+  return DX_OK;
+}
+
+dx_status dx_protocol_end_step(dx_protocol *p, dx_world *w, dx_proto_info *info, dx_error *err) {
+  (void)err;
+  const dx_shear *sh = &w->scene->shear;
+  memset(info, 0, sizeof *info);
+  dx_wall_group *gu = &w->groups[p->gu], *gt = &w->groups[p->gt];
+  dx_wall_group *gleft = &w->groups[p->gleft], *gright = &w->groups[p->gright];
+  const double vsh = shear_velocity(p, w);
+  const bool reduced = p->phase == DX_PHASE_COMPACTION || p->phase == DX_PHASE_RELAXATION;
   if (reduced && w->broad_builds != p->nbuilds) apply_mu(p, w);
   p->phase_steps++;
 
@@ -648,7 +657,8 @@ dx_status dx_protocol_step(dx_protocol *p, dx_world *w, dx_proto_info *info, dx_
     p->last_row = 0;
     p->rld4_done = 0;
     dx_world_mark_reference(w);
-    w->fracture_armed = true; /* breakage (when on) acts from the start of shearing */
+    /* breakage (when on) acts from the start of shearing: the simulation
+     * arms it from dx_protocol_phase */
     set_phase(p, w, DX_PHASE_SHEARING);
     break;
   }

@@ -113,7 +113,8 @@ static void sec_end(buf *b, size_t at) {
 
 #define PUTA(b, arr, n) put(b, arr, (n) * sizeof *(arr))
 
-static dx_status serialize(const dx_world *w, buf *b, uint32_t *nsec, dx_error *err) {
+static dx_status serialize(const dx_sim *sim, buf *b, uint32_t *nsec, dx_error *err) {
+  const dx_world *w = sim->w;
   const dx_particles *p = &w->p;
   const dx_vertices *v = &w->v;
   const dx_contacts *c = &w->c;
@@ -164,24 +165,24 @@ static dx_status serialize(const dx_world *w, buf *b, uint32_t *nsec, dx_error *
   PUTA(b, w->inc_idx, 2 * nc);
   sec_end(b, at);
 
-  if (w->protocol) {
-    size_t need = dx_protocol_save(w->protocol, NULL, 0);
+  if (sim->protocol) {
+    size_t need = dx_protocol_save(sim->protocol, NULL, 0);
     unsigned char *tmp = malloc(need + 1);
     if (!tmp) return dx_error_set(err, DX_ERR_NOMEM, "out of memory (checkpoint protocol state)");
-    dx_protocol_save(w->protocol, tmp, need);
+    dx_protocol_save(sim->protocol, tmp, need);
     at = sec_begin(b, T_PROT, SEC_REQUIRED, nsec);
     put(b, tmp, need);
     sec_end(b, at);
     free(tmp);
   }
-  if (w->xfem) {
+  if (sim->bk) {
     /* required: a reader that cannot rebuild the cracks must not run on
      * without them (this build reads it into a breakage-off world too, and
      * drops it there) */
-    size_t need = dx_breakage_save(w, NULL, 0);
+    size_t need = dx_breakage_save(sim->bk, w, NULL, 0);
     unsigned char *tmp = malloc(need + 1);
     if (!tmp) return dx_error_set(err, DX_ERR_NOMEM, "out of memory (checkpoint crack state)");
-    dx_breakage_save(w, tmp, need);
+    dx_breakage_save(sim->bk, w, tmp, need);
     at = sec_begin(b, T_XFEM, SEC_REQUIRED, nsec);
     put(b, tmp, need);
     sec_end(b, at);
@@ -191,10 +192,10 @@ static dx_status serialize(const dx_world *w, buf *b, uint32_t *nsec, dx_error *
   return DX_OK;
 }
 
-dx_status dx_checkpoint_write(const dx_world *w, const char *path, dx_error *err) {
+dx_status dx_checkpoint_write(const dx_sim *sim, const char *path, dx_error *err) {
   buf b = {0};
   uint32_t nsec = 0;
-  dx_status st = serialize(w, &b, &nsec, err);
+  dx_status st = serialize(sim, &b, &nsec, err);
   if (st != DX_OK) {
     free(b.p);
     return st;
@@ -205,7 +206,7 @@ dx_status dx_checkpoint_write(const dx_world *w, const char *path, dx_error *err
   h.format = DX_CHECKPOINT_FORMAT;
   h.bom = BOM;
   snprintf(h.version, sizeof h.version, "%s", DX_VERSION_STRING);
-  h.scene_hash = dx_checkpoint_scene_hash(w->scene);
+  h.scene_hash = dx_checkpoint_scene_hash(sim->scene);
   h.payload_len = b.n;
   h.checksum = fnv64(FNV0, b.p, b.n);
   h.nsections = nsec;
@@ -328,7 +329,8 @@ static dx_status realloc_d(double **a, size_t n, dx_error *err) {
   return DX_OK;
 }
 
-static dx_status apply(dx_world *w, const char *path, sec *secs, int ns, dx_error *err) {
+static dx_status apply(dx_sim *sim, const char *path, sec *secs, int ns, dx_error *err) {
+  dx_world *w = sim->w;
   const sec *sw = NULL, *sp = NULL, *sv = NULL, *sc = NULL, *spr = NULL, *sx = NULL;
   for (int k = 0; k < ns; k++) {
     if (secs[k].tag == T_WRLD) sw = &secs[k];
@@ -340,7 +342,7 @@ static dx_status apply(dx_world *w, const char *path, sec *secs, int ns, dx_erro
   }
   if (!sw || !sp || !sv || !sc)
     return fail(err, path, "checkpoint %s: missing section %s", !sw ? "WRLD" : !sp ? "PART" : !sv ? "VERT" : "CONT");
-  if (!spr != !w->protocol)
+  if (!spr != !sim->protocol)
     return fail(err, path, "checkpoint %s: %s", spr ? "has a protocol state but the scene has no protocol"
                                                     : "has no protocol state but the scene has a protocol");
   /* parse everything first: nothing changes in w until every size checks */
@@ -379,7 +381,7 @@ static dx_status apply(dx_world *w, const char *path, sec *secs, int ns, dx_erro
       return fail(err, path, "checkpoint %s: %s", "a contact names a particle that does not exist");
   npv = np;
   /* the crack state, when both the file and the world have one */
-  if (sx && w->xfem) {
+  if (sx && sim->bk) {
     dx_status st = dx_breakage_check_saved(sx->data, sx->len, np, pi[5], err);
     if (st != DX_OK) {
       dx_error_prefix(err, "checkpoint %s", path);
@@ -433,7 +435,7 @@ static dx_status apply(dx_world *w, const char *path, sec *secs, int ns, dx_erro
   memcpy(w->inc_idx, iidx, 2 * nc * 4);
   w->broad_builds = ws.broad_builds;
   if (spr) {
-    dx_status st = dx_protocol_load(w->protocol, spr->data, spr->len, err);
+    dx_status st = dx_protocol_load(sim->protocol, spr->data, spr->len, err);
     if (st != DX_OK) {
       dx_error_prefix(err, "checkpoint %s", path);
       return st;
@@ -442,8 +444,8 @@ static dx_status apply(dx_world *w, const char *path, sec *secs, int ns, dx_erro
   /* breakage: the saved cracks into a breakage-on world; otherwise (a
    * file written with breakage off, or a breakage-off world) the loaded
    * particles start intact, with no body slots */
-  dx_status st = sx && w->xfem ? dx_breakage_load(w, sx->data, sx->len, err)
-                               : dx_breakage_restart(w, err);
+  dx_status st = sx && sim->bk ? dx_breakage_load(sim->bk, w, sx->data, sx->len, err)
+                              : dx_breakage_restart(&sim->bk, w, err);
   if (st != DX_OK) {
     dx_error_prefix(err, "checkpoint %s", path);
     return st;
@@ -451,7 +453,7 @@ static dx_status apply(dx_world *w, const char *path, sec *secs, int ns, dx_erro
   return DX_OK;
 }
 
-dx_status dx_checkpoint_read(dx_world *w, const char *path, dx_error *err) {
+dx_status dx_checkpoint_read(dx_sim *sim, const char *path, dx_error *err) {
   unsigned char *data = NULL;
   size_t n = 0;
   DX_CHECK(load_file(path, &data, &n, err));
@@ -493,7 +495,7 @@ dx_status dx_checkpoint_read(dx_world *w, const char *path, dx_error *err) {
                       (unsigned long long)sum, (unsigned long long)h.checksum);
     goto done;
   }
-  uint64_t sh = dx_checkpoint_scene_hash(w->scene);
+  uint64_t sh = dx_checkpoint_scene_hash(sim->scene);
   if (sh != h.scene_hash) {
     st = dx_error_set(err, DX_ERR_CHECKPOINT,
                       "checkpoint %s: written for another scene (scene hash %016llx, this scene %016llx): "
@@ -530,7 +532,8 @@ dx_status dx_checkpoint_read(dx_world *w, const char *path, dx_error *err) {
     st = fail(err, path, "checkpoint %s: %s", "bytes after the last section");
     goto done;
   }
-  st = apply(w, path, secs, ns, err);
+  st = apply(sim, path, secs, ns, err);
+  if (st == DX_OK) dx_sim_rearm(sim);
 done:
   free(data);
   return st;

@@ -17,19 +17,19 @@
 
 #include <stdint.h>
 
-#include "engine/dem/world.h"
+#include "engine/sim/sim.h"
 
 #define DX_CHECKPOINT_FORMAT 2u /* 2: the contact force vector is no longer stored */
 
 /* Writes PATH.tmp, flushes and fsyncs it, then renames it to path: path is
  * either the old file or the complete new one, never a partial file. */
-dx_status dx_checkpoint_write(const dx_world *w, const char *path, dx_error *err);
+dx_status dx_checkpoint_write(const dx_sim *sim, const char *path, dx_error *err);
 /* Restores the state written by dx_checkpoint_write into w, created from the
  * same scene (dx_world_create).  Refuses (DX_ERR_CHECKPOINT, naming the
  * file and what is wrong) a damaged, truncated, foreign, newer-format or
  * other-scene file; w is left unchanged when the file is refused before any
  * state is applied (every check runs first). */
-dx_status dx_checkpoint_read(dx_world *w, const char *path, dx_error *err);
+dx_status dx_checkpoint_read(dx_sim *sim, const char *path, dx_error *err);
 /* Hash of the resolved scene as a checkpoint sees it: every key except those
  * that may differ between runs from one checkpoint (breakage, xfem, output,
  * threads, name, time.steps, time.duration).  0 for a scene built in code

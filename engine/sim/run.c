@@ -18,12 +18,14 @@
 #include "engine/sim/checkpoint.h"
 #include "base/error.h"
 #include "engine/protocol/protocol.h"
+#include "engine/sim/sim.h"
 #include "engine/output/run_row.h"
 
 typedef struct driver {
   const dx_scene *scene;
   const dx_run_options *opt;
-  dx_world *w;
+  dx_sim *sim;
+  dx_world *w;              /* sim->w */
   dx_series *series;
   char dir[1024];
   double *row;
@@ -72,7 +74,7 @@ static dx_status write_row(driver *d, const dx_proto_info *info, dx_error *err) 
     ctx.inertial_number = info->inertial_number;
     ctx.area = info->box_length * info->box_height;
     dx_proto_stats ps;
-    dx_protocol_stats(d->w->protocol, d->w, &ps);
+    dx_protocol_stats(d->sim->protocol, d->w, &ps);
     ctx.void_ratio = ps.void_ratio;
   } else {
     ctx.void_ratio = NAN;
@@ -81,7 +83,7 @@ static dx_status write_row(driver *d, const dx_proto_info *info, dx_error *err) 
     ctx.area = free_area(d->w);
   }
   int64_t nfrag = 0;
-  dx_breakage_stats(d->w, &ctx.cracked_pct, &ctx.broken_pct, &nfrag);
+  dx_breakage_stats(d->sim->bk, d->w, &ctx.cracked_pct, &ctx.broken_pct, &nfrag);
   ctx.n_fragments = (double)nfrag;
   DX_CHECK(dx_row_compute(d->w, &ctx, d->row, err));
   d->rows++;
@@ -90,14 +92,14 @@ static dx_status write_row(driver *d, const dx_proto_info *info, dx_error *err) 
 
 static dx_status snapshot(driver *d, const char *label, double rld, int phase, dx_error *err) {
   if (d->nsnap >= 4096) return DX_OK; /* enough for any reading; more would be noise */
-  if (d->scene->output.vtk) DX_CHECK(dx_vtk_snapshot(d->w, d->dir, d->nsnap, err));
+  if (d->scene->output.vtk) DX_CHECK(dx_vtk_snapshot(d->w, d->sim->bk, d->dir, d->nsnap, err));
   int k = d->nsnap++;
   d->snap_time[k] = phase == DX_PHASE_SHEARING ? rld : d->w->t;
   snprintf(d->snap_label[k], sizeof d->snap_label[k], "%s", label);
   d->snap_rld[k] = rld;
   d->snap_step[k] = d->w->step;
   d->snap_phase[k] = phase;
-  if (d->scene->output.vtk) DX_CHECK(dx_vtk_collections(d->dir, d->nsnap, d->snap_time, d->w->xfem != NULL, err));
+  if (d->scene->output.vtk) DX_CHECK(dx_vtk_collections(d->dir, d->nsnap, d->snap_time, d->sim->bk != NULL, err));
   /* the index is rewritten whole each time: small, and always consistent */
   size_t cap = 64 + (size_t)d->nsnap * 96, len = 0;
   char *buf = malloc(cap);
@@ -221,7 +223,7 @@ static dx_status run_json(driver *d, dx_run_summary *sum, dx_error *err) {
   cJSON_AddNumberToObject(ctr, "contacts", (double)dx_world_contact_count(d->w));
   cJSON_AddNumberToObject(ctr, "broad_phase_rebuilds", (double)d->w->broad_builds);
   cJSON_AddNumberToObject(ctr, "series_rows", (double)d->rows);
-  const dx_breakage_counters *bc = dx_breakage_counters_get(d->w);
+  const dx_breakage_counters *bc = dx_breakage_counters_get(d->sim->bk);
   if (bc) {
     cJSON *b = cJSON_AddObjectToObject(root, "breakage");
     cJSON_AddNumberToObject(b, "original_particles", (double)bc->n_original);
@@ -246,7 +248,7 @@ static dx_status run_json(driver *d, dx_run_summary *sum, dx_error *err) {
   double wall = dx_now() - d->t_start;
   cJSON_AddNumberToObject(ctr, "wall_s", wall);
   cJSON_AddNumberToObject(ctr, "steps_per_s", wall > 0 ? (double)d->w->step / wall : 0);
-  if (d->w->protocol) {
+  if (d->sim->protocol) {
     cJSON *ph = cJSON_AddArrayToObject(root, "phases");
     for (int k = 0; k < 6; k++) {
       if (!d->phase_steps[k]) continue;
@@ -258,7 +260,7 @@ static dx_status run_json(driver *d, dx_run_summary *sum, dx_error *err) {
       cJSON_AddItemToArray(ph, o);
     }
     dx_proto_stats ps;
-    dx_protocol_stats(d->w->protocol, d->w, &ps);
+    dx_protocol_stats(d->sim->protocol, d->w, &ps);
     cJSON *pr = cJSON_AddObjectToObject(root, "preparation");
     cJSON_AddNumberToObject(pr, "void_ratio_start_of_shearing", ps.void_ratio_start);
     cJSON_AddNumberToObject(pr, "compaction_friction", ps.compaction_friction);
@@ -311,7 +313,7 @@ static dx_status run_json(driver *d, dx_run_summary *sum, dx_error *err) {
 static dx_status checkpoint_last(driver *d, dx_error *err) {
   char path[1200];
   snprintf(path, sizeof path, "%s/checkpoint-last.dxc", d->dir);
-  return dx_checkpoint_write(d->w, path, err);
+  return dx_checkpoint_write(d->sim, path, err);
 }
 
 /* After a row: a periodic checkpoint, and the caller's stop request. */
@@ -330,11 +332,10 @@ static dx_status check_stop(driver *d, dx_error *err) {
 }
 
 static dx_status run_protocol(driver *d, dx_error *err) {
-  dx_world *w = d->w;
   dx_proto_info info;
   double t_prev = dx_now();
   for (;;) {
-    DX_CHECK(dx_protocol_step(w->protocol, w, &info, err));
+    DX_CHECK(dx_sim_step_once(d->sim, &info, err));
     double t_now = dx_now();
     if (info.phase >= 0 && info.phase <= 5) {
       d->phase_steps[info.phase]++;
@@ -350,7 +351,7 @@ static dx_status run_protocol(driver *d, dx_error *err) {
     if (info.checkpoint_due) {
       char path[1200];
       snprintf(path, sizeof path, "%s/checkpoint-confined.dxc", d->dir);
-      DX_CHECK(dx_checkpoint_write(w, path, err));
+      DX_CHECK(dx_checkpoint_write(d->sim, path, err));
     }
     double frac = info.phase == DX_PHASE_SHEARING ? 0.2 + 0.8 * info.rld / d->scene->shear.rld_end
                                                   : 0.2 * (info.phase + info.progress) / 4.0;
@@ -371,7 +372,7 @@ static dx_status run_free(driver *d, dx_error *err) {
     DX_CHECK(snapshot(d, "start", 0, DX_PHASE_FREE, err));
   }
   while (w->step < total) {
-    DX_CHECK(dx_world_step_once(w, err));
+    DX_CHECK(dx_sim_step_once(d->sim, NULL, err));
     int64_t k = w->step;
     if (k % every == 0 || k == total) {
       DX_CHECK(write_row(d, NULL, err));
@@ -408,19 +409,20 @@ dx_status dx_run(const dx_scene *scene, const dx_run_options *opt, dx_run_summar
     st = dx_error_set(err, DX_ERR_NOMEM, "out of memory");
     goto done;
   }
-  DX_GOTO(dx_world_create(scene, &d->w, err), done);
+  DX_GOTO(dx_sim_create(scene, &d->sim, err), done);
+  d->w = d->sim->w;
   if (opt->resume) {
     snprintf(path, sizeof path, "%s/checkpoint-last.dxc", d->dir);
-    DX_GOTO(dx_checkpoint_read(d->w, path, err), done);
+    DX_GOTO(dx_checkpoint_read(d->sim, path, err), done);
     snprintf(path, sizeof path, "%s/series.csv", d->dir);
     DX_GOTO(dx_series_reopen(path, d->w->step, &d->series, err), done);
     DX_GOTO(resume_snapshots(d, err), done);
   } else {
-    if (opt->from) DX_GOTO(dx_checkpoint_read(d->w, opt->from, err), done);
+    if (opt->from) DX_GOTO(dx_checkpoint_read(d->sim, opt->from, err), done);
     snprintf(path, sizeof path, "%s/series.csv", d->dir);
     DX_GOTO(dx_series_open(path, &d->series, err), done);
   }
-  if (d->w->protocol)
+  if (d->sim->protocol)
     DX_GOTO(run_protocol(d, err), done);
   else
     DX_GOTO(run_free(d, err), done);
@@ -429,7 +431,7 @@ dx_status dx_run(const dx_scene *scene, const dx_run_options *opt, dx_run_summar
   DX_GOTO(run_json(d, sum, err), done);
 done:
   dx_series_close(d->series);
-  dx_world_destroy(d->w);
+  dx_sim_destroy(d->sim);
   free(d->row);
   free(d);
   return st;

@@ -5,6 +5,7 @@
 
 #include <stdbool.h>
 
+#include "engine/breakage/breakage.h"
 #include "engine/dem/world.h"
 
 typedef struct dx_progress {
@@ -58,7 +59,8 @@ extern const char *const dx_series_columns[];
 int dx_series_ncolumns(void);
 
 /* Writes snapshots/particles_<k>.vtp and contacts_<k>.vtp under dir. */
-dx_status dx_vtk_snapshot(const dx_world *w, const char *dir, int k, dx_error *err);
+dx_status dx_vtk_snapshot(const dx_world *w, const dx_breakage_state *bk, const char *dir, int k,
+                          dx_error *err);
 /* (Re)writes the .pvd collections for snapshots 0..n-1 with their times. */
 dx_status dx_vtk_collections(const char *dir, int n, const double *times, bool cracks,
                              dx_error *err);

@@ -75,6 +75,8 @@ dx_status dx_scene_to_json(const dx_scene *scene, char **json, dx_error *err);
 /* ---- world ---------------------------------------------------------- */
 typedef struct dx_world dx_world;
 
+/* The bare DEM world of a scene without a protocol or breakage (those need
+ * dx_sim_create: DX_ERR_UNSUPPORTED here). */
 dx_status dx_world_create(const dx_scene *scene, dx_world **out, dx_error *err);
 void dx_world_destroy(dx_world *world);
 /* Advances n steps of the pipeline. */
@@ -86,6 +88,17 @@ double dx_world_time(const dx_world *world);     /* s */
 double dx_world_dt(const dx_world *world);       /* s */
 size_t dx_world_particle_count(const dx_world *world);
 size_t dx_world_contact_count(const dx_world *world);
+
+/* ---- simulation ----------------------------------------------------- */
+/* A world with what acts on it from above: the scene's loading protocol
+ * (the shear box) and the breakage state.  This is what `dexfem run` runs;
+ * a scene with a shear box or breakage needs it (dx_world_create refuses
+ * such a scene, whose walls would never move). */
+typedef struct dx_sim dx_sim;
+
+/* Creates the simulation of a scene; the scene must outlive it. */
+dx_status dx_sim_create(const dx_scene *scene, dx_sim **out, dx_error *err);
+void dx_sim_destroy(dx_sim *sim);
 
 #ifdef __cplusplus
 }

@@ -1,0 +1,65 @@
+/* The simulation object: creation order and the step around the world
+ * (sim.h). */
+#include "engine/sim/sim.h"
+
+#include <stdlib.h>
+#include <string.h>
+
+#include "base/error.h"
+#include "base/profile.h"
+
+void dx_sim_rearm(dx_sim *s) {
+  /* without a protocol, breakage acts from the first step; a protocol arms
+   * it when shearing starts */
+  s->fracture_armed = !s->protocol || dx_protocol_phase(s->protocol) >= DX_PHASE_SHEARING;
+}
+
+dx_status dx_sim_create(const dx_scene *scene, dx_sim **out, dx_error *err) {
+  *out = NULL;
+  dx_sim *s = calloc(1, sizeof *s);
+  if (!s) return dx_error_set(err, DX_ERR_NOMEM, "out of memory creating the simulation");
+  s->scene = scene;
+  s->info.phase = DX_PHASE_FREE;
+  dx_status st;
+  DX_GOTO(dx_world_begin(scene, &s->w, err), fail);
+  if (scene->shear.enabled) DX_GOTO(dx_protocol_create(s->w, scene, &s->protocol, err), fail);
+  DX_GOTO(dx_world_finish(s->w, err), fail);
+  /* breakage state only when the scene enables it (nothing otherwise) */
+  DX_GOTO(dx_breakage_attach(&s->bk, s->w, err), fail);
+  dx_sim_rearm(s);
+  *out = s;
+  return DX_OK;
+fail:
+  dx_sim_destroy(s);
+  return st;
+}
+
+void dx_sim_destroy(dx_sim *s) {
+  if (!s) return;
+  dx_breakage_destroy(s->bk);
+  dx_protocol_destroy(s->protocol);
+  dx_world_destroy(s->w);
+  free(s);
+}
+
+dx_status dx_sim_step_once(dx_sim *s, dx_proto_info *info, dx_error *err) {
+  dx_world *w = s->w;
+  if (s->protocol) {
+    DX_CHECK(dx_protocol_begin_step(s->protocol, w, err));
+    /* the phase of this step (also right after a checkpoint was read) */
+    dx_sim_rearm(s);
+  }
+  DX_CHECK(dx_world_step_once(w, err));
+  /* fracture checks (docs/breakage.md): only when breakage is on */
+  if (s->bk && s->fracture_armed && w->step % s->scene->breakage.interval == 0)
+    DX_TIMED(&w->prof, "fracture", DX_CHECK(dx_breakage_stage(s->bk, w, err)));
+  DX_CHECK(dx_world_check_finite(w, err));
+  if (s->protocol) {
+    DX_CHECK(dx_protocol_end_step(s->protocol, w, &s->info, err));
+  } else {
+    memset(&s->info, 0, sizeof s->info);
+    s->info.phase = DX_PHASE_FREE;
+  }
+  if (info) *info = s->info;
+  return DX_OK;
+}
