@@ -9,9 +9,9 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "bench.h"
 #include "bench_util.h"
 #include "kernels/broad.h"
-#include "tools/commands.h"
 
 static uint64_t rng = 12345;
 static double urand(void) {

@@ -11,10 +11,10 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "bench.h"
 #include "bench_util.h"
 #include "kernels/kernels.h"
-#include "tools/commands.h"
-#include "tools/pairs_io.h"
+#include "engine/input/pairs_io.h"
 
 #define MAX_REPS 1000
 #define MAX_THREADS_LIST 16

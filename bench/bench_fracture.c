@@ -27,10 +27,10 @@
 #include <string.h>
 #include <time.h>
 
+#include "bench.h"
 #include "bench_util.h"
 #include "base/error.h"
 #include "engine/xfem/xfem.h"
-#include "tools/commands.h"
 
 #define MAXREP 101
 

@@ -8,10 +8,10 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "bench.h"
 #include "bench_util.h"
 #include "engine/dem/contacts.h"
 #include "engine/dem/world.h"
-#include "tools/commands.h"
 
 /* A field of /proc/self/status in KiB: "VmRSS:" (resident now) or
  * "VmHWM:" (the peak resident size of the process so far). */

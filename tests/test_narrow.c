@@ -9,10 +9,9 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "engine/input/pairs_io.h"
 #include "harness.h"
 #include "kernels/kernels.h"
-/* The tests link only the library; the pairs reader lives in tools/. */
-#include "tools/pairs_io.c"
 
 /* ---- small polygon sets ---------------------------------------------- */
 #define SET_POLYS 64

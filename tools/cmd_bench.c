@@ -1,7 +1,9 @@
-/* dexfem bench KIND ...: the benchmarks of bench/. */
+/* dexfem bench KIND ...: the benchmarks of bench/.  The CLI calls down
+ * into bench/ through bench/bench.h; bench/ never includes tools/. */
 #include <stdio.h>
 #include <string.h>
 
+#include "bench/bench.h"
 #include "commands.h"
 
 int dx_cmd_bench(int argc, char **argv) {

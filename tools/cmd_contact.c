@@ -5,7 +5,7 @@
 
 #include "commands.h"
 #include "kernels/kernels.h"
-#include "pairs_io.h"
+#include "engine/input/pairs_io.h"
 
 static int usage(void) {
   fprintf(stderr, "usage: dexfem contact --pairs FILE [--simd none|avx2|avx512] [--ref]\n");

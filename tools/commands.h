@@ -8,12 +8,7 @@ int dx_cmd_run(int argc, char **argv);
 int dx_cmd_contact(int argc, char **argv);
 int dx_cmd_sif(int argc, char **argv);
 int dx_cmd_brazilian(int argc, char **argv);
+/* dexfem bench KIND: dispatches to the entry points of bench/bench.h */
 int dx_cmd_bench(int argc, char **argv);
-
-/* bench subcommands (bench/); argv[0] is the scenario kind */
-int dx_bench_contact(int argc, char **argv);
-int dx_bench_step(int argc, char **argv);
-int dx_bench_fracture(int argc, char **argv);
-int dx_bench_broad(int argc, char **argv);
 
 #endif

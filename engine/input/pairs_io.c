@@ -1,6 +1,6 @@
 /* Reader of "dexfem-pairs 1" files (see pairs_io.h and
  * ../shared/bench/make_pairs.py for the format). */
-#include "pairs_io.h"
+#include "engine/input/pairs_io.h"
 
 #include <errno.h>
 #include <math.h>

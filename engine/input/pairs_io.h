@@ -1,10 +1,11 @@
 /* Reader of the polygon-pair files of ../shared/bench/make_pairs.py
- * (format "dexfem-pairs 1"), used by `dexfem contact`, `dexfem bench
- * contact` and tests/test_narrow.c.  The polygons are returned in the world
- * frame, ready for the narrow phase: pair k is polygons 2k (A, i) and
- * 2k + 1 (B, j). */
-#ifndef DX_TOOLS_PAIRS_IO_H
-#define DX_TOOLS_PAIRS_IO_H
+ * (format "dexfem-pairs 1"), used by `dexfem contact` (tools/), `dexfem
+ * bench contact` (bench/) and tests/test_narrow.c.  It is library input
+ * code, below both of its callers, so it reports through dx_status and
+ * dx_error and never prints.  The polygons are returned in the world frame,
+ * ready for the narrow phase: pair k is polygons 2k (A, i) and 2k + 1 (B, j). */
+#ifndef DX_ENGINE_PAIRS_IO_H
+#define DX_ENGINE_PAIRS_IO_H
 
 #include <stddef.h>
 #include <stdint.h>
