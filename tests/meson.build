@@ -16,6 +16,13 @@ foreach t : dx_tests
     timeout: slow.get(t, 300))
 endforeach
 
+# The layering rules of docs/architecture.md on this tree and its objects,
+# and a tree built to break them (so the check is known to fail).
+py3 = find_program('python3')
+test('layers', py3, args: [files('../tools/check_layers.py'), meson.project_source_root(),
+                           meson.project_build_root()], depends: libdexfem, timeout: 120)
+test('layers_self_test', py3, args: [files('../tools/check_layers.py'), '--self-test'], timeout: 60)
+
 # The installed library and its pkg-config file, used by a program outside the tree.
 # Not in a sanitize build: the outside program links the instrumented library
 # without the ASan runtime first, which ASan refuses (the library itself is

@@ -9,6 +9,45 @@
 #include <string.h>
 
 #include "base/error.h"
+#include "base/grow.h"
+
+
+#define GROW(field, old, cap) ok &= dx_grow_aligned((void **)&(field), sizeof *(field), old, cap)
+
+dx_status dx_contacts_reserve(dx_world *w, size_t need, dx_error *err) {
+  dx_contacts *c = &w->c;
+  if (need <= c->capacity) return DX_OK;
+  size_t cap = dx_next_cap(c->capacity, need), n = c->count;
+  int ok = 1;
+  GROW(c->i, n, cap); GROW(c->j, n, cap); GROW(c->nx, n, cap); GROW(c->ny, n, cap);
+  GROW(c->px, n, cap); GROW(c->py, n, cap); GROW(c->area, n, cap); GROW(c->chord, n, cap);
+  GROW(c->fn, n, cap); GROW(c->ft, n, cap);
+  GROW(c->slip, n, cap); GROW(c->age, n, cap);
+  /* arrays only some scenes need: the energy law's l0 and chord end points,
+   * the viscous damping coefficient */
+  const int energy = w->scene->law == DX_LAW_ENERGY;
+  int viscous = 0;
+  for (int m = 0; m < w->scene->nmaterials; m++) viscous |= w->scene->materials[m].viscous > 0;
+  if (energy) GROW(c->l0, n, cap);
+  /* The narrow phase writes area, normal, chord and centroid straight into
+   * the contact arrays (the force kernel reads each slot before it writes
+   * the same slot, and writes back the same values or, for the energy law,
+   * the chord midpoint over the centroid): 48 bytes a candidate saved.  Only
+   * the chord end points need arrays of their own; their contents need not
+   * survive a step. */
+  dx_overlap *o = &w->ov;
+  if (energy) {
+    GROW(o->ax, 0, cap); GROW(o->ay, 0, cap); GROW(o->bx, 0, cap); GROW(o->by, 0, cap);
+  }
+  GROW(w->c_kn, n, cap); GROW(w->c_ks, n, cap); GROW(w->c_mu, n, cap);
+  if (viscous) GROW(w->c_cn, n, cap);
+  if (!ok) return dx_error_set(err, DX_ERR_NOMEM, "out of memory growing contacts to %zu", cap);
+  o->area = c->area, o->nx = c->nx, o->ny = c->ny, o->chord = c->chord;
+  o->cx = c->px, o->cy = c->py;
+  c->capacity = cap;
+  return DX_OK;
+}
+
 
 /* particles from which the Embree broad phase is used */
 #define DX_BROAD_EMBREE_MIN 3000
@@ -138,7 +177,7 @@ dx_status dx_contacts_rebuild(dx_world *w, dx_error *err) {
     src[k] = a < no && w->c.i[a] == i && w->c.j[a] == j ? (int32_t)a : -1;
   }
   /* growing keeps the old contents, which the gathers below still read */
-  dx_status st = dx_world_reserve_contacts(w, nn, err);
+  dx_status st = dx_contacts_reserve(w, nn, err);
   if (st == DX_OK && nn > 0) { /* memcpy of 0 bytes from NULL is still undefined */
     double *hist[] = {w->c.ft, w->c.nx, w->c.ny};
     const int par = nn >= DX_OMP_MIN_ENGINE;

@@ -10,6 +10,9 @@
  * by the new candidates, keeping the history of pairs present in both;
  * rebuilds the particle->contact incidence and the per-contact parameters. */
 dx_status dx_contacts_rebuild(dx_world *w, dx_error *err);
+/* Grows the contact arrays and the per-contact work arrays to need entries
+ * (the contents below the current count are kept). */
+dx_status dx_contacts_reserve(dx_world *w, size_t need, dx_error *err);
 /* True when some particle moved (translation + radius x rotation) by more
  * than half the skin since the last rebuild. */
 bool dx_contacts_stale(const dx_world *w);

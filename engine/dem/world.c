@@ -9,38 +9,15 @@
 
 #include "engine/dem/contacts.h"
 #include "base/error.h"
+#include "base/grow.h"
 #include "engine/input/generate.h"
 #include "engine/geom/polygon.h"
 
-/* ---- aligned, geometrically grown arrays ------------------------------ */
-
-/* Grows *ptr (elements of size sz, `old` in use) to cap elements, 64-byte
- * aligned; the contents below `old` are kept. */
-static int grow(void **ptr, size_t sz, size_t old, size_t cap) {
-  size_t bytes = (cap * sz + 63) & ~(size_t)63;
-  void *q = aligned_alloc(64, bytes ? bytes : 64);
-  if (!q) return 0;
-  if (*ptr && old) memcpy(q, *ptr, old * sz);
-  free(*ptr);
-  *ptr = q;
-  return 1;
-}
-
-#define GROW(field, old, cap) ok &= grow((void **)&(field), sizeof *(field), old, cap)
-
-/* The first allocation is the need plus an eighth (the contact list grows a
- * little as an assembly compacts); later ones grow by half, so appending
- * stays amortized O(1) without doubling the memory of a large world. */
-static size_t next_cap(size_t have, size_t need) {
-  if (!have) return need + need / 8 + 16;
-  size_t c = have;
-  while (c < need) c += c / 2 + 64;
-  return c;
-}
+#define GROW(field, old, cap) ok &= dx_grow_aligned((void **)&(field), sizeof *(field), old, cap)
 
 static dx_status reserve_particles(dx_particles *p, size_t need, dx_error *err) {
   if (need <= p->capacity) return DX_OK;
-  size_t cap = next_cap(p->capacity, need), n = p->count;
+  size_t cap = dx_next_cap(p->capacity, need), n = p->count;
   int ok = 1;
   GROW(p->x, n, cap); GROW(p->y, n, cap); GROW(p->theta, n, cap);
   GROW(p->vx, n, cap); GROW(p->vy, n, cap); GROW(p->omega, n, cap);
@@ -58,7 +35,7 @@ static dx_status reserve_particles(dx_particles *p, size_t need, dx_error *err) 
 
 static dx_status reserve_vertices(dx_vertices *v, size_t need, dx_error *err) {
   if (need <= v->capacity) return DX_OK;
-  size_t cap = next_cap(v->capacity, need), n = v->count;
+  size_t cap = dx_next_cap(v->capacity, need), n = v->count;
   int ok = 1;
   GROW(v->lx, n, cap); GROW(v->ly, n, cap); GROW(v->wx, n, cap); GROW(v->wy, n, cap);
   if (!ok) return dx_error_set(err, DX_ERR_NOMEM, "out of memory growing vertices to %zu", cap);
@@ -66,44 +43,10 @@ static dx_status reserve_vertices(dx_vertices *v, size_t need, dx_error *err) {
   return DX_OK;
 }
 
-dx_status dx_world_reserve_contacts(dx_world *w, size_t need, dx_error *err) {
-  dx_contacts *c = &w->c;
-  if (need <= c->capacity) return DX_OK;
-  size_t cap = next_cap(c->capacity, need), n = c->count;
-  int ok = 1;
-  GROW(c->i, n, cap); GROW(c->j, n, cap); GROW(c->nx, n, cap); GROW(c->ny, n, cap);
-  GROW(c->px, n, cap); GROW(c->py, n, cap); GROW(c->area, n, cap); GROW(c->chord, n, cap);
-  GROW(c->fn, n, cap); GROW(c->ft, n, cap);
-  GROW(c->slip, n, cap); GROW(c->age, n, cap);
-  /* arrays only some scenes need: the energy law's l0 and chord end points,
-   * the viscous damping coefficient */
-  const int energy = w->scene->law == DX_LAW_ENERGY;
-  int viscous = 0;
-  for (int m = 0; m < w->scene->nmaterials; m++) viscous |= w->scene->materials[m].viscous > 0;
-  if (energy) GROW(c->l0, n, cap);
-  /* The narrow phase writes area, normal, chord and centroid straight into
-   * the contact arrays (the force kernel reads each slot before it writes
-   * the same slot, and writes back the same values or, for the energy law,
-   * the chord midpoint over the centroid): 48 bytes a candidate saved.  Only
-   * the chord end points need arrays of their own; their contents need not
-   * survive a step. */
-  dx_overlap *o = &w->ov;
-  if (energy) {
-    GROW(o->ax, 0, cap); GROW(o->ay, 0, cap); GROW(o->bx, 0, cap); GROW(o->by, 0, cap);
-  }
-  GROW(w->c_kn, n, cap); GROW(w->c_ks, n, cap); GROW(w->c_mu, n, cap);
-  if (viscous) GROW(w->c_cn, n, cap);
-  if (!ok) return dx_error_set(err, DX_ERR_NOMEM, "out of memory growing contacts to %zu", cap);
-  o->area = c->area, o->nx = c->nx, o->ny = c->ny, o->chord = c->chord;
-  o->cx = c->px, o->cy = c->py;
-  c->capacity = cap;
-  return DX_OK;
-}
-
 dx_status dx_world_reserve(dx_world *w, size_t np, size_t nv, size_t nc, dx_error *err) {
   DX_CHECK(reserve_particles(&w->p, np, err));
   DX_CHECK(reserve_vertices(&w->v, nv, err));
-  return dx_world_reserve_contacts(w, nc, err);
+  return dx_contacts_reserve(w, nc, err);
 }
 
 /* ---- particles ----------------------------------------------------------- */

@@ -68,7 +68,6 @@ dx_status dx_world_reserve(dx_world *w, size_t np, size_t nv, size_t nc, dx_erro
 dx_status dx_world_add_polygon(dx_world *w, const double *wx, const double *wy, int n,
                                const dx_material *mat, int material, uint32_t flags,
                                double thickness, int32_t *index, dx_error *err);
-dx_status dx_world_reserve_contacts(dx_world *w, size_t need, dx_error *err);
 /* Appends a scene body (particle or wall); index is for messages. */
 dx_status dx_world_add_scene_body(dx_world *w, const dx_scene_body *b, int index, dx_error *err);
 /* Appends the generator's particles. */

@@ -6,7 +6,7 @@
 #include <string.h>
 
 #include "base/error.h"
-#include "engine/sim/run.h"
+#include "engine/output/output.h"
 
 const char *const dx_series_columns[] = {
     "step", "time", "phase", "rld", "s11", "s22", "s12", "sb_shear", "sb_vertical",

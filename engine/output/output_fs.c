@@ -7,7 +7,7 @@
 #include <unistd.h>
 
 #include "base/error.h"
-#include "engine/sim/run.h"
+#include "engine/output/output.h"
 
 dx_status dx_mkdirs(const char *path, dx_error *err) {
   char buf[1024];

@@ -10,7 +10,7 @@
 #include "engine/analysis/analysis.h"
 #include "engine/breakage/breakage.h"
 #include "base/error.h"
-#include "engine/sim/run.h"
+#include "engine/output/output.h"
 
 static void arr_begin(FILE *f, const char *type, const char *name, int ncomp) {
   fprintf(f, "        <DataArray type=\"%s\" Name=\"%s\" NumberOfComponents=\"%d\" format=\"ascii\">\n",

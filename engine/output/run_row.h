@@ -2,7 +2,7 @@
 #ifndef DX_ENGINE_RUN_ROW_H
 #define DX_ENGINE_RUN_ROW_H
 
-#include "engine/sim/run.h"
+#include "engine/output/output.h"
 
 /* What the driver knows beyond the world: the protocol's measurements. */
 typedef struct dx_row_context {

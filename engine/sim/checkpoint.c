@@ -419,7 +419,7 @@ static dx_status apply(dx_sim *sim, const char *path, sec *secs, int ns, dx_erro
   memcpy(w->bx0, pd[18], npv * sizeof(double));
   memcpy(w->by0, pd[19], npv * sizeof(double));
   memcpy(w->bth0, pd[20], npv * sizeof(double));
-  DX_CHECK(dx_world_reserve_contacts(w, nc, err));
+  DX_CHECK(dx_contacts_reserve(w, nc, err));
   dx_contacts *c = &w->c;
   c->count = nc;
   memcpy(c->i, ci, nc * 4), memcpy(c->j, cj, nc * 4), memcpy(c->age, cage, nc * 4);
