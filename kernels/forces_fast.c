@@ -9,50 +9,10 @@
  * the arrays alias; the stores are skipped only then (the energy law's
  * application point, the chord midpoint, is always stored). */
 #include "dispatch.h"
+#include "forces_common.h"
 
 void DX_FN(dx_forces_fast)(const dx_particles *p, const dx_overlap *ov,
                            const dx_contact_params *cp, dx_contacts *c);
-
-/* The scalar path for the tail of a chunk: same expression order as the
- * lanes. */
-static inline void one(const dx_particles *p, const dx_overlap *ov,
-                       const dx_contact_params *cp, dx_contacts *c, size_t k, int same) {
-  double A = ov->area[k];
-  if (!(A > 0.0)) {
-    c->area[k] = 0.0;
-    c->fn[k] = c->ft[k] = 0.0;
-    c->slip[k] = 0;
-    c->age[k] = 0;
-    return;
-  }
-  double nx = ov->nx[k], ny = ov->ny[k], L = ov->chord[k], fel, px, py;
-  if (cp->law == DX_LAW_POLY) {
-    fel = cp->kn[k] * A / L;
-    px = ov->cx[k];
-    py = ov->cy[k];
-  } else {
-    fel = cp->kn[k] * A * L / (c->l0[k] * c->l0[k]);
-    px = 0.5 * (ov->ax[k] + ov->bx[k]);
-    py = 0.5 * (ov->ay[k] + ov->by[k]);
-  }
-  int32_t i = c->i[k], j = c->j[k];
-  double vix = p->vx[i] - p->omega[i] * (py - p->y[i]);
-  double viy = p->vy[i] + p->omega[i] * (px - p->x[i]);
-  double vjx = p->vx[j] - p->omega[j] * (py - p->y[j]);
-  double vjy = p->vy[j] + p->omega[j] * (px - p->x[j]);
-  double dvx = vjx - vix, dvy = vjy - viy;
-  double vn = dvx * nx + dvy * ny, vt = dvy * nx - dvx * ny;
-  double fn = cp->cn ? fel - cp->cn[k] * vn : fel;
-  if (fn < 0.0) fn = 0.0;
-  double ft = c->ft[k] - cp->ks[k] * vt * cp->dt, lim = cp->mu[k] * fn;
-  uint8_t slip = 0;
-  if (ft > lim) { ft = lim; slip = 1; } else if (ft < -lim) { ft = -lim; slip = 1; }
-  if (!same) c->nx[k] = nx, c->ny[k] = ny, c->chord[k] = L;
-  if (!same || cp->law != DX_LAW_POLY) c->px[k] = px, c->py[k] = py;
-  c->area[k] = A; c->fn[k] = fn; c->ft[k] = ft;
-  c->slip[k] = slip;
-  c->age[k] += 1;
-}
 
 #define CHUNK 1024
 
@@ -71,12 +31,7 @@ void DX_FN(dx_forces_fast)(const dx_particles *p, const dx_overlap *ov,
       dx_wd A = dx_load(ov->area + k);
       dx_wm on = dx_gt(A, zero);
       if (!dx_any(on)) {
-        for (size_t q = k; q < k + DX_W; q++) {
-          c->area[q] = 0.0;
-          c->fn[q] = c->ft[q] = 0.0;
-          c->slip[q] = 0;
-          c->age[q] = 0;
-        }
+        for (size_t q = k; q < k + DX_W; q++) force_none(c, q);
         continue;
       }
       dx_wd nx = dx_load(ov->nx + k), ny = dx_load(ov->ny + k), L = dx_load(ov->chord + k);
@@ -128,7 +83,9 @@ void DX_FN(dx_forces_fast)(const dx_particles *p, const dx_overlap *ov,
       }
     }
 #endif
-    for (; k < end; k++) one(p, ov, cp, c, k, same);
+    /* the tail of a chunk, and the whole of the scalar variant: the
+     * reference's body (forces_common.h) */
+    for (; k < end; k++) force_one(p, ov, cp, c, k, same);
   }
 }
 

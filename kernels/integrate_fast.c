@@ -1,14 +1,13 @@
 /* Fast leapfrog with local damping: SIMD across particles, OpenMP across
  * chunks; lane arithmetic identical to integrate_ref.c. */
 #include "dispatch.h"
+#include "integrate_common.h"
 
 void DX_FN(dx_integrate_fast)(dx_particles *p, double dt, double alpha);
 
-static inline double sgn(double v) { return v > 0.0 ? 1.0 : (v < 0.0 ? -1.0 : 0.0); }
-static inline double fabs_(double v) { return v < 0 ? -v : v; }
-
 #if DX_W > 1
-/* alpha |f| sign(v) as lanes: |f| by max(f, -f), sign by two selects */
+/* damping() of integrate_common.h as lanes: alpha |f| sign(v), |f| by
+ * selecting 0 - f (exactly -f) where f < 0, the sign by two selects */
 static inline dx_wd damp(dx_wd f, dx_wd v, dx_wd alpha) {
   const dx_wd zero = dx_set1(0.0), one = dx_set1(1.0), mone = dx_set1(-1.0);
   dx_wd af = dx_select(dx_lt(f, zero), dx_sub(zero, f), f);
@@ -44,17 +43,9 @@ void DX_FN(dx_integrate_fast)(dx_particles *p, double dt, double alpha) {
       dx_store(p->theta + k, dx_add(dx_load(p->theta + k), dx_mul(om, wdt)));
     }
 #endif
-    for (; k < end; k++) {
-      double ax = (p->fx[k] - alpha * fabs_(p->fx[k]) * sgn(p->vx[k])) * p->inv_mass[k];
-      double ay = (p->fy[k] - alpha * fabs_(p->fy[k]) * sgn(p->vy[k])) * p->inv_mass[k];
-      double aw = (p->torque[k] - alpha * fabs_(p->torque[k]) * sgn(p->omega[k])) * p->inv_inertia[k];
-      p->vx[k] += ax * dt;
-      p->vy[k] += ay * dt;
-      p->omega[k] += aw * dt;
-      p->x[k] += p->vx[k] * dt;
-      p->y[k] += p->vy[k] * dt;
-      p->theta[k] += p->omega[k] * dt;
-    }
+    /* the tail of a chunk, and the whole of the scalar variant: the
+     * reference's body (integrate_common.h) */
+    for (; k < end; k++) integrate_one(p, k, dt, alpha);
   }
 }
 

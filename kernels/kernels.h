@@ -1,7 +1,11 @@
 /* The hot loops, each as a pair: a scalar reference (name_ref) written for
  * clarity, and the fast version (name_fast: SIMD across items, OpenMP across
  * chunks) that tests compare against it.  name_fast dispatches at run time to
- * the compiled variant for the selected SIMD level (kernels/dispatch.c). */
+ * the compiled variant for the selected SIMD level (kernels/dispatch.c).
+ * What a pair computes per item (the reference's loop body, the fast
+ * version's scalar tail and its scalar variant) is written once, static
+ * inline in an internal header both include: kernels/transform_common.h,
+ * narrow_common.h, forces_common.h, reduce_common.h, integrate_common.h. */
 #ifndef DX_KERNELS_KERNELS_H
 #define DX_KERNELS_KERNELS_H
 

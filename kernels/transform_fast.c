@@ -4,6 +4,7 @@
 #include <math.h>
 
 #include "dispatch.h"
+#include "transform_common.h"
 
 void DX_FN(dx_transform_fast)(const dx_particles *p, dx_vertices *v);
 
@@ -23,10 +24,9 @@ void DX_FN(dx_transform_fast)(const dx_particles *p, dx_vertices *v) {
       dx_store(v->wy + q, dx_add(wy0, dx_add(dx_mul(ws, lx), dx_mul(wc, ly))));
     }
 #endif
-    for (; q < b + n; q++) {
-      v->wx[q] = x + (c * v->lx[q] - s * v->ly[q]);
-      v->wy[q] = y + (s * v->lx[q] + c * v->ly[q]);
-    }
+    /* the vertices past the last full vector, and all of them in the
+     * scalar variant: the reference's body (transform_common.h) */
+    for (; q < b + n; q++) transform_vertex(v, q, x, y, c, s);
   }
 }
 
