@@ -9,7 +9,12 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include <inttypes.h>
+#include <unistd.h>
+
+#include "engine/output/run_row.h"
 #include "engine/protocol/protocol.h"
+#include "engine/sim/run.h"
 #include "engine/dem/world.h"
 #include "fixtures.h"
 #include "harness.h"
@@ -411,4 +416,138 @@ DX_TEST(shear_box_is_exactly_L_long_when_shearing_starts) {
                 R.wall_face_err);
   /* all side walls were regrouped into the lower and upper halves */
   DX_EXPECT_INT(R.side_groups_left, 0);
+}
+
+/* ---- thickness invariance (docs/scene-format.md: kn and ks are per unit
+ * out-of-plane thickness) ------------------------------------------------ */
+
+/* The small scene as a slice of thickness t: steps of the simulation and, every
+ * 100 steps, the series row (engine/output/run_row.c) as run.c computes it. */
+#define TH_STEPS 1000
+#define TH_ROWS (TH_STEPS / 100)
+static int slice_rows(double t, double rows[TH_ROWS][64], int *ncol, uint64_t *hash) {
+  char set[64];
+  snprintf(set, sizeof set, "thickness=%.17g", t);
+  const char *ov[] = {set};
+  dx_scene *s = NULL;
+  dx_error e = {0};
+  if (dx_scene_load("scenes/direct-shear-small.json", ov, 1, &s, &e) != DX_OK) {
+    dx_test_fail(__FILE__, __LINE__, "scene: %s", e.message);
+    return 0;
+  }
+  dx_world *w = NULL;
+  int ok = fx_sim_create(s, &w, &e) == DX_OK;
+  DX_EXPECT_MSG(ok, "sim: %s", e.message);
+  *ncol = dx_series_ncolumns();
+  dx_sim *sim = ok ? fx_sim_of(w) : NULL;
+  for (int k = 0; ok && k < TH_STEPS; k++) {
+    dx_proto_info in;
+    ok = dx_sim_step_once(sim, &in, &e) == DX_OK;
+    DX_EXPECT_MSG(ok, "step: %s", e.message);
+    if (!ok || (k + 1) % 100) continue;
+    dx_proto_stats ps;
+    dx_protocol_stats(sim->protocol, w, &ps);
+    dx_row_context ctx = {.phase = (int)in.phase, .rld = in.rld, .tau = in.tau,
+                          .sigma_v = in.sigma_v, .servo_error = in.servo_error,
+                          .inertial_number = in.inertial_number,
+                          .area = in.box_length * in.box_height, .void_ratio = ps.void_ratio};
+    ok = dx_row_compute(w, &ctx, rows[k / 100], &e) == DX_OK;
+  }
+  *hash = ok ? dx_world_hash(w) : 0;
+  fx_destroy(w);
+  dx_scene_destroy(s);
+  return ok;
+}
+
+DX_TEST(a_slice_does_not_depend_on_its_thickness) {
+  static double r1[TH_ROWS][64], rl[TH_ROWS][64];
+  int nc;
+  uint64_t h1, hl;
+  if (!slice_rows(1.0, r1, &nc, &h1)) return;
+  /* a power of two scales every force and mass exactly: the same bits */
+  const double exact[] = {4.0, 0.25};
+  for (int q = 0; q < 2; q++) {
+    if (!slice_rows(exact[q], rl, &nc, &hl)) return;
+    DX_EXPECT_MSG(hl == h1, "thickness %g: hash %016llx, thickness 1: %016llx", exact[q],
+                  (unsigned long long)hl, (unsigned long long)h1);
+    int same = 1;
+    for (int r = 0; r < TH_ROWS; r++)
+      for (int c = 0; c < nc; c++)
+        same &= memcmp(&rl[r][c], &r1[r][c], sizeof(double)) == 0;
+    DX_EXPECT_MSG(same, "thickness %g: series rows differ from thickness 1", exact[q]);
+  }
+  /* the stress is per unit area of the slice: the servo holds the scene's
+   * compaction stress whatever the thickness (sigma_v column after 1000 steps
+   * is well above zero and the same) */
+  DX_EXPECT(r1[TH_ROWS - 1][8] > 0);
+}
+
+/* The whole run driver, breakage on, to 1 % RLD: series.csv and the state
+ * hash of a slice a quarter as thick are byte for byte those of the unit
+ * slice, cracks and splits included. */
+static int run_slice(const char *dir, double t, uint64_t *hash, dx_error *e) {
+  char set[64];
+  snprintf(set, sizeof set, "thickness=%.17g", t);
+  const char *ov[] = {set, "shear_box.rld_end=0.01"};
+  dx_scene *s = NULL;
+  if (dx_scene_load("scenes/direct-shear-small-be.json", ov, 2, &s, e) != DX_OK) return 0;
+  dx_run_options opt = {.out_dir = dir, .progress_interval = 1.0, .command_line = "test"};
+  dx_run_summary sum;
+  dx_status st = dx_run(s, &opt, &sum, e);
+  dx_scene_destroy(s);
+  char path[512];
+  snprintf(path, sizeof path, "%s/run.json", dir);
+  FILE *f = fopen(path, "r");
+  char buf[1 << 16];
+  size_t n = f ? fread(buf, 1, sizeof buf - 1, f) : 0;
+  if (f) fclose(f);
+  buf[n] = 0;
+  const char *hp = strstr(buf, "\"state_hash\"");
+  *hash = 0;
+  if (hp) sscanf(strchr(hp, ':') + 1, " \"%" SCNx64, hash);
+  return st == DX_OK;
+}
+
+static char *slurp(const char *path, size_t *n) {
+  FILE *f = fopen(path, "rb");
+  if (!f) return NULL;
+  fseek(f, 0, SEEK_END);
+  long len = ftell(f);
+  fseek(f, 0, SEEK_SET);
+  char *b = malloc((size_t)len + 1);
+  *n = b ? fread(b, 1, (size_t)len, f) : 0;
+  fclose(f);
+  if (b) b[*n] = 0;
+  return b;
+}
+
+DX_TEST(a_breakable_slice_run_does_not_depend_on_its_thickness) {
+  char d1[128], d2[128], p1[200], p2[200];
+  snprintf(d1, sizeof d1, "/tmp/dexfem-test-thick1-%d", (int)getpid());
+  snprintf(d2, sizeof d2, "/tmp/dexfem-test-thick4-%d", (int)getpid());
+  dx_error e = {0};
+  uint64_t h1, h2;
+  DX_EXPECT_MSG(run_slice(d1, 1.0, &h1, &e), "%s", e.message);
+  DX_EXPECT_MSG(run_slice(d2, 0.25, &h2, &e), "%s", e.message);
+  DX_EXPECT(h1 != 0 && h1 == h2);
+  snprintf(p1, sizeof p1, "%s/series.csv", d1);
+  snprintf(p2, sizeof p2, "%s/series.csv", d2);
+  size_t n1 = 0, n2 = 0;
+  char *a = slurp(p1, &n1), *b = slurp(p2, &n2);
+  DX_EXPECT(a && b && n1 > 0 && n1 == n2 && memcmp(a, b, n1) == 0);
+  /* the run must have broken particles, or it did not exercise XFEM */
+  const char *last = a ? strrchr(a, '\n') : NULL;
+  while (a && last && last > a && last[-1] != '\n') last--;
+  int64_t nfrag = 0;
+  if (last) {
+    /* n_fragments is column 34 (1-based): skip 33 commas */
+    const char *q = last;
+    for (int c = 0; c < 33 && q; c++) q = strchr(q, ',') ? strchr(q, ',') + 1 : NULL;
+    if (q) nfrag = (int64_t)atof(q);
+  }
+  DX_EXPECT_MSG(nfrag > 0, "no fragments by 1 %% RLD: the comparison did not exercise breakage");
+  free(a), free(b);
+  char cmd[400];
+  snprintf(cmd, sizeof cmd, "rm -rf %s %s", d1, d2);
+  DX_EXPECT(system(cmd) == 0);
 }

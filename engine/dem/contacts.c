@@ -124,7 +124,10 @@ bool dx_contacts_stale(const dx_world *w) {
 /* Contact parameters of a pair from the two materials: the arithmetic mean
  * of the stiffnesses (equal materials: the material's own value, as in
  * Table 3), mu' against a wall, and the viscous coefficient 2 beta
- * sqrt(m_eff kn). */
+ * sqrt(m_eff kn).  The scene's kn and ks are per unit out-of-plane thickness
+ * (N/m per m of slice, docs/scene-format.md); the contact of a slice of
+ * thickness t has t kn, as its particles have the mass rho A t, so a run
+ * does not depend on t (the thickness-invariance test in test_physics). */
 static void pair_params(dx_world *w, size_t k) {
   const dx_scene *s = w->scene;
   int32_t i = w->c.i[k], j = w->c.j[k];
@@ -133,7 +136,8 @@ static void pair_params(dx_world *w, size_t k) {
   /* against a wall the particle's own material decides */
   if (wi) a = b;
   if (wj) b = a;
-  double kn = 0.5 * (a->kn + b->kn), ks = 0.5 * (a->ks + b->ks);
+  const double t = s->thickness;
+  double kn = 0.5 * (a->kn + b->kn) * t, ks = 0.5 * (a->ks + b->ks) * t;
   w->c_kn[k] = kn;
   w->c_ks[k] = ks;
   w->c_mu[k] = (wi || wj) ? (wi ? b->mu_wall : a->mu_wall) : fmin(a->mu, b->mu);

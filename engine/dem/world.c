@@ -108,12 +108,13 @@ void dx_world_update_dt(dx_world *w) {
   /* dt = safety * min sqrt(m / k): the period of the stiffest contact on
    * the lightest particle is 2 pi sqrt(m/k); leapfrog is stable below
    * 2 sqrt(m/k) for one spring, and a particle pressed by several contacts
-   * sees their sum, hence the safety factor. */
+   * sees their sum, hence the safety factor.  Both m = rho A t and the
+   * contact's k = kn t scale with the thickness t, so dt does not. */
   double best = INFINITY;
   for (size_t k = 0; k < w->p.count; k++) {
     if (w->p.flags[k] & DX_PF_KINEMATIC) continue;
     const dx_material *m = &s->materials[w->p.material[k]];
-    double kmax = fmax(m->kn, m->ks);
+    double kmax = fmax(m->kn, m->ks) * s->thickness;
     best = fmin(best, sqrt(w->p.mass[k] / kmax));
   }
   w->dt = isfinite(best) ? s->dt_safety * best : 1e-3;
@@ -335,7 +336,18 @@ uint64_t dx_world_hash(const dx_world *w) {
   for (int f = 0; f < 6; f++) h = fnv(h, fields[f], n * sizeof(double));
   h = fnv(h, w->c.i, w->c.count * sizeof(int32_t));
   h = fnv(h, w->c.j, w->c.count * sizeof(int32_t));
-  h = fnv(h, w->c.ft, w->c.count * sizeof(double));
+  /* the tangential force per unit thickness: the state of a slice does not
+   * depend on its thickness (forces scale with t; t = 1 hashes the raw
+   * bytes, as before the thickness was handled) */
+  const double t = w->scene->thickness;
+  if (t == 1.0) {
+    h = fnv(h, w->c.ft, w->c.count * sizeof(double));
+  } else {
+    for (size_t k = 0; k < w->c.count; k++) {
+      double f = w->c.ft[k] / t;
+      h = fnv(h, &f, sizeof f);
+    }
+  }
   h = fnv(h, &w->step, sizeof w->step);
   return h;
 }

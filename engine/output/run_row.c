@@ -60,14 +60,17 @@ dx_status dx_row_compute(const dx_world *w, const dx_row_context *ctx, double *v
   v[10] = dx_friction_angle(s) * RAD2DEG;
   v[11] = (double)np, v[12] = (double)npp;
   v[13] = np ? 2.0 * (double)npp / (double)np : 0;
-  v[14] = ke;
+  /* extensive values per unit out-of-plane thickness (J/m, N/m), so the
+   * series of a slice does not depend on its thickness (docs/output-format.md) */
+  const double th = w->scene->thickness;
+  v[14] = ke / th;
   v[15] = ctx->servo_error, v[16] = ctx->inertial_number;
   if (npp >= 2) {
     dx_anisotropy an;
     dx_error e2;
     if (dx_anisotropy_fit(npp, nx, ny, fn, ft, &an, &e2) == DX_OK) {
       v[17] = an.a, v[18] = an.theta_a * RAD2DEG, v[19] = an.an, v[20] = an.theta_n * RAD2DEG;
-      v[21] = an.at, v[22] = an.theta_t * RAD2DEG, v[23] = an.f0;
+      v[21] = an.at, v[22] = an.theta_t * RAD2DEG, v[23] = an.f0 / th;
       dx_micro_friction mf = dx_micro_friction_angles(&an);
       v[24] = mf.wang * RAD2DEG, v[25] = mf.rb * RAD2DEG, v[26] = mf.rb_simple * RAD2DEG;
       /* the stress rebuilt from the anisotropies (eqs. 22-25), particle
