@@ -225,7 +225,10 @@ DX_TEST(initial_overlap_is_reported_or_resolved) {
   dx_world *w = NULL;
   dx_error e = {0};
   DX_EXPECT_INT(fx_sim_create(s, &w, &e), DX_ERR_GEOMETRY);
-  DX_EXPECT_MSG(strstr(e.message, "particle 0 and particle 1 overlap") != NULL, "message: %s", e.message);
+  /* both named by their place in the scene's particle list, the scene named
+   * first (a scene built in code has no path) */
+  DX_EXPECT_MSG(strstr(e.message, "scene: particles[0] and particles[1] overlap") == e.message,
+                "message: %s", e.message);
   DX_EXPECT(w == NULL);
   s->resolve_overlaps = true;
   DX_EXPECT_INT(fx_sim_create(s, &w, &e), DX_OK);

@@ -4,6 +4,7 @@
 #include "engine/dem/world.h"
 
 #include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -213,6 +214,19 @@ static double worst_overlap(dx_world *w, size_t *pair) {
   return worst;
 }
 
+/* How a scene calls the body in slot k: its place in the scene file's
+ * "particles" or "walls" list (read in that order, engine/input/scene.c), or
+ * the generator's. */
+static void slot_name(const dx_world *w, int32_t k, char *buf, size_t n) {
+  const dx_scene *s = w->scene;
+  int nparticles = 0;
+  while (nparticles < s->nbodies && !s->bodies[nparticles].kinematic) nparticles++;
+  if (k < nparticles) snprintf(buf, n, "particles[%d]", k);
+  else if (k < s->nbodies) snprintf(buf, n, "walls[%d]", k - nparticles);
+  else if (w->p.flags[k] & DX_PF_KINEMATIC) snprintf(buf, n, "shear-box wall %d", k - s->nbodies);
+  else snprintf(buf, n, "generated particle %d", k - s->nbodies);
+}
+
 /* Initial overlaps beyond the tolerance are an error, unless the scene asks
  * to resolve them: then overlapping particles are pushed apart along the
  * contact normal by the mean depth A/L (split between two particles, all of
@@ -236,13 +250,14 @@ static dx_status check_initial_overlaps(dx_world *w, dx_error *err) {
     worst = worst_overlap(w, &k);
   }
   if (worst > s->overlap_tol) {
-    int32_t i = w->c.i[k], j = w->c.j[k];
+    char ni[48], nj[48];
+    slot_name(w, w->c.i[k], ni, sizeof ni);
+    slot_name(w, w->c.j[k], nj, sizeof nj);
     return dx_error_set(err, DX_ERR_GEOMETRY,
-                        "%s %d and %s %d overlap initially by %.3g m^2 (%.3g %% of the smaller, "
+                        "%s: %s and %s overlap initially by %.3g m^2 (%.3g %% of the smaller, "
                         "initial_overlap.tolerance is %.3g %%)%s",
-                        w->p.flags[i] & DX_PF_KINEMATIC ? "wall" : "particle", i,
-                        w->p.flags[j] & DX_PF_KINEMATIC ? "wall" : "particle", j, w->ov.area[k],
-                        100 * worst, 100 * s->overlap_tol,
+                        s->path[0] ? s->path : "scene", ni, nj, w->ov.area[k], 100 * worst,
+                        100 * s->overlap_tol,
                         s->resolve_overlaps ? " and could not be resolved"
                                             : "; set initial_overlap.resolve = true to push them apart");
   }
