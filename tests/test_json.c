@@ -330,3 +330,29 @@ DX_TEST(load_reads_files_and_names_unreadable_ones) {
   unlink(path);
   dx_json_destroy(NULL);
 }
+
+DX_TEST(too_deep_nesting_says_so) {
+  /* 1001 nested arrays: one past cJSON's limit; 999 parse */
+  for (int depth = 999; depth <= 1001; depth += 2) {
+    char *text = malloc(2 * (size_t)depth + 16);
+    size_t n = 0;
+    n += (size_t)sprintf(text + n, "{\"a\":");
+    for (int k = 0; k < depth - 1; k++) text[n++] = '[';
+    for (int k = 0; k < depth - 1; k++) text[n++] = ']';
+    text[n++] = '}';
+    text[n] = 0;
+    dx_json *d = NULL;
+    dx_error e = {0};
+    dx_status st = dx_json_parse("deep.json", text, &d, &e);
+    if (depth <= 1000) {
+      DX_EXPECT_MSG(st == DX_OK, "depth %d: %s", depth, e.message);
+    } else {
+      DX_EXPECT_INT(st, DX_ERR_PARSE);
+      DX_EXPECT_MSG(strstr(e.message, "deep.json:1:") == e.message &&
+                        strstr(e.message, "nested 1001 deep: at most 1000 levels") != NULL,
+                    "message: %s", e.message);
+    }
+    dx_json_destroy(d);
+    free(text);
+  }
+}

@@ -312,6 +312,29 @@ static dx_status scan_value(scanner *s, cJSON *node, const char *path) {
 
 /* ---- load / parse / destroy ----------------------------------------- */
 
+
+/* Depth of open objects and arrays at offset off of text (strings skipped;
+ * comments are already blanked by strip_comments), counting the bracket at
+ * off itself when it opens one. */
+static int nesting_at(const char *text, long off) {
+  int depth = 0;
+  bool in_str = false;
+  for (long i = 0; i <= off && text[i]; i++) {
+    char c = text[i];
+    if (in_str) {
+      if (c == '\\') i++;
+      else if (c == '"') in_str = false;
+    } else if (c == '"') {
+      in_str = true;
+    } else if (c == '{' || c == '[') {
+      depth++;
+    } else if (c == '}' || c == ']') {
+      depth--;
+    }
+  }
+  return depth;
+}
+
 static dx_status parse_owned(const char *name, char *text, size_t len, dx_json **out,
                              dx_error *err) {
   *out = NULL;
@@ -355,7 +378,14 @@ static dx_status parse_owned(const char *name, char *text, size_t len, dx_json *
     for (long i = off; (size_t)i < len && k < 20 && text[i] != '\n' && text[i] != '\r'; i++)
       near[k++] = text[i];
     near[k] = 0;
+    int depth = nesting_at(text, off);
     dx_json_destroy(d);
+    /* cJSON stops at its nesting limit with the position of the opening
+     * bracket too many: say so, not "invalid JSON" */
+    if (depth > CJSON_NESTING_LIMIT)
+      return dx_error_set(err, DX_ERR_PARSE,
+                          "%s: objects and arrays nested %d deep: at most %d levels are read", w,
+                          depth, (int)CJSON_NESTING_LIMIT);
     if (k == 0)
       return dx_error_set(err, DX_ERR_PARSE, "%s: invalid JSON (unexpected end of %s)", w,
                           off >= (long)len ? "file" : "line");
@@ -1014,3 +1044,4 @@ dx_status dx_json_fail(dx_json *doc, const cJSON *node, dx_status st, dx_error *
   va_end(ap);
   return dx_error_set(err, st, "%s: %s", w, msg);
 }
+
