@@ -12,9 +12,15 @@ cc = meson.get_compiler('c')
 add_project_arguments('-Wmissing-prototypes', '-ffp-contract=off', '-D_GNU_SOURCE',
                       language: 'c')
 
+# The sanitize build (tools/setup.sh test builds one in build-sanitize/):
+# -fno-sanitize-recover=all makes the first undefined behaviour end the
+# program with a non-zero status instead of a line on stderr that a passing
+# test would hide; frame pointers give ASan's stacks every frame.
 if get_option('sanitize')
-  add_project_arguments('-fsanitize=address,undefined', '-fno-omit-frame-pointer', language: 'c')
-  add_project_link_arguments('-fsanitize=address,undefined', language: 'c')
+  san_args = ['-fsanitize=address,undefined', '-fno-sanitize-recover=all',
+              '-fno-omit-frame-pointer']
+  add_project_arguments(san_args, language: 'c')
+  add_project_link_arguments(san_args, language: 'c')
 endif
 
 # ---- dependencies: each missing one names the Debian package to install

@@ -8,13 +8,31 @@ dx_tests = ['error', 'json', 'scene', 'narrow', 'broad', 'kernels',
 # seconds each test may take on the 2-core CI machine
 slow = {'physics': 900, 'shear': 1200, 'breakage': 1200, 'xfem_sif': 900,
         'xfem_brazilian': 900, 'determinism': 600, 'plot': 600}
+test_env = ['DX_BUILD_DIR=' + meson.project_build_root(), 'OMP_WAIT_POLICY=passive']
+# In a sanitize build every test below runs instrumented, the ones that start
+# other programs included: contact_cli's build/dexfem is instrumented too and
+# gets the same options; the python3 that output, breakage and plot start
+# is not instrumented (nothing preloads the runtime into it) and only reads
+# the files the instrumented code wrote.
+if get_option('sanitize')
+  # The first error ends the test with a non-zero status and a full stack;
+  # leaks are errors too.  lsan.supp says which leaks are not ours, and why.
+  # UBSan's halt_on_error=1 is a second guard beside -fno-sanitize-recover=all;
+  # abort_on_error=0 (exit, not SIGABRT) keeps the exit status that
+  # sanitize/expect_caught.sh checks.
+  test_env += ['ASAN_OPTIONS=halt_on_error=1:detect_leaks=1:abort_on_error=0',
+               'UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1',
+               'LSAN_OPTIONS=suppressions=' + meson.current_source_dir() / 'sanitize' / 'lsan.supp']
+endif
 foreach t : dx_tests
   exe = executable('test_' + t, ['test_' + t + '.c', 'harness.c'], dependencies: dexfem_dep,
     include_directories: include_directories('.'))
-  test(t, exe, workdir: meson.project_source_root(),
-    env: ['DX_BUILD_DIR=' + meson.project_build_root(), 'OMP_WAIT_POLICY=passive'],
-    timeout: slow.get(t, 300))
+  test(t, exe, workdir: meson.project_source_root(), env: test_env, timeout: slow.get(t, 300))
 endforeach
+
+if get_option('sanitize')
+  subdir('sanitize')
+endif
 
 # The installed library and its pkg-config file, used by a program outside the tree.
 # Not in a sanitize build: the outside program links the instrumented library

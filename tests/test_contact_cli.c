@@ -23,6 +23,11 @@ static int run_contact(const char *args, char *out, size_t cap) {
   size_t n = fread(out, 1, cap - 1, p);
   out[n] = '\0';
   int st = pclose(p);
+  /* In the sanitize build a report from the child (a leak on an error path,
+   * say) exits 1 too, the status the error cases expect: its text must fail
+   * the test instead. */
+  DX_EXPECT_MSG(!strstr(out, "Sanitizer") && !strstr(out, "runtime error:"),
+                "dexfem contact %s: sanitizer report:\n%s", args, out);
   return WIFEXITED(st) ? WEXITSTATUS(st) : 128;
 }
 

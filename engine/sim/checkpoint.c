@@ -420,12 +420,16 @@ static dx_status apply(dx_world *w, const char *path, sec *secs, int ns, dx_erro
   DX_CHECK(dx_world_reserve_contacts(w, nc, err));
   dx_contacts *c = &w->c;
   c->count = nc;
-  memcpy(c->i, ci, nc * 4), memcpy(c->j, cj, nc * 4), memcpy(c->age, cage, nc * 4);
-  memcpy(c->slip, cslip, nc);
-  double *cdst[] = {c->nx, c->ny, c->px, c->py, c->area, c->chord, c->fn, c->ft,
-                    c->l0, w->c_kn, w->c_ks, w->c_mu, w->c_cn};
-  for (int k = 0; k < 13; k++)
-    if (cdst[k]) memcpy(cdst[k], cd[k], nc * sizeof(double));
+  /* with no contacts saved the contact arrays may never have been allocated
+   * (NULL), and memcpy from or to NULL is undefined even for 0 bytes */
+  if (nc > 0) {
+    memcpy(c->i, ci, nc * 4), memcpy(c->j, cj, nc * 4), memcpy(c->age, cage, nc * 4);
+    memcpy(c->slip, cslip, nc);
+    double *cdst[] = {c->nx, c->ny, c->px, c->py, c->area, c->chord, c->fn, c->ft,
+                      c->l0, w->c_kn, w->c_ks, w->c_mu, w->c_cn};
+    for (int k = 0; k < 13; k++)
+      if (cdst[k]) memcpy(cdst[k], cd[k], nc * sizeof(double));
+  }
   memcpy(w->inc_off, ioff, (npv + 2) * 4);
   free(w->inc_idx);
   w->inc_idx = malloc((2 * nc + 1) * 4);
