@@ -1,7 +1,9 @@
 /* engine/analysis/analysis.c: anisotropy fits against contact sets drawn from eqs.
  * 19-21, the contact stress against its rebuild from the anisotropies
  * (eqs. 22-25), friction angles of known tensors, Γ, force classes, line
- * fit, standard deviation, gradation and rotations on data worked by hand. */
+ * fit, standard deviation, gradation and rotations on data worked by hand;
+ * the eq. 25 reading of the force anisotropies and the classes with fixed
+ * thresholds on a contact network worked by hand. */
 #include <math.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -193,6 +195,11 @@ DX_TEST(fit_recovers_model_from_large_stratified_sample) {
       DX_EXPECT_MSG(fabs(biased - ms[q].an) > 1e-2, "model %zu: an with <fn> = %g, true %g", q,
                     biased, ms[q].an);
     }
+    /* the eq. 25 reading is that uncorrected estimate, computed here on
+     * its own */
+    dx_anisotropy r25;
+    DX_EXPECT_INT(dx_anisotropy_fit_eq25(s.n, s.nx, s.ny, s.fn, s.ft, &r25, NULL), DX_OK);
+    DX_EXPECT_REL(r25.an, an_with_mean_fn(&s), 1e-9);
     set_free(&s);
   }
 }
@@ -407,6 +414,119 @@ DX_TEST(force_classes) {
   DX_EXPECT_INT(cls[1], DX_CLASS_MEDIUM);
   DX_EXPECT_INT(cls[2], DX_CLASS_MEDIUM);
   DX_EXPECT_INT(cnt[1], 3);
+}
+
+/* The section 5 statistics beside the existing ones, on four contacts
+ * worked by hand (θ from the normals; k1 is stored the other way round and
+ * k2's normal is not unit length: only the direction counts):
+ *
+ *   k  normal   θ    cos2θ sin2θ  fn  ft
+ *   0  ( 1, 0)   0°    1     0    6    1
+ *   1  (-2, 0) 180°    1     0    2   -1
+ *   2  ( 1, 1)  45°    0     1    4    2
+ *   3  ( 0, 1)  90°   -1     0    1    0
+ *
+ * A = 2<cos2θ> = 2(1/4) = 0.5, B = 2<sin2θ> = 0.5, a = √0.5, θa = 22.5°.
+ * S0 = <fn> = 13/4 = 3.25 N, Sc = <fn cos2θ> = 7/4, Ss = <fn sin2θ> = 1,
+ * Tc = <ft cos2θ> = 0, Ts = <ft sin2θ> = 1/2.
+ * eq. 25 reading, f0 = <fn> = 13/4:
+ *   An = 2 Sc/f0 - A = 14/13 - 1/2 = 15/26, Bn = 2 Ss/f0 - B = 8/13 - 1/2 = 3/26,
+ *   an = √234/26 = 0.58835, θn = ½ atan2(3, 15) = 5.6550°;
+ *   at cos2θt = -2 Ts/f0 = -4/13, at sin2θt = 2 Tc/f0 = 0: at = 4/13, θt = 90°.
+ * fit (eqs. 19-20 solved for f0): f0 = (S0 - A Sc - B Ss)/(1 - a²/2)
+ *   = (3.25 - 0.875 - 0.5)/0.75 = 2.5 N, An = 1.4 - 0.5 = 0.9, Bn = 0.8 - 0.5 = 0.3,
+ *   an = √0.9 = 0.94868, at = 1/2.5 = 0.4: the two readings differ by far here. */
+static const double H_NX[4] = {1, -2, 1, 0}, H_NY[4] = {0, 0, 1, 1};
+static const double H_FN[4] = {6, 2, 4, 1}, H_FT[4] = {1, -1, 2, 0};
+
+DX_TEST(eq25_fit_on_a_network_worked_by_hand) {
+  dx_anisotropy r, fit;
+  dx_error e = {0};
+  DX_EXPECT_INT(dx_anisotropy_fit_eq25(4, H_NX, H_NY, H_FN, H_FT, &r, &e), DX_OK);
+  DX_EXPECT_NEAR(r.a, sqrt(0.5), 1e-15);
+  DX_EXPECT_NEAR(r.theta_a, 22.5 * DEG, 1e-15);
+  DX_EXPECT_NEAR(r.fn_mean, 3.25, 1e-15);
+  DX_EXPECT_NEAR(r.f0, 3.25, 1e-15);
+  DX_EXPECT_NEAR(r.an, sqrt(234.0) / 26, 1e-15);
+  DX_EXPECT_NEAR(r.theta_n, 0.5 * atan2(3, 15), 1e-15);
+  DX_EXPECT_NEAR(r.at, 4.0 / 13, 1e-15);
+  DX_EXPECT_NEAR(r.theta_t, 90 * DEG, 1e-15);
+  DX_EXPECT_INT(dx_anisotropy_fit(4, H_NX, H_NY, H_FN, H_FT, &fit, &e), DX_OK);
+  DX_EXPECT_NEAR(fit.f0, 2.5, 1e-14);
+  DX_EXPECT_NEAR(fit.an, sqrt(0.9), 1e-14);
+  DX_EXPECT_NEAR(fit.at, 0.4, 1e-14);
+  /* same fabric and θt; at scales by f0 / <fn> */
+  DX_EXPECT_NEAR(fit.a, r.a, 0);
+  DX_EXPECT_NEAR(fit.theta_t, r.theta_t, 1e-15);
+  DX_EXPECT_NEAR(r.at, fit.at * fit.f0 / r.f0, 1e-15);
+  /* eqs. 22-25 with unit branches along n and area 1 (N l0 / 2A = 2): the
+   * contact stress is 2 (S0 + Sc - Ts, S0 - Sc + Ts, Ss + Tc) = (9, 4, 2);
+   * the fit rebuilds it, the eq. 25 values add 2 (A Sc + B Ss - a² S0/2)
+   * = 2 (0.875 + 0.5 - 0.8125) = 1.125 to s11 and s22 */
+  double ux[4] = {1, -1, M_SQRT1_2, 0}, uy[4] = {0, 0, M_SQRT1_2, 1};
+  dx_stress2 sc = dx_contact_stress(4, ux, uy, H_FN, H_FT, ux, uy, 1.0, NULL);
+  DX_EXPECT_NEAR(sc.s11, 9, 1e-14);
+  DX_EXPECT_NEAR(sc.s22, 4, 1e-14);
+  DX_EXPECT_NEAR(sc.s12, 2, 1e-14);
+  dx_stress2 sf = dx_stress_from_anisotropy(&fit, dx_anisotropy_pressure(4, 1.0, 1.0, fit.f0));
+  DX_EXPECT_NEAR(sf.s11, 9, 1e-13);
+  DX_EXPECT_NEAR(sf.s22, 4, 1e-13);
+  DX_EXPECT_NEAR(sf.s12, 2, 1e-13);
+  dx_stress2 s25 = dx_stress_from_anisotropy(&r, dx_anisotropy_pressure(4, 1.0, 1.0, r.f0));
+  DX_EXPECT_NEAR(s25.s11, 9 + 1.125, 1e-13);
+  DX_EXPECT_NEAR(s25.s22, 4 + 1.125, 1e-13);
+  DX_EXPECT_NEAR(s25.s12, 2, 1e-13);
+  /* no a < √2 condition: all contacts horizontal (a = 2) still has an
+   * eq. 25 reading; no compression has none */
+  double nx[3] = {1, -1, 1}, ny[3] = {0, 0, 0}, fn[3] = {1, 2, 3}, z[3] = {0, 0, 0};
+  DX_EXPECT_INT(dx_anisotropy_fit_eq25(3, nx, ny, fn, NULL, &r, &e), DX_OK);
+  /* <fn> = 2, Sc = 2: An = 2·2/2 - 2 = 0 */
+  DX_EXPECT_NEAR(r.an, 0, 1e-15);
+  DX_EXPECT_NEAR(r.at, 0, 0);
+  DX_EXPECT_INT(dx_anisotropy_fit_eq25(3, nx, ny, z, NULL, &r, &e), DX_ERR_NUMERIC);
+  DX_EXPECT(isnan(r.an) && !isnan(r.a));
+  DX_EXPECT(strstr(e.message, "eq. 25") != NULL);
+  DX_EXPECT_INT(dx_anisotropy_fit_eq25(0, NULL, NULL, fn, NULL, &r, &e), DX_ERR_NUMERIC);
+}
+
+/* The fixed-threshold classes on the same network: with <fn>_0 = 2 N
+ * (chosen, not the set's 3.25 N), strong fn > 4, weak fn < 2: 6 strong,
+ * 2 and 4 medium (the bounds), 1 weak; Σ fn = 13: shares 6/13, 6/13, 1/13.
+ * The moving thresholds of dx_force_classes (<fn> = 3.25: strong > 6.5,
+ * weak < 3.25) give 0 strong, 2 medium (6, 4), 2 weak (2, 1). */
+DX_TEST(force_classes_with_fixed_thresholds) {
+  size_t cnt[3];
+  double share[3];
+  uint8_t cls[4];
+  dx_error e = {0};
+  DX_EXPECT_INT(dx_force_classes_fixed(4, H_FN, 2.0, cnt, share, cls, &e), DX_OK);
+  DX_EXPECT_INT(cnt[DX_CLASS_STRONG], 1);
+  DX_EXPECT_INT(cnt[DX_CLASS_MEDIUM], 2);
+  DX_EXPECT_INT(cnt[DX_CLASS_WEAK], 1);
+  DX_EXPECT_INT(cls[0], DX_CLASS_STRONG);
+  DX_EXPECT_INT(cls[1], DX_CLASS_MEDIUM);
+  DX_EXPECT_INT(cls[2], DX_CLASS_MEDIUM);
+  DX_EXPECT_INT(cls[3], DX_CLASS_WEAK);
+  DX_EXPECT_NEAR(share[DX_CLASS_STRONG], 6.0 / 13, 1e-15);
+  DX_EXPECT_NEAR(share[DX_CLASS_MEDIUM], 6.0 / 13, 1e-15);
+  DX_EXPECT_NEAR(share[DX_CLASS_WEAK], 1.0 / 13, 1e-15);
+  DX_EXPECT_NEAR(dx_force_classes(4, H_FN, cnt, NULL), 3.25, 1e-15);
+  DX_EXPECT_INT(cnt[DX_CLASS_STRONG], 0);
+  DX_EXPECT_INT(cnt[DX_CLASS_MEDIUM], 2);
+  DX_EXPECT_INT(cnt[DX_CLASS_WEAK], 2);
+  /* the reference equal to the set's own mean gives dx_force_classes' counts */
+  size_t c2[3];
+  DX_EXPECT_INT(dx_force_classes_fixed(4, H_FN, 3.25, c2, NULL, NULL, &e), DX_OK);
+  for (int k = 0; k < 3; k++) DX_EXPECT_INT(c2[k], cnt[k]);
+  /* no reference: an error, nothing counted */
+  DX_EXPECT_INT(dx_force_classes_fixed(4, H_FN, NAN, cnt, share, NULL, &e), DX_ERR_NUMERIC);
+  DX_EXPECT(cnt[0] == 0 && cnt[1] == 0 && cnt[2] == 0 && isnan(share[2]));
+  DX_EXPECT_INT(dx_force_classes_fixed(4, H_FN, 0.0, cnt, NULL, NULL, &e), DX_ERR_NUMERIC);
+  /* no force at all: counted, shares undefined */
+  double z[2] = {0, 0};
+  DX_EXPECT_INT(dx_force_classes_fixed(2, z, 1.0, cnt, share, NULL, &e), DX_OK);
+  DX_EXPECT_INT(cnt[DX_CLASS_WEAK], 2);
+  DX_EXPECT(isnan(share[0]));
 }
 
 DX_TEST(line_fit_and_stddev) {

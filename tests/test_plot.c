@@ -2,7 +2,8 @@
  * (tools/plot/make_synthetic.py writes it in the format of
  * docs/output-format.md), the VTK structure check, and the skipping of
  * figures whose inputs are missing.  Runs from the source root; skips (with
- * a message) when /usr/bin/python3 or its matplotlib/numpy are missing. */
+ * a message) when /usr/bin/python3 or its matplotlib/numpy are missing;
+ * compare.py's tables on the same folders. */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -136,6 +137,46 @@ DX_TEST(plot_skips_figures_whose_inputs_are_missing) {
   DX_EXPECT_INT(run("grep -q 'skipped gradation.png' '%s/partial.log'%s", d, ""), 0);
   /* a folder with nothing in it: every figure skipped, no crash */
   DX_EXPECT_INT(run("mkdir -p '%s/empty' && " PY " tools/plot/dexfem_plot.py '%s/empty' 2>/dev/null", d, d), 0);
+}
+
+/* compare.py: Table 4's layout for the classes of the thresholds fixed at
+ * rld 0 and the principal directions, at 0, 4 and 18 % RLD; a mark the run
+ * did not reach prints "—".  The BD values are those make_synthetic.py
+ * writes (no random draw: n_contacts = int(288 · 1.9) = 547 at rld 0,
+ * n_strong0 = int(547 · 0.06) = 32, θ from its model). */
+/* compare.py on d/bd_name and d/be into d/md: its output holds the two
+ * lines given and no "—" in the rows of the samples matching no_dash */
+static void expect_compare(const char *d, const char *bd_name, const char *md, const char *classes,
+                           const char *directions, const char *no_dash) {
+  char cmd[1024];
+  snprintf(cmd, sizeof cmd, PY " tools/plot/compare.py '%s/%s' '%s/be' > '%s/%s' 2>&1", d, bd_name, d, d, md);
+  DX_EXPECT_INT(run("%s%s", cmd, ""), 0);
+  const char *want[2] = {classes, directions};
+  for (int k = 0; k < 2; k++) {
+    snprintf(cmd, sizeof cmd, "grep -qF '%s' '%s/%s'", want[k], d, md);
+    DX_EXPECT_MSG(run("%s%s", cmd, "") == 0, "%s/%s has no line %s", d, md, want[k]);
+  }
+  snprintf(cmd, sizeof cmd, "test $(grep '^| %s |' '%s/%s' | grep -c '—') -eq 0", no_dash, d, md);
+  DX_EXPECT_MSG(run("%s%s", cmd, "") == 0, "%s/%s: a '—' in a row of %s", d, md, no_dash);
+}
+
+DX_TEST(compare_prints_fixed_classes_and_directions_at_the_table4_marks) {
+  if (!have_python()) return;
+  const char *d = synthetic();
+  if (!d) return;
+  /* every mark reached */
+  expect_compare(d, "bd", "compare.md",
+                 "| BD | 32 | 250 | 103 | 215 | 191 | 208 | 300 | 191 | 266 | 0.25 | 0.645 | 0.391 |",
+                 "| BD | 90 | 40 | 48 | 90 | 38 | 38 | 90 | 45 | 45 |", "B[DE]");
+  /* BD cut at 10 % RLD: the 18 % cells are "—", nothing else changes */
+  char cmd[1024];
+  snprintf(cmd, sizeof cmd,
+           "rm -rf '%s/short' && cp -r '%s/bd' '%s/short' && awk -F, 'NR == 1 || $4 <= 0.1' '%s/bd/series.csv' "
+           "> '%s/short/series.csv'", d, d, d, d, d);
+  DX_EXPECT_INT(run("%s%s", cmd, ""), 0);
+  expect_compare(d, "short", "short.md",
+                 "| BD | 32 | 250 | — | 215 | 191 | — | 300 | 191 | — | 0.25 | 0.645 | — |",
+                 "| BD | 90 | 40 | — | 90 | 38 | — | 90 | 45 | — |", "BE");
 }
 
 DX_TEST(vtk_files_pass_the_structure_check_and_broken_ones_fail) {

@@ -551,3 +551,190 @@ DX_TEST(a_breakable_slice_run_does_not_depend_on_its_thickness) {
   snprintf(cmd, sizeof cmd, "rm -rf %s %s", d1, d2);
   DX_EXPECT(system(cmd) == 0);
 }
+
+/* ---- the section 5 columns of series.csv through the run driver ---------- */
+
+/* series.csv as numbers ("nan" reads as NaN) with the header's names. */
+typedef struct series_tab {
+  int nrow, ncol;
+  char name[128][32];
+  double *v; /* nrow x ncol */
+} series_tab;
+
+static int series_read(const char *path, series_tab *t) {
+  memset(t, 0, sizeof *t);
+  size_t n = 0;
+  char *text = slurp(path, &n);
+  if (!text) return 0;
+  int cap = 0;
+  char *save = NULL;
+  for (char *line = strtok_r(text, "\n", &save); line; line = strtok_r(NULL, "\n", &save)) {
+    if (!t->ncol) {
+      for (char *c = line; c && t->ncol < 128; t->ncol++) {
+        char *e = strchr(c, ',');
+        snprintf(t->name[t->ncol], sizeof t->name[0], "%.*s", e ? (int)(e - c) : (int)strlen(c), c);
+        c = e ? e + 1 : NULL;
+      }
+      continue;
+    }
+    if (t->nrow == cap) {
+      cap = cap ? 2 * cap : 256;
+      double *q = realloc(t->v, (size_t)cap * (size_t)t->ncol * sizeof(double));
+      if (!q) break;
+      t->v = q;
+    }
+    char *c = line;
+    for (int k = 0; k < t->ncol; k++) {
+      t->v[t->nrow * t->ncol + k] = c ? strtod(c, NULL) : NAN;
+      c = c && strchr(c, ',') ? strchr(c, ',') + 1 : NULL;
+    }
+    t->nrow++;
+  }
+  free(text);
+  return t->nrow > 0;
+}
+
+static int series_col(const series_tab *t, const char *name) {
+  for (int k = 0; k < t->ncol; k++)
+    if (!strcmp(t->name[k], name)) return k;
+  dx_test_fail(__FILE__, __LINE__, "series.csv has no column %s", name);
+  return 0;
+}
+
+static double cell(const series_tab *t, int r, int c) { return t->v[r * t->ncol + c]; }
+
+static volatile int s5_stop;
+static void s5_stopper(void *user, const dx_progress *p) {
+  (void)user;
+  if (!strcmp(p->phase, "shearing") && p->rld >= 0.003) s5_stop = 1;
+}
+
+static dx_status s5_run(const char *dir, const char *from, bool resume, dx_progress_fn cb,
+                        dx_error *e) {
+  const char *ov[] = {"shear_box.rld_end=0.006", "output.vtk=false"};
+  dx_scene *s = NULL;
+  dx_status st = dx_scene_load("scenes/direct-shear-small.json", ov, 2, &s, e);
+  if (st != DX_OK) return st;
+  dx_run_options opt = {.out_dir = dir, .from = from, .progress = cb, .progress_interval = cb ? 0 : 1.0,
+                        .command_line = "test", .resume = resume, .stop = &s5_stop};
+  dx_run_summary sum;
+  st = dx_run(s, &opt, &sum, e);
+  dx_scene_destroy(s);
+  return st;
+}
+
+static const char *const S5_COLS[] = {"an_eq25", "theta_n_eq25", "at_eq25", "fn_mean0",
+                                      "n_strong0", "n_medium0", "n_weak0", "fn_share_strong0",
+                                      "fn_share_medium0", "fn_share_weak0"};
+#define S5_N (int)(sizeof S5_COLS / sizeof S5_COLS[0])
+
+static int same_value(double x, double y) { return x == y || (isnan(x) && isnan(y)); }
+
+/* The new columns are appended after the existing ones, finite while
+ * shearing, with the fixed thresholds of the rld-0 row (where they give the
+ * moving classes' counts, the two means being the same); a run started
+ * --from the confined checkpoint writes the same shearing rows; a run
+ * resumed part way through shearing writes the same rows except that the
+ * fixed-threshold columns may be unknown (NaN: <fn>_0 is not in the
+ * checkpoint yet), never different. */
+DX_TEST(section5_columns_through_the_run_driver) {
+  char a[128], b[128], c[128], p[512];
+  snprintf(a, sizeof a, "/tmp/dexfem-test-s5a-%d", (int)getpid());
+  snprintf(b, sizeof b, "/tmp/dexfem-test-s5b-%d", (int)getpid());
+  snprintf(c, sizeof c, "/tmp/dexfem-test-s5c-%d", (int)getpid());
+  dx_error e = {0};
+  s5_stop = 0;
+  DX_EXPECT_MSG(s5_run(a, NULL, false, NULL, &e) == DX_OK, "run: %s", e.message);
+  snprintf(p, sizeof p, "%s/checkpoint-confined.dxc", a);
+  DX_EXPECT_MSG(s5_run(b, p, false, NULL, &e) == DX_OK, "--from: %s", e.message);
+  DX_EXPECT_INT(s5_run(c, NULL, false, s5_stopper, &e), DX_ERR_INTERRUPTED);
+  s5_stop = 0;
+  DX_EXPECT_MSG(s5_run(c, NULL, true, NULL, &e) == DX_OK, "--resume: %s", e.message);
+  series_tab ta, tb, tc;
+  snprintf(p, sizeof p, "%s/series.csv", a);
+  int ok = series_read(p, &ta);
+  snprintf(p, sizeof p, "%s/series.csv", b);
+  ok &= series_read(p, &tb);
+  snprintf(p, sizeof p, "%s/series.csv", c);
+  ok &= series_read(p, &tc);
+  DX_EXPECT_MSG(ok, "a series.csv is missing or empty");
+  if (ok) {
+    /* appended at the end, in this order */
+    DX_EXPECT_INT(ta.ncol, dx_series_ncolumns());
+    for (int k = 0; k < S5_N; k++)
+      DX_EXPECT_MSG(!strcmp(ta.name[ta.ncol - S5_N + k], S5_COLS[k]), "column %d is %s, want %s",
+                    ta.ncol - S5_N + k, ta.name[ta.ncol - S5_N + k], S5_COLS[k]);
+    int ph = series_col(&ta, "phase"), nc = series_col(&ta, "n_contacts");
+    int s0 = series_col(&ta, "n_strong0"), m0 = series_col(&ta, "n_medium0"), w0 = series_col(&ta, "n_weak0");
+    int f0 = series_col(&ta, "fn_mean0"), sh = series_col(&ta, "fn_share_strong0");
+    /* the rld-0 row: the last confinement row */
+    int r0 = -1, nshear = 0;
+    for (int r = 0; r < ta.nrow; r++) {
+      if (cell(&ta, r, ph) == DX_PHASE_CONFINEMENT) r0 = r;
+      nshear += cell(&ta, r, ph) == DX_PHASE_SHEARING;
+    }
+    DX_EXPECT(r0 >= 0 && nshear >= 5);
+    if (r0 >= 0) {
+      double fn0 = cell(&ta, r0, f0);
+      DX_EXPECT_MSG(fn0 > 0 && isfinite(fn0), "fn_mean0 %g at rld 0", fn0);
+      DX_EXPECT(cell(&ta, r0, s0) == cell(&ta, r0, series_col(&ta, "n_strong")));
+      DX_EXPECT(cell(&ta, r0, m0) == cell(&ta, r0, series_col(&ta, "n_medium")));
+      DX_EXPECT(cell(&ta, r0, w0) == cell(&ta, r0, series_col(&ta, "n_weak")));
+      for (int r = 0; r < ta.nrow; r++) {
+        if (r < r0) {
+          /* before the start of shearing there is no reference yet */
+          DX_EXPECT_MSG(isnan(cell(&ta, r, s0)) && isnan(cell(&ta, r, f0)), "row %d: n_strong0 %g", r,
+                        cell(&ta, r, s0));
+          continue;
+        }
+        for (int k = 0; k < S5_N; k++)
+          DX_EXPECT_MSG(isfinite(cell(&ta, r, ta.ncol - S5_N + k)), "row %d: %s = %g", r, S5_COLS[k],
+                        cell(&ta, r, ta.ncol - S5_N + k));
+        DX_EXPECT(cell(&ta, r, f0) == fn0);
+        DX_EXPECT(cell(&ta, r, s0) + cell(&ta, r, m0) + cell(&ta, r, w0) == cell(&ta, r, nc));
+        DX_EXPECT_NEAR(cell(&ta, r, sh) + cell(&ta, r, sh + 1) + cell(&ta, r, sh + 2), 1.0, 1e-8);
+        double th = cell(&ta, r, series_col(&ta, "theta_n_eq25"));
+        DX_EXPECT(th >= 0 && th < 180);
+      }
+    }
+    /* --from the confined checkpoint: the shearing rows of the full run */
+    int rb = 0;
+    for (int r = 0; r < ta.nrow && ok; r++) {
+      if (cell(&ta, r, ph) != DX_PHASE_SHEARING) continue;
+      if (rb >= tb.nrow) {
+        dx_test_fail(__FILE__, __LINE__, "--from: %d rows, fewer than the full run's", tb.nrow);
+        break;
+      }
+      for (int k = 0; k < ta.ncol; k++)
+        if (!same_value(cell(&ta, r, k), cell(&tb, rb, k))) {
+          dx_test_fail(__FILE__, __LINE__, "--from: row %d %s = %.10g, the full run's %.10g", rb,
+                       ta.name[k], cell(&tb, rb, k), cell(&ta, r, k));
+          ok = 0;
+          break;
+        }
+      rb++;
+    }
+    DX_EXPECT_INT(rb, tb.nrow);
+    /* --resume mid-shearing: the same rows, the fixed classes equal or unknown */
+    DX_EXPECT_INT(tc.nrow, ta.nrow);
+    int unknown = 0;
+    for (int r = 0; r < ta.nrow && r < tc.nrow; r++)
+      for (int k = 0; k < ta.ncol; k++) {
+        double x = cell(&ta, r, k), y = cell(&tc, r, k);
+        int fixed = k == f0 || k == s0 || k == m0 || k == w0 || (k >= sh && k < sh + 3);
+        if (same_value(x, y)) continue;
+        if (fixed && isnan(y)) {
+          unknown++;
+          continue;
+        }
+        dx_test_fail(__FILE__, __LINE__, "--resume: row %d %s = %.10g, the straight run's %.10g", r,
+                     ta.name[k], y, x);
+        r = ta.nrow;
+        break;
+      }
+    if (unknown) fprintf(stderr, "  --resume mid-shearing: %d fixed-threshold values unknown (NaN)\n", unknown);
+  }
+  free(ta.v), free(tb.v), free(tc.v);
+  snprintf(p, sizeof p, "rm -rf %s %s %s", a, b, c);
+  DX_EXPECT(system(p) == 0);
+}

@@ -4,6 +4,7 @@
 
 #include <assert.h>
 #include <math.h>
+#include <stdbool.h>
 
 #include "base/error.h"
 
@@ -16,12 +17,17 @@ static double half_angle(double s, double c) {
   return th;
 }
 
-dx_status dx_anisotropy_fit(size_t n, const double *nx, const double *ny,
-                            const double *fn, const double *ft,
-                            dx_anisotropy *out, dx_error *err) {
-  assert(out && (n == 0 || (nx && ny)));
-  *out = (dx_anisotropy){.n = n, .a = NAN, .theta_a = NAN, .an = NAN, .theta_n = NAN,
-                         .at = NAN, .theta_t = NAN, .f0 = NAN, .fn_mean = NAN};
+/* The contact means the closed forms of eqs. 19-21 use: A = 2<cos 2θ>,
+ * B = 2<sin 2θ>, S0 = <fn>, Sc, Ss = <fn cos 2θ>, <fn sin 2θ> (N), Tc, Ts =
+ * <ft cos 2θ>, <ft sin 2θ> (N).  Fills out->a and out->θa; the force means
+ * are 0 when fn (or ft) is NULL. */
+typedef struct harmonics {
+  double A, B, S0, Sc, Ss, Tc, Ts;
+} harmonics;
+
+static dx_status harmonic_means(size_t n, const double *nx, const double *ny, const double *fn,
+                                const double *ft, harmonics *h, dx_anisotropy *out,
+                                dx_error *err) {
   if (n == 0)
     return dx_error_set(err, DX_ERR_NUMERIC, "anisotropy fit: no contacts");
   /* cos 2θ = (nx² - ny²)/|n|², sin 2θ = 2 nx ny/|n|²: no trigonometry, and
@@ -46,40 +52,74 @@ dx_status dx_anisotropy_fit(size_t n, const double *nx, const double *ny,
     }
   }
   double inv = 1.0 / (double)n;
-  double A = 2 * c2 * inv, B = 2 * s2 * inv;
-  out->a = hypot(A, B);
-  out->theta_a = half_angle(B, A);
-  if (!fn) return DX_OK;
-  S0 *= inv;
-  Sc *= inv;
-  Ss *= inv;
-  Tc *= inv;
-  Ts *= inv;
-  out->fn_mean = S0;
-  /* <fn> = f0 [1 + a an cos 2(θa - θn)/2] under eqs. 19-20: the fabric and
-   * the force harmonics couple, so f0 is not <fn>.  Eliminating an gives
-   * f0 (1 - a²/2) = S0 - A Sc - B Ss (DESIGN §6, docs/analysis.md). */
-  double den = 1 - 0.5 * (A * A + B * B);
-  if (!(den > 1e-12))
-    return dx_error_set(err, DX_ERR_NUMERIC,
-                        "anisotropy fit: fabric anisotropy a = %.6g >= sqrt(2): f0 is "
-                        "undefined (contacts almost all in one direction)", out->a);
-  double f0 = (S0 - A * Sc - B * Ss) / den;
-  if (!(f0 > 0) || !isfinite(f0))
-    return dx_error_set(err, DX_ERR_NUMERIC,
-                        "anisotropy fit: f0 = %.6g N is not positive (mean fn %.6g N)", f0, S0);
+  *h = (harmonics){.A = 2 * c2 * inv, .B = 2 * s2 * inv, .S0 = S0 * inv, .Sc = Sc * inv,
+                   .Ss = Ss * inv, .Tc = Tc * inv, .Ts = Ts * inv};
+  out->a = hypot(h->A, h->B);
+  out->theta_a = half_angle(h->B, h->A);
+  if (fn) out->fn_mean = h->S0;
+  return DX_OK;
+}
+
+/* an, θn and (with ft) at, θt of eqs. 20-21 for a given f0 (N):
+ * Sc = f0 (A + An)/2, Ss = f0 (B + Bn)/2, Tc = f0 at sin 2θt / 2,
+ * Ts = -f0 at cos 2θt / 2. */
+static void force_harmonics(const harmonics *h, double f0, bool with_ft, dx_anisotropy *out) {
   out->f0 = f0;
-  double An = 2 * Sc / f0 - A, Bn = 2 * Ss / f0 - B;
+  double An = 2 * h->Sc / f0 - h->A, Bn = 2 * h->Ss / f0 - h->B;
   out->an = hypot(An, Bn);
   out->theta_n = half_angle(Bn, An);
-  if (ft) {
-    double At = -2 * Ts / f0, Bt = 2 * Tc / f0;
+  if (with_ft) {
+    double At = -2 * h->Ts / f0, Bt = 2 * h->Tc / f0;
     out->at = hypot(At, Bt);
     out->theta_t = half_angle(Bt, At);
   } else {
     out->at = 0;
     out->theta_t = 0;
   }
+}
+
+static const dx_anisotropy NAN_FIT = {.a = NAN, .theta_a = NAN, .an = NAN, .theta_n = NAN,
+                                      .at = NAN, .theta_t = NAN, .f0 = NAN, .fn_mean = NAN};
+
+dx_status dx_anisotropy_fit(size_t n, const double *nx, const double *ny,
+                            const double *fn, const double *ft,
+                            dx_anisotropy *out, dx_error *err) {
+  assert(out && (n == 0 || (nx && ny)));
+  *out = NAN_FIT;
+  out->n = n;
+  harmonics h;
+  DX_CHECK(harmonic_means(n, nx, ny, fn, ft, &h, out, err));
+  if (!fn) return DX_OK;
+  /* <fn> = f0 [1 + a an cos 2(θa - θn)/2] under eqs. 19-20: the fabric and
+   * the force harmonics couple, so f0 is not <fn>.  Eliminating an gives
+   * f0 (1 - a²/2) = S0 - A Sc - B Ss (DESIGN §6, docs/analysis.md). */
+  double den = 1 - 0.5 * (h.A * h.A + h.B * h.B);
+  if (!(den > 1e-12))
+    return dx_error_set(err, DX_ERR_NUMERIC,
+                        "anisotropy fit: fabric anisotropy a = %.6g >= sqrt(2): f0 is "
+                        "undefined (contacts almost all in one direction)", out->a);
+  double f0 = (h.S0 - h.A * h.Sc - h.B * h.Ss) / den;
+  if (!(f0 > 0) || !isfinite(f0))
+    return dx_error_set(err, DX_ERR_NUMERIC,
+                        "anisotropy fit: f0 = %.6g N is not positive (mean fn %.6g N)", f0, h.S0);
+  force_harmonics(&h, f0, ft != NULL, out);
+  return DX_OK;
+}
+
+dx_status dx_anisotropy_fit_eq25(size_t n, const double *nx, const double *ny,
+                                 const double *fn, const double *ft,
+                                 dx_anisotropy *out, dx_error *err) {
+  assert(out && fn && (n == 0 || (nx && ny)));
+  *out = NAN_FIT;
+  out->n = n;
+  harmonics h;
+  DX_CHECK(harmonic_means(n, nx, ny, fn, ft, &h, out, err));
+  /* the paper's reading: f0 is the mean contact force itself, so no
+   * condition on a (no 1 - a²/2 to divide by) */
+  if (!(h.S0 > 0) || !isfinite(h.S0))
+    return dx_error_set(err, DX_ERR_NUMERIC, "anisotropy fit (eq. 25): mean fn %.6g N is not positive",
+                        h.S0);
+  force_harmonics(&h, h.S0, ft != NULL, out);
   return DX_OK;
 }
 
@@ -167,16 +207,39 @@ double dx_participation_number(size_t n, const double *f) {
   return (sum * sum) / ((double)n * sum2);
 }
 
+/* strong fn > 2 ref, weak fn < ref, medium otherwise (ref in N); share
+ * (may be NULL) the fraction of Σ fn per class */
+static void classify(size_t n, const double *fn, double ref, size_t counts[3], double share[3],
+                     uint8_t *cls) {
+  double sum[3] = {0, 0, 0};
+  for (size_t k = 0; k < n; k++) {
+    int c = fn[k] > 2 * ref ? DX_CLASS_STRONG : fn[k] < ref ? DX_CLASS_WEAK : DX_CLASS_MEDIUM;
+    counts[c]++;
+    sum[c] += fn[k];
+    if (cls) cls[k] = (uint8_t)c;
+  }
+  if (!share) return;
+  double total = sum[0] + sum[1] + sum[2];
+  for (int c = 0; c < 3; c++) share[c] = total > 0 ? sum[c] / total : NAN;
+}
+
 double dx_force_classes(size_t n, const double *fn, size_t counts[3], uint8_t *cls) {
   counts[0] = counts[1] = counts[2] = 0;
   if (n == 0) return NAN;
   double mean = dx_mean(n, fn);
-  for (size_t k = 0; k < n; k++) {
-    int c = fn[k] > 2 * mean ? DX_CLASS_STRONG : fn[k] < mean ? DX_CLASS_WEAK : DX_CLASS_MEDIUM;
-    counts[c]++;
-    if (cls) cls[k] = (uint8_t)c;
-  }
+  classify(n, fn, mean, counts, NULL, cls);
   return mean;
+}
+
+dx_status dx_force_classes_fixed(size_t n, const double *fn, double fn_ref, size_t counts[3],
+                                 double share[3], uint8_t *cls, dx_error *err) {
+  counts[0] = counts[1] = counts[2] = 0;
+  if (share) share[0] = share[1] = share[2] = NAN;
+  if (!(fn_ref > 0) || !isfinite(fn_ref))
+    return dx_error_set(err, DX_ERR_NUMERIC,
+                        "force classes: reference normal force %g N is not positive", fn_ref);
+  classify(n, fn, fn_ref, counts, share, cls);
+  return DX_OK;
 }
 
 dx_status dx_line_fit(size_t n, const double *x, const double *y, dx_line *out,

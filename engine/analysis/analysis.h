@@ -49,6 +49,21 @@ dx_status dx_anisotropy_fit(size_t n, const double *nx, const double *ny,
                             const double *fn, const double *ft,
                             dx_anisotropy *out, dx_error *err);
 
+/* The same fits with f0 = <fn>, the mean normal contact force, as the paper
+ * writes f0 in eqs. 20, 21 and 25 ("the average inter-particle contact
+ * force"), without the fabric-force coupling correction: An = 2 Sc/<fn> - A,
+ * Bn = 2 Ss/<fn> - B, at from -2 Ts/<fn> and 2 Tc/<fn> (docs/analysis.md).
+ * a, θa and θt are those of dx_anisotropy_fit; an, θn and at differ (at by
+ * the factor f0/<fn>); out->f0 = out->fn_mean = <fn> (N).  The stress of
+ * eqs. 22-25 rebuilt from these values is not the contact stress (it is with
+ * dx_anisotropy_fit's): series.csv keeps both (an and an_eq25).  fn must not
+ * be NULL; ft may be (at = θt = 0).  Fails with DX_ERR_NUMERIC (fields that
+ * cannot be defined NaN, a and θa still filled) when n == 0, a normal is zero
+ * or non-finite, or <fn> <= 0. */
+dx_status dx_anisotropy_fit_eq25(size_t n, const double *nx, const double *ny,
+                                 const double *fn, const double *ft,
+                                 dx_anisotropy *out, dx_error *err);
+
 /* A 2D symmetric stress tensor (Pa, compression positive). */
 typedef struct dx_stress2 {
   double s11, s22, s12;
@@ -103,6 +118,17 @@ double dx_participation_number(size_t n, const double *f);
  * [2] strong; cls (may be NULL) gets 0/1/2 per contact.  Returns ⟨fn⟩. */
 enum { DX_CLASS_WEAK = 0, DX_CLASS_MEDIUM = 1, DX_CLASS_STRONG = 2 };
 double dx_force_classes(size_t n, const double *fn, size_t counts[3], uint8_t *cls);
+
+/* The same classes against a FIXED reference force fn_ref (N) instead of
+ * the set's own mean: strong fn > 2 fn_ref, weak fn < fn_ref, medium
+ * otherwise (the bounds are medium).  With fn_ref the <fn> of the start of
+ * shearing, the counts of successive states are comparable (the thresholds
+ * of dx_force_classes move with <fn>).  share (may be NULL) gets the
+ * fraction of Σ fn carried by each class (NaN when Σ fn <= 0); cls as for
+ * dx_force_classes.  Fails with DX_ERR_NUMERIC (counts 0, share NaN) when
+ * fn_ref is not finite and positive. */
+dx_status dx_force_classes_fixed(size_t n, const double *fn, double fn_ref, size_t counts[3],
+                                 double share[3], uint8_t *cls, dx_error *err);
 
 /* Least-squares line y = slope x + intercept; r2 the coefficient of
  * determination (1 when y is constant and fitted exactly).  Fails with

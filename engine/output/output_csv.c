@@ -15,7 +15,11 @@ const char *const dx_series_columns[] = {
     "phi_micro_wang", "phi_micro_rb", "phi_micro_rb_simple", "gamma", "n_strong", "n_medium",
     "n_weak", "cracked_pct", "broken_pct", "n_fragments", "s11_fabric", "s22_fabric",
     "s12_fabric", "dx_height_slope", "dy_std", "rotation_mean_abs", "rotation_relative_mean", "overlap_mean",
-    "overlap_max", NULL};
+    "overlap_max",
+    /* appended, so the indices above do not move: the section 5 statistics
+     * in the paper's own reading (docs/analysis.md) */
+    "an_eq25", "theta_n_eq25", "at_eq25", "fn_mean0", "n_strong0", "n_medium0", "n_weak0",
+    "fn_share_strong0", "fn_share_medium0", "fn_share_weak0", NULL};
 
 int dx_series_ncolumns(void) {
   int n = 0;

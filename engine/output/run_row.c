@@ -10,6 +10,21 @@
 
 static const double RAD2DEG = 180.0 / M_PI;
 
+/* a touching contact between two particles (no wall): the fabric set */
+static int particle_contact(const dx_particles *p, const dx_contacts *c, size_t k) {
+  return c->area[k] > 0 && !((p->flags[c->i[k]] | p->flags[c->j[k]]) & DX_PF_KINEMATIC);
+}
+
+double dx_row_fn_mean(const dx_world *w) {
+  /* summed in contact order like dx_mean over the row's fn array, so at the
+   * rld-0 row this is bit for bit the <fn> of n_strong's thresholds */
+  double s = 0;
+  size_t n = 0;
+  for (size_t k = 0; k < w->c.count; k++)
+    if (particle_contact(&w->p, &w->c, k)) s += w->c.fn[k], n++;
+  return n ? s / (double)n : NAN;
+}
+
 dx_status dx_row_compute(const dx_world *w, const dx_row_context *ctx, double *v, dx_error *err) {
   const dx_particles *p = &w->p;
   const dx_contacts *c = &w->c;
@@ -86,7 +101,19 @@ dx_status dx_row_compute(const dx_world *w, const dx_row_context *ctx, double *v
     size_t counts[3];
     dx_force_classes(npp, fn, counts, NULL);
     v[28] = (double)counts[2], v[29] = (double)counts[1], v[30] = (double)counts[0];
+    /* the paper's reading of f0 (= <fn>, eq. 25) beside the fit's above */
+    dx_anisotropy a25;
+    if (dx_anisotropy_fit_eq25(npp, nx, ny, fn, ft, &a25, &e2) == DX_OK)
+      v[43] = a25.an, v[44] = a25.theta_n * RAD2DEG, v[45] = a25.at;
+    /* classes against the thresholds of the start of shearing, fixed */
+    double share[3];
+    if (dx_force_classes_fixed(npp, fn, ctx->fn_mean0, counts, share, NULL, &e2) == DX_OK) {
+      v[47] = (double)counts[2], v[48] = (double)counts[1], v[49] = (double)counts[0];
+      v[50] = share[2], v[51] = share[1], v[52] = share[0];
+    }
   }
+  /* N per m of out-of-plane thickness, like f0 */
+  if (ctx->fn_mean0 > 0) v[46] = ctx->fn_mean0 / th;
   v[31] = ctx->cracked_pct, v[32] = ctx->broken_pct, v[33] = ctx->n_fragments;
   /* overlap depth A/L relative to the smaller particle's equal-area
    * diameter: how far the soft-contact idealization is stretched */

@@ -11,7 +11,17 @@ typedef struct dx_row_context {
   double area;           /* box area (m^2); <= 0: unknown (no void ratio, stress per box) */
   double void_ratio;     /* from the protocol; NaN: (area - solids) / solids */
   double cracked_pct, broken_pct, n_fragments;
+  /* <fn> of the particle-particle contacts at the start of shearing (the
+   * rld-0 state; a free run: its first row), N for the slice as the
+   * contact forces are (dx_row_fn_mean): the fixed thresholds of n_strong0,
+   * n_medium0, n_weak0.  <= 0 or NaN: unknown, those columns are NaN. */
+  double fn_mean0;
 } dx_row_context;
+
+/* <fn> over the particle-particle contacts that touch (N, the slice's
+ * force), the same set and the same sum as the row's classes; NaN when
+ * there are none. */
+double dx_row_fn_mean(const dx_world *w);
 
 /* v has dx_series_ncolumns() slots. */
 dx_status dx_row_compute(const dx_world *w, const dx_row_context *ctx, double *v, dx_error *err);

@@ -45,6 +45,9 @@ typedef struct driver {
    * run resumed or started from a checkpoint begins part way, so the ETA is
    * the rate since then, not since fraction 0 (s, 0..1; fraction < 0: none yet) */
   double eta_f0, eta_t0;
+  /* <fn> at the start of shearing (N, slice; NaN: not known), the fixed
+   * class thresholds of series.csv (engine/output/run_row.h) */
+  double fn_mean0;
 } driver;
 
 static const char *phase_name(int ph) {
@@ -85,6 +88,9 @@ static dx_status write_row(driver *d, const dx_proto_info *info, dx_error *err) 
   int64_t nfrag = 0;
   dx_breakage_stats(d->sim->bk, d->w, &ctx.cracked_pct, &ctx.broken_pct, &nfrag);
   ctx.n_fragments = (double)nfrag;
+  /* a free run's reference is its first row (not one resumed part way) */
+  if (!info && d->rows == 0 && !d->opt->resume) d->fn_mean0 = dx_row_fn_mean(d->w);
+  ctx.fn_mean0 = d->fn_mean0;
   DX_CHECK(dx_row_compute(d->w, &ctx, d->row, err));
   d->rows++;
   return dx_series_row(d->series, d->row, err);
@@ -342,6 +348,8 @@ static dx_status run_protocol(driver *d, dx_error *err) {
       d->phase_seconds[info.phase] += t_now - t_prev;
     }
     t_prev = t_now;
+    /* the rld-0 state (the confined checkpoint's) */
+    if (info.checkpoint_due) d->fn_mean0 = dx_row_fn_mean(d->w);
     if (info.row_due) {
       DX_CHECK(write_row(d, &info, err));
       DX_CHECK(after_row(d, err));
@@ -394,6 +402,7 @@ dx_status dx_run(const dx_scene *scene, const dx_run_options *opt, dx_run_summar
   d->opt = opt;
   d->t_start = d->t_last_progress = dx_now();
   d->eta_f0 = -1;
+  d->fn_mean0 = NAN;
   if (opt->out_dir) snprintf(d->dir, sizeof d->dir, "%s", opt->out_dir);
   else if (scene->output.dir[0]) snprintf(d->dir, sizeof d->dir, "%s", scene->output.dir);
   else snprintf(d->dir, sizeof d->dir, "results/%s", scene->name);
@@ -421,6 +430,15 @@ dx_status dx_run(const dx_scene *scene, const dx_run_options *opt, dx_run_summar
     if (opt->from) DX_GOTO(dx_checkpoint_read(d->sim, opt->from, err), done);
     snprintf(path, sizeof path, "%s/series.csv", d->dir);
     DX_GOTO(dx_series_open(path, &d->series, err), done);
+  }
+  /* from a checkpoint of the rld-0 state itself (checkpoint-confined.dxc)
+   * <fn>_0 is the loaded world's; later in shearing it is not known here
+   * (not saved): the fixed-threshold columns stay NaN */
+  if (d->sim->protocol && (opt->resume || opt->from) &&
+      dx_protocol_phase(d->sim->protocol) == DX_PHASE_SHEARING) {
+    dx_proto_stats ps;
+    dx_protocol_stats(d->sim->protocol, d->w, &ps);
+    if (ps.phase_steps == 0) d->fn_mean0 = dx_row_fn_mean(d->w);
   }
   if (d->sim->protocol)
     DX_GOTO(run_protocol(d, err), done);

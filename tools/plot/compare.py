@@ -7,9 +7,18 @@ the way the paper's section 5 does, as Markdown on stdout:
 Peak and residual mobilized friction angle (eq. 28), maximum dilation, void
 ratio at the start and at the end, Cr % and Br % at 4 % and 18 % RLD, number
 of particles at the end, Table 4 (strong contacts and participation number at
-0, 4 and 18 % RLD), the anisotropies at the peak, the two samples along the
-test (0.1, 1, 4, 9 % and the end) and the overlap depths.  Every number is read
-from the folders' series.csv, so the table is reproducible from the runs.
+0, 4 and 18 % RLD), in the same layout the contact classes with the
+thresholds fixed at the start of shearing and the principal directions θa, θn,
+θt, the anisotropies at the peak, the two samples along the test (0.1, 1, 4,
+9 % and the end) and the overlap depths.  Every number is read from the
+folders' series.csv, so the table is reproducible from the runs.
+
+The fixed-threshold and direction tables read each mark where the run has it:
+RLD 0 is the rld-0 row (the last confinement row, the state shearing starts
+from; a run started --from a checkpoint has none, and its first shearing row,
+0.1 % RLD, stands in, said under the table), 4 % and 18 % the nearest
+shearing row; a mark the run did not reach prints "—" (an undefined value or
+a column the folder lacks prints "–").
 """
 import csv
 import glob
@@ -21,11 +30,17 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 
 def load(d):
+    """The shearing rows (phase 4) as columns; under "rld0" the rld-0 row
+    (the last confinement row before them) as a dict, or None."""
     with open(f"{d}/series.csv") as f:
         rows = [r for r in csv.DictReader(f)]
     out = {k: [float(r[k]) for r in rows] for k in rows[0]} if rows else {}
-    shear = [i for i, p in enumerate(out.get("phase", [])) if p == 4]
-    return {k: [v[i] for i in shear] for k, v in out.items()}
+    phase = out.get("phase", [])
+    shear = [i for i, p in enumerate(phase) if p == 4]
+    s = {k: [v[i] for i in shear] for k, v in out.items()}
+    conf = [i for i in range(shear[0] if shear else len(phase)) if phase[i] == 3]
+    s["rld0"] = {k: v[conf[-1]] for k, v in out.items()} if conf and shear else None
+    return s
 
 
 def at(s, key, rld):
@@ -35,7 +50,26 @@ def at(s, key, rld):
     return s[key][i]
 
 
+MARKS = (0.0, 0.04, 0.18)   # Table 4's RLD marks (fractions)
+NOT_REACHED = "—"
+
+
+def at_mark(s, key, mark):
+    """key at an RLD mark: the rld-0 row for 0 (the first shearing row when
+    the series has none), the nearest shearing row for the others; NOT_REACHED
+    when the run ended before the mark, None when the column is missing."""
+    if key not in s or not s["rld"]:
+        return None
+    if mark == 0:
+        return s["rld0"][key] if s["rld0"] else s[key][0]
+    if max(s["rld"]) < mark - 1e-6:
+        return NOT_REACHED
+    return at(s, key, mark)
+
+
 def fmt(x, nd=3):
+    if x is NOT_REACHED:
+        return x
     return "–" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{nd}g}"
 
 
@@ -115,6 +149,7 @@ def main():
     for name, s in (("BD", bd), ("BE", be)):
         print(f"| {name} | " + " | ".join(fmt(x, 4) for x in s["strong"]) + " | " +
               " | ".join(fmt(x, 3) for x in s["gamma"]) + " |")
+    fixed_and_directions(sbd, sbe)
     th = thirds(sys.argv[2])
     if th:
         print()
@@ -133,6 +168,39 @@ def main():
         print(f"- {name}: mean {100 * s['overlap_mean'][0]:.2g} % -> {100 * s['overlap_mean'][-1]:.2g} %, "
               f"max {100 * s['overlap_max'][0]:.2g} % -> {100 * s['overlap_max'][-1]:.2g} %")
     return 0
+
+
+def fixed_and_directions(bd, be):
+    """Table 4's layout for the classes of the fixed thresholds of the start
+    of shearing (series.csv n_strong0, n_medium0, n_weak0, fn_share_strong0;
+    docs/analysis.md) and the principal directions θa, θn, θt."""
+    marks = " | ".join(f"{100 * m:.0f}" for m in MARKS)
+    heads = ", ".join(f"{100 * m:.0f} %" for m in MARKS)
+
+    def row(name, s, keys):
+        """keys: (column, significant digits) pairs, each at every mark"""
+        return f"| {name} | " + " | ".join(fmt(at_mark(s, k, m), nd) for k, nd in keys for m in MARKS) + " |"
+    print()
+    print(f"Contact classes with the thresholds of the start of shearing, strong fn > 2⟨fn⟩₀, "
+          f"weak fn < ⟨fn⟩₀ (RLD {heads}; {NOT_REACHED}: not reached):")
+    print()
+    print(f"| sample | strong {marks} | medium {marks} | weak {marks} | strong share of Σfn {marks} |")
+    print("|---|" + "---|" * (4 * len(MARKS)))
+    keys = (("n_strong0", 4), ("n_medium0", 4), ("n_weak0", 4), ("fn_share_strong0", 3))
+    for name, s in (("BD", bd), ("BE", be)):
+        print(row(name, s, keys))
+    print()
+    print(f"Principal directions, ° (RLD {heads}; {NOT_REACHED}: not reached):")
+    print()
+    print(f"| sample | θa {marks} | θn {marks} | θt {marks} |")
+    print("|---|" + "---|" * (3 * len(MARKS)))
+    for name, s in (("BD", bd), ("BE", be)):
+        print(row(name, s, (("theta_a", 3), ("theta_n", 3), ("theta_t", 3))))
+    for name, s in (("BD", bd), ("BE", be)):
+        if s["rld"] and not s["rld0"]:
+            print()
+            print(f"{name}: no rld-0 row in series.csv (run --from a checkpoint): RLD 0 is its "
+                  f"first shearing row, {100 * s['rld'][0]:.2g} %.")
 
 
 def along(bd, be, end):

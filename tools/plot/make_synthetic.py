@@ -33,7 +33,22 @@ SERIES_COLUMNS = [
     "kinetic_energy", "servo_error", "inertial_number", "a", "theta_a", "an", "theta_n",
     "at", "theta_t", "f0", "phi_micro_wang", "phi_micro_rb", "phi_micro_rb_simple",
     "gamma", "n_strong", "n_medium", "n_weak", "cracked_pct", "broken_pct", "n_fragments",
+    "s11_fabric", "s22_fabric", "s12_fabric", "dx_height_slope", "dy_std", "rotation_mean_abs",
+    "rotation_relative_mean", "overlap_mean", "overlap_max",
+    "an_eq25", "theta_n_eq25", "at_eq25", "fn_mean0", "n_strong0", "n_medium0", "n_weak0",
+    "fn_share_strong0", "fn_share_medium0", "fn_share_weak0",
 ]
+
+
+def eq25(m):
+    """an, θn (deg) and at with f0 = <fn>: under eqs. 19-20 <fn> = f0 (1 + c),
+    c = a an cos 2(θa - θn) / 2, so An' = (A + An)/(1 + c) - A and at' = at/(1 + c)
+    (docs/analysis.md)."""
+    c = 0.5 * m["a"] * m["an"] * math.cos(2 * (m["ta"] - m["tn"]))
+    A, B = m["a"] * math.cos(2 * m["ta"]), m["a"] * math.sin(2 * m["ta"])
+    An, Bn = m["an"] * math.cos(2 * m["tn"]), m["an"] * math.sin(2 * m["tn"])
+    An2, Bn2 = (A + An) / (1 + c) - A, (B + Bn) / (1 + c) - B
+    return math.hypot(An2, Bn2), math.degrees(0.5 * math.atan2(Bn2, An2)) % 180, m["at"] / (1 + c)
 
 
 def peak(r):
@@ -300,6 +315,15 @@ def main():
             n_c = int(n_p * (1.9 + 0.3 * g))
             n_strong = int(24 + 280 * g * (0.95 if be else 1.0))
             n_weak = int(0.62 * n_c)
+            # the classes of the thresholds fixed at rld 0 (the last confinement
+            # row): the mean force grows with shearing, so strong contacts
+            # multiply (the paper's Table 4: 24 -> 302); unknown before rld 0
+            known = ph >= 3
+            n_strong0 = int(n_c * (0.06 + (0.30 if be else 0.34) * g)) if known else math.nan
+            n_weak0 = int(n_c * (0.55 - 0.25 * g)) if known else math.nan
+            sh_s0 = 0.25 + 0.40 * g if known else math.nan
+            sh_w0 = 0.20 - 0.10 * g if known else math.nan
+            an25, tn25, at25 = eq25(m)
             vals = dict(step=int(0.5 / dt_step + r * steps_per_rld) + n, time=(int(0.5 / dt_step + r * steps_per_rld) + n) * dt_step,
                         phase=ph, rld=r, s11=s11, s22=s22, s12=s12, sb_shear=s12 * 1.03,
                         sb_vertical=s22 * 0.99, void_ratio=e, phi_macro=phi_macro, n_particles=n_p,
@@ -310,7 +334,16 @@ def main():
                         phi_micro_wang=wang, phi_micro_rb=rb, phi_micro_rb_simple=rbs,
                         gamma=(0.62 if be else 0.60) - (0.16 if be else 0.19) * g,
                         n_strong=n_strong, n_medium=n_c - n_strong - n_weak, n_weak=n_weak,
-                        cracked_pct=crk, broken_pct=brk, n_fragments=nfr)
+                        cracked_pct=crk, broken_pct=brk, n_fragments=nfr,
+                        s11_fabric=0.97 * s11, s22_fabric=0.97 * s22, s12_fabric=0.97 * s12,
+                        dx_height_slope=2.0 * r, dy_std=0.5 * r, rotation_mean_abs=1.9 * r,
+                        rotation_relative_mean=1.5 * r, overlap_mean=0.008 + 0.09 * r,
+                        overlap_max=0.036 + 0.45 * r,
+                        an_eq25=an25, theta_n_eq25=tn25, at_eq25=at25,
+                        fn_mean0=1.0e6 * CELL if known else math.nan,
+                        n_strong0=n_strong0, n_medium0=n_c - n_strong0 - n_weak0 if known else math.nan,
+                        n_weak0=n_weak0, fn_share_strong0=sh_s0, fn_share_medium0=1 - sh_s0 - sh_w0,
+                        fn_share_weak0=sh_w0)
             f.write(",".join(f"{vals[c]:.10g}" if isinstance(vals[c], float) else str(vals[c])
                              for c in SERIES_COLUMNS) + "\n")
 
