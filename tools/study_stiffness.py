@@ -86,8 +86,10 @@ def main():
     os.makedirs(a.out, exist_ok=True)
     res = {}
     t0 = time.time()
-    for kap in kappas:
-        for sd in seeds:
+    # seed-major: every kappa of the first seed first, so a study cut short
+    # still has the whole stiffness range
+    for sd in seeds:
+        for kap in kappas:
             d = os.path.join(a.out, f'k{kap:g}-s{sd}')
             res[(kap, sd)] = d
             if os.path.exists(os.path.join(d, 'run.json')):
