@@ -15,6 +15,7 @@
 #include <stdbool.h>
 #include <stdint.h>
 
+#include "base/bytes.h"
 #include "dexfem/dexfem.h"
 #include "engine/dem/world.h"
 #include "engine/xfem/xfem.h"
@@ -24,7 +25,8 @@
 #define DX_BREAK_MIN_FRACTION 0.01
 /* A split leaving a fragment deeper than this fraction of its equivalent
  * diameter (mean depth A/L) in one of the parent's neighbours is refused
- * (and counted): the contact would launch it (engine/breakage/breakage.c, too_deep). */
+ * (and counted): the contact would launch it (engine/breakage/breakage_split.c,
+ * too_deep). */
 #define DX_BREAK_MAX_DEPTH 0.25
 /* At most this many cracks per particle (further initiations are not tried). */
 #define DX_BREAK_MAX_CRACKS 4
@@ -119,9 +121,9 @@ void dx_crack_lines_free(dx_crack_lines *l);
 /* Crack state in checkpoints (engine/sim/checkpoint.c, section "XFEM"): the
  * cracks of every cracked particle (polylines, tips), body slots, the
  * original-particle bookkeeping behind Cr % and Br %, ids and counters.
- * dx_breakage_save writes up to cap bytes to buf (NULL: size only) and
- * returns the size; 0 without breakage. */
-size_t dx_breakage_save(const dx_breakage_state *s, const dx_world *w, void *buf, size_t cap);
+ * dx_breakage_save appends them to out (nothing without breakage; an
+ * allocation failure is out's sticky nomem flag). */
+void dx_breakage_save(const dx_breakage_state *s, const dx_world *w, dx_bytes_writer *out);
 /* Checks a saved state against the checkpoint's particle count and body
  * slots (crack[]) without changing anything. */
 dx_status dx_breakage_check_saved(const void *data, size_t len, size_t np, const int32_t *crack,

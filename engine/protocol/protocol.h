@@ -8,6 +8,7 @@
 
 #include <stdbool.h>
 
+#include "base/bytes.h"
 #include "engine/dem/world.h"
 
 typedef enum dx_phase {
@@ -76,8 +77,9 @@ typedef struct dx_proto_stats {
 void dx_protocol_stats(const dx_protocol *p, const dx_world *w, dx_proto_stats *out);
 
 /* Serialized protocol state, for checkpoints (phase, servo state, reference
- * positions...): bytes written to buf (NULL: just the size). */
-size_t dx_protocol_save(const dx_protocol *p, void *buf, size_t cap);
+ * positions...): appended to out (an allocation failure is out's sticky
+ * nomem flag). */
+void dx_protocol_save(const dx_protocol *p, dx_bytes_writer *out);
 dx_status dx_protocol_load(dx_protocol *p, const void *buf, size_t n, dx_error *err);
 
 #endif

@@ -732,10 +732,10 @@ typedef struct saved_state {
   int64_t at_stop[2], creep, hhold, hyd_n;
   double dL, mu_max, sigma_h[2], hyd_len, hyd_sum[3], hyd_mean[3], creep_max, end_stress[3];
 } saved_state;
+/* the layout on disk is the struct's bytes: no padding may creep in */
+_Static_assert(sizeof(saved_state) == 432, "saved protocol state is 432 bytes");
 
-size_t dx_protocol_save(const dx_protocol *p, void *buf, size_t cap) {
-  size_t need = sizeof(saved_state) + 3 * p->ngen * sizeof(double);
-  if (!buf || cap < need) return need;
+void dx_protocol_save(const dx_protocol *p, dx_bytes_writer *out) {
   saved_state s;
   memset(&s, 0, sizeof s);
   s.magic = SAVE_MAGIC;
@@ -754,36 +754,30 @@ size_t dx_protocol_save(const dx_protocol *p, void *buf, size_t cap) {
   memcpy(s.hyd_sum, p->hyd_sum, sizeof s.hyd_sum);
   memcpy(s.hyd_mean, p->hyd_mean, sizeof s.hyd_mean);
   memcpy(s.end_stress, p->end_stress, sizeof s.end_stress);
-  unsigned char *b = buf;
-  memcpy(b, &s, sizeof s);
-  b += sizeof s;
-  size_t n = p->ngen * sizeof(double);
-  if (n) {
-    memcpy(b, p->gx, n);
-    memcpy(b + n, p->gy, n);
-    memcpy(b + 2 * n, p->gth, n);
-  }
-  return need;
+  dx_bytes_put(out, &s, sizeof s);
+  DX_BYTES_PUT_ARRAY(out, p->gx, p->ngen);
+  DX_BYTES_PUT_ARRAY(out, p->gy, p->ngen);
+  DX_BYTES_PUT_ARRAY(out, p->gth, p->ngen);
 }
 
 dx_status dx_protocol_load(dx_protocol *p, const void *buf, size_t n, dx_error *err) {
-  saved_state s;
-  uint32_t magic = 0;
-  if (n >= sizeof magic) memcpy(&magic, buf, sizeof magic);
-  if (magic == SAVE_MAGIC_V1)
+  dx_bytes_reader r = dx_bytes_reader_of(buf, n), peek = r;
+  /* the tag first: a version 1 state is shorter than this version's */
+  if (dx_bytes_get_u32(&peek) == SAVE_MAGIC_V1)
     return dx_error_set(err, DX_ERR_CHECKPOINT,
                         "protocol state: version 1 (one-sided compaction), this build reads version "
                         "2 (hydrostatic compaction): rerun the preparation");
-  if (n < sizeof s)
+  saved_state s;
+  if (!dx_bytes_get(&r, &s, sizeof s))
     return dx_error_set(err, DX_ERR_CHECKPOINT, "protocol state: %zu bytes, need at least %zu", n,
                         sizeof s);
-  memcpy(&s, buf, sizeof s);
   if (s.magic != SAVE_MAGIC)
     return dx_error_set(err, DX_ERR_CHECKPOINT,
                         "protocol state: not a shear protocol state (tag 0x%08x, expected 0x%08x)",
                         s.magic, SAVE_MAGIC);
-  if (s.ngen < 0 || (size_t)s.ngen > (n - sizeof s) / (3 * sizeof(double)) ||
-      n != sizeof s + 3 * (size_t)s.ngen * sizeof(double))
+  size_t rest = dx_bytes_remaining(&r);
+  if (s.ngen < 0 || (size_t)s.ngen > rest / (3 * sizeof(double)) ||
+      rest != 3 * (size_t)s.ngen * sizeof(double))
     return dx_error_set(err, DX_ERR_CHECKPOINT,
                         "protocol state: %zu bytes do not hold %lld generated poses", n,
                         (long long)s.ngen);
@@ -801,10 +795,9 @@ dx_status dx_protocol_load(dx_protocol *p, const void *buf, size_t n, dx_error *
     free(gx), free(gy), free(gth);
     return dx_error_set(err, DX_ERR_NOMEM, "out of memory (protocol state)");
   }
-  const unsigned char *b = (const unsigned char *)buf + sizeof s;
-  memcpy(gx, b, bytes);
-  memcpy(gy, b + bytes, bytes);
-  memcpy(gth, b + 2 * bytes, bytes);
+  dx_bytes_get(&r, gx, bytes);
+  dx_bytes_get(&r, gy, bytes);
+  dx_bytes_get(&r, gth, bytes);
   free(p->gx), free(p->gy), free(p->gth);
   p->gx = gx, p->gy = gy, p->gth = gth;
   p->ngen = ng;

@@ -11,6 +11,7 @@
 
 #include "engine/breakage/breakage.h"
 #include "engine/dem/contacts.h"
+#include "base/bytes.h"
 #include "base/error.h"
 #include "engine/protocol/protocol.h"
 
@@ -23,7 +24,7 @@ static const char MAGIC[8] = {'D', 'X', 'C', 'H', 'K', 'P', 'T', '\0'};
 #define T_VERT TAG('V', 'E', 'R', 'T')
 #define T_CONT TAG('C', 'O', 'N', 'T')
 #define T_PROT TAG('P', 'R', 'O', 'T')
-/* crack state (engine/breakage/breakage.c, versioned inside), only with breakage on */
+/* crack state (engine/breakage/breakage_save.c, versioned inside), only with breakage on */
 #define T_XFEM TAG('X', 'F', 'E', 'M')
 
 typedef struct header {
@@ -73,47 +74,21 @@ uint64_t dx_checkpoint_scene_hash(const dx_scene *scene) {
 
 /* ---- writing ------------------------------------------------------------- */
 
-typedef struct buf {
-  unsigned char *p;
-  size_t n, cap;
-  int fail;
-} buf;
-
-static void put(buf *b, const void *data, size_t n) {
-  if (b->fail) return;
-  if (b->n + n > b->cap) {
-    size_t cap = b->cap ? b->cap : 4096;
-    while (cap < b->n + n) cap *= 2;
-    unsigned char *q = realloc(b->p, cap);
-    if (!q) {
-      b->fail = 1;
-      return;
-    }
-    b->p = q, b->cap = cap;
-  }
-  if (n) memcpy(b->p + b->n, data, n);
-  b->n += n;
-}
-
 /* Opens a section; returns the offset of its length field to patch. */
-static size_t sec_begin(buf *b, uint32_t tag, uint32_t flags, uint32_t *nsec) {
-  uint64_t len = 0;
-  put(b, &tag, 4);
-  put(b, &flags, 4);
+static size_t sec_begin(dx_bytes_writer *b, uint32_t tag, uint32_t flags, uint32_t *nsec) {
+  dx_bytes_put_u32(b, tag);
+  dx_bytes_put_u32(b, flags);
   size_t at = b->n;
-  put(b, &len, 8);
+  dx_bytes_put_u64(b, 0);
   (*nsec)++;
   return at;
 }
-static void sec_end(buf *b, size_t at) {
-  if (b->fail) return;
+static void sec_end(dx_bytes_writer *b, size_t at) {
   uint64_t len = b->n - at - 8;
-  memcpy(b->p + at, &len, 8);
+  dx_bytes_patch(b, at, &len, 8);
 }
 
-#define PUTA(b, arr, n) put(b, arr, (n) * sizeof *(arr))
-
-static dx_status serialize(const dx_sim *sim, buf *b, uint32_t *nsec, dx_error *err) {
+static dx_status serialize(const dx_sim *sim, dx_bytes_writer *b, uint32_t *nsec, dx_error *err) {
   const dx_world *w = sim->w;
   const dx_particles *p = &w->p;
   const dx_vertices *v = &w->v;
@@ -124,82 +99,69 @@ static dx_status serialize(const dx_sim *sim, buf *b, uint32_t *nsec, dx_error *
   ws.step = w->step, ws.broad_builds = w->broad_builds, ws.ngroups = w->ngroups;
   memcpy(ws.groups, w->groups, sizeof ws.groups);
   size_t at = sec_begin(b, T_WRLD, SEC_REQUIRED, nsec);
-  put(b, &ws, sizeof ws);
+  dx_bytes_put(b, &ws, sizeof ws);
   sec_end(b, at);
 
   uint64_t np = p->count, nv = v->count, nc = c->count;
   at = sec_begin(b, T_PART, SEC_REQUIRED, nsec);
-  put(b, &np, 8);
+  dx_bytes_put_u64(b, np);
   const double *pd[] = {p->x, p->y, p->theta, p->vx, p->vy, p->omega, p->fx, p->fy, p->torque,
                         p->mass, p->inertia, p->inv_mass, p->inv_inertia, p->area, p->radius,
                         w->x_ref, w->y_ref, w->th_ref, w->bx0, w->by0, w->bth0};
-  for (size_t k = 0; k < sizeof pd / sizeof pd[0]; k++) PUTA(b, pd[k], np);
+  for (size_t k = 0; k < sizeof pd / sizeof pd[0]; k++) DX_BYTES_PUT_ARRAY(b, pd[k], np);
   const int32_t *pi[] = {p->vert_begin, p->vert_count, p->material, p->id, p->parent, p->crack, p->group};
-  for (size_t k = 0; k < sizeof pi / sizeof pi[0]; k++) PUTA(b, pi[k], np);
-  PUTA(b, p->flags, np);
+  for (size_t k = 0; k < sizeof pi / sizeof pi[0]; k++) DX_BYTES_PUT_ARRAY(b, pi[k], np);
+  DX_BYTES_PUT_ARRAY(b, p->flags, np);
   sec_end(b, at);
 
   at = sec_begin(b, T_VERT, SEC_REQUIRED, nsec);
-  put(b, &nv, 8);
-  PUTA(b, v->lx, nv), PUTA(b, v->ly, nv), PUTA(b, v->wx, nv), PUTA(b, v->wy, nv);
+  dx_bytes_put_u64(b, nv);
+  const double *vd[] = {v->lx, v->ly, v->wx, v->wy};
+  for (size_t k = 0; k < sizeof vd / sizeof vd[0]; k++) DX_BYTES_PUT_ARRAY(b, vd[k], nv);
   sec_end(b, at);
 
   at = sec_begin(b, T_CONT, SEC_REQUIRED, nsec);
-  put(b, &nc, 8);
-  PUTA(b, c->i, nc), PUTA(b, c->j, nc), PUTA(b, c->age, nc), PUTA(b, c->slip, nc);
+  dx_bytes_put_u64(b, nc);
+  const int32_t *ci[] = {c->i, c->j, c->age};
+  for (size_t k = 0; k < sizeof ci / sizeof ci[0]; k++) DX_BYTES_PUT_ARRAY(b, ci[k], nc);
+  DX_BYTES_PUT_ARRAY(b, c->slip, nc);
   /* the force vector is derived from fn, ft and n (dx_contact_fx) */
   const double *cd[] = {c->nx, c->ny, c->px, c->py, c->area, c->chord, c->fn, c->ft,
                         c->l0, w->c_kn, w->c_ks, w->c_mu, w->c_cn};
   /* l0 and c_cn exist only for the energy law and viscous damping: absent
    * arrays are written as zeros so the section layout never changes */
-  static const double zeros[512];
   for (size_t k = 0; k < sizeof cd / sizeof cd[0]; k++) {
-    if (cd[k]) {
-      PUTA(b, cd[k], nc);
-      continue;
-    }
-    for (size_t q = 0; q < nc; q += 512) put(b, zeros, (nc - q < 512 ? nc - q : 512) * sizeof(double));
+    if (cd[k]) DX_BYTES_PUT_ARRAY(b, cd[k], nc);
+    else dx_bytes_put_zeros(b, nc * sizeof(double));
   }
   /* the particle -> contact incidence, exactly as the pipeline built it */
-  PUTA(b, w->inc_off, np + 2);
-  PUTA(b, w->inc_idx, 2 * nc);
+  DX_BYTES_PUT_ARRAY(b, w->inc_off, np + 2);
+  DX_BYTES_PUT_ARRAY(b, w->inc_idx, 2 * nc);
   sec_end(b, at);
 
   if (sim->protocol) {
-    size_t need = dx_protocol_save(sim->protocol, NULL, 0);
-    unsigned char *tmp = malloc(need + 1);
-    if (!tmp) return dx_error_set(err, DX_ERR_NOMEM, "out of memory (checkpoint protocol state)");
-    dx_protocol_save(sim->protocol, tmp, need);
     at = sec_begin(b, T_PROT, SEC_REQUIRED, nsec);
-    put(b, tmp, need);
+    dx_protocol_save(sim->protocol, b);
     sec_end(b, at);
-    free(tmp);
   }
   if (sim->bk) {
     /* required: a reader that cannot rebuild the cracks must not run on
      * without them (this build reads it into a breakage-off world too, and
      * drops it there) */
-    size_t need = dx_breakage_save(sim->bk, w, NULL, 0);
-    unsigned char *tmp = malloc(need + 1);
-    if (!tmp) return dx_error_set(err, DX_ERR_NOMEM, "out of memory (checkpoint crack state)");
-    dx_breakage_save(sim->bk, w, tmp, need);
     at = sec_begin(b, T_XFEM, SEC_REQUIRED, nsec);
-    put(b, tmp, need);
+    dx_breakage_save(sim->bk, w, b);
     sec_end(b, at);
-    free(tmp);
   }
-  if (b->fail) return dx_error_set(err, DX_ERR_NOMEM, "out of memory serializing the checkpoint");
+  if (b->nomem) return dx_error_set(err, DX_ERR_NOMEM, "out of memory serializing the checkpoint");
   return DX_OK;
 }
 
 dx_status dx_checkpoint_write(const dx_sim *sim, const char *path, dx_error *err) {
-  buf b = {0};
+  dx_bytes_writer b = {0};
   uint32_t nsec = 0;
-  dx_status st = serialize(sim, &b, &nsec, err);
-  if (st != DX_OK) {
-    free(b.p);
-    return st;
-  }
+  char tmp[4096];
+  dx_status st;
+  DX_GOTO(serialize(sim, &b, &nsec, err), done);
   header h;
   memset(&h, 0, sizeof h);
   memcpy(h.magic, MAGIC, 8);
@@ -211,15 +173,14 @@ dx_status dx_checkpoint_write(const dx_sim *sim, const char *path, dx_error *err
   h.checksum = fnv64(FNV0, b.p, b.n);
   h.nsections = nsec;
 
-  char tmp[4096];
   if ((size_t)snprintf(tmp, sizeof tmp, "%s.tmp", path) >= sizeof tmp) {
-    free(b.p);
-    return dx_error_set(err, DX_ERR_IO, "checkpoint path too long: %s", path);
+    st = dx_error_set(err, DX_ERR_IO, "checkpoint path too long: %s", path);
+    goto done;
   }
   int fd = open(tmp, O_WRONLY | O_CREAT | O_TRUNC, 0644);
   if (fd < 0) {
-    free(b.p);
-    return dx_error_set(err, DX_ERR_IO, "cannot create checkpoint %s: %s", tmp, strerror(errno));
+    st = dx_error_set(err, DX_ERR_IO, "cannot create checkpoint %s: %s", tmp, strerror(errno));
+    goto done;
   }
   FILE *f = fdopen(fd, "wb");
   int ok = f != NULL;
@@ -228,15 +189,16 @@ dx_status dx_checkpoint_write(const dx_sim *sim, const char *path, dx_error *err
   if (ok) ok = fsync(fd) == 0;
   int e = errno;
   if (f) ok &= fclose(f) == 0; else close(fd);
-  free(b.p);
   if (!ok) {
     unlink(tmp);
-    return dx_error_set(err, DX_ERR_IO, "cannot write checkpoint %s: %s", tmp, strerror(e));
+    st = dx_error_set(err, DX_ERR_IO, "cannot write checkpoint %s: %s", tmp, strerror(e));
+    goto done;
   }
   if (rename(tmp, path) != 0) {
     e = errno;
     unlink(tmp);
-    return dx_error_set(err, DX_ERR_IO, "cannot rename %s to %s: %s", tmp, path, strerror(e));
+    st = dx_error_set(err, DX_ERR_IO, "cannot rename %s to %s: %s", tmp, path, strerror(e));
+    goto done;
   }
   /* make the rename itself durable: fsync the directory */
   char dir[4096];
@@ -248,40 +210,12 @@ dx_status dx_checkpoint_write(const dx_sim *sim, const char *path, dx_error *err
     fsync(dfd);
     close(dfd);
   }
-  return DX_OK;
+done:
+  dx_bytes_writer_free(&b);
+  return st;
 }
 
 /* ---- reading ---------------------------------------------------------------- */
-
-typedef struct rd {
-  const unsigned char *p;
-  size_t n, at;
-  int short_read;
-} rd;
-
-static const void *take(rd *r, size_t bytes) {
-  if (r->short_read || bytes > r->n - r->at) {
-    r->short_read = 1;
-    return NULL;
-  }
-  const void *q = r->p + r->at;
-  r->at += bytes;
-  return q;
-}
-
-static void get(rd *r, void *dst, size_t bytes) {
-  const void *q = take(r, bytes);
-  if (q && bytes) memcpy(dst, q, bytes);
-}
-
-/* An array field of n items of size sz, in the section. */
-static const void *arr(rd *r, uint64_t n, size_t sz) {
-  if (n > (r->n - r->at) / (sz ? sz : 1)) {
-    r->short_read = 1;
-    return NULL;
-  }
-  return take(r, (size_t)n * sz);
-}
 
 typedef struct sec {
   uint32_t tag, flags;
@@ -350,28 +284,29 @@ static dx_status apply(dx_sim *sim, const char *path, sec *secs, int ns, dx_erro
   if (sw->len != sizeof ws) return fail(err, path, "checkpoint %s: section %s has the wrong size", "WRLD");
   memcpy(&ws, sw->data, sizeof ws);
   if (ws.ngroups < 0 || ws.ngroups > 16) return fail(err, path, "checkpoint %s: %s", "wall group count out of range");
-  rd r = {sp->data, sp->len, 0, 0};
-  uint64_t np = 0, nv = 0, nc = 0, npv;
-  get(&r, &np, 8);
+  dx_bytes_reader r = dx_bytes_reader_of(sp->data, sp->len);
+  uint64_t np = dx_bytes_get_u64(&r), nv, nc, npv;
   const double *pd[21];
-  for (int k = 0; k < 21; k++) pd[k] = arr(&r, np, sizeof(double));
+  for (int k = 0; k < 21; k++) pd[k] = dx_bytes_take_array(&r, np, sizeof(double));
   const int32_t *pi[7];
-  for (int k = 0; k < 7; k++) pi[k] = arr(&r, np, sizeof(int32_t));
-  const uint32_t *pf = arr(&r, np, sizeof(uint32_t));
-  if (r.short_read || r.at != r.n) return fail(err, path, "checkpoint %s: section %s has the wrong size", "PART");
-  rd rv = {sv->data, sv->len, 0, 0};
-  get(&rv, &nv, 8);
+  for (int k = 0; k < 7; k++) pi[k] = dx_bytes_take_array(&r, np, sizeof(int32_t));
+  const uint32_t *pf = dx_bytes_take_array(&r, np, sizeof(uint32_t));
+  if (r.short_read || dx_bytes_remaining(&r)) return fail(err, path, "checkpoint %s: section %s has the wrong size", "PART");
+  dx_bytes_reader rv = dx_bytes_reader_of(sv->data, sv->len);
+  nv = dx_bytes_get_u64(&rv);
   const double *vd[4];
-  for (int k = 0; k < 4; k++) vd[k] = arr(&rv, nv, sizeof(double));
-  if (rv.short_read || rv.at != rv.n) return fail(err, path, "checkpoint %s: section %s has the wrong size", "VERT");
-  rd rc = {sc->data, sc->len, 0, 0};
-  get(&rc, &nc, 8);
-  const int32_t *ci = arr(&rc, nc, 4), *cj = arr(&rc, nc, 4), *cage = arr(&rc, nc, 4);
-  const uint8_t *cslip = arr(&rc, nc, 1);
+  for (int k = 0; k < 4; k++) vd[k] = dx_bytes_take_array(&rv, nv, sizeof(double));
+  if (rv.short_read || dx_bytes_remaining(&rv)) return fail(err, path, "checkpoint %s: section %s has the wrong size", "VERT");
+  dx_bytes_reader rc = dx_bytes_reader_of(sc->data, sc->len);
+  nc = dx_bytes_get_u64(&rc);
+  const int32_t *ci = dx_bytes_take_array(&rc, nc, 4), *cj = dx_bytes_take_array(&rc, nc, 4);
+  const int32_t *cage = dx_bytes_take_array(&rc, nc, 4);
+  const uint8_t *cslip = dx_bytes_take_array(&rc, nc, 1);
   const double *cd[13];
-  for (int k = 0; k < 13; k++) cd[k] = arr(&rc, nc, sizeof(double));
-  const int32_t *ioff = arr(&rc, np + 2, 4), *iidx = arr(&rc, 2 * nc, 4);
-  if (rc.short_read || rc.at != rc.n) return fail(err, path, "checkpoint %s: section %s has the wrong size", "CONT");
+  for (int k = 0; k < 13; k++) cd[k] = dx_bytes_take_array(&rc, nc, sizeof(double));
+  const int32_t *ioff = dx_bytes_take_array(&rc, np + 2, 4);
+  const int32_t *iidx = dx_bytes_take_array(&rc, 2 * nc, 4);
+  if (rc.short_read || dx_bytes_remaining(&rc)) return fail(err, path, "checkpoint %s: section %s has the wrong size", "CONT");
   /* consistency: vertex ranges and contact indices inside the arrays */
   for (uint64_t k = 0; k < np; k++)
     if (pi[0][k] < 0 || pi[1][k] < 3 || pi[1][k] > DX_MAX_VERTS || (uint64_t)pi[0][k] + (uint64_t)pi[1][k] > nv)
@@ -503,12 +438,11 @@ dx_status dx_checkpoint_read(dx_sim *sim, const char *path, dx_error *err) {
                       path, (unsigned long long)h.scene_hash, (unsigned long long)sh);
     goto done;
   }
-  rd r = {data + sizeof h, n - sizeof h, 0, 0};
+  dx_bytes_reader r = dx_bytes_reader_of(data + sizeof h, n - sizeof h);
   for (uint32_t k = 0; k < h.nsections; k++) {
-    uint32_t tag = 0, flags = 0;
-    uint64_t len = 0;
-    get(&r, &tag, 4), get(&r, &flags, 4), get(&r, &len, 8);
-    const unsigned char *q = arr(&r, len, 1);
+    uint32_t tag = dx_bytes_get_u32(&r), flags = dx_bytes_get_u32(&r);
+    uint64_t len = dx_bytes_get_u64(&r);
+    const unsigned char *q = dx_bytes_take_array(&r, len, 1);
     if (r.short_read) {
       st = fail(err, path, "checkpoint %s: %s", "a section runs past the end of the file");
       goto done;
@@ -528,7 +462,7 @@ dx_status dx_checkpoint_read(dx_sim *sim, const char *path, dx_error *err) {
     }
     secs[ns++] = (sec){tag, flags, q, (size_t)len};
   }
-  if (r.at != r.n) {
+  if (dx_bytes_remaining(&r)) {
     st = fail(err, path, "checkpoint %s: %s", "bytes after the last section");
     goto done;
   }

@@ -1,0 +1,328 @@
+/* Breakage, job 3 of 4: the split (breakage.h, dx_breakage_split): a
+ * particle whose crack runs through becomes two convex fragments, refused
+ * when a fragment would be a sliver or sit too deep in a neighbour; the
+ * parent's other cracks are carried into the fragments, and mass, momentum
+ * and angular momentum are audited across the split. */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "base/error.h"
+#include "engine/breakage/breakage.h"
+#include "engine/breakage/breakage_internal.h"
+#include "engine/dem/contacts.h"
+#include "engine/geom/polygon.h"
+#include "engine/geom/split.h"
+
+/* Equal-area diameter of a polygon (m): the size breakage.min_size uses. */
+static double frag_diameter(const double *x, const double *y, int n) {
+  double a, cx, cy, j;
+  dx_polygon_props(x, y, n, &a, &cx, &cy, &j);
+  return eq_diameter(fabs(a));
+}
+
+/* The world's reference-pose arrays are sized to the particle count at
+ * dx_world_finish; fragments appended later need room there too. */
+static dx_status grow_refs(dx_world *w, size_t n, dx_error *err) {
+  double **arr[3] = {&w->x_ref, &w->y_ref, &w->th_ref};
+  for (int a = 0; a < 3; a++) {
+    double *q = aligned_alloc(64, ((n + 1) * sizeof(double) + 63) & ~(size_t)63);
+    if (!q) return dx_error_set(err, DX_ERR_NOMEM, "breakage: out of memory (reference poses)");
+    if (*arr[a]) memcpy(q, *arr[a], (n - 1) * sizeof(double));
+    free(*arr[a]);
+    *arr[a] = q;
+  }
+  return DX_OK;
+}
+
+/* ---- secondary cracks carried into the fragments --------------------------- */
+
+/* True when crack c has an end at p (the chord's ends are copies of crack
+ * ends, so such a crack is part of the path the split follows). */
+static bool crack_ends_at(const dx_xfem_crack *c, const double p[2], double tol) {
+  return hypot(c->x[0] - p[0], c->y[0] - p[1]) <= tol ||
+         hypot(c->x[c->n - 1] - p[0], c->y[c->n - 1] - p[1]) <= tol;
+}
+
+/* One run of a carried crack (parent frame) into fragment body fb. */
+static dx_status add_piece(dx_xfem_body *fb, double *xs, double *ys, int n, double cx, double cy,
+                           double minlen, int *added, dx_error *err) {
+  double len = 0;
+  for (int r = 0; r + 1 < n; r++) len += hypot(xs[r + 1] - xs[r], ys[r + 1] - ys[r]);
+  if (n < 2 || !(len > minlen) || fb->ncrack >= DX_BREAK_MAX_CRACKS) return DX_OK;
+  /* a crossing next to a vertex would leave a segment too short for the
+   * solver: such points merge */
+  int m = 0;
+  for (int r = 0; r < n; r++) {
+    if (m && hypot(xs[r] - cx - xs[m - 1], ys[r] - cy - ys[m - 1]) <= 1e-3 * minlen) {
+      if (r == n - 1) xs[m - 1] = xs[r] - cx, ys[m - 1] = ys[r] - cy; /* keep the cut end */
+      continue;
+    }
+    xs[m] = xs[r] - cx, ys[m] = ys[r] - cy;
+    m++;
+  }
+  if (m < 2) return DX_OK;
+  /* the piece was a valid crack of the parent; a geometry refusal here
+   * (an interior vertex within rounding of the chord) only drops the piece */
+  dx_status st = dx_xfem_body_add_crack(fb, xs, ys, m, err);
+  if (st == DX_ERR_GEOMETRY) return DX_OK;
+  DX_CHECK(st);
+  (*added)++;
+  return DX_OK;
+}
+
+/* Adds to fragment body fb (centroid (cx, cy) in the parent's body frame)
+ * the parts of the parent's crack ck on the fragment's side of the chord
+ * line a-b (side: +1 left of a->b).  Each run of the polyline that stays on
+ * that side becomes one crack; an end cut by the chord lies on the
+ * fragment's boundary and is no tip.  Pieces shorter than a tenth of an
+ * element are dropped (they cannot be enriched).  *added counts cracks. */
+static dx_status carry_crack(dx_xfem_body *fb, double cx, double cy, const dx_xfem_crack *ck,
+                             const double a[2], const double b[2], double side, int *added,
+                             dx_error *err) {
+  double ex = b[0] - a[0], ey = b[1] - a[1];
+  /* a run holds at most every vertex plus two crossings */
+  double *xs = malloc(2 * ((size_t)ck->n + 2) * sizeof *xs), *ys = xs + ck->n + 2;
+  if (!xs) return dx_error_set(err, DX_ERR_NOMEM, "breakage: out of memory (carried crack)");
+  dx_status st = DX_OK;
+  int n = 0;
+  double minlen = 0.1 * fb->opt.h;
+  for (int q = 0; q < ck->n; q++) {
+    double d = side * (ex * (ck->y[q] - a[1]) - ey * (ck->x[q] - a[0]));
+    double dprev = q ? side * (ex * (ck->y[q - 1] - a[1]) - ey * (ck->x[q - 1] - a[0])) : d;
+    bool in = d > 0, was_in = dprev > 0;
+    if (q && in != was_in) {
+      /* the segment crosses the chord line: its crossing ends or starts a run */
+      double t = dprev / (dprev - d);
+      double ix = ck->x[q - 1] + t * (ck->x[q] - ck->x[q - 1]);
+      double iy = ck->y[q - 1] + t * (ck->y[q] - ck->y[q - 1]);
+      xs[n] = ix, ys[n] = iy, n++;
+      if (was_in) {
+        double len = 0;
+        for (int r = 0; r + 1 < n; r++) len += hypot(xs[r + 1] - xs[r], ys[r + 1] - ys[r]);
+        st = add_piece(fb, xs, ys, n, cx, cy, minlen, added, err);
+        if (st != DX_OK) break;
+        n = 0;
+      }
+    }
+    if (in) xs[n] = ck->x[q], ys[n] = ck->y[q], n++;
+  }
+  if (st == DX_OK) st = add_piece(fb, xs, ys, n, cx, cy, minlen, added, err);
+  free(xs);
+  return st;
+}
+
+/* ---- the split -------------------------------------------------------------- */
+
+typedef struct totals { double m, px, py, L; } totals;
+
+/* Refusal beyond the split geometry: a fragment that would sit deeper in
+ * one of the parent's neighbours than DX_BREAK_MAX_DEPTH of its own size.
+ * The parent's overlap stays where it was, so a small fragment cut off at a
+ * contact can lie almost wholly inside the neighbour; the contact law then
+ * launches it (its energy, about kn depth^2 / 2, goes into a small mass):
+ * with depth comparable to its size it moves farther than its size in one
+ * step, the instability the run driver stops on. */
+#define DX_SPLIT_OVERLAP ((dx_split_result)100)
+static bool too_deep(const dx_world *w, int32_t k, const double *ax, const double *ay, int na,
+                     const double *bx, const double *by, int nb) {
+  const dx_particles *p = &w->p;
+  double cs = cos(p->theta[k]), sn = sin(p->theta[k]);
+  double fx[2 * DX_MAX_VERTS], fy[2 * DX_MAX_VERTS];
+  for (int f = 0; f < 2; f++) {
+    const double *x = f ? bx : ax, *y = f ? by : ay;
+    int n = f ? nb : na;
+    double area, cx, cy, J;
+    dx_polygon_props(x, y, n, &area, &cx, &cy, &J);
+    double lim = DX_BREAK_MAX_DEPTH * eq_diameter(area);
+    for (int q = 0; q < n; q++) {
+      fx[q] = p->x[k] + cs * x[q] - sn * y[q];
+      fy[q] = p->y[k] + sn * x[q] + cs * y[q];
+    }
+    for (int32_t q = w->inc_off[k]; q < w->inc_off[k + 1]; q++) {
+      /* every candidate, whatever its stored area: a split earlier in the
+       * same stage rebuilt the contact list, which zeroes the stored areas
+       * and forces until the next narrow phase (the overlap is computed here) */
+      int32_t m = w->inc_idx[q], o = w->c.i[m] == k ? w->c.j[m] : w->c.i[m];
+      int32_t ob = p->vert_begin[o], on = p->vert_count[o];
+      for (int v = 0; v < on; v++) fx[n + v] = w->v.wx[ob + v], fy[n + v] = w->v.wy[ob + v];
+      int32_t beg[2] = {0, n}, cnt[2] = {n, on}, i0 = 0, j0 = 1;
+      dx_polys polys = {fx, fy, beg, cnt};
+      double A = 0, ocx, ocy, L = 0, onx, ony;
+      dx_overlap ov = {&A, &ocx, &ocy, NULL, NULL, NULL, NULL, &L, &onx, &ony};
+      dx_narrow_ref(&polys, &i0, &j0, 1, &ov);
+      if (A > 0 && L > 0 && A / L > lim) return true;
+    }
+  }
+  return false;
+}
+
+static void add_totals(totals *t, double m, double I, double x, double y, double vx, double vy,
+                       double om) {
+  t->m += m;
+  t->px += m * vx;
+  t->py += m * vy;
+  t->L += m * (x * vy - y * vx) + I * om;
+}
+
+dx_status dx_breakage_split(dx_breakage_state *s, dx_world *w, int32_t k, const double p0[2], const double p1[2],
+                            bool *done, dx_error *err) {
+  *done = false;
+  if (!s) return dx_error_set(err, DX_ERR_INTERNAL, "breakage split without breakage state");
+  dx_particles *p = &w->p;
+  int32_t vb = p->vert_begin[k], n = p->vert_count[k];
+  double ax[DX_MAX_VERTS], ay[DX_MAX_VERTS], bx[DX_MAX_VERTS], by[DX_MAX_VERTS];
+  int na, nb;
+  dx_split_result r = dx_split_polygon(w->v.lx + vb, w->v.ly + vb, n, p0, p1, DX_BREAK_MIN_FRACTION,
+                                       ax, ay, &na, bx, by, &nb);
+  if (r == DX_SPLIT_OK && too_deep(w, k, ax, ay, na, bx, by, nb)) r = DX_SPLIT_OVERLAP;
+  /* An absolute floor besides the relative one: no fragment smaller than
+   * half of breakage.min_size.  Without it a sliver of a small particle
+   * sets dt (it follows the lightest particle) and the run slows by orders
+   * of magnitude; the paper gives no minimum, so it is a scene key. */
+  if (r == DX_SPLIT_OK && w->scene->breakage.min_size > 0 &&
+      (frag_diameter(ax, ay, na) < 0.5 * w->scene->breakage.min_size ||
+       frag_diameter(bx, by, nb) < 0.5 * w->scene->breakage.min_size))
+    r = DX_SPLIT_SLIVER;
+  if (r != DX_SPLIT_OK) {
+    /* refused: the particle keeps its through crack but is checked no
+     * more (its body would have a loose piece); counted once */
+    s->ctr.refused++;
+    p->flags[k] &= ~(uint32_t)DX_PF_BREAKABLE;
+    p->flags[k] |= DX_PF_CRACKED;
+    return DX_OK;
+  }
+  const dx_scene *sc = w->scene;
+  const dx_material *mat = &sc->materials[p->material[k]];
+  const double th = p->theta[k], cs = cos(th), sn = sin(th);
+  const double x = p->x[k], y = p->y[k], vx = p->vx[k], vy = p->vy[k], om = p->omega[k];
+  const double M = p->mass[k], I = p->inertia[k];
+  const int32_t pid = p->id[k], root = s->root[k], material = p->material[k];
+  const double dxr = x - w->x_ref[k], dyr = y - w->y_ref[k], dthr = th - w->th_ref[k];
+  totals before = {0}, after = {0};
+  add_totals(&before, M, I, x, y, vx, vy, om);
+
+  /* fragment b: appended (dx_world_add_polygon takes the body-frame
+   * polygon, so its local vertices are b minus its centroid) */
+  DX_CHECK(dx_world_reserve(w, p->count + 1, w->v.count + (size_t)(na + nb), 0, err));
+  int32_t kb;
+  DX_CHECK(dx_world_add_polygon(w, bx, by, nb, mat, material, DX_PF_FRAGMENT, sc->thickness, &kb,
+                                err));
+  DX_CHECK(grow_refs(w, p->count, err));
+  DX_CHECK(grow_bytes((void **)&s->root, &s->root_cap, p->count + 1, sizeof *s->root, err));
+
+  /* fragment a: in the parent's slot (its vertex block reused when it
+   * fits, else a new block at the end) */
+  double area_a, cax, cay, polar_a;
+  dx_polygon_props(ax, ay, na, &area_a, &cax, &cay, &polar_a);
+  if (na > p->vert_count[k]) {
+    p->vert_begin[k] = (int32_t)w->v.count;
+    w->v.count += (size_t)na;
+  }
+  p->vert_count[k] = na;
+  for (int q = 0; q < na; q++) {
+    w->v.lx[p->vert_begin[k] + q] = ax[q] - cax;
+    w->v.ly[p->vert_begin[k] + q] = ay[q] - cay;
+  }
+  p->area[k] = area_a;
+  p->mass[k] = mat->density * area_a * sc->thickness;
+  p->inertia[k] = mat->density * polar_a * sc->thickness;
+  p->inv_mass[k] = 1.0 / p->mass[k];
+  p->inv_inertia[k] = 1.0 / p->inertia[k];
+  p->radius[k] = dx_polygon_radius(w->v.lx + p->vert_begin[k], w->v.ly + p->vert_begin[k], na, 0, 0);
+  double cbx = p->x[kb], cby = p->y[kb]; /* body-frame centroid of b (add_polygon) */
+
+  /* poses and the rigid velocity field of the parent: v + omega x r */
+  int32_t frag[2] = {k, kb};
+  double cfx[2] = {cax, cbx}, cfy[2] = {cay, cby};
+  for (int f = 0; f < 2; f++) {
+    int32_t q = frag[f];
+    double rx = cs * cfx[f] - sn * cfy[f], ry = sn * cfx[f] + cs * cfy[f];
+    p->x[q] = x + rx;
+    p->y[q] = y + ry;
+    p->theta[q] = th;
+    p->vx[q] = vx - om * ry;
+    p->vy[q] = vy + om * rx;
+    p->omega[q] = om;
+    p->fx[q] = p->fy[q] = p->torque[q] = 0;
+    p->id[q] = s->next_id++;
+    p->parent[q] = pid;
+    p->group[q] = 0;
+    p->material[q] = material;
+    bool breakable = eq_diameter(p->area[q]) > sc->breakage.min_size;
+    p->flags[q] = DX_PF_FRAGMENT | (breakable ? DX_PF_BREAKABLE : 0u);
+    s->root[q] = root;
+    w->x_ref[q] = p->x[q] - dxr;
+    w->y_ref[q] = p->y[q] - dyr;
+    w->th_ref[q] = th - dthr;
+    for (int32_t v = p->vert_begin[q]; v < p->vert_begin[q] + p->vert_count[q]; v++) {
+      w->v.wx[v] = p->x[q] + cs * w->v.lx[v] - sn * w->v.ly[v];
+      w->v.wy[v] = p->y[q] + sn * w->v.lx[v] + cs * w->v.ly[v];
+    }
+    add_totals(&after, p->mass[q], p->inertia[q], p->x[q], p->y[q], p->vx[q], p->vy[q], om);
+  }
+  /* the crack the split follows is spent; the parent's other cracks are
+   * carried into the fragments they lie in (clipped at the chord), so a
+   * fragment keeps its damage.  Fragments large enough get their own
+   * body; the parent's body goes once its cracks are copied. */
+  int32_t slot = p->crack[k];
+  dx_xfem_body *old = slot >= 0 ? s->body[slot] : NULL;
+  if (slot >= 0) s->body[slot] = NULL;
+  p->crack[k] = p->crack[kb] = -1;
+  /* the fragments' shared chord edge, as dx_split_polygon placed it:
+   * a runs p0' .. p1', b runs p1' .. p0' */
+  const double ca[2] = {ax[0], ay[0]}, cb[2] = {ax[na - 1], ay[na - 1]};
+  double ptol = 1e-9 * 2 * p->radius[k] + 1e-300;
+  dx_status st = DX_OK;
+  for (int f = 0; f < 2 && st == DX_OK; f++) {
+    int32_t q = frag[f];
+    if (!(p->flags[q] & DX_PF_BREAKABLE)) continue;
+    if (f == 0 && slot >= 0) p->crack[q] = slot;
+    else if ((st = new_slot(s, &p->crack[q], err)) != DX_OK) break;
+    dx_xfem_body **fb = &s->body[p->crack[q]];
+    if ((st = make_body(w, q, fb, err)) != DX_OK) break;
+    int added = 0;
+    for (int c = 0; old && c < old->ncrack && st == DX_OK; c++) {
+      const dx_xfem_crack *ck = &old->cracks[c];
+      if (crack_ends_at(ck, p0, ptol) || crack_ends_at(ck, p1, ptol)) continue;
+      /* a flaw just initiated (not grown past its first element) is not
+       * carried: it says only that the parent's stress met Hoek-Brown there,
+       * which the fragment's own check finds again if its stress does; a
+       * one-element crack of the parent's mesh is several elements of a
+       * smaller fragment's and would run through it at once */
+      double clen = 0;
+      for (int v = 0; v + 1 < ck->n; v++)
+        clen += hypot(ck->x[v + 1] - ck->x[v], ck->y[v + 1] - ck->y[v]);
+      if (clen <= 1.5 * old->opt.h) continue;
+      /* fragment a lies left of p1'->p0' (its closing edge), b left of p0'->p1' */
+      st = carry_crack(*fb, cfx[f], cfy[f], ck, ca, cb, f == 0 ? -1.0 : 1.0, &added, err);
+    }
+    if (added) p->flags[q] |= DX_PF_CRACKED;
+    s->ctr.carried += added;
+  }
+  dx_xfem_body_destroy(old);
+  if (st != DX_OK) {
+    dx_error_prefix(err, "split of particle %d", pid);
+    return st;
+  }
+  s->orig_broken[root] = 1;
+  s->orig_cracked[root] = 1;
+  s->ctr.breaks++;
+  s->ctr.fragments += 2;
+
+  /* bookkeeping audit: relative to the natural scales of each quantity */
+  double vs = fabs(vx) + fabs(vy) + fabs(om) * p->radius[k] + 1e-300;
+  double Ls = M * (fabs(x) + fabs(y)) * vs + I * fabs(om) + 1e-300;
+  double e = fmax(fabs(after.m - before.m) / M,
+                  fmax(hypot(after.px - before.px, after.py - before.py) / (M * vs),
+                       fabs(after.L - before.L) / Ls));
+  if (e > s->ctr.max_conservation_error) s->ctr.max_conservation_error = e;
+
+  /* the parent's tangential history is not the fragments': start afresh */
+  for (size_t c = 0; c < w->c.count; c++)
+    if (w->c.i[c] == k || w->c.j[c] == k) w->c.ft[c] = 0, w->c.age[c] = 0;
+  DX_CHECK(dx_contacts_rebuild(w, err));
+  dx_world_update_dt(w);
+  *done = true;
+  return DX_OK;
+}
