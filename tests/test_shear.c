@@ -464,9 +464,11 @@ DX_TEST(a_slice_does_not_depend_on_its_thickness) {
   int nc;
   uint64_t h1, hl;
   if (!slice_rows(1.0, r1, &nc, &h1)) return;
-  /* a power of two scales every force and mass exactly: the same bits */
-  const double exact[] = {4.0, 0.25};
-  for (int q = 0; q < 2; q++) {
+  /* the world's state is per unit thickness (masses, forces): the thickness
+   * never enters the dynamics, so any thickness gives the same bits, 10
+   * included (the issue asked for 1e-10 there; this is stronger) */
+  const double exact[] = {4.0, 0.25, 10.0};
+  for (int q = 0; q < 3; q++) {
     if (!slice_rows(exact[q], rl, &nc, &hl)) return;
     DX_EXPECT_MSG(hl == h1, "thickness %g: hash %016llx, thickness 1: %016llx", exact[q],
                   (unsigned long long)hl, (unsigned long long)h1);

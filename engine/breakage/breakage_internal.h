@@ -79,7 +79,7 @@ static inline dx_status make_body(const dx_world *w, int32_t k, dx_xfem_body **o
   const dx_material *s = &w->scene->materials[w->p.material[k]];
   dx_xfem_material m = {.E = s->young, .nu = s->poisson, .K_IC = s->k_ic,
                         .sigma_ci = s->sigma_ci, .m_i = s->m_i,
-                        .thickness = w->scene->thickness, .plane_strain = false};
+                        .thickness = 1.0, .plane_strain = false};
   dx_xfem_options o;
   dx_xfem_options_default(&o);
   o.h = w->scene->breakage.mesh_size * eq_diameter(w->p.area[k]);

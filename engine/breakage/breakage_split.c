@@ -206,8 +206,7 @@ dx_status dx_breakage_split(dx_breakage_state *s, dx_world *w, int32_t k, const 
    * polygon, so its local vertices are b minus its centroid) */
   DX_CHECK(dx_world_reserve(w, p->count + 1, w->v.count + (size_t)(na + nb), 0, err));
   int32_t kb;
-  DX_CHECK(dx_world_add_polygon(w, bx, by, nb, mat, material, DX_PF_FRAGMENT, sc->thickness, &kb,
-                                err));
+  DX_CHECK(dx_world_add_polygon(w, bx, by, nb, mat, material, DX_PF_FRAGMENT, &kb, err));
   DX_CHECK(grow_refs(w, p->count, err));
   DX_CHECK(grow_bytes((void **)&s->root, &s->root_cap, p->count + 1, sizeof *s->root, err));
 
@@ -225,8 +224,8 @@ dx_status dx_breakage_split(dx_breakage_state *s, dx_world *w, int32_t k, const 
     w->v.ly[p->vert_begin[k] + q] = ay[q] - cay;
   }
   p->area[k] = area_a;
-  p->mass[k] = mat->density * area_a * sc->thickness;
-  p->inertia[k] = mat->density * polar_a * sc->thickness;
+  p->mass[k] = mat->density * area_a; /* per unit thickness, as every mass */
+  p->inertia[k] = mat->density * polar_a;
   p->inv_mass[k] = 1.0 / p->mass[k];
   p->inv_inertia[k] = 1.0 / p->inertia[k];
   p->radius[k] = dx_polygon_radius(w->v.lx + p->vert_begin[k], w->v.ly + p->vert_begin[k], na, 0, 0);

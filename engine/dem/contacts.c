@@ -125,9 +125,8 @@ bool dx_contacts_stale(const dx_world *w) {
  * of the stiffnesses (equal materials: the material's own value, as in
  * Table 3), mu' against a wall, and the viscous coefficient 2 beta
  * sqrt(m_eff kn).  The scene's kn and ks are per unit out-of-plane thickness
- * (N/m per m of slice, docs/scene-format.md); the contact of a slice of
- * thickness t has t kn, as its particles have the mass rho A t, so a run
- * does not depend on t (the thickness-invariance test in test_physics). */
+ * (docs/scene-format.md), as the world's masses and forces are: the
+ * thickness never enters the dynamics. */
 static void pair_params(dx_world *w, size_t k) {
   const dx_scene *s = w->scene;
   int32_t i = w->c.i[k], j = w->c.j[k];
@@ -136,8 +135,7 @@ static void pair_params(dx_world *w, size_t k) {
   /* against a wall the particle's own material decides */
   if (wi) a = b;
   if (wj) b = a;
-  const double t = s->thickness;
-  double kn = 0.5 * (a->kn + b->kn) * t, ks = 0.5 * (a->ks + b->ks) * t;
+  double kn = 0.5 * (a->kn + b->kn), ks = 0.5 * (a->ks + b->ks);
   w->c_kn[k] = kn;
   w->c_ks[k] = ks;
   w->c_mu[k] = (wi || wj) ? (wi ? b->mu_wall : a->mu_wall) : fmin(a->mu, b->mu);

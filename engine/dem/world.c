@@ -54,7 +54,7 @@ dx_status dx_world_reserve(dx_world *w, size_t np, size_t nv, size_t nc, dx_erro
 
 dx_status dx_world_add_polygon(dx_world *w, const double *wx, const double *wy, int n,
                                const dx_material *mat, int material, uint32_t flags,
-                               double thickness, int32_t *index, dx_error *err) {
+                               int32_t *index, dx_error *err) {
   if (n < 3 || n > DX_MAX_VERTS)
     return dx_error_set(err, DX_ERR_GEOMETRY, "polygon with %d vertices (allowed 3..%d)", n,
                         DX_MAX_VERTS);
@@ -74,8 +74,9 @@ dx_status dx_world_add_polygon(dx_world *w, const double *wx, const double *wy, 
   p->vx[k] = p->vy[k] = p->omega[k] = 0;
   p->fx[k] = p->fy[k] = p->torque[k] = 0;
   p->area[k] = area;
-  p->mass[k] = mat->density * area * thickness;
-  p->inertia[k] = mat->density * polar * thickness;
+  /* per unit out-of-plane thickness, like every force (docs/architecture.md) */
+  p->mass[k] = mat->density * area;
+  p->inertia[k] = mat->density * polar;
   int kin = (flags & DX_PF_KINEMATIC) != 0;
   p->inv_mass[k] = kin ? 0.0 : 1.0 / p->mass[k];
   p->inv_inertia[k] = kin ? 0.0 : 1.0 / p->inertia[k];
@@ -109,13 +110,13 @@ void dx_world_update_dt(dx_world *w) {
   /* dt = safety * min sqrt(m / k): the period of the stiffest contact on
    * the lightest particle is 2 pi sqrt(m/k); leapfrog is stable below
    * 2 sqrt(m/k) for one spring, and a particle pressed by several contacts
-   * sees their sum, hence the safety factor.  Both m = rho A t and the
-   * contact's k = kn t scale with the thickness t, so dt does not. */
+   * sees their sum, hence the safety factor.  m and k are both per unit
+   * thickness. */
   double best = INFINITY;
   for (size_t k = 0; k < w->p.count; k++) {
     if (w->p.flags[k] & DX_PF_KINEMATIC) continue;
     const dx_material *m = &s->materials[w->p.material[k]];
-    double kmax = fmax(m->kn, m->ks) * s->thickness;
+    double kmax = fmax(m->kn, m->ks);
     best = fmin(best, sqrt(w->p.mass[k] / kmax));
   }
   w->dt = isfinite(best) ? s->dt_safety * best : 1e-3;
@@ -145,7 +146,7 @@ dx_status dx_world_add_scene_body(dx_world *w, const dx_scene_body *b, int index
   if (b->kinematic && b->motion == DX_MOTION_SERVO) flags |= DX_PF_SERVO;
   int32_t k;
   dx_status st = dx_world_add_polygon(w, b->vx, b->vy, b->nverts, &s->materials[b->material],
-                                      b->material, flags, s->thickness, &k, err);
+                                      b->material, flags, &k, err);
   if (st != DX_OK) {
     dx_error_prefix(err, "%s %d", b->kinematic ? "wall" : "particle", index);
     return st;
@@ -170,7 +171,7 @@ dx_status dx_world_add_generated(dx_world *w, const dx_generator *g, dx_error *e
   for (int64_t k = 0; st == DX_OK && k < r.n; k++)
     st = dx_world_add_polygon(w, r.vx + r.begin[k], r.vy + r.begin[k], r.nverts[k],
                               &w->scene->materials[g->material], g->material, 0,
-                              w->scene->thickness, NULL, err);
+                              NULL, err);
   dx_gen_result_free(&r);
   if (st != DX_OK) dx_error_prefix(err, "generator");
   return st;
@@ -351,18 +352,7 @@ uint64_t dx_world_hash(const dx_world *w) {
   for (int f = 0; f < 6; f++) h = fnv(h, fields[f], n * sizeof(double));
   h = fnv(h, w->c.i, w->c.count * sizeof(int32_t));
   h = fnv(h, w->c.j, w->c.count * sizeof(int32_t));
-  /* the tangential force per unit thickness: the state of a slice does not
-   * depend on its thickness (forces scale with t; t = 1 hashes the raw
-   * bytes, as before the thickness was handled) */
-  const double t = w->scene->thickness;
-  if (t == 1.0) {
-    h = fnv(h, w->c.ft, w->c.count * sizeof(double));
-  } else {
-    for (size_t k = 0; k < w->c.count; k++) {
-      double f = w->c.ft[k] / t;
-      h = fnv(h, &f, sizeof f);
-    }
-  }
+  h = fnv(h, w->c.ft, w->c.count * sizeof(double));
   h = fnv(h, &w->step, sizeof w->step);
   return h;
 }

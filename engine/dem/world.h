@@ -67,7 +67,7 @@ dx_status dx_world_reserve(dx_world *w, size_t np, size_t nv, size_t nc, dx_erro
 /* Appends one polygon (world-frame vertices, CCW) as a particle; returns its index. */
 dx_status dx_world_add_polygon(dx_world *w, const double *wx, const double *wy, int n,
                                const dx_material *mat, int material, uint32_t flags,
-                               double thickness, int32_t *index, dx_error *err);
+                               int32_t *index, dx_error *err);
 /* Appends a scene body (particle or wall); index is for messages. */
 dx_status dx_world_add_scene_body(dx_world *w, const dx_scene_body *b, int index, dx_error *err);
 /* Appends the generator's particles. */

@@ -98,7 +98,7 @@ static dx_status particles_vtp(const dx_world *w, const char *path, dx_error *er
     ms[i] += 0.5 * ((px - p->x[i]) * fx + (py - p->y[i]) * fy);
   }
   arr_begin(f, "Float64", "mean_stress", 1);
-  for (size_t k = 0; k < np; k++) fprintf(f, "%.9g ", ms[k] / (p->area[k] * w->scene->thickness));
+  for (size_t k = 0; k < np; k++) fprintf(f, "%.9g ", ms[k] / p->area[k]);
   arr_end(f);
   free(ms);
   arr_begin(f, "Float64", "size", 1);

@@ -64,7 +64,7 @@ dx_status dx_row_compute(const dx_world *w, const dx_row_context *ctx, double *v
   }
   double area = ctx->area > 0 ? ctx->area : NAN;
   double skew;
-  dx_stress2 s = dx_contact_stress(n, nx, ny, fn, ft, lx, ly, area * w->scene->thickness, &skew);
+  dx_stress2 s = dx_contact_stress(n, nx, ny, fn, ft, lx, ly, area, &skew);
   v[0] = (double)w->step;
   v[1] = w->t;
   v[2] = ctx->phase;
@@ -75,23 +75,22 @@ dx_status dx_row_compute(const dx_world *w, const dx_row_context *ctx, double *v
   v[10] = dx_friction_angle(s) * RAD2DEG;
   v[11] = (double)np, v[12] = (double)npp;
   v[13] = np ? 2.0 * (double)npp / (double)np : 0;
-  /* extensive values per unit out-of-plane thickness (J/m, N/m), so the
-   * series of a slice does not depend on its thickness (docs/output-format.md) */
-  const double th = w->scene->thickness;
-  v[14] = ke / th;
+  /* the world's masses and forces are per unit out-of-plane thickness, so
+   * are the energy (J/m) and forces (N/m) here (docs/output-format.md) */
+  v[14] = ke;
   v[15] = ctx->servo_error, v[16] = ctx->inertial_number;
   if (npp >= 2) {
     dx_anisotropy an;
     dx_error e2;
     if (dx_anisotropy_fit(npp, nx, ny, fn, ft, &an, &e2) == DX_OK) {
       v[17] = an.a, v[18] = an.theta_a * RAD2DEG, v[19] = an.an, v[20] = an.theta_n * RAD2DEG;
-      v[21] = an.at, v[22] = an.theta_t * RAD2DEG, v[23] = an.f0 / th;
+      v[21] = an.at, v[22] = an.theta_t * RAD2DEG, v[23] = an.f0;
       dx_micro_friction mf = dx_micro_friction_angles(&an);
       v[24] = mf.wang * RAD2DEG, v[25] = mf.rb * RAD2DEG, v[26] = mf.rb_simple * RAD2DEG;
       /* the stress rebuilt from the anisotropies (eqs. 22-25), particle
        * contacts only, for comparison with s11, s22, s12 */
       double l0 = dx_mean_branch_length(npp, lx, ly);
-      double P = dx_anisotropy_pressure(npp, area * w->scene->thickness, l0, an.f0);
+      double P = dx_anisotropy_pressure(npp, area, l0, an.f0);
       dx_stress2 sf = dx_stress_from_anisotropy(&an, P);
       v[34] = sf.s11, v[35] = sf.s22, v[36] = sf.s12;
     }
@@ -113,7 +112,7 @@ dx_status dx_row_compute(const dx_world *w, const dx_row_context *ctx, double *v
     }
   }
   /* N per m of out-of-plane thickness, like f0 */
-  if (ctx->fn_mean0 > 0) v[46] = ctx->fn_mean0 / th;
+  if (ctx->fn_mean0 > 0) v[46] = ctx->fn_mean0;
   v[31] = ctx->cracked_pct, v[32] = ctx->broken_pct, v[33] = ctx->n_fragments;
   /* overlap depth A/L relative to the smaller particle's equal-area
    * diameter: how far the soft-contact idealization is stretched */

@@ -449,10 +449,9 @@ static dx_status lazy_init(dx_protocol *p, dx_world *w, dx_error *err) {
 
 /* Velocity of the servo-controlled top wall (m/s, + up) for a target stress:
  * v = gain (sigma - target), gain = ALPHA L / (kn N dt): a wall moving by
- * v dt changes the force on its N contacts by about kn t N v dt (kn per unit
- * thickness, t the thickness) and the stress F / (L t) by kn N v dt / L, so
- * one step corrects at most ALPHA of the error even for the stiffest
- * response, whatever the thickness. */
+ * v dt changes the force on its N contacts by about kn N v dt (per unit
+ * thickness) and the stress by kn N v dt / L, so one step corrects at most
+ * ALPHA of the error even for the stiffest response. */
 static double servo_velocity(const dx_protocol *p, const dx_world *w, double target, double vmax) {
   int nc = wall_contacts(w, G_TOP);
   const dx_material *m = &w->scene->materials[w->scene->gen.material];
@@ -557,14 +556,14 @@ dx_status dx_protocol_end_step(dx_protocol *p, dx_world *w, dx_proto_info *info,
   if (p->phase == DX_PHASE_COMPACTION)
     for (int s = 0; s < 2; s++) snap_side(p, w, s);
 
-  /* measure: stresses over the current inside length and height of the
-   * slice of thickness t (the wall forces are those of the slice, N) */
-  const double h = top_y(p, w), len = box_length(p, w), th = w->scene->thickness;
-  p->sigma_v = gt->force[1] / (len * th);
-  p->tau = -(gu->force[0] + gt->force[0]) / (p->L * th);
+  /* measure: stresses over the current inside length and height (the wall
+   * forces are per unit thickness, N/m, so F / L is in Pa) */
+  const double h = top_y(p, w), len = box_length(p, w);
+  p->sigma_v = gt->force[1] / len;
+  p->tau = -(gu->force[0] + gt->force[0]) / p->L;
   /* the particles push the left wall in -x, the right one in +x */
-  p->sigma_h[0] = -gleft->force[0] / (h * th);
-  p->sigma_h[1] = gright->force[0] / (h * th);
+  p->sigma_h[0] = -gleft->force[0] / h;
+  p->sigma_h[1] = gright->force[0] / h;
   if (p->phase != DX_PHASE_COMPACTION) p->sigma_h[0] = p->sigma_h[1] = NAN;
   double target = p->phase == DX_PHASE_COMPACTION ? sh->compaction_stress : sh->sigma_v;
   double serr = (p->sigma_v - target) / target;

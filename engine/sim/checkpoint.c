@@ -414,7 +414,7 @@ dx_status dx_checkpoint_read(dx_sim *sim, const char *path, dx_error *err) {
     st = fail(err, path, "checkpoint %s: %s", "written on a machine of the other byte order");
     goto done;
   }
-  if (h.format != DX_CHECKPOINT_FORMAT) {
+  if (h.format != DX_CHECKPOINT_FORMAT && !(h.format == 2 && sim->scene->thickness == 1.0)) {
     h.version[15] = '\0';
     st = dx_error_set(err, DX_ERR_CHECKPOINT,
                       "checkpoint %s: format version %u (dexfem %s), this build reads version %u (dexfem %s)",

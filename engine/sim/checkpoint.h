@@ -19,7 +19,10 @@
 
 #include "engine/sim/sim.h"
 
-#define DX_CHECKPOINT_FORMAT 2u /* 2: the contact force vector is no longer stored */
+/* 2: the contact force vector is no longer stored; 3: masses and forces per
+ * unit out-of-plane thickness (a format-2 file of a unit-thickness scene
+ * holds the same values and is read) */
+#define DX_CHECKPOINT_FORMAT 3u
 
 /* Writes PATH.tmp, flushes and fsyncs it, then renames it to path: path is
  * either the old file or the complete new one, never a partial file. */
