@@ -11,6 +11,7 @@
 
 #include "engine/geom/polygon_check.h"
 #include "engine/input/scene.h"
+#include "engine/input/scene_keys.h"
 #include "harness.h"
 
 #define CONTAINS(msg, s) DX_EXPECT_MSG(strstr((msg), (s)) != NULL, "'%s' not in '%s'", (s), (msg))
@@ -266,6 +267,274 @@ DX_TEST(scene_resolved_json_round_trips) {
   free(text);
   dx_scene_destroy(a);
   dx_scene_destroy(b);
+}
+
+/* ---- every row of the key tables round-trips ------------------------- */
+
+/* Values for the rows a generic pick cannot serve: rows with hooks (names,
+ * folders, cross-key rules) and the bodies, and servo groups, which must
+ * name the servo walls given here.  json[1] is for the second element of a
+ * list. */
+static const struct {
+  const char *path;
+  const char *json[2];
+} rt_values[] = {
+  {"name", {"\"roundtrip\""}},
+  {"materials[].name", {"\"granite\"", "\"steel\""}},
+  {"particles",
+   {"[{\"vertices\": [[2, 0], [2, 1], [3, 1], [3, 0]], \"velocity\": [1.5, -2], \"omega\": 0.25, "
+    "\"material\": \"steel\"}, {\"vertices\": [[0, 0], [1, 0], [0, 1]], \"material\": 0}]"}},
+  {"walls",
+   {"[{\"name\": \"floor\", \"segment\": {\"from\": [10, -1], \"to\": [-10, -1], "
+    "\"thickness\": 0.5}, \"material\": 1}, "
+    "{\"name\": \"top\", \"vertices\": [[-10, 5], [10, 5], [10, 6], [-10, 6]], "
+    "\"motion\": \"servo\", \"group\": 2}, "
+    "{\"name\": \"left\", \"vertices\": [[-11, -2], [-10, -2], [-10, 6]], "
+    "\"motion\": \"servo\", \"group\": 3}, "
+    "{\"vertices\": [[11, -2], [12, -2], [12, 6]], \"motion\": \"velocity\", "
+    "\"velocity\": [0.1, 0], \"omega\": 0.5, \"group\": 4}]"}},
+  {"servos[].group", {"2", "3"}},
+  {"generator.max_vertices", {"11"}},
+  {"generator.gradation", {"{\"size\": [0.1, 0.2, 0.4], \"passing\": [0, 40, 100]}"}},
+  {"generator.region", {"[-5, 0, 5, 4]"}},
+  {"generator.seed", {"99"}},
+  {"generator.material", {"\"steel\""}},
+  {"output.dir", {"\"/tmp/dx-roundtrip\""}},
+};
+#define RT_NVALUES (int)(sizeof rt_values / sizeof rt_values[0])
+
+/* An in-range value of a row that is not its default; salt varies it from
+ * row to row. */
+static double rt_pick_double(const dx_scene_key *k, int salt) {
+  double v;
+  if (isfinite(k->lo) && isfinite(k->hi)) {
+    v = k->lo + (0.3 + 0.05 * (salt % 8)) * (k->hi - k->lo);
+    if (v == k->def) v = k->lo + 0.8 * (k->hi - k->lo);
+  } else if (isfinite(k->lo)) {
+    v = (k->def > k->lo ? k->def : k->lo + 1) * (1.5 + 0.01 * (salt % 10));
+  } else {
+    v = k->def + 1.5 + 0.01 * salt;
+  }
+  return v;
+}
+static long rt_pick_int(const dx_scene_key *k, int salt) {
+  long v = (long)k->def + 1 + salt % 3;
+  if (isfinite(k->hi) && v > (long)k->hi) v = (long)k->def - 1;
+  return v;
+}
+
+typedef struct rt_build {
+  bool used[RT_NVALUES];
+  int salt;
+} rt_build;
+
+static void rt_fill(cJSON *obj, const dx_scene_table *t, const char *path, int elem, rt_build *rb);
+
+static cJSON *rt_value(const dx_scene_key *k, const char *path, int elem, rt_build *rb) {
+  for (int i = 0; i < RT_NVALUES; i++)
+    if (!strcmp(rt_values[i].path, path)) {
+      rb->used[i] = true;
+      return cJSON_Parse(rt_values[i].json[elem && rt_values[i].json[1] ? 1 : 0]);
+    }
+  int salt = rb->salt++;
+  bool value_kind = k->kind != DX_KEY_OBJECT && k->kind != DX_KEY_LIST;
+  DX_EXPECT_MSG(!(k->kind == DX_KEY_CUSTOM || (k->read && value_kind)),
+                "row %s has a hook: give it a value in rt_values", path);
+  switch (k->kind) {
+  case DX_KEY_DOUBLE:
+    return cJSON_CreateNumber(rt_pick_double(k, salt));
+  case DX_KEY_INT:
+    return cJSON_CreateNumber((double)rt_pick_int(k, salt));
+  case DX_KEY_BOOL:
+    return cJSON_CreateBool(k->def == 0);
+  case DX_KEY_ENUM:
+    return cJSON_CreateString(k->choices[k->def == 0 ? 1 : 0]);
+  case DX_KEY_STRING: {
+    char s[32];
+    snprintf(s, sizeof s, "s%d", salt);
+    return cJSON_CreateString(s);
+  }
+  case DX_KEY_VEC: {
+    cJSON *a = cJSON_CreateArray();
+    for (size_t i = 0; i < k->size / sizeof(double); i++)
+      cJSON_AddItemToArray(a, cJSON_CreateNumber(k->def_vec[i] + 1.5 + (double)i + 0.01 * salt));
+    return a;
+  }
+  case DX_KEY_OBJECT: {
+    cJSON *o = cJSON_CreateObject();
+    rt_fill(o, k->sub, path, elem, rb);
+    return o;
+  }
+  case DX_KEY_LIST: {
+    cJSON *a = cJSON_CreateArray();
+    char sub[160];
+    DX_EXPECT(snprintf(sub, sizeof sub, "%s[]", path) < (int)sizeof sub);
+    for (int e = 0; e < 2; e++) {
+      cJSON *o = cJSON_CreateObject();
+      rt_fill(o, k->sub, sub, e, rb);
+      cJSON_AddItemToArray(a, o);
+    }
+    return a;
+  }
+  case DX_KEY_CUSTOM:
+    break;
+  }
+  return NULL;
+}
+
+static void rt_fill(cJSON *obj, const dx_scene_table *t, const char *path, int elem, rt_build *rb) {
+  for (int i = 0; i < t->n; i++) {
+    const dx_scene_key *k = &t->keys[i];
+    char p[160];
+    DX_EXPECT(snprintf(p, sizeof p, "%s%s%s", path, path[0] ? "." : "", k->name) < (int)sizeof p);
+    cJSON *v = rt_value(k, p, elem, rb);
+    DX_EXPECT_MSG(v != NULL, "no value for %s", p);
+    if (v) cJSON_AddItemToObject(obj, k->name, v);
+  }
+}
+
+/* The fields of every value row of a scene, in table order: the element
+ * structs of the lists as the loader fills them. */
+typedef struct rt_fields {
+  int n;
+  char path[256][64];
+  unsigned char *at[256];
+  size_t size[256];
+} rt_fields;
+
+static void rt_collect(const dx_scene_table *t, void *base, const char *path, rt_fields *f) {
+  for (int i = 0; i < t->n; i++) {
+    const dx_scene_key *k = &t->keys[i];
+    char p[64];
+    DX_EXPECT(snprintf(p, sizeof p, "%s%s%s", path, path[0] ? "." : "", k->name) < (int)sizeof p);
+    if (k->kind == DX_KEY_CUSTOM) continue; /* the bodies, the gradation: compared whole */
+    if (k->kind == DX_KEY_OBJECT) {
+      rt_collect(k->sub, base, p, f);
+      continue;
+    }
+    if (k->kind == DX_KEY_LIST) {
+      for (int e = 0; e < dx_scene_key_count(k, base); e++) {
+        char pe[64];
+        DX_EXPECT(snprintf(pe, sizeof pe, "%s[%d]", p, e) < (int)sizeof pe);
+        rt_collect(k->sub, dx_scene_key_element(k, base, e), pe, f);
+      }
+      continue;
+    }
+    if (f->n == 256) {
+      DX_EXPECT_MSG(false, "more than 256 rows");
+      return;
+    }
+    DX_EXPECT(snprintf(f->path[f->n], sizeof f->path[0], "%s", p) < (int)sizeof f->path[0]);
+    f->at[f->n] = (unsigned char *)base + k->offset;
+    f->size[f->n] = k->size;
+    f->n++;
+  }
+}
+
+/* Rows whose fields differ; the first one's path in *first. */
+static int rt_diff(const rt_fields *a, const rt_fields *b, const char **first) {
+  int n = 0;
+  *first = "";
+  for (int i = 0; i < a->n && i < b->n; i++)
+    if (memcmp(a->at[i], b->at[i], a->size[i]) != 0 && n++ == 0) *first = a->path[i];
+  return n + abs(a->n - b->n);
+}
+
+DX_TEST(scene_every_table_key_round_trips) {
+  const dx_scene_table *top = dx_scene_keys();
+  /* the resolved JSON's order is a permutation of the rows */
+  bool seen[64] = {false};
+  DX_EXPECT(top->n <= 64);
+  for (int i = 0; top->json_order && i < top->n && top->n <= 64; i++) {
+    int r = top->json_order[i];
+    DX_EXPECT_MSG(r >= 0 && r < top->n && !seen[r], "json_order[%d] = %d", i, r);
+    if (r >= 0 && r < top->n) seen[r] = true;
+  }
+
+  /* a scene giving every row a value that is in range and not the default */
+  rt_build rb = {{false}, 0};
+  cJSON *root = cJSON_CreateObject();
+  rt_fill(root, top, "", 0, &rb);
+  for (int i = 0; i < RT_NVALUES; i++)
+    DX_EXPECT_MSG(rb.used[i], "rt_values: %s is no row", rt_values[i].path);
+  char *text = cJSON_Print(root);
+  cJSON_Delete(root);
+  dx_scene *a = NULL, *b = NULL, *d = NULL;
+  dx_error e = {0};
+  DX_EXPECT_MSG(dx_scene_parse("rt.json", text, NULL, 0, &a, &e) == DX_OK, "%s\n%s", e.message,
+                text);
+  /* the defaults, with one servo to compare the servo rows against */
+  DX_EXPECT_MSG(dx_scene_parse("rt.json",
+                               "{\"particles\": [" TRI "], \"walls\": [{\"vertices\": [[0, -2], "
+                               "[1, -2], [1, -1]], \"motion\": \"servo\", \"group\": 1}], "
+                               "\"servos\": [{\"group\": 1}]}",
+                               NULL, 0, &d, &e) == DX_OK,
+                "%s", e.message);
+  free(text);
+  if (!a || !d) goto done;
+  static rt_fields fa, fb, fd;
+  fa.n = fb.n = fd.n = 0;
+  rt_collect(top, a, "", &fa);
+  DX_EXPECT_INT(a->nmaterials, 2);
+  DX_EXPECT_INT(a->nservos, 2);
+  DX_EXPECT_MSG(fa.n > 80, "%d value rows", fa.n);
+
+  /* every value landed in a field of its own: no two rows share bytes */
+  for (int i = 0; i < fa.n; i++)
+    for (int j = i + 1; j < fa.n; j++)
+      DX_EXPECT_MSG(fa.at[i] + fa.size[i] <= fa.at[j] || fa.at[j] + fa.size[j] <= fa.at[i],
+                    "%s and %s share a field", fa.path[i], fa.path[j]);
+  /* and is not the default (the list elements against the first default one) */
+  rt_collect(top, d, "", &fd);
+  for (int i = 0; i < fa.n; i++) {
+    const char *p = fa.path[i];
+    bool found = false;
+    for (int j = 0; j < fd.n; j++) {
+      /* materials[1].kn -> materials[0].kn */
+      char q[64];
+      DX_EXPECT(snprintf(q, sizeof q, "%s", p) < (int)sizeof q);
+      char *br = strstr(q, "[1]");
+      if (br) br[1] = '0';
+      if (strcmp(fd.path[j], q)) continue;
+      found = true;
+      DX_EXPECT_MSG(memcmp(fa.at[i], fd.at[j], fa.size[i]) != 0, "%s: the default", p);
+    }
+    DX_EXPECT_MSG(found, "%s: not in the defaults scene", p);
+  }
+
+  /* resolved JSON -> scene again: every row equal, the rest too */
+  char *json = NULL, *json2 = NULL;
+  DX_EXPECT_INT(dx_scene_to_json(a, &json, &e), DX_OK);
+  DX_EXPECT_MSG(dx_scene_parse("rt.json", json, NULL, 0, &b, &e) == DX_OK, "%s", e.message);
+  if (b) {
+    rt_collect(top, b, "", &fb);
+    const char *first;
+    DX_EXPECT_MSG(rt_diff(&fa, &fb, &first) == 0, "%s differs after the round trip", first);
+    DX_EXPECT_INT(b->nbodies, a->nbodies);
+    if (b->nbodies == a->nbodies)
+      DX_EXPECT(!memcmp(a->bodies, b->bodies, sizeof *a->bodies * (size_t)a->nbodies));
+    DX_EXPECT(!memcmp(&a->gen, &b->gen, sizeof a->gen));
+    DX_EXPECT(!memcmp(a->materials, b->materials, sizeof a->materials));
+    DX_EXPECT(!memcmp(a->servos, b->servos, sizeof a->servos));
+    DX_EXPECT(!memcmp(&a->shear, &b->shear, sizeof a->shear));
+    DX_EXPECT(!memcmp(&a->breakage, &b->breakage, sizeof a->breakage));
+    DX_EXPECT(!memcmp(&a->output, &b->output, sizeof a->output));
+    DX_EXPECT_INT(dx_scene_to_json(b, &json2, &e), DX_OK);
+    DX_EXPECT(json && json2 && !strcmp(json, json2));
+    /* the comparison sees a change in any one row, and only there */
+    for (int i = 0; i < fb.n; i++) {
+      fb.at[i][0] ^= 1;
+      DX_EXPECT_MSG(rt_diff(&fa, &fb, &first) == 1 && !strcmp(first, fb.path[i]),
+                    "a change in %s shows as %s", fb.path[i], first);
+      fb.at[i][0] ^= 1;
+    }
+  }
+  free(json);
+  free(json2);
+done:
+  dx_scene_destroy(a);
+  dx_scene_destroy(b);
+  dx_scene_destroy(d);
 }
 
 DX_TEST(scene_examples_load) {

@@ -1,1 +1,1 @@
-dx_engine_src += files('json.c', 'scene.c', 'generate.c')
+dx_engine_src += files('json.c', 'scene.c', 'scene_keys.c', 'generate.c')

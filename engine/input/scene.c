@@ -1,17 +1,24 @@
 /* The scene loader: JSON (engine/input/json.c) -> validated struct dx_scene.
  *
- * Every key is read through a getter that checks its type and range, every
- * object is then checked for unknown keys, and every polygon goes through
+ * The keys are data: the tables at the end of this file give, for every
+ * key, its kind, field, default, range, unit and meaning, and both the
+ * reader and the writer of the resolved scene walk them
+ * (engine/input/scene_keys.c).  Every key is read through a getter that
+ * checks its type and range, every object is then checked for unknown keys
+ * (the keys its table asked for), and every polygon goes through
  * dx_polygon_check.  The order: overrides first (so --set values get the
- * same checks), then each section, then the cross-section rules (servos and
- * walls, generator region, "no particles").  The resolved scene - every
+ * same checks), then the rows in table order, then the cross-section rules
+ * ("no particles").  Hand-written, because they have no fixed layout: the
+ * particles and walls (polygons, segments, motions), the gradation curve,
+ * material references, the name and folder rules, and the rules between
+ * keys; each is a hook named by its row.  The resolved scene - every
  * default filled in, polygons normalized to CCW, segments turned into
  * rectangles - is rebuilt as a cJSON tree from the struct, so what run.json
  * records is exactly what the engine got.  docs/scene-format.md is the
  * reference for every key. */
 #include <assert.h>
 #include <math.h>
-#include <stdarg.h>
+#include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -20,21 +27,9 @@
 #include "engine/input/json.h"
 #include "engine/geom/polygon_check.h"
 #include "engine/input/scene.h"
+#include "engine/input/scene_keys.h"
 
 #define INF INFINITY
-
-static dx_range rng(double lo, double hi, bool lo_open, bool hi_open, const char *unit) {
-  return (dx_range){lo, hi, lo_open, hi_open, unit};
-}
-static dx_range gt0(const char *unit) { return rng(0, INF, true, false, unit); }
-static dx_range ge0(const char *unit) { return rng(0, INF, false, false, unit); }
-static dx_range any(const char *unit) { return rng(-INF, INF, false, false, unit); }
-
-#include <limits.h>
-/* No upper bound (dx_json_int still refuses values a double cannot hold
- * exactly, beyond 2^53). */
-#define MAX_EXACT LONG_MAX
-
 
 /* "where: path: message" positioned at node. */
 #define node_fail dx_json_fail
@@ -43,14 +38,26 @@ static void copy_name(char *dst, size_t n, const char *src) {
   snprintf(dst, n, "%s", src);
 }
 
+/* The one material of a scene without "materials". */
+static const char default_material[] = "rock";
+static const char *const wall_motions[] = {"fixed", "velocity", "servo", NULL};
+
+/* The bodies are particles first, then walls. */
+static int nparticles(const dx_scene *sc) {
+  int n = 0;
+  while (n < sc->nbodies && !sc->bodies[n].kinematic) n++;
+  return n;
+}
+
 /* ---- pieces shared by several sections ------------------------------ */
 
-/* A material given as an index or by name. */
-static dx_status material_ref(dx_jobj *o, const dx_scene *sc, int *out, dx_error *err) {
-  const cJSON *c = o->node ? cJSON_GetObjectItemCaseSensitive(o->node, "material") : NULL;
+/* A material given as an index or by name, under `key`. */
+static dx_status material_ref(dx_jobj *o, const dx_scene *sc, const char *key, int *out,
+                              dx_error *err) {
+  const cJSON *c = o->node ? cJSON_GetObjectItemCaseSensitive(o->node, key) : NULL;
   if (c && cJSON_IsString(c)) {
     const char *name;
-    DX_CHECK(dx_json_string(o, "material", false, "", &name, err));
+    DX_CHECK(dx_json_string(o, key, false, "", &name, err));
     for (int k = 0; k < sc->nmaterials; k++)
       if (!strcmp(sc->materials[k].name, name)) {
         *out = k;
@@ -61,15 +68,15 @@ static dx_status material_ref(dx_jobj *o, const dx_scene *sc, int *out, dx_error
       strcat(list, k ? ", " : "");
       strcat(list, sc->materials[k].name);
     }
-    return node_fail(o->doc, c, DX_ERR_SCENE, err, "%s.material: no material named '%s' (materials: %s)",
-                     o->path, name, list);
+    return node_fail(o->doc, c, DX_ERR_SCENE, err, "%s.%s: no material named '%s' (materials: %s)",
+                     o->path, key, name, list);
   }
   if (c && !cJSON_IsNumber(c))
     return node_fail(o->doc, c, DX_ERR_SCENE, err,
-                     "%s.material: expected a material index or name, got %s", o->path,
+                     "%s.%s: expected a material index or name, got %s", o->path, key,
                      dx_json_type_name(c));
   long m;
-  DX_CHECK(dx_json_int(o, "material", false, 0, 0, sc->nmaterials - 1, &m, err));
+  DX_CHECK(dx_json_int(o, key, false, 0, 0, sc->nmaterials - 1, &m, err));
   *out = (int)m;
   return DX_OK;
 }
@@ -104,109 +111,14 @@ static dx_status read_vertices(dx_jobj *o, dx_scene_body *b, dx_error *err) {
   return DX_OK;
 }
 
-/* An array of numbers of length 2..max (gradation curves). */
-static dx_status number_list(dx_jobj *o, const char *key, int max, double *out, int *n,
-                             cJSON **node, dx_error *err) {
-  DX_CHECK(dx_json_array(o, key, node, n, err));
-  if (!*node) {
-    char w[700];
-    dx_json_where(o->doc, o->node, w, sizeof w);
-    return dx_error_set(err, DX_ERR_SCENE, "%s: %s: missing required key '%s'", w, o->path, key);
-  }
-  if (*n < 2 || *n > max)
-    return node_fail(o->doc, *node, DX_ERR_SCENE, err, "%s.%s: needs 2 to %d values, got %d",
-                     o->path, key, max, *n);
-  int k = 0;
-  for (const cJSON *v = (*node)->child; v; v = v->next, k++) {
-    if (!cJSON_IsNumber(v) || !isfinite(v->valuedouble))
-      return node_fail(o->doc, v, DX_ERR_SCENE, err, "%s.%s[%d]: expected a finite number, got %s",
-                       o->path, key, k, dx_json_type_name(v));
-    out[k] = v->valuedouble;
-  }
-  return DX_OK;
-}
+/* ---- the bodies (hand-written: polygons, segments, motions) ----------- */
 
-/* ---- sections -------------------------------------------------------- */
-
-static dx_status read_time(dx_jobj *top, dx_scene *sc, dx_error *err) {
-  dx_jobj o;
-  long steps;
-  DX_CHECK(dx_json_object(top, "time", &o, err));
-  DX_CHECK(dx_json_number(&o, "dt_safety", false, 0.1, rng(0, 1, true, false, NULL), &sc->dt_safety, err));
-  DX_CHECK(dx_json_number(&o, "dt", false, 0, ge0("s"), &sc->dt, err));
-  DX_CHECK(dx_json_int(&o, "steps", false, 0, 0, MAX_EXACT, &steps, err));
-  DX_CHECK(dx_json_number(&o, "duration", false, 0, ge0("s"), &sc->duration, err));
-  sc->steps = steps;
-  return dx_json_check_unknown(&o, err);
-}
-
-static dx_status read_contact(dx_jobj *top, dx_scene *sc, dx_error *err) {
-  static const char *const laws[] = {"poly", "energy", NULL};
-  dx_jobj o;
-  int law;
-  DX_CHECK(dx_json_object(top, "contact", &o, err));
-  DX_CHECK(dx_json_enum(&o, "law", false, 0, laws, &law, err));
-  DX_CHECK(dx_json_number(&o, "skin", false, 0, ge0("m"), &sc->skin, err));
-  sc->law = law == 0 ? DX_LAW_POLY : DX_LAW_ENERGY;
-  DX_CHECK(dx_json_check_unknown(&o, err));
-  DX_CHECK(dx_json_object(top, "initial_overlap", &o, err));
-  DX_CHECK(dx_json_number(&o, "tolerance", false, 1e-3, rng(0, 1, false, false, NULL),
-                          &sc->overlap_tol, err));
-  DX_CHECK(dx_json_bool(&o, "resolve", false, false, &sc->resolve_overlaps, err));
-  return dx_json_check_unknown(&o, err);
-}
-
-static dx_status read_materials(dx_jobj *top, dx_scene *sc, dx_error *err) {
-  cJSON *arr;
-  int n;
-  DX_CHECK(dx_json_array(top, "materials", &arr, &n, err));
-  if (arr && n == 0)
-    return node_fail(top->doc, arr, DX_ERR_SCENE, err,
-                     "materials: empty (leave the key out for the default material \"rock\")");
-  if (n > DX_MAX_MATERIALS)
-    return node_fail(top->doc, arr, DX_ERR_SCENE, err, "materials: %d materials (at most %d)", n,
-                     DX_MAX_MATERIALS);
-  sc->nmaterials = arr ? n : 1;
-  for (int k = 0; k < sc->nmaterials; k++) {
-    dx_jobj o = {.doc = top->doc, .node = NULL};
-    snprintf(o.path, sizeof o.path, "materials[%d]", k);
-    if (arr) DX_CHECK(dx_json_array_object(top, "materials", arr, k, &o, err));
-    dx_material *m = &sc->materials[k];
-    char defname[32];
-    snprintf(defname, sizeof defname, arr ? "material%d" : "rock", k);
-    const char *name;
-    DX_CHECK(dx_json_string(&o, "name", false, defname, &name, err));
-    const cJSON *nn = o.node ? cJSON_GetObjectItemCaseSensitive(o.node, "name") : NULL;
-    if (!name[0] || strlen(name) >= sizeof m->name)
-      return node_fail(top->doc, nn, DX_ERR_SCENE, err, "%s.name: must have 1 to %zu characters",
-                       o.path, sizeof m->name - 1);
-    for (int j = 0; j < k; j++)
-      if (!strcmp(sc->materials[j].name, name))
-        return node_fail(top->doc, nn, DX_ERR_SCENE, err,
-                         "%s.name: '%s' is already the name of materials[%d]", o.path, name, j);
-    copy_name(m->name, sizeof m->name, name);
-    DX_CHECK(dx_json_number(&o, "density", false, 2500, gt0("kg/m^3"), &m->density, err));
-    DX_CHECK(dx_json_number(&o, "kn", false, 2e7, gt0("N/m"), &m->kn, err));
-    DX_CHECK(dx_json_number(&o, "ks", false, 2e7, ge0("N/m"), &m->ks, err));
-    DX_CHECK(dx_json_number(&o, "mu", false, 0.6, ge0(NULL), &m->mu, err));
-    DX_CHECK(dx_json_number(&o, "mu_wall", false, 0.4, ge0(NULL), &m->mu_wall, err));
-    DX_CHECK(dx_json_number(&o, "damping", false, 0.7, rng(0, 1, false, true, NULL), &m->damping, err));
-    DX_CHECK(dx_json_number(&o, "viscous", false, 0, rng(0, 1, false, false, NULL), &m->viscous, err));
-    DX_CHECK(dx_json_number(&o, "young", false, 20e9, gt0("Pa"), &m->young, err));
-    DX_CHECK(dx_json_number(&o, "poisson", false, 0.2, rng(0, 0.5, false, true, NULL), &m->poisson, err));
-    DX_CHECK(dx_json_number(&o, "sigma_ci", false, 30e6, gt0("Pa"), &m->sigma_ci, err));
-    DX_CHECK(dx_json_number(&o, "m_i", false, 25, gt0(NULL), &m->m_i, err));
-    DX_CHECK(dx_json_number(&o, "k_ic", false, 0.2e6, gt0("Pa m^0.5"), &m->k_ic, err));
-    DX_CHECK(dx_json_check_unknown(&o, err));
-  }
-  return DX_OK;
-}
-
-static dx_status read_particles(dx_jobj *top, dx_scene *sc, cJSON *arr, int n, dx_error *err) {
+static dx_status read_particle_list(dx_jobj *top, dx_scene *sc, cJSON *arr, int n,
+                                    const char *key, dx_error *err) {
   static const double zero2[2] = {0, 0};
   for (int k = 0; k < n; k++) {
     dx_jobj o;
-    DX_CHECK(dx_json_array_object(top, "particles", arr, k, &o, err));
+    DX_CHECK(dx_json_array_object(top, key, arr, k, &o, err));
     dx_scene_body *b = &sc->bodies[sc->nbodies];
     memset(b, 0, sizeof *b);
     if (!cJSON_GetObjectItemCaseSensitive(o.node, "vertices")) {
@@ -218,8 +130,9 @@ static dx_status read_particles(dx_jobj *top, dx_scene *sc, cJSON *arr, int n, d
     }
     DX_CHECK(read_vertices(&o, b, err));
     DX_CHECK(dx_json_vec(&o, "velocity", false, zero2, 2, b->vel, err));
-    DX_CHECK(dx_json_number(&o, "omega", false, 0, any("rad/s"), &b->vel[2], err));
-    DX_CHECK(material_ref(&o, sc, &b->material, err));
+    DX_CHECK(dx_json_number(&o, "omega", false, 0, (dx_range){-INF, INF, false, false, "rad/s"},
+                            &b->vel[2], err));
+    DX_CHECK(material_ref(&o, sc, "material", &b->material, err));
     DX_CHECK(dx_json_check_unknown(&o, err));
     b->kinematic = false;
     b->motion = DX_MOTION_FIXED;
@@ -229,6 +142,24 @@ static dx_status read_particles(dx_jobj *top, dx_scene *sc, cJSON *arr, int n, d
   return DX_OK;
 }
 
+/* The "particles" row; it also sizes the body array for the walls. */
+static dx_status read_particles(dx_jobj *top, const dx_scene_key *key, dx_scene *sc, void *base,
+                                dx_error *err) {
+  (void)base;
+  cJSON *parr, *warr;
+  int np, nw;
+  DX_CHECK(dx_json_array(top, key->name, &parr, &np, err));
+  /* the walls follow in the same array: counted here, so a "walls" that is
+   * not an array is reported before any particle */
+  DX_CHECK(dx_json_array(top, "walls", &warr, &nw, err));
+  if (np + nw > 0) {
+    sc->bodies = calloc((size_t)(np + nw), sizeof *sc->bodies);
+    if (!sc->bodies)
+      return dx_error_set(err, DX_ERR_NOMEM, "%s: out of memory for %d bodies", sc->path, np + nw);
+  }
+  return read_particle_list(top, sc, parr, np, key->name, err);
+}
+
 /* A segment from->to of thickness t: the rectangle on the left of from->to. */
 static dx_status read_segment(dx_jobj *w, dx_scene_body *b, dx_error *err) {
   dx_jobj s;
@@ -236,7 +167,7 @@ static dx_status read_segment(dx_jobj *w, dx_scene_body *b, dx_error *err) {
   DX_CHECK(dx_json_object(w, "segment", &s, err));
   DX_CHECK(dx_json_vec(&s, "from", true, NULL, 2, a, err));
   DX_CHECK(dx_json_vec(&s, "to", true, NULL, 2, c, err));
-  DX_CHECK(dx_json_number(&s, "thickness", true, 0, gt0("m"), &t, err));
+  DX_CHECK(dx_json_number(&s, "thickness", true, 0, (dx_range){0, INF, true, false, "m"}, &t, err));
   DX_CHECK(dx_json_check_unknown(&s, err));
   double dx = c[0] - a[0], dy = c[1] - a[1], len = hypot(dx, dy);
   if (!(len > 0))
@@ -252,12 +183,16 @@ static dx_status read_segment(dx_jobj *w, dx_scene_body *b, dx_error *err) {
   return DX_OK;
 }
 
-static dx_status read_walls(dx_jobj *top, dx_scene *sc, cJSON *arr, int n, dx_error *err) {
-  static const char *const motions[] = {"fixed", "velocity", "servo", NULL};
+static dx_status read_walls(dx_jobj *top, const dx_scene_key *key, dx_scene *sc, void *base,
+                            dx_error *err) {
+  (void)base;
   static const double zero2[2] = {0, 0};
+  cJSON *arr;
+  int n;
+  DX_CHECK(dx_json_array(top, key->name, &arr, &n, err));
   for (int k = 0; k < n; k++) {
     dx_jobj o;
-    DX_CHECK(dx_json_array_object(top, "walls", arr, k, &o, err));
+    DX_CHECK(dx_json_array_object(top, key->name, arr, k, &o, err));
     dx_scene_body *b = &sc->bodies[sc->nbodies];
     memset(b, 0, sizeof *b);
     char defname[32];
@@ -280,11 +215,12 @@ static dx_status read_walls(dx_jobj *top, dx_scene *sc, cJSON *arr, int n, dx_er
       DX_CHECK(read_segment(&o, b, err));
     int motion;
     long group;
-    DX_CHECK(dx_json_enum(&o, "motion", false, 0, motions, &motion, err));
+    DX_CHECK(dx_json_enum(&o, "motion", false, 0, wall_motions, &motion, err));
     DX_CHECK(dx_json_vec(&o, "velocity", false, zero2, 2, b->vel, err));
-    DX_CHECK(dx_json_number(&o, "omega", false, 0, any("rad/s"), &b->vel[2], err));
+    DX_CHECK(dx_json_number(&o, "omega", false, 0, (dx_range){-INF, INF, false, false, "rad/s"},
+                            &b->vel[2], err));
     DX_CHECK(dx_json_int(&o, "group", false, 0, 0, 1000, &group, err));
-    DX_CHECK(material_ref(&o, sc, &b->material, err));
+    DX_CHECK(material_ref(&o, sc, "material", &b->material, err));
     DX_CHECK(dx_json_check_unknown(&o, err));
     b->motion = (dx_motion)motion;
     b->group = (uint32_t)group;
@@ -302,38 +238,144 @@ static dx_status read_walls(dx_jobj *top, dx_scene *sc, cJSON *arr, int n, dx_er
   return DX_OK;
 }
 
-static dx_status read_servos(dx_jobj *top, dx_scene *sc, int first_wall, dx_error *err) {
-  static const char *const axes[] = {"x", "y", NULL};
+static cJSON *vec_json(const double *v, int n) {
+  cJSON *a = cJSON_CreateArray();
+  for (int k = 0; a && k < n; k++) cJSON_AddItemToArray(a, cJSON_CreateNumber(v[k]));
+  return a;
+}
+
+static cJSON *polygon_json(const dx_scene_body *b) {
+  cJSON *a = cJSON_CreateArray();
+  for (int k = 0; a && k < b->nverts; k++) {
+    double p[2] = {b->vx[k], b->vy[k]};
+    cJSON_AddItemToArray(a, vec_json(p, 2));
+  }
+  return a;
+}
+
+/* The "particles" (walls false) or "walls" row: the bodies of that kind in
+ * body order, walls with their name, motion and group. */
+static void write_bodies(cJSON *r, const char *key, const dx_scene *sc, bool walls) {
+  cJSON *arr = cJSON_AddArrayToObject(r, key);
+  for (int k = 0; arr && k < sc->nbodies; k++) {
+    const dx_scene_body *b = &sc->bodies[k];
+    if (b->kinematic != walls) continue;
+    cJSON *o = cJSON_CreateObject();
+    cJSON_AddItemToArray(arr, o);
+    if (walls) cJSON_AddStringToObject(o, "name", b->name);
+    cJSON_AddItemToObject(o, "vertices", polygon_json(b));
+    if (walls) cJSON_AddStringToObject(o, "motion", wall_motions[b->motion]);
+    cJSON_AddItemToObject(o, "velocity", vec_json(b->vel, 2));
+    cJSON_AddNumberToObject(o, "omega", b->vel[2]);
+    if (walls) cJSON_AddNumberToObject(o, "group", b->group);
+    cJSON_AddNumberToObject(o, "material", b->material);
+  }
+}
+static void write_particles(cJSON *r, const dx_scene_key *key, const dx_scene *sc,
+                            const void *base) {
+  (void)base;
+  write_bodies(r, key->name, sc, false);
+}
+static void write_walls(cJSON *r, const dx_scene_key *key, const dx_scene *sc, const void *base) {
+  (void)base;
+  write_bodies(r, key->name, sc, true);
+}
+
+/* ---- hooks of rows with rules of their own --------------------------- */
+
+/* Top-level "name": it names the results folder, so no '/'.  Its default,
+ * the file stem, is in the field already (read_scene). */
+static dx_status read_scene_name(dx_jobj *o, const dx_scene_key *key, dx_scene *sc, void *base,
+                                 dx_error *err) {
+  char *dst = (char *)base + key->offset, stem[sizeof sc->name];
+  copy_name(stem, sizeof stem, dst);
+  const char *name;
+  DX_CHECK(dx_json_string(o, key->name, false, stem, &name, err));
+  if (!name[0] || strlen(name) >= key->size || strchr(name, '/'))
+    return node_fail(o->doc, cJSON_GetObjectItemCaseSensitive(o->node, key->name), DX_ERR_SCENE,
+                     err, "%s: must have 1 to %zu characters and no '/'", key->name, key->size - 1);
+  copy_name(dst, key->size, name);
+  return DX_OK;
+}
+
+/* materials[k].name: default "material<k>" ("rock" for the one default
+ * material), unique. */
+static dx_status read_material_name(dx_jobj *o, const dx_scene_key *key, dx_scene *sc,
+                                    void *base, dx_error *err) {
+  int k = (int)((dx_material *)base - sc->materials);
+  char *dst = (char *)base + key->offset, defname[32];
+  if (o->node)
+    snprintf(defname, sizeof defname, "material%d", k);
+  else
+    copy_name(defname, sizeof defname, default_material);
+  const char *name;
+  DX_CHECK(dx_json_string(o, key->name, false, defname, &name, err));
+  const cJSON *nn = o->node ? cJSON_GetObjectItemCaseSensitive(o->node, key->name) : NULL;
+  if (!name[0] || strlen(name) >= key->size)
+    return node_fail(o->doc, nn, DX_ERR_SCENE, err, "%s.%s: must have 1 to %zu characters",
+                     o->path, key->name, key->size - 1);
+  for (int j = 0; j < k; j++)
+    if (!strcmp(sc->materials[j].name, name))
+      return node_fail(o->doc, nn, DX_ERR_SCENE, err,
+                       "%s.%s: '%s' is already the name of materials[%d]", o->path, key->name,
+                       name, j);
+  copy_name(dst, key->size, name);
+  return DX_OK;
+}
+
+/* "materials": 1 to DX_MAX_MATERIALS objects of material_keys; absent, one
+ * material of defaults. */
+static dx_status read_materials(dx_jobj *top, const dx_scene_key *key, dx_scene *sc,
+                                void *base, dx_error *err) {
   cJSON *arr;
   int n;
-  DX_CHECK(dx_json_array(top, "servos", &arr, &n, err));
+  DX_CHECK(dx_json_array(top, key->name, &arr, &n, err));
+  if (arr && n == 0)
+    return node_fail(top->doc, arr, DX_ERR_SCENE, err,
+                     "%s: empty (leave the key out for the default material \"%s\")", key->name,
+                     default_material);
+  if (n > DX_MAX_MATERIALS)
+    return node_fail(top->doc, arr, DX_ERR_SCENE, err, "%s: %d materials (at most %d)", key->name,
+                     n, DX_MAX_MATERIALS);
+  sc->nmaterials = arr ? n : 1;
+  for (int k = 0; k < sc->nmaterials; k++) {
+    dx_jobj o = {.doc = top->doc, .node = NULL};
+    snprintf(o.path, sizeof o.path, "%s[%d]", key->name, k);
+    if (arr) DX_CHECK(dx_json_array_object(top, key->name, arr, k, &o, err));
+    DX_CHECK(dx_scene_table_read(&o, key->sub, sc, dx_scene_key_element(key, base, k), err));
+  }
+  return DX_OK;
+}
+
+/* "servos": at most 4 objects of servo_keys; one servo per group, each
+ * group with a wall of motion "servo" and each such wall with a servo. */
+static dx_status read_servos(dx_jobj *top, const dx_scene_key *key, dx_scene *sc, void *base,
+                             dx_error *err) {
+  cJSON *arr;
+  int n;
+  DX_CHECK(dx_json_array(top, key->name, &arr, &n, err));
   int max = (int)(sizeof sc->servos / sizeof sc->servos[0]);
   if (n > max)
-    return node_fail(top->doc, arr, DX_ERR_SCENE, err, "servos: %d servos (at most %d)", n, max);
+    return node_fail(top->doc, arr, DX_ERR_SCENE, err, "%s: %d servos (at most %d)", key->name, n,
+                     max);
+  int first_wall = nparticles(sc);
   for (int k = 0; k < n; k++) {
     dx_jobj o;
-    DX_CHECK(dx_json_array_object(top, "servos", arr, k, &o, err));
-    dx_servo *s = &sc->servos[k];
-    long group;
-    DX_CHECK(dx_json_int(&o, "group", true, 0, 1, 1000, &group, err));
-    DX_CHECK(dx_json_enum(&o, "axis", false, 1, axes, &s->axis, err));
-    DX_CHECK(dx_json_number(&o, "target", false, 2e6, gt0("Pa"), &s->target, err));
-    DX_CHECK(dx_json_number(&o, "gain", false, 0, ge0("(m/s)/Pa"), &s->gain, err));
-    DX_CHECK(dx_json_number(&o, "vmax", false, 0, ge0("m/s"), &s->vmax, err));
-    DX_CHECK(dx_json_number(&o, "tolerance", false, 0.02, rng(0, 1, true, true, NULL), &s->tolerance, err));
-    DX_CHECK(dx_json_check_unknown(&o, err));
+    DX_CHECK(dx_json_array_object(top, key->name, arr, k, &o, err));
+    dx_servo *s = dx_scene_key_element(key, base, k);
+    DX_CHECK(dx_scene_table_read(&o, key->sub, sc, s, err));
     s->enabled = true;
-    s->group = (uint32_t)group;
     for (int j = 0; j < k; j++)
       if (sc->servos[j].group == s->group)
         return node_fail(top->doc, o.node, DX_ERR_SCENE, err,
-                         "%s: group %ld already has a servo (servos[%d])", o.path, group, j);
+                         "%s: group %ld already has a servo (%s[%d])", o.path, (long)s->group,
+                         key->name, j);
     bool found = false;
     for (int b = first_wall; b < sc->nbodies; b++)
       found |= sc->bodies[b].motion == DX_MOTION_SERVO && sc->bodies[b].group == s->group;
     if (!found)
       return node_fail(top->doc, o.node, DX_ERR_SCENE, err,
-                       "%s: group %ld has no wall with motion \"servo\"", o.path, group);
+                       "%s: group %ld has no wall with motion \"servo\"", o.path, (long)s->group);
   }
   sc->nservos = n;
   for (int b = first_wall; b < sc->nbodies; b++) {
@@ -350,31 +392,30 @@ static dx_status read_servos(dx_jobj *top, dx_scene *sc, int first_wall, dx_erro
   return DX_OK;
 }
 
-static dx_status read_shear(dx_jobj *top, dx_scene *sc, dx_error *err) {
-  dx_jobj o;
-  dx_shear *s = &sc->shear;
-  DX_CHECK(dx_json_object(top, "shear_box", &o, err));
-  DX_CHECK(dx_json_bool(&o, "enabled", false, false, &s->enabled, err));
-  DX_CHECK(dx_json_number(&o, "length", false, 18, gt0("m"), &s->length, err));
-  DX_CHECK(dx_json_number(&o, "height", false, 9, gt0("m"), &s->height, err));
-  DX_CHECK(dx_json_number(&o, "wall_thickness", false, 0.5, gt0("m"), &s->wall_thickness, err));
-  DX_CHECK(dx_json_number(&o, "gap", false, 0, ge0("m"), &s->gap, err));
-  DX_CHECK(dx_json_number(&o, "compaction_stress", false, 2e6, gt0("Pa"), &s->compaction_stress, err));
-  DX_CHECK(dx_json_number(&o, "balance_tolerance", false, 1e-3, gt0(NULL), &s->balance_tol, err));
-  DX_CHECK(dx_json_number(&o, "sigma_v", false, 2e6, gt0("Pa"), &s->sigma_v, err));
-  DX_CHECK(dx_json_number(&o, "rld_rate", false, 0.005, gt0("1/s"), &s->rld_rate, err));
-  DX_CHECK(dx_json_number(&o, "rld_end", false, 0.18, rng(0, 1, true, true, NULL), &s->rld_end, err));
-  DX_CHECK(dx_json_number(&o, "target_void_ratio", false, 0.2, any(NULL), &s->target_void_ratio, err));
-  DX_CHECK(dx_json_number(&o, "void_ratio_tolerance", false, 0.01, gt0(NULL), &s->void_ratio_tol, err));
-  DX_CHECK(dx_json_number(&o, "output_rld", false, 0.001, gt0(NULL), &s->output_rld, err));
-  DX_CHECK(dx_json_number(&o, "inertial_max", false, 1e-3, gt0(NULL), &s->inertial_max, err));
-  DX_CHECK(dx_json_number(&o, "compaction_widening", false, 1.4, rng(1, 4, false, false, NULL),
-                          &s->compaction_widening, err));
-  DX_CHECK(dx_json_number(&o, "compaction_friction_max", false, 1.5, ge0(NULL),
-                          &s->compaction_friction_max, err));
-  return dx_json_check_unknown(&o, err);
+/* An array of numbers of length 2..max (gradation curves). */
+static dx_status number_list(dx_jobj *o, const char *key, int max, double *out, int *n,
+                             cJSON **node, dx_error *err) {
+  DX_CHECK(dx_json_array(o, key, node, n, err));
+  if (!*node) {
+    char w[700];
+    dx_json_where(o->doc, o->node, w, sizeof w);
+    return dx_error_set(err, DX_ERR_SCENE, "%s: %s: missing required key '%s'", w, o->path, key);
+  }
+  if (*n < 2 || *n > max)
+    return node_fail(o->doc, *node, DX_ERR_SCENE, err, "%s.%s: needs 2 to %d values, got %d",
+                     o->path, key, max, *n);
+  int k = 0;
+  for (const cJSON *v = (*node)->child; v; v = v->next, k++) {
+    if (!cJSON_IsNumber(v) || !isfinite(v->valuedouble))
+      return node_fail(o->doc, v, DX_ERR_SCENE, err, "%s.%s[%d]: expected a finite number, got %s",
+                       o->path, key, k, dx_json_type_name(v));
+    out[k] = v->valuedouble;
+  }
+  return DX_OK;
 }
 
+/* The gradation object's own keys, "size" and "passing", are hand-written
+ * here and in write_gradation: lists of a length the scene gives. */
 static dx_status read_gradation(dx_jobj *g, dx_generator *gen, dx_error *err) {
   cJSON *sn, *pn;
   int ns, np;
@@ -411,211 +452,303 @@ static dx_status read_gradation(dx_jobj *g, dx_generator *gen, dx_error *err) {
   return DX_OK;
 }
 
-static dx_status read_generator(dx_jobj *top, dx_scene *sc, dx_error *err) {
-  dx_jobj o, g;
-  dx_generator *gen = &sc->gen;
-  long count, shapes, vmin, vmax, seed;
-  DX_CHECK(dx_json_object(top, "generator", &o, err));
-  DX_CHECK(dx_json_bool(&o, "enabled", false, false, &gen->enabled, err));
-  DX_CHECK(dx_json_int(&o, "count", false, 1000, 1, 10000000, &count, err));
-  DX_CHECK(dx_json_int(&o, "shapes", false, 20, 1, 1000, &shapes, err));
-  DX_CHECK(dx_json_int(&o, "min_vertices", false, 4, 3, 12, &vmin, err));
-  DX_CHECK(dx_json_int(&o, "max_vertices", false, vmin > 8 ? vmin : 8, vmin, 12, &vmax, err));
-  DX_CHECK(dx_json_number(&o, "aspect_min", false, 0.5, rng(0, 1, true, false, NULL), &gen->aspect_min, err));
-  DX_CHECK(dx_json_object(&o, "gradation", &g, err));
-  if (g.node)
-    DX_CHECK(read_gradation(&g, gen, err));
-  else if (gen->enabled)
-    return node_fail(top->doc, o.node, DX_ERR_SCENE, err,
-                     "generator: missing required key 'gradation' (required when enabled)");
-  const double none[4] = {0, 0, 0, 0};
-  bool need_region = gen->enabled && !sc->shear.enabled;
-  const cJSON *rn = o.node ? cJSON_GetObjectItemCaseSensitive(o.node, "region") : NULL;
-  if (need_region && !rn)
-    return node_fail(top->doc, o.node, DX_ERR_SCENE, err,
-                     "generator: missing required key 'region' (required when enabled without "
-                     "shear_box)");
-  DX_CHECK(dx_json_vec(&o, "region", false, none, 4, gen->region, err));
-  if (rn && !(gen->region[2] > gen->region[0] && gen->region[3] > gen->region[1]))
-    return node_fail(top->doc, rn, DX_ERR_SCENE, err,
-                     "generator.region: needs xmax > xmin and ymax > ymin, got [%g, %g, %g, %g]",
-                     gen->region[0], gen->region[1], gen->region[2], gen->region[3]);
-  DX_CHECK(dx_json_int(&o, "seed", false, (long)sc->seed, 0, MAX_EXACT, &seed, err));
-  dx_jobj mo = o; /* material_ref works on an absent object too */
-  DX_CHECK(material_ref(&mo, sc, &gen->material, err));
-  DX_CHECK(dx_json_check_unknown(&o, err));
-  gen->count = count;
-  gen->shapes = (int)shapes;
-  gen->min_verts = (int)vmin;
-  gen->max_verts = (int)vmax;
-  gen->seed = (uint64_t)seed;
+/* generator.gradation: required when the generator is enabled. */
+static dx_status read_gradation_key(dx_jobj *o, const dx_scene_key *key, dx_scene *sc,
+                                    void *base, dx_error *err) {
+  (void)base;
+  dx_jobj g;
+  DX_CHECK(dx_json_object(o, key->name, &g, err));
+  if (g.node) return read_gradation(&g, &sc->gen, err);
+  if (sc->gen.enabled)
+    return node_fail(o->doc, o->node, DX_ERR_SCENE, err,
+                     "%s: missing required key '%s' (required when enabled)", o->path, key->name);
   return DX_OK;
 }
 
-static dx_status read_breakage_output(dx_jobj *top, dx_scene *sc, dx_error *err) {
-  dx_jobj o;
-  long interval, snap;
-  DX_CHECK(dx_json_object(top, "breakage", &o, err));
-  DX_CHECK(dx_json_bool(&o, "enabled", false, false, &sc->breakage.enabled, err));
-  DX_CHECK(dx_json_number(&o, "min_size", false, 0, ge0("m"), &sc->breakage.min_size, err));
-  DX_CHECK(dx_json_check_unknown(&o, err));
-  DX_CHECK(dx_json_object(top, "xfem", &o, err));
-  DX_CHECK(dx_json_int(&o, "interval", false, 100, 1, MAX_EXACT, &interval, err));
-  DX_CHECK(dx_json_number(&o, "mesh_size", false, 0.25, rng(0, 1, true, false, NULL),
-                          &sc->breakage.mesh_size, err));
-  DX_CHECK(dx_json_check_unknown(&o, err));
-  sc->breakage.interval = interval;
-
-  char defdir[sizeof sc->output.dir];
-  snprintf(defdir, sizeof defdir, "results/%.*s", (int)(sizeof defdir - 9), sc->name);
-  const char *dir;
-  DX_CHECK(dx_json_object(top, "output", &o, err));
-  DX_CHECK(dx_json_string(&o, "dir", false, "", &dir, err));
-  if (strlen(dir) >= sizeof sc->output.dir)
-    return node_fail(top->doc, cJSON_GetObjectItemCaseSensitive(o.node, "dir"), DX_ERR_SCENE, err,
-                     "output.dir: longer than %zu characters", sizeof sc->output.dir - 1);
-  copy_name(sc->output.dir, sizeof sc->output.dir, dir[0] ? dir : defdir);
-  DX_CHECK(dx_json_int(&o, "interval", false, 1000, 1, MAX_EXACT, &interval, err));
-  DX_CHECK(dx_json_int(&o, "snapshot_interval", false, 0, 0, MAX_EXACT, &snap, err));
-  DX_CHECK(dx_json_bool(&o, "vtk", false, true, &sc->output.vtk, err));
-  DX_CHECK(dx_json_bool(&o, "figures", false, true, &sc->output.figures, err));
-  sc->output.interval = interval;
-  sc->output.snapshot_interval = snap;
-  return dx_json_check_unknown(&o, err);
-}
-
-/* ---- the resolved scene as JSON -------------------------------------- */
-
-static cJSON *vec_json(const double *v, int n) {
-  cJSON *a = cJSON_CreateArray();
-  for (int k = 0; a && k < n; k++) cJSON_AddItemToArray(a, cJSON_CreateNumber(v[k]));
-  return a;
-}
-
-static cJSON *polygon_json(const dx_scene_body *b) {
-  cJSON *a = cJSON_CreateArray();
-  for (int k = 0; a && k < b->nverts; k++) {
-    double p[2] = {b->vx[k], b->vy[k]};
-    cJSON_AddItemToArray(a, vec_json(p, 2));
-  }
-  return a;
-}
-
-/* Builds the tree; a failed allocation anywhere shows as a NULL somewhere,
- * which cJSON's add functions ignore: the print is then checked instead. */
-static cJSON *resolved_json(const dx_scene *sc) {
-  static const char *const motions[] = {"fixed", "velocity", "servo"};
-  cJSON *r = cJSON_CreateObject();
-  if (!r) return NULL;
-  cJSON_AddStringToObject(r, "name", sc->name);
-  cJSON_AddNumberToObject(r, "seed", (double)sc->seed);
-  cJSON_AddNumberToObject(r, "threads", sc->threads);
-  cJSON_AddNumberToObject(r, "thickness", sc->thickness);
-  cJSON_AddItemToObject(r, "gravity", vec_json(sc->gravity, 2));
-  cJSON *t = cJSON_AddObjectToObject(r, "time");
-  cJSON_AddNumberToObject(t, "dt_safety", sc->dt_safety);
-  cJSON_AddNumberToObject(t, "dt", sc->dt);
-  cJSON_AddNumberToObject(t, "steps", (double)sc->steps);
-  cJSON_AddNumberToObject(t, "duration", sc->duration);
-  cJSON *c = cJSON_AddObjectToObject(r, "contact");
-  cJSON_AddStringToObject(c, "law", sc->law == DX_LAW_POLY ? "poly" : "energy");
-  cJSON_AddNumberToObject(c, "skin", sc->skin);
-  cJSON *ov = cJSON_AddObjectToObject(r, "initial_overlap");
-  cJSON_AddNumberToObject(ov, "tolerance", sc->overlap_tol);
-  cJSON_AddBoolToObject(ov, "resolve", sc->resolve_overlaps);
-  cJSON *mats = cJSON_AddArrayToObject(r, "materials");
-  for (int k = 0; k < sc->nmaterials; k++) {
-    const dx_material *m = &sc->materials[k];
-    cJSON *o = cJSON_CreateObject();
-    cJSON_AddItemToArray(mats, o);
-    cJSON_AddStringToObject(o, "name", m->name);
-    cJSON_AddNumberToObject(o, "density", m->density);
-    cJSON_AddNumberToObject(o, "kn", m->kn);
-    cJSON_AddNumberToObject(o, "ks", m->ks);
-    cJSON_AddNumberToObject(o, "mu", m->mu);
-    cJSON_AddNumberToObject(o, "mu_wall", m->mu_wall);
-    cJSON_AddNumberToObject(o, "damping", m->damping);
-    cJSON_AddNumberToObject(o, "viscous", m->viscous);
-    cJSON_AddNumberToObject(o, "young", m->young);
-    cJSON_AddNumberToObject(o, "poisson", m->poisson);
-    cJSON_AddNumberToObject(o, "sigma_ci", m->sigma_ci);
-    cJSON_AddNumberToObject(o, "m_i", m->m_i);
-    cJSON_AddNumberToObject(o, "k_ic", m->k_ic);
-  }
-  cJSON *parts = cJSON_AddArrayToObject(r, "particles");
-  cJSON *walls = cJSON_AddArrayToObject(r, "walls");
-  for (int k = 0; k < sc->nbodies; k++) {
-    const dx_scene_body *b = &sc->bodies[k];
-    cJSON *o = cJSON_CreateObject();
-    cJSON_AddItemToArray(b->kinematic ? walls : parts, o);
-    if (b->kinematic) cJSON_AddStringToObject(o, "name", b->name);
-    cJSON_AddItemToObject(o, "vertices", polygon_json(b));
-    if (b->kinematic) cJSON_AddStringToObject(o, "motion", motions[b->motion]);
-    cJSON_AddItemToObject(o, "velocity", vec_json(b->vel, 2));
-    cJSON_AddNumberToObject(o, "omega", b->vel[2]);
-    if (b->kinematic) cJSON_AddNumberToObject(o, "group", b->group);
-    cJSON_AddNumberToObject(o, "material", b->material);
-  }
+static void write_gradation(cJSON *go, const dx_scene_key *key, const dx_scene *sc,
+                            const void *base) {
+  (void)base;
   const dx_generator *g = &sc->gen;
-  cJSON *go = cJSON_AddObjectToObject(r, "generator");
-  cJSON_AddBoolToObject(go, "enabled", g->enabled);
-  cJSON_AddNumberToObject(go, "count", (double)g->count);
-  cJSON_AddNumberToObject(go, "shapes", g->shapes);
-  cJSON_AddNumberToObject(go, "min_vertices", g->min_verts);
-  cJSON_AddNumberToObject(go, "max_vertices", g->max_verts);
-  cJSON_AddNumberToObject(go, "aspect_min", g->aspect_min);
-  if (g->ngrad) {
-    cJSON *gr = cJSON_AddObjectToObject(go, "gradation");
-    cJSON_AddItemToObject(gr, "size", vec_json(g->grad_size, g->ngrad));
-    cJSON_AddItemToObject(gr, "passing", vec_json(g->grad_pass, g->ngrad));
-  }
-  if (g->region[2] > g->region[0]) cJSON_AddItemToObject(go, "region", vec_json(g->region, 4));
-  cJSON_AddNumberToObject(go, "seed", (double)g->seed);
-  cJSON_AddNumberToObject(go, "material", g->material);
-  cJSON *sv = cJSON_AddArrayToObject(r, "servos");
-  for (int k = 0; k < sc->nservos; k++) {
-    const dx_servo *s = &sc->servos[k];
-    cJSON *o = cJSON_CreateObject();
-    cJSON_AddItemToArray(sv, o);
-    cJSON_AddNumberToObject(o, "group", s->group);
-    cJSON_AddStringToObject(o, "axis", s->axis ? "y" : "x");
-    cJSON_AddNumberToObject(o, "target", s->target);
-    cJSON_AddNumberToObject(o, "gain", s->gain);
-    cJSON_AddNumberToObject(o, "vmax", s->vmax);
-    cJSON_AddNumberToObject(o, "tolerance", s->tolerance);
-  }
-  const dx_shear *s = &sc->shear;
-  cJSON *so = cJSON_AddObjectToObject(r, "shear_box");
-  cJSON_AddBoolToObject(so, "enabled", s->enabled);
-  cJSON_AddNumberToObject(so, "length", s->length);
-  cJSON_AddNumberToObject(so, "height", s->height);
-  cJSON_AddNumberToObject(so, "wall_thickness", s->wall_thickness);
-  cJSON_AddNumberToObject(so, "gap", s->gap);
-  cJSON_AddNumberToObject(so, "compaction_stress", s->compaction_stress);
-  cJSON_AddNumberToObject(so, "balance_tolerance", s->balance_tol);
-  cJSON_AddNumberToObject(so, "sigma_v", s->sigma_v);
-  cJSON_AddNumberToObject(so, "rld_rate", s->rld_rate);
-  cJSON_AddNumberToObject(so, "rld_end", s->rld_end);
-  cJSON_AddNumberToObject(so, "target_void_ratio", s->target_void_ratio);
-  cJSON_AddNumberToObject(so, "void_ratio_tolerance", s->void_ratio_tol);
-  cJSON_AddNumberToObject(so, "output_rld", s->output_rld);
-  cJSON_AddNumberToObject(so, "inertial_max", s->inertial_max);
-  cJSON_AddNumberToObject(so, "compaction_widening", s->compaction_widening);
-  cJSON_AddNumberToObject(so, "compaction_friction_max", s->compaction_friction_max);
-  cJSON *bo = cJSON_AddObjectToObject(r, "breakage");
-  cJSON_AddBoolToObject(bo, "enabled", sc->breakage.enabled);
-  cJSON_AddNumberToObject(bo, "min_size", sc->breakage.min_size);
-  cJSON *xo = cJSON_AddObjectToObject(r, "xfem");
-  cJSON_AddNumberToObject(xo, "interval", (double)sc->breakage.interval);
-  cJSON_AddNumberToObject(xo, "mesh_size", sc->breakage.mesh_size);
-  cJSON *oo = cJSON_AddObjectToObject(r, "output");
-  cJSON_AddStringToObject(oo, "dir", sc->output.dir);
-  cJSON_AddNumberToObject(oo, "interval", (double)sc->output.interval);
-  cJSON_AddNumberToObject(oo, "snapshot_interval", (double)sc->output.snapshot_interval);
-  cJSON_AddBoolToObject(oo, "vtk", sc->output.vtk);
-  cJSON_AddBoolToObject(oo, "figures", sc->output.figures);
-  return r;
+  if (!g->ngrad) return;
+  cJSON *gr = cJSON_AddObjectToObject(go, key->name);
+  cJSON_AddItemToObject(gr, "size", vec_json(g->grad_size, g->ngrad));
+  cJSON_AddItemToObject(gr, "passing", vec_json(g->grad_pass, g->ngrad));
 }
+
+/* generator.region: required when enabled without the shear box (the box is
+ * then the region); written only when given (an empty box is "none"). */
+static dx_status read_region(dx_jobj *o, const dx_scene_key *key, dx_scene *sc, void *base,
+                             dx_error *err) {
+  const double *r = sc->gen.region;
+  const cJSON *rn = o->node ? cJSON_GetObjectItemCaseSensitive(o->node, key->name) : NULL;
+  if (sc->gen.enabled && !sc->shear.enabled && !rn)
+    return node_fail(o->doc, o->node, DX_ERR_SCENE, err,
+                     "%s: missing required key '%s' (required when enabled without shear_box)",
+                     o->path, key->name);
+  DX_CHECK(dx_scene_key_read(o, key, sc, base, err));
+  if (rn && !(r[2] > r[0] && r[3] > r[1]))
+    return node_fail(o->doc, rn, DX_ERR_SCENE, err,
+                     "%s.%s: needs xmax > xmin and ymax > ymin, got [%g, %g, %g, %g]", o->path,
+                     key->name, r[0], r[1], r[2], r[3]);
+  return DX_OK;
+}
+
+static void write_region(cJSON *go, const dx_scene_key *key, const dx_scene *sc,
+                         const void *base) {
+  if (sc->gen.region[2] > sc->gen.region[0]) dx_scene_key_write(go, key, sc, base);
+}
+
+/* generator.max_vertices: at least min_vertices, which also raises the
+ * default. */
+static dx_status read_max_vertices(dx_jobj *o, const dx_scene_key *key, dx_scene *sc, void *base,
+                                   dx_error *err) {
+  dx_scene_key k = *key;
+  k.lo = sc->gen.min_verts;
+  if (k.def < k.lo) k.def = k.lo;
+  return dx_scene_key_read(o, &k, sc, base, err);
+}
+
+/* generator.seed: the scene seed by default. */
+static dx_status read_generator_seed(dx_jobj *o, const dx_scene_key *key, dx_scene *sc,
+                                     void *base, dx_error *err) {
+  dx_scene_key k = *key;
+  k.def = (double)sc->seed; /* exact: seeds are below 2^53 */
+  return dx_scene_key_read(o, &k, sc, base, err);
+}
+
+/* generator.material: an index or a name. */
+static dx_status read_material_key(dx_jobj *o, const dx_scene_key *key, dx_scene *sc, void *base,
+                                   dx_error *err) {
+  assert(key->size == sizeof(int));
+  return material_ref(o, sc, key->name, (int *)(void *)((char *)base + key->offset), err);
+}
+
+/* output.dir: "" or absent is results/<scene name>. */
+static dx_status read_output_dir(dx_jobj *o, const dx_scene_key *key, dx_scene *sc, void *base,
+                                 dx_error *err) {
+  DX_CHECK(dx_scene_key_read(o, key, sc, base, err));
+  char *dst = (char *)base + key->offset;
+  if (!dst[0]) snprintf(dst, key->size, "results/%.*s", (int)(key->size - 9), sc->name);
+  return DX_OK;
+}
+
+/* ---- the keys ---------------------------------------------------------
+ *
+ * One row per key, in reading order (which is also the order of the known
+ * keys in unknown-key messages, and of the keys in the resolved JSON but
+ * where a table says otherwise).  Defaults and ranges are those of
+ * docs/scene-format.md; units SI.  A row without a unit is dimensionless. */
+
+#define ROWS(a) (int)(sizeof(a) / sizeof(a)[0])
+#define AT(type, member) .offset = offsetof(type, member), .size = sizeof(((type *)0)->member)
+#define NUM(key, type, member) .name = key, .kind = DX_KEY_DOUBLE, AT(type, member)
+#define INT(key, type, member, a, b) \
+  .name = key, .kind = DX_KEY_INT, AT(type, member), .lo = a, .hi = b
+#define BOOL(key, type, member) .name = key, .kind = DX_KEY_BOOL, AT(type, member)
+#define ENUM(key, type, member, list) \
+  .name = key, .kind = DX_KEY_ENUM, AT(type, member), .choices = list
+#define STR(key, type, member) .name = key, .kind = DX_KEY_STRING, AT(type, member)
+#define VEC(key, type, member, d) .name = key, .kind = DX_KEY_VEC, AT(type, member), .def_vec = d
+#define OBJ(key, table) .name = key, .kind = DX_KEY_OBJECT, .sub = &table
+#define LIST(key, type, array, count, table)                                    \
+  .name = key, .kind = DX_KEY_LIST, .offset = offsetof(type, array),              \
+  .size = sizeof(((type *)0)->array[0]), .count_offset = offsetof(type, count), \
+  .sub = &table
+/* ranges of DOUBLE rows: "> 0 unit", ">= 0 unit", finite, or an interval
+ * with open (true) or closed ends */
+#define GT0(u) .lo = 0, .hi = INF, .lo_open = true, .unit = u
+#define GE0(u) .lo = 0, .hi = INF, .unit = u
+#define ANY(u) .lo = -INF, .hi = INF, .unit = u
+#define IN(a, b, a_open, b_open) .lo = a, .hi = b, .lo_open = a_open, .hi_open = b_open
+
+/* enum rows are stored 4 bytes wide, as the index of the choice */
+_Static_assert(sizeof(dx_contact_law) == 4 && DX_LAW_POLY == 0 && DX_LAW_ENERGY == 1,
+               "contact.law is stored as the index into laws");
+static const char *const laws[] = {"poly", "energy", NULL};
+static const char *const axes[] = {"x", "y", NULL};
+static const double zero2[2] = {0, 0}, no_region[4] = {0, 0, 0, 0};
+
+static const dx_scene_key time_keys[] = {
+  {NUM("dt_safety", dx_scene, dt_safety), .def = 0.1, IN(0, 1, true, false),
+   .doc = "dt = dt_safety * min over particles of sqrt(m / k)"},
+  {NUM("dt", dx_scene, dt), .def = 0, GE0("s"), .doc = "fixed time step; 0 = derived"},
+  {INT("steps", dx_scene, steps, 0, INF), .def = 0, .doc = "steps to run without a protocol"},
+  {NUM("duration", dx_scene, duration), .def = 0, GE0("s"), .doc = "or simulated time to run"},
+};
+static const dx_scene_table time_table = {"time", time_keys, ROWS(time_keys), NULL};
+
+static const dx_scene_key contact_keys[] = {
+  {ENUM("law", dx_scene, law, laws), .def = 0, .doc = "normal force law"},
+  {NUM("skin", dx_scene, skin), .def = 0, GE0("m"),
+   .doc = "broad-phase box inflation; 0 = 0.1 x mean radius"},
+};
+static const dx_scene_table contact_table = {"contact", contact_keys, ROWS(contact_keys), NULL};
+
+static const dx_scene_key overlap_keys[] = {
+  {NUM("tolerance", dx_scene, overlap_tol), .def = 1e-3, IN(0, 1, false, false),
+   .doc = "initial overlap allowed, fraction of the smaller area"},
+  {BOOL("resolve", dx_scene, resolve_overlaps), .def = false,
+   .doc = "push initial overlaps apart instead of failing"},
+};
+static const dx_scene_table overlap_table = {"initial_overlap", overlap_keys, ROWS(overlap_keys),
+                                             NULL};
+
+/* Table 3 of the paper */
+static const dx_scene_key material_keys[] = {
+  {STR("name", dx_material, name), .read = read_material_name,
+   .doc = "\"material<k>\" (\"rock\" alone); 1..31 characters, unique"},
+  {NUM("density", dx_material, density), .def = 2500, GT0("kg/m^3"), .doc = "density"},
+  {NUM("kn", dx_material, kn), .def = 2e7, GT0("N/m"), .doc = "normal contact stiffness"},
+  {NUM("ks", dx_material, ks), .def = 2e7, GE0("N/m"), .doc = "shear contact stiffness"},
+  {NUM("mu", dx_material, mu), .def = 0.6, GE0(NULL), .doc = "particle-particle friction"},
+  {NUM("mu_wall", dx_material, mu_wall), .def = 0.4, GE0(NULL), .doc = "wall-particle friction"},
+  {NUM("damping", dx_material, damping), .def = 0.7, IN(0, 1, false, true),
+   .doc = "local (Cundall) damping"},
+  {NUM("viscous", dx_material, viscous), .def = 0, IN(0, 1, false, false),
+   .doc = "contact viscous damping ratio"},
+  {NUM("young", dx_material, young), .def = 20e9, GT0("Pa"), .doc = "Young's modulus (XFEM)"},
+  {NUM("poisson", dx_material, poisson), .def = 0.2, IN(0, 0.5, false, true),
+   .doc = "Poisson's ratio (XFEM)"},
+  {NUM("sigma_ci", dx_material, sigma_ci), .def = 30e6, GT0("Pa"),
+   .doc = "uniaxial compressive strength (Hoek-Brown)"},
+  {NUM("m_i", dx_material, m_i), .def = 25, GT0(NULL), .doc = "Hoek-Brown constant"},
+  {NUM("k_ic", dx_material, k_ic), .def = 0.2e6, GT0("Pa m^0.5"), .doc = "fracture toughness"},
+};
+static const dx_scene_table material_table = {"materials[k]", material_keys, ROWS(material_keys),
+                                              NULL};
+
+static const dx_scene_key servo_keys[] = {
+  {INT("group", dx_servo, group, 1, 1000), .required = true, .doc = "the wall group it drives"},
+  {ENUM("axis", dx_servo, axis, axes), .def = 1, .doc = "direction of the driven velocity"},
+  {NUM("target", dx_servo, target), .def = 2e6, GT0("Pa"), .doc = "stress to hold"},
+  {NUM("gain", dx_servo, gain), .def = 0, GE0("(m/s)/Pa"),
+   .doc = "0 = derived from the wall stiffness"},
+  {NUM("vmax", dx_servo, vmax), .def = 0, GE0("m/s"), .doc = "cap on the wall speed; 0 = auto"},
+  {NUM("tolerance", dx_servo, tolerance), .def = 0.02, IN(0, 1, true, true),
+   .doc = "relative error that counts as reached"},
+};
+static const dx_scene_table servo_table = {"servos[k]", servo_keys, ROWS(servo_keys), NULL};
+
+static const dx_scene_key shear_keys[] = {
+  {BOOL("enabled", dx_scene, shear.enabled), .def = false, .doc = "run the direct shear protocol"},
+  {NUM("length", dx_scene, shear.length), .def = 18, GT0("m"), .doc = "inside length of the box"},
+  {NUM("height", dx_scene, shear.height), .def = 9, GT0("m"), .doc = "inside height of the box"},
+  {NUM("wall_thickness", dx_scene, shear.wall_thickness), .def = 0.5, GT0("m"), .doc = "walls"},
+  {NUM("gap", dx_scene, shear.gap), .def = 0, GE0("m"),
+   .doc = "vertical gap between the two halves"},
+  {NUM("compaction_stress", dx_scene, shear.compaction_stress), .def = 2e6, GT0("Pa"),
+   .doc = "hydrostatic stress of the compaction"},
+  {NUM("balance_tolerance", dx_scene, shear.balance_tol), .def = 1e-3, GT0(NULL),
+   .doc = "out-of-balance force ratio that ends a relaxation"},
+  {NUM("sigma_v", dx_scene, shear.sigma_v), .def = 2e6, GT0("Pa"),
+   .doc = "normal (confining) stress during shear"},
+  {NUM("rld_rate", dx_scene, shear.rld_rate), .def = 0.005, GT0("1/s"),
+   .doc = "relative lateral displacement per second of simulated time"},
+  {NUM("rld_end", dx_scene, shear.rld_end), .def = 0.18, IN(0, 1, true, true),
+   .doc = "RLD at which shearing stops"},
+  {NUM("target_void_ratio", dx_scene, shear.target_void_ratio), .def = 0.2, ANY(NULL),
+   .doc = "void ratio to reach before shearing; <= 0 = off"},
+  {NUM("void_ratio_tolerance", dx_scene, shear.void_ratio_tol), .def = 0.01, GT0(NULL),
+   .doc = "of target_void_ratio"},
+  {NUM("output_rld", dx_scene, shear.output_rld), .def = 0.001, GT0(NULL),
+   .doc = "a series row every this much RLD"},
+  {NUM("inertial_max", dx_scene, shear.inertial_max), .def = 1e-3, GT0(NULL),
+   .doc = "quasi-static limit on the inertial number"},
+  {NUM("compaction_widening", dx_scene, shear.compaction_widening), .def = 1.4,
+   IN(1, 4, false, false), .doc = "generation box length / L; side walls close to L"},
+  {NUM("compaction_friction_max", dx_scene, shear.compaction_friction_max), .def = 1.5, GE0(NULL),
+   .doc = "upper end of the compaction friction search (>= mu: checked by the protocol)"},
+};
+static const dx_scene_table shear_table = {"shear_box", shear_keys, ROWS(shear_keys), NULL};
+
+static const dx_scene_key generator_keys[] = {
+  {BOOL("enabled", dx_scene, gen.enabled), .def = false, .doc = "random particles"},
+  {INT("count", dx_scene, gen.count, 1, 10000000), .def = 1000, .doc = "number of particles"},
+  {INT("shapes", dx_scene, gen.shapes, 1, 1000), .def = 20, .doc = "distinct base shapes"},
+  {INT("min_vertices", dx_scene, gen.min_verts, 3, 12), .def = 4, .doc = "vertices per shape"},
+  {INT("max_vertices", dx_scene, gen.max_verts, 3, 12), .def = 8, .read = read_max_vertices,
+   .doc = "at least min_vertices, which also raises the default"},
+  {NUM("aspect_min", dx_scene, gen.aspect_min), .def = 0.5, IN(0, 1, true, false),
+   .doc = "smallest minor/major axis ratio"},
+  {.name = "gradation", .kind = DX_KEY_CUSTOM, .read = read_gradation_key,
+   .write = write_gradation,
+   .doc = "{\"size\": [m...], \"passing\": [%...]}; required when enabled"},
+  {VEC("region", dx_scene, gen.region, no_region), .unit = "m", .read = read_region,
+   .write = write_region,
+   .doc = "[xmin, ymin, xmax, ymax]; required when enabled without shear_box"},
+  {INT("seed", dx_scene, gen.seed, 0, INF), .def = 1, .read = read_generator_seed,
+   .doc = "the scene seed by default (the hook replaces def)"},
+  {INT("material", dx_scene, gen.material, 0, INF), .def = 0, .read = read_material_key,
+   .doc = "index into materials, or a name"},
+};
+static const dx_scene_table generator_table = {"generator", generator_keys,
+                                               ROWS(generator_keys), NULL};
+
+static const dx_scene_key breakage_keys[] = {
+  {BOOL("enabled", dx_scene, breakage.enabled), .def = false, .doc = "crack particles with XFEM"},
+  {NUM("min_size", dx_scene, breakage.min_size), .def = 0, GE0("m"),
+   .doc = "fragments smaller than this do not break again"},
+};
+static const dx_scene_table breakage_table = {"breakage", breakage_keys, ROWS(breakage_keys),
+                                              NULL};
+
+static const dx_scene_key xfem_keys[] = {
+  {INT("interval", dx_scene, breakage.interval, 1, INF), .def = 100, .unit = "steps",
+   .doc = "steps between fracture checks"},
+  {NUM("mesh_size", dx_scene, breakage.mesh_size), .def = 0.25, IN(0, 1, true, false),
+   .doc = "element size, fraction of the particle size"},
+};
+static const dx_scene_table xfem_table = {"xfem", xfem_keys, ROWS(xfem_keys), NULL};
+
+static const dx_scene_key output_keys[] = {
+  {STR("dir", dx_scene, output.dir), .read = read_output_dir,
+   .doc = "results folder; \"\" = results/<name>"},
+  {INT("interval", dx_scene, output.interval, 1, INF), .def = 1000, .unit = "steps",
+   .doc = "steps between series rows without a protocol"},
+  {INT("snapshot_interval", dx_scene, output.snapshot_interval, 0, INF), .def = 0,
+   .unit = "steps", .doc = "steps between snapshots; 0 = only at marks"},
+  {BOOL("vtk", dx_scene, output.vtk), .def = true, .doc = "write .vtp / .pvd"},
+  {BOOL("figures", dx_scene, output.figures), .def = true, .doc = "draw the figures at the end"},
+};
+static const dx_scene_table output_table = {"output", output_keys, ROWS(output_keys), NULL};
+
+static const dx_scene_key top_keys[] = {
+  {STR("name", dx_scene, name), .read = read_scene_name,
+   .doc = "the file stem by default; 1..127 characters, no '/'"},
+  {INT("seed", dx_scene, seed, 0, INF), .def = 1, .doc = "random seed"},
+  {INT("threads", dx_scene, threads, 0, 256), .def = 0, .doc = "OpenMP threads; 0 = default"},
+  {NUM("thickness", dx_scene, thickness), .def = 1, GT0("m"), .doc = "out-of-plane thickness"},
+  {VEC("gravity", dx_scene, gravity, zero2), .unit = "m/s^2",
+   .doc = "body acceleration; zero skips the gravity stage"},
+  {OBJ("time", time_table), .doc = "time step and run length"},
+  {OBJ("contact", contact_table), .doc = "contact law"},
+  {OBJ("initial_overlap", overlap_table), .doc = "overlaps at t = 0"},
+  {LIST("materials", dx_scene, materials, nmaterials, material_table), .read = read_materials,
+   .doc = "1..16 materials; absent: one \"rock\" of defaults"},
+  {.name = "particles", .kind = DX_KEY_CUSTOM, .read = read_particles, .write = write_particles,
+   .doc = "explicit particles"},
+  {.name = "walls", .kind = DX_KEY_CUSTOM, .read = read_walls, .write = write_walls,
+   .doc = "kinematic bodies"},
+  {LIST("servos", dx_scene, servos, nservos, servo_table), .read = read_servos,
+   .doc = "at most 4 stress servos on wall groups"},
+  {OBJ("shear_box", shear_table), .doc = "the direct shear protocol"},
+  {OBJ("generator", generator_table), .doc = "random particles (after shear_box: its region)"},
+  {OBJ("breakage", breakage_table), .doc = "particle fracture"},
+  {OBJ("xfem", xfem_table), .doc = "fracture solver"},
+  {OBJ("output", output_table), .doc = "results"},
+};
+/* The resolved JSON has the generator right after the bodies, while reading
+ * needs shear_box first (with the box, the box is the generator's region).
+ * The checkpoint scene hash (engine/sim/checkpoint.c) is taken over that
+ * text, so its order stays: rows 0..10, then generator (13), servos (11),
+ * shear_box (12), and the rest. */
+static const int top_json_order[] = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 13, 11, 12, 14, 15, 16};
+_Static_assert(sizeof top_json_order / sizeof top_json_order[0] ==
+                   sizeof top_keys / sizeof top_keys[0],
+               "one position per top-level row");
+static const dx_scene_table top_table = {"", top_keys, ROWS(top_keys), top_json_order};
+
+const dx_scene_table *dx_scene_keys(void) { return &top_table; }
 
 /* ---- the whole scene -------------------------------------------------- */
 
@@ -638,47 +771,13 @@ static dx_status read_scene(dx_json *doc, const char *path, dx_scene *sc, dx_err
                      dx_json_type_name(root));
   dx_jobj top = dx_json_top(doc);
   copy_name(sc->path, sizeof sc->path, path);
-
-  char stem[sizeof sc->name];
-  file_stem(path, stem, sizeof stem);
-  const char *name;
-  long seed, threads;
-  DX_CHECK(dx_json_string(&top, "name", false, stem, &name, err));
-  if (!name[0] || strlen(name) >= sizeof sc->name || strchr(name, '/'))
-    return node_fail(doc, cJSON_GetObjectItemCaseSensitive(root, "name"), DX_ERR_SCENE, err,
-                     "name: must have 1 to %zu characters and no '/'", sizeof sc->name - 1);
-  copy_name(sc->name, sizeof sc->name, name);
-  DX_CHECK(dx_json_int(&top, "seed", false, 1, 0, MAX_EXACT, &seed, err));
-  DX_CHECK(dx_json_int(&top, "threads", false, 0, 0, 256, &threads, err));
-  sc->seed = (uint64_t)seed;
-  sc->threads = (int)threads;
-  DX_CHECK(dx_json_number(&top, "thickness", false, 1, gt0("m"), &sc->thickness, err));
-  const double zero2[2] = {0, 0};
-  DX_CHECK(dx_json_vec(&top, "gravity", false, zero2, 2, sc->gravity, err));
-  DX_CHECK(read_time(&top, sc, err));
-  DX_CHECK(read_contact(&top, sc, err));
-  DX_CHECK(read_materials(&top, sc, err));
-
-  cJSON *parr, *warr;
-  int np, nw;
-  DX_CHECK(dx_json_array(&top, "particles", &parr, &np, err));
-  DX_CHECK(dx_json_array(&top, "walls", &warr, &nw, err));
-  if (np + nw > 0) {
-    sc->bodies = calloc((size_t)(np + nw), sizeof *sc->bodies);
-    if (!sc->bodies)
-      return dx_error_set(err, DX_ERR_NOMEM, "%s: out of memory for %d bodies", path, np + nw);
-  }
-  DX_CHECK(read_particles(&top, sc, parr, np, err));
-  DX_CHECK(read_walls(&top, sc, warr, nw, err));
-  DX_CHECK(read_servos(&top, sc, np, err));
-  DX_CHECK(read_shear(&top, sc, err));
-  DX_CHECK(read_generator(&top, sc, err));
-  DX_CHECK(read_breakage_output(&top, sc, err));
-  DX_CHECK(dx_json_check_unknown(&top, err));
-  if (np == 0 && !sc->gen.enabled)
+  file_stem(path, sc->name, sizeof sc->name); /* the default of "name" */
+  DX_CHECK(dx_scene_table_read(&top, &top_table, sc, sc, err));
+  if (nparticles(sc) == 0 && !sc->gen.enabled)
     return node_fail(doc, root, DX_ERR_SCENE, err,
                      "the scene has no particles: give 'particles' or enable 'generator'");
-  sc->json = resolved_json(sc);
+  sc->json = cJSON_CreateObject();
+  dx_scene_table_write(sc->json, &top_table, sc, sc);
   if (!sc->json) return dx_error_set(err, DX_ERR_NOMEM, "%s: out of memory", path);
   return DX_OK;
 }
