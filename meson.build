@@ -69,7 +69,15 @@ foreach v : variants
 endforeach
 
 dx_lib_src = dx_base_src + dx_kernel_ref_src + dx_engine_src
+# The soname follows the interface: libdexfem.so.DX_API_VERSION, the
+# number read from the public header, so the two cannot drift apart.
+dx_api_version = cc.get_define('DX_API_VERSION', prefix: '#include "dexfem/dexfem.h"',
+  include_directories: inc)
+if dx_api_version == ''
+  error('DX_API_VERSION not found in include/dexfem/dexfem.h')
+endif
 libdexfem = both_libraries('dexfem', dx_lib_src,
+  soversion: dx_api_version, version: dx_api_version + '.0.0',
   c_args: simd_args,
   include_directories: inc,
   dependencies: deps,

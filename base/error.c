@@ -18,6 +18,7 @@ const char *dx_status_name(dx_status s) {
     case DX_ERR_UNSUPPORTED: return "unsupported";
     case DX_ERR_INTERRUPTED: return "interrupted";
     case DX_ERR_INTERNAL: return "internal error";
+    case DX_ERR_ARGUMENT: return "invalid argument";
   }
   return "unknown status";
 }

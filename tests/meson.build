@@ -4,12 +4,15 @@
 dx_tests = ['error', 'json', 'scene', 'narrow', 'broad', 'kernels',
             'physics', 'determinism', 'contact_cli', 'shear', 'checkpoint',
             'generate', 'analysis', 'output', 'breakage',
-            'xfem_mesh', 'xfem_sif', 'xfem_grow', 'xfem_brazilian', 'plot']
+            'xfem_mesh', 'xfem_sif', 'xfem_grow', 'xfem_brazilian', 'plot', 'api']
 # seconds each test may take on the 2-core CI machine
 slow = {'physics': 900, 'shear': 1200, 'breakage': 1200, 'xfem_sif': 900,
-        'xfem_brazilian': 900, 'determinism': 600, 'plot': 600}
+        'xfem_brazilian': 900, 'determinism': 600, 'plot': 600, 'api': 600}
+# the API test stops a run from a second thread
+extra_deps = {'api': [dependency('threads')]}
 foreach t : dx_tests
-  exe = executable('test_' + t, ['test_' + t + '.c', 'harness.c'], dependencies: dexfem_dep,
+  exe = executable('test_' + t, ['test_' + t + '.c', 'harness.c'],
+    dependencies: [dexfem_dep] + extra_deps.get(t, []),
     include_directories: include_directories('.'))
   test(t, exe, workdir: meson.project_source_root(),
     env: ['DX_BUILD_DIR=' + meson.project_build_root(), 'OMP_WAIT_POLICY=passive'],

@@ -160,17 +160,7 @@ static totals totals_of(const dx_world *w) {
   return t;
 }
 
-static dx_scene *break_scene(void) {
-  dx_scene *s = fx_scene();
-  s->materials[0].kn = s->materials[0].ks = 1e10;
-  s->materials[0].damping = 0.7;
-  s->breakage.enabled = true;
-  s->breakage.interval = 10;
-  s->breakage.mesh_size = 0.1;
-  s->breakage.min_size = 0;
-  s->threads = 1;
-  return s;
-}
+static dx_scene *break_scene(void) { return fx_break_scene(true); }
 
 /* Overlap area of particles a and b now (narrow phase reference). */
 static double overlap_area(const dx_world *w, int32_t a, int32_t b, double *chord) {

@@ -233,27 +233,8 @@ DX_TEST(checkpoint_write_is_atomic) {
 
 /* ---- crack state ------------------------------------------------------------ */
 
-/* Three 16-gon discs (R = 5 cm) squeezed between two walls closing at
- * 2 cm/s, stiff contacts, checks every 10 steps: they crack within a few
- * hundred steps and split soon after (tests/test_breakage.c). */
-static dx_scene *squeeze(bool breakage) {
-  dx_scene *s = fx_scene();
-  s->materials[0].kn = s->materials[0].ks = 1e10;
-  s->materials[0].damping = 0.7;
-  s->breakage.enabled = breakage;
-  s->breakage.interval = 10;
-  s->breakage.mesh_size = 0.1;
-  s->breakage.min_size = 0;
-  s->threads = 1;
-  const double R = 0.05, c = R * cos(M_PI / 16);
-  for (int d = 0; d < 3; d++) fx_ngon(s, 16, R, 0.12 * d, 0, M_PI / 16);
-  dx_scene_body *top = fx_wall(s, -0.1, c + 1e-6, 0.34, c + 0.05, 1);
-  dx_scene_body *bot = fx_wall(s, -0.1, -c - 0.05, 0.34, -c - 1e-6, 2);
-  top->motion = bot->motion = DX_MOTION_VELOCITY;
-  top->vel[1] = -0.01;
-  bot->vel[1] = 0.01;
-  return s;
-}
+/* The squeezed discs of tests/fixtures.h (fx_squeeze). */
+static dx_scene *squeeze(bool breakage) { return fx_squeeze(breakage); }
 
 
 /* Crack polylines of two worlds: the same particles, points bit for bit. */

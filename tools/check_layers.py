@@ -79,7 +79,10 @@ def main():
     objs = {}
     for dp, _, fn in os.walk(build):
         for f in fn:
-            if f.endswith('.c.o') and ('libdexfem.so.p' in dp or 'dxk_base.a.p' in dp):
+            # the shared library's object folder carries its version
+            # (libdexfem.so.1.0.0.p): the soname follows DX_API_VERSION
+            lib = re.fullmatch(r'libdexfem\.so(\.[0-9]+)*\.p', os.path.basename(dp))
+            if f.endswith('.c.o') and (lib or os.path.basename(dp) == 'dxk_base.a.p'):
                 objs[f[:-4]] = os.path.join(dp, f)
     defined, undefined = {}, {}
     for name, path in objs.items():

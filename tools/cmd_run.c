@@ -8,22 +8,27 @@
 #include <unistd.h>
 
 #include "commands.h"
-#include "engine/sim/run.h"
+#include "dexfem/dexfem.h"
+/* the scene's threads and output.figures keys (what the CLI does beyond the
+ * library: OpenMP threads and the figures) */
 #include "engine/input/scene.h"
 
 #ifndef DX_SOURCE_ROOT
 #define DX_SOURCE_ROOT "."
 #endif
 
-/* Ctrl-C or a kill asks the run to stop cleanly (checkpoint, then exit);
- * a second one ends the process at once. */
-static volatile int stop_requested;
+/* Ctrl-C or a kill asks the run to stop cleanly (checkpoint, then exit):
+ * dx_sim_request_stop is one lock-free atomic store, safe in a handler.  A
+ * second signal ends the process at once. */
+static dx_sim *volatile running_sim;
+static volatile sig_atomic_t stop_requested;
 static void on_signal(int sig) {
   if (stop_requested) {
     signal(sig, SIG_DFL);
     raise(sig);
   }
   stop_requested = 1;
+  if (running_sim) dx_sim_request_stop(running_sim);
 }
 
 static void on_progress(void *user, const dx_progress *p) {
@@ -125,12 +130,20 @@ int dx_cmd_run(int argc, char **argv) {
     return 2;
   }
   dx_run_options opt = {.out_dir = out, .from = from, .progress = quiet ? NULL : on_progress,
-                        .progress_interval = 1.0, .command_line = cmdline, .resume = resume,
-                        .stop = &stop_requested};
+                        .progress_interval = 1.0, .command_line = cmdline, .resume = resume};
   signal(SIGINT, on_signal);
   signal(SIGTERM, on_signal);
+  dx_sim *sim = NULL;
   dx_run_summary sum = {0};
-  dx_status st = dx_run(scene, &opt, &sum, &err);
+  dx_status st = dx_sim_create(scene, &sim, &err);
+  if (st == DX_OK) {
+    running_sim = sim;
+    /* a signal while the sample was being built */
+    if (stop_requested) dx_sim_request_stop(sim);
+    st = dx_sim_run_results(sim, &opt, &sum, &err);
+    running_sim = NULL;
+  }
+  dx_sim_destroy(sim);
   if (st != DX_OK) {
     fprintf(stderr, "\ndexfem run: %s: %s\n", dx_status_name(st), err.message);
     dx_scene_destroy(scene);

@@ -10,14 +10,7 @@
 
 #include "engine/dem/world.h"
 
-typedef enum dx_phase {
-  DX_PHASE_GENERATION = 0,
-  DX_PHASE_COMPACTION = 1,
-  DX_PHASE_RELAXATION = 2,
-  DX_PHASE_CONFINEMENT = 3,
-  DX_PHASE_SHEARING = 4,
-  DX_PHASE_FREE = 5
-} dx_phase;
+/* The phases (dx_phase) are in the public header: dx_sim_get_state reports them. */
 
 /* What the protocol measured this step and what is due. */
 typedef struct dx_proto_info {

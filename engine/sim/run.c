@@ -52,42 +52,14 @@ static const char *phase_name(int ph) {
   return ph >= 0 && ph <= 5 ? n[ph] : "?";
 }
 
-/* Assembly area when there is no box: the bounding box of the particles. */
-static double free_area(const dx_world *w) {
-  double x0 = INFINITY, y0 = INFINITY, x1 = -INFINITY, y1 = -INFINITY;
-  for (size_t k = 0; k < w->p.count; k++) {
-    if (w->p.flags[k] & DX_PF_KINEMATIC) continue;
-    int32_t b = w->p.vert_begin[k];
-    for (int32_t q = b; q < b + w->p.vert_count[k]; q++) {
-      x0 = fmin(x0, w->v.wx[q]), x1 = fmax(x1, w->v.wx[q]);
-      y0 = fmin(y0, w->v.wy[q]), y1 = fmax(y1, w->v.wy[q]);
-    }
-  }
-  return x1 > x0 ? (x1 - x0) * (y1 - y0) : 0;
-}
-
-static dx_status write_row(driver *d, const dx_proto_info *info, dx_error *err) {
-  dx_row_context ctx = {0};
-  if (info) {
-    ctx.phase = (int)info->phase, ctx.rld = info->rld, ctx.tau = info->tau;
-    ctx.sigma_v = info->sigma_v, ctx.servo_error = info->servo_error;
-    ctx.inertial_number = info->inertial_number;
-    ctx.area = info->box_length * info->box_height;
-    dx_proto_stats ps;
-    dx_protocol_stats(d->sim->protocol, d->w, &ps);
-    ctx.void_ratio = ps.void_ratio;
-  } else {
-    ctx.void_ratio = NAN;
-    ctx.phase = DX_PHASE_FREE;
-    ctx.tau = ctx.sigma_v = ctx.servo_error = ctx.inertial_number = NAN;
-    ctx.area = free_area(d->w);
-  }
-  int64_t nfrag = 0;
-  dx_breakage_stats(d->sim->bk, d->w, &ctx.cracked_pct, &ctx.broken_pct, &nfrag);
-  ctx.n_fragments = (double)nfrag;
-  DX_CHECK(dx_row_compute(d->w, &ctx, d->row, err));
+/* The row of the step just made (sim_row.c), written to series.csv and
+ * handed to the row callback. */
+static dx_status write_row(driver *d, dx_error *err) {
+  DX_CHECK(dx_sim_row_compute(d->sim, d->row, err));
   d->rows++;
-  return dx_series_row(d->series, d->row, err);
+  DX_CHECK(dx_series_row(d->series, d->row, err));
+  dx_sim_row_notify(d->sim, d->row);
+  return DX_OK;
 }
 
 static dx_status snapshot(driver *d, const char *label, double rld, int phase, dx_error *err) {
@@ -323,7 +295,10 @@ static dx_status after_row(driver *d, dx_error *err) {
 }
 
 static dx_status check_stop(driver *d, dx_error *err) {
-  if (!d->opt->stop || !*d->opt->stop) return DX_OK;
+  bool asked = d->opt->stop && *d->opt->stop;
+  /* the simulation's own request (dx_sim_request_stop) is used up here */
+  if (dx_sim_take_stop(d->sim)) asked = true;
+  if (!asked) return DX_OK;
   DX_CHECK(checkpoint_last(d, err));
   return dx_error_set(err, DX_ERR_INTERRUPTED,
                       "stopped at step %lld; %s/checkpoint-last.dxc holds the state: continue with "
@@ -343,7 +318,7 @@ static dx_status run_protocol(driver *d, dx_error *err) {
     }
     t_prev = t_now;
     if (info.row_due) {
-      DX_CHECK(write_row(d, &info, err));
+      DX_CHECK(write_row(d, err));
       DX_CHECK(after_row(d, err));
     }
     DX_CHECK(check_stop(d, err));
@@ -364,18 +339,17 @@ static dx_status run_protocol(driver *d, dx_error *err) {
 static dx_status run_free(driver *d, dx_error *err) {
   dx_world *w = d->w;
   const dx_scene *s = d->scene;
-  int64_t total = s->steps > 0 ? s->steps : (int64_t)ceil(s->duration / w->dt);
-  int64_t every = s->output.interval > 0 ? s->output.interval : 1000;
+  int64_t total = dx_sim_free_steps(d->sim);
   int64_t snap = s->output.snapshot_interval;
   if (w->step == 0) { /* not when resuming */
-    DX_CHECK(write_row(d, NULL, err));
+    DX_CHECK(write_row(d, err));
     DX_CHECK(snapshot(d, "start", 0, DX_PHASE_FREE, err));
   }
   while (w->step < total) {
     DX_CHECK(dx_sim_step_once(d->sim, NULL, err));
     int64_t k = w->step;
-    if (k % every == 0 || k == total) {
-      DX_CHECK(write_row(d, NULL, err));
+    if (dx_sim_free_row_due(d->sim, k, total)) {
+      DX_CHECK(write_row(d, err));
       DX_CHECK(after_row(d, err));
     }
     if ((snap > 0 && k % snap == 0) || k == total)
@@ -386,12 +360,17 @@ static dx_status run_free(driver *d, dx_error *err) {
   return DX_OK;
 }
 
-dx_status dx_run(const dx_scene *scene, const dx_run_options *opt, dx_run_summary *sum, dx_error *err) {
+dx_status dx_sim_run_results(dx_sim *sim, const dx_run_options *opt, dx_run_summary *sum,
+                             dx_error *err) {
+  if (!sim || !opt) return dx_error_set(err, DX_ERR_ARGUMENT, "dx_sim_run_results: %s is NULL", sim ? "opt" : "sim");
+  const dx_scene *scene = sim->scene;
   driver *d = calloc(1, sizeof *d);
   if (!d) return dx_error_set(err, DX_ERR_NOMEM, "out of memory");
   dx_status st = DX_OK;
   d->scene = scene;
   d->opt = opt;
+  d->sim = sim;
+  d->w = sim->w;
   d->t_start = d->t_last_progress = dx_now();
   d->eta_f0 = -1;
   if (opt->out_dir) snprintf(d->dir, sizeof d->dir, "%s", opt->out_dir);
@@ -409,16 +388,18 @@ dx_status dx_run(const dx_scene *scene, const dx_run_options *opt, dx_run_summar
     st = dx_error_set(err, DX_ERR_NOMEM, "out of memory");
     goto done;
   }
-  DX_GOTO(dx_sim_create(scene, &d->sim, err), done);
-  d->w = d->sim->w;
   if (opt->resume) {
     snprintf(path, sizeof path, "%s/checkpoint-last.dxc", d->dir);
     DX_GOTO(dx_checkpoint_read(d->sim, path, err), done);
+    d->sim->generation++; /* the particles were replaced */
     snprintf(path, sizeof path, "%s/series.csv", d->dir);
     DX_GOTO(dx_series_reopen(path, d->w->step, &d->series, err), done);
     DX_GOTO(resume_snapshots(d, err), done);
   } else {
-    if (opt->from) DX_GOTO(dx_checkpoint_read(d->sim, opt->from, err), done);
+    if (opt->from) {
+      DX_GOTO(dx_checkpoint_read(d->sim, opt->from, err), done);
+      d->sim->generation++;
+    }
     snprintf(path, sizeof path, "%s/series.csv", d->dir);
     DX_GOTO(dx_series_open(path, &d->series, err), done);
   }
@@ -431,8 +412,16 @@ dx_status dx_run(const dx_scene *scene, const dx_run_options *opt, dx_run_summar
   DX_GOTO(run_json(d, sum, err), done);
 done:
   dx_series_close(d->series);
-  dx_sim_destroy(d->sim);
   free(d->row);
   free(d);
+  return st;
+}
+
+dx_status dx_run_scene(const dx_scene *scene, const dx_run_options *opt, dx_run_summary *sum,
+                       dx_error *err) {
+  dx_sim *sim = NULL;
+  DX_CHECK(dx_sim_create(scene, &sim, err));
+  dx_status st = dx_sim_run_results(sim, opt, sum, err);
+  dx_sim_destroy(sim);
   return st;
 }

@@ -2,11 +2,17 @@
  * (sim.h). */
 #include "engine/sim/sim.h"
 
+#include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "base/error.h"
 #include "base/profile.h"
+#include "engine/output/output.h"
+
+/* dx_sim_request_stop stores from signal handlers: only a lock-free atomic
+ * is async-signal-safe. */
+_Static_assert(ATOMIC_INT_LOCK_FREE == 2, "atomic_int must be lock-free");
 
 void dx_sim_rearm(dx_sim *s) {
   /* without a protocol, breakage acts from the first step; a protocol arms
@@ -20,7 +26,15 @@ dx_status dx_sim_create(const dx_scene *scene, dx_sim **out, dx_error *err) {
   if (!s) return dx_error_set(err, DX_ERR_NOMEM, "out of memory creating the simulation");
   s->scene = scene;
   s->info.phase = DX_PHASE_FREE;
+  s->generation = 1;
+  atomic_init(&s->stop, 0);
+  s->row_step = -1;
   dx_status st;
+  s->row = calloc((size_t)dx_series_ncolumns(), sizeof *s->row);
+  if (!s->row) {
+    st = dx_error_set(err, DX_ERR_NOMEM, "out of memory creating the simulation");
+    goto fail;
+  }
   DX_GOTO(dx_world_begin(scene, &s->w, err), fail);
   if (scene->shear.enabled) DX_GOTO(dx_protocol_create(s->w, scene, &s->protocol, err), fail);
   DX_GOTO(dx_world_finish(s->w, err), fail);
@@ -39,11 +53,32 @@ void dx_sim_destroy(dx_sim *s) {
   dx_breakage_destroy(s->bk);
   dx_protocol_destroy(s->protocol);
   dx_world_destroy(s->w);
+  dx_crack_lines_free(&s->cracks);
+  free(s->row);
   free(s);
+}
+
+bool dx_sim_take_stop(dx_sim *s) {
+  /* a plain load first: the exchange (a locked instruction) only when set */
+  if (!atomic_load_explicit(&s->stop, memory_order_relaxed)) return false;
+  return atomic_exchange_explicit(&s->stop, 0, memory_order_relaxed) != 0;
+}
+
+int64_t dx_sim_free_steps(const dx_sim *s) {
+  const dx_scene *sc = s->scene;
+  return sc->steps > 0 ? sc->steps : (int64_t)ceil(sc->duration / s->w->dt);
+}
+
+bool dx_sim_free_row_due(const dx_sim *s, int64_t k, int64_t total) {
+  int64_t every = s->scene->output.interval > 0 ? s->scene->output.interval : 1000;
+  return k % every == 0 || k == total;
 }
 
 dx_status dx_sim_step_once(dx_sim *s, dx_proto_info *info, dx_error *err) {
   dx_world *w = s->w;
+  /* any step may rebuild the contacts or split a particle: views made
+   * before it are stale from here on */
+  s->generation++;
   if (s->protocol) {
     DX_CHECK(dx_protocol_begin_step(s->protocol, w, err));
     /* the phase of this step (also right after a checkpoint was read) */

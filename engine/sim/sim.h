@@ -7,6 +7,7 @@
 #ifndef DX_ENGINE_SIM_H
 #define DX_ENGINE_SIM_H
 
+#include <stdatomic.h>
 #include <stdbool.h>
 #include <stdint.h>
 
@@ -24,6 +25,23 @@ struct dx_sim {
    * share one confined state, so particles may break only while shearing */
   bool fracture_armed;
   dx_proto_info info;      /* what the protocol measured in the last step */
+  /* Counts the calls that may reallocate the world's arrays (each step,
+   * a checkpoint read): a view made at another generation is stale
+   * (dx_sim_generation).  Starts at 1, so a zeroed view is never current. */
+  uint64_t generation;
+  /* A stop request (dx_sim_request_stop): set from any thread or a signal
+   * handler, used up by the stepping loop that sees it (dx_sim_take_stop). */
+  atomic_int stop;
+  /* The row callback (dx_sim_set_row_callback) and the step of the last row
+   * it was given (-1: none), so a free run's start row is given once. */
+  dx_row_fn row_fn;
+  void *row_user;
+  int64_t row_step;
+  double *row;             /* dx_series_ncolumns() values: the row handed to row_fn */
+  /* The world-frame crack lines of dx_sim_cracks, computed once per
+   * generation (cracks_generation; 0: none). */
+  dx_crack_lines cracks;
+  uint64_t cracks_generation;
 };
 
 /* dx_sim_create (public header) creates the world of the scene, the
@@ -38,5 +56,21 @@ dx_status dx_sim_step_once(dx_sim *sim, dx_proto_info *info, dx_error *err);
 /* After the world's particles were replaced (a checkpoint was read): the
  * protocol's phase decides whether fracture is armed. */
 void dx_sim_rearm(dx_sim *sim);
+/* Whether a stop was requested; a request seen is used up. */
+bool dx_sim_take_stop(dx_sim *sim);
+
+/* A free run (no protocol): its length in steps (time.steps, or
+ * time.duration over the current dt rounded up) and whether step k of a
+ * run of total steps ends with a series row (every output.interval steps,
+ * 1000 by default, and the last). */
+int64_t dx_sim_free_steps(const dx_sim *sim);
+bool dx_sim_free_row_due(const dx_sim *sim, int64_t k, int64_t total);
+
+/* The series row of the current state (engine/sim/sim_row.c): the
+ * protocol's last measurements (none in a free run: the particles'
+ * bounding box is the area), the breakage totals and dx_row_compute. */
+dx_status dx_sim_row_compute(const dx_sim *sim, double *values, dx_error *err);
+/* Hands a row to the row callback, if any, and records its step. */
+void dx_sim_row_notify(dx_sim *sim, const double *values);
 
 #endif
