@@ -26,6 +26,18 @@ test('layers', py3, args: [files('../tools/check_layers.py'), meson.project_sour
                            meson.project_build_root()], depends: libdexfem, timeout: 120)
 test('layers_self_test', py3, args: [files('../tools/check_layers.py'), '--self-test'], timeout: 60)
 
+# The Python module (python/dexfem, ctypes) over this build's shared library.
+# Not in a sanitize build: the Python process would load the instrumented
+# library without the ASan runtime, which ASan refuses (as for 'install').
+if not get_option('sanitize')
+  test('python', find_program('/usr/bin/python3', 'python3'), args: [files('test_python.py')],
+    workdir: meson.project_source_root(),
+    env: ['DEXFEM_LIB=' + libdexfem.get_shared_lib().full_path(),
+          'PYTHONPATH=' + meson.project_source_root() / 'python',
+          'DX_BUILD_DIR=' + meson.project_build_root(), 'OMP_WAIT_POLICY=passive'],
+    depends: [libdexfem.get_shared_lib(), dexfem_exe], timeout: 300)
+endif
+
 # The installed library and its pkg-config file, used by a program outside the tree.
 # Not in a sanitize build: the outside program links the instrumented library
 # without the ASan runtime first, which ASan refuses (the library itself is

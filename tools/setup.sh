@@ -23,6 +23,12 @@ if [ ! -f build/build.ninja ]; then
   meson setup build --buildtype=release >&2
 fi
 ninja -C build >&2
+# the Python module (python/dexfem, docs/python.md): a .pth file puts it on
+# /usr/bin/python3's path (system-wide as root, the user's site otherwise);
+# it loads build/libdexfem.so.* of this checkout by itself
+pth=$(/usr/bin/python3 -c 'import os, site; print(site.getsitepackages()[0] if os.getuid() == 0 else site.getusersitepackages())')
+{ mkdir -p "$pth" && echo "$PWD/python" > "$pth/dexfem.pth"; } 2>/dev/null ||
+  echo "setup: cannot write $pth/dexfem.pth: use PYTHONPATH=$PWD/python for the Python module" >&2
 
 what="${1:-build}"
 [ $# -gt 0 ] && shift
