@@ -1,7 +1,8 @@
 /* The public embedding API (include/dexfem/dexfem.h): views that are the
  * engine's own arrays, the generation and stale views, two simulations in
  * one process (interleaved and on two threads) giving the hash of one
- * alone, a stop requested from another thread, checkpoint round trips,
+ * alone, a stop requested from another thread or from a row callback of a
+ * results run (which then resumes), checkpoint round trips,
  * errors with messages, the row callback against the series rows, and a
  * run to the end equal to `dexfem run`'s (state hash and rows). */
 #include <pthread.h>
@@ -480,6 +481,44 @@ DX_TEST(api_row_callback_counts_the_series_rows) {
   dx_scene_destroy(s);
   snprintf(p, sizeof p, "rm -rf %s", tmpdir);
   if (system(p) != 0) fprintf(stderr, "  could not remove %s\n", tmpdir);
+}
+
+/* Stops the run at its third row, from inside (the callback's thread). */
+static void stop_at_third(void *user, dx_sim *sim, const double *v, int n) {
+  (void)v, (void)n;
+  if (++*(int *)user == 3) dx_sim_request_stop(sim);
+}
+
+DX_TEST(api_stop_request_ends_a_results_run_that_resumes) {
+  dx_scene *s = quick_scene();
+  uint64_t alone = quick_hash_alone(s);
+  dx_sim *sim = new_sim(s);
+  if (!sim) return;
+  int rows = 0;
+  dx_sim_set_row_callback(sim, stop_at_third, &rows);
+  char dir[128], p[300];
+  snprintf(dir, sizeof dir, "/tmp/dx-api-resume-%d", (int)getpid());
+  dx_run_options opt = {.out_dir = dir, .progress_interval = -1};
+  dx_run_summary sum;
+  dx_error e = {0};
+  DX_EXPECT_INT(dx_sim_run_results(sim, &opt, &sum, &e), DX_ERR_INTERRUPTED);
+  DX_EXPECT_MSG(strstr(e.message, "--resume") != NULL, "message: %s", e.message);
+  DX_EXPECT_INT(rows, 3);
+  snprintf(p, sizeof p, "%s/checkpoint-last.dxc", dir);
+  DX_EXPECT(access(p, R_OK) == 0);
+  snprintf(p, sizeof p, "%s/run.json", dir);
+  DX_EXPECT(access(p, R_OK) != 0);
+  dx_sim_destroy(sim);
+  /* a new simulation resumes it to the end of the uninterrupted run */
+  sim = new_sim(s);
+  opt.resume = true;
+  DX_EXPECT_MSG(dx_sim_run_results(sim, &opt, &sum, &e) == DX_OK, "%s", e.message);
+  DX_EXPECT(hash_of(sim) == alone);
+  DX_EXPECT(access(p, R_OK) == 0);
+  dx_sim_destroy(sim);
+  dx_scene_destroy(s);
+  snprintf(p, sizeof p, "rm -rf %s", dir);
+  if (system(p) != 0) fprintf(stderr, "  could not remove %s\n", dir);
 }
 
 /* A counter of run.json, as text ("state_hash": "..." or "series_rows": N). */

@@ -116,11 +116,17 @@ size_t dx_world_contact_count(const dx_world *world);
  * SIMD level (dx_simd_set).  The steps use OpenMP with the calling thread's
  * setting (OMP_NUM_THREADS, omp_set_num_threads); the results do not depend
  * on the thread count.  The scene's `threads` key sizes the fracture
- * workers; `dexfem run` also applies it to OpenMP, the library does not. */
+ * workers; `dexfem run` also applies it to OpenMP, the library does not.
+ * Scenes may be loaded on several threads at once; cJSON, the parser,
+ * records its last parse error in a process-wide variable then (dexfem
+ * never reads it: its messages come from its own parse state). */
 typedef struct dx_sim dx_sim;
 
-/* Creates the simulation of a scene; the scene must outlive it.  Nothing
- * has stepped yet (step 0); the generation (below) starts at 1. */
+/* Creates the simulation of a scene (the shear box's walls and generated
+ * sample, the breakage state); the scene must outlive it.  Nothing has
+ * stepped yet (step 0); the generation (below) starts at 1.  Errors:
+ * DX_ERR_SCENE (e.g. the generator cannot place its particles),
+ * DX_ERR_GEOMETRY (bodies overlapping at the start), DX_ERR_NOMEM. */
 dx_status dx_sim_create(const dx_scene *scene, dx_sim **out, dx_error *err);
 void dx_sim_destroy(dx_sim *sim);
 
@@ -156,9 +162,10 @@ dx_status dx_sim_step(dx_sim *sim, int64_t n, dx_error *err);
 dx_status dx_sim_run(dx_sim *sim, double until_rld, dx_error *err);
 
 /* Asks the running (or the next) dx_sim_step, dx_sim_run or
- * dx_sim_run_results of sim to stop: it checks before each step and
- * returns DX_ERR_INTERRUPTED, and the request is used up then.  Safe from
- * any thread and from a signal handler (one lock-free atomic store). */
+ * dx_sim_run_results of sim to stop: each checks at every step (the first
+ * two before it, the results run after it and its row) and returns
+ * DX_ERR_INTERRUPTED, and the request is used up then.  Safe from any
+ * thread and from a signal handler (one lock-free atomic store). */
 void dx_sim_request_stop(dx_sim *sim);
 
 /* Counts the calls that may reallocate the engine's buffers: every step
@@ -253,7 +260,8 @@ typedef struct dx_cracks_view {
   uint64_t generation;
   size_t count;                    /* lines */
   size_t point_count;
-  const size_t *offset;            /* count + 1: line l is points offset[l] .. offset[l+1]-1 */
+  const size_t *offset;            /* count + 1: line l is points offset[l] .. offset[l+1]-1
+                                      (NULL when there are no lines) */
   const int32_t *particle;         /* per line: the cracked particle's id */
   const double *x, *y;             /* points (m) */
 } dx_cracks_view;
