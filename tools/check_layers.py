@@ -82,7 +82,7 @@ def main():
             # the shared library's object folder carries its version
             # (libdexfem.so.1.0.0.p): the soname follows DX_API_VERSION
             lib = re.fullmatch(r'libdexfem\.so(\.[0-9]+)*\.p', os.path.basename(dp))
-            if f.endswith('.c.o') and (lib or os.path.basename(dp) == 'dxk_base.a.p'):
+            if f.endswith('.c.o') and (lib or 'dxk_base.a.p' in dp):
                 objs[f[:-4]] = os.path.join(dp, f)
     defined, undefined = {}, {}
     for name, path in objs.items():
