@@ -4,10 +4,10 @@
 dx_tests = ['error', 'json', 'scene', 'narrow', 'broad', 'kernels',
             'physics', 'determinism', 'contact_cli', 'shear', 'checkpoint',
             'generate', 'analysis', 'output', 'breakage',
-            'xfem_mesh', 'xfem_sif', 'xfem_grow', 'xfem_brazilian', 'plot']
+            'xfem_mesh', 'xfem_sif', 'xfem_grow', 'xfem_brazilian', 'plot', 'api']
 # seconds each test may take on the 2-core CI machine
 slow = {'physics': 900, 'shear': 1200, 'breakage': 1200, 'xfem_sif': 900,
-        'xfem_brazilian': 900, 'determinism': 600, 'plot': 600}
+        'xfem_brazilian': 900, 'determinism': 600, 'plot': 600, 'api': 600}
 test_env = ['DX_BUILD_DIR=' + meson.project_build_root(), 'OMP_WAIT_POLICY=passive']
 # In a sanitize build every test below runs instrumented, the ones that start
 # other programs included: contact_cli's build/dexfem is instrumented too and
@@ -24,8 +24,11 @@ if get_option('sanitize')
                'UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1',
                'LSAN_OPTIONS=suppressions=' + meson.current_source_dir() / 'sanitize' / 'lsan.supp']
 endif
+# the API test stops a run from a second thread
+extra_deps = {'api': [dependency('threads')]}
 foreach t : dx_tests
-  exe = executable('test_' + t, ['test_' + t + '.c', 'harness.c'], dependencies: dexfem_dep,
+  exe = executable('test_' + t, ['test_' + t + '.c', 'harness.c'],
+    dependencies: [dexfem_dep] + extra_deps.get(t, []),
     include_directories: include_directories('.'))
   test(t, exe, workdir: meson.project_source_root(), env: test_env, timeout: slow.get(t, 300))
 endforeach
@@ -39,6 +42,18 @@ test('layers_self_test', py3, args: [files('../tools/check_layers.py'), '--self-
 
 if get_option('sanitize')
   subdir('sanitize')
+endif
+
+# The Python module (python/dexfem, ctypes) over this build's shared library.
+# Not in a sanitize build: the Python process would load the instrumented
+# library without the ASan runtime, which ASan refuses (as for 'install').
+if not get_option('sanitize')
+  test('python', find_program('/usr/bin/python3', 'python3'), args: [files('test_python.py')],
+    workdir: meson.project_source_root(),
+    env: ['DEXFEM_LIB=' + libdexfem.get_shared_lib().full_path(),
+          'PYTHONPATH=' + meson.project_source_root() / 'python',
+          'DX_BUILD_DIR=' + meson.project_build_root(), 'OMP_WAIT_POLICY=passive'],
+    depends: [libdexfem.get_shared_lib(), dexfem_exe], timeout: 300)
 endif
 
 # The installed library and its pkg-config file, used by a program outside the tree.

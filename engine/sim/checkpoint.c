@@ -4,6 +4,7 @@
 #include <cjson/cJSON.h>
 #include <errno.h>
 #include <fcntl.h>
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -13,6 +14,7 @@
 #include "engine/dem/contacts.h"
 #include "base/bytes.h"
 #include "base/error.h"
+#include "engine/output/run_row.h"
 #include "engine/protocol/protocol.h"
 
 static const char MAGIC[8] = {'D', 'X', 'C', 'H', 'K', 'P', 'T', '\0'};
@@ -26,6 +28,9 @@ static const char MAGIC[8] = {'D', 'X', 'C', 'H', 'K', 'P', 'T', '\0'};
 #define T_PROT TAG('P', 'R', 'O', 'T')
 /* crack state (engine/breakage/breakage_save.c, versioned inside), only with breakage on */
 #define T_XFEM TAG('X', 'F', 'E', 'M')
+/* optional: what the simulation keeps beyond its parts (<fn>_0); a file
+ * without it (older builds) leaves the reader to recompute what it can */
+#define T_SIMS TAG('S', 'I', 'M', 'S')
 
 typedef struct header {
   char magic[8];
@@ -152,6 +157,9 @@ static dx_status serialize(const dx_sim *sim, dx_bytes_writer *b, uint32_t *nsec
     dx_breakage_save(sim->bk, w, b);
     sec_end(b, at);
   }
+  at = sec_begin(b, T_SIMS, 0, nsec);
+  dx_bytes_put_f64(b, sim->fn_mean0);
+  sec_end(b, at);
   if (b->nomem) return dx_error_set(err, DX_ERR_NOMEM, "out of memory serializing the checkpoint");
   return DX_OK;
 }
@@ -265,7 +273,7 @@ static dx_status realloc_d(double **a, size_t n, dx_error *err) {
 
 static dx_status apply(dx_sim *sim, const char *path, sec *secs, int ns, dx_error *err) {
   dx_world *w = sim->w;
-  const sec *sw = NULL, *sp = NULL, *sv = NULL, *sc = NULL, *spr = NULL, *sx = NULL;
+  const sec *sw = NULL, *sp = NULL, *sv = NULL, *sc = NULL, *spr = NULL, *sx = NULL, *ss = NULL;
   for (int k = 0; k < ns; k++) {
     if (secs[k].tag == T_WRLD) sw = &secs[k];
     else if (secs[k].tag == T_PART) sp = &secs[k];
@@ -273,7 +281,9 @@ static dx_status apply(dx_sim *sim, const char *path, sec *secs, int ns, dx_erro
     else if (secs[k].tag == T_CONT) sc = &secs[k];
     else if (secs[k].tag == T_PROT) spr = &secs[k];
     else if (secs[k].tag == T_XFEM) sx = &secs[k];
+    else if (secs[k].tag == T_SIMS) ss = &secs[k];
   }
+  if (ss && ss->len != 8) return fail(err, path, "checkpoint %s: section %s has the wrong size", "SIMS");
   if (!sw || !sp || !sv || !sc)
     return fail(err, path, "checkpoint %s: missing section %s", !sw ? "WRLD" : !sp ? "PART" : !sv ? "VERT" : "CONT");
   if (!spr != !sim->protocol)
@@ -389,6 +399,18 @@ static dx_status apply(dx_sim *sim, const char *path, sec *secs, int ns, dx_erro
     dx_error_prefix(err, "checkpoint %s", path);
     return st;
   }
+  /* <fn>_0: saved (SIMS), or, in a file without it, the loaded world's when
+   * the file holds the rld-0 state itself (the confined checkpoint: shearing,
+   * no step of it yet); otherwise unknown */
+  sim->fn_mean0 = NAN;
+  if (ss) {
+    dx_bytes_reader r = {ss->data, ss->len, 0, false};
+    sim->fn_mean0 = dx_bytes_get_f64(&r);
+  } else if (sim->protocol && dx_protocol_phase(sim->protocol) == DX_PHASE_SHEARING) {
+    dx_proto_stats ps;
+    dx_protocol_stats(sim->protocol, w, &ps);
+    if (ps.phase_steps == 0) sim->fn_mean0 = dx_row_fn_mean(w);
+  }
   return DX_OK;
 }
 
@@ -452,7 +474,7 @@ dx_status dx_checkpoint_read(dx_sim *sim, const char *path, dx_error *err) {
       goto done;
     }
     bool known = tag == T_WRLD || tag == T_PART || tag == T_VERT || tag == T_CONT || tag == T_PROT ||
-                 tag == T_XFEM;
+                 tag == T_XFEM || tag == T_SIMS;
     if (!known && (flags & SEC_REQUIRED)) {
       char t4[5] = {(char)(tag & 255), (char)(tag >> 8 & 255), (char)(tag >> 16 & 255), (char)(tag >> 24), 0};
       st = dx_error_set(err, DX_ERR_CHECKPOINT, "checkpoint %s: required section '%s' unknown to this build",
