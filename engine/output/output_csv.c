@@ -2,10 +2,13 @@
 #include <errno.h>
 #include <math.h>
 #include <stdio.h>
+#include <stdio_ext.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "base/error.h"
+#include "base/fault.h"
 #include "engine/output/output.h"
 
 const char *const dx_series_columns[] = {
@@ -57,12 +60,18 @@ dx_status dx_series_reopen(const char *path, int64_t last_step, dx_series **out,
     fclose(f);
     return dx_error_set(err, DX_ERR_NOMEM, "out of memory");
   }
-  int first = 1;
+  int first = 1, commas = -1;
   while (fgets(line, sizeof line, f)) {
-    /* the header, then rows whose first column (step) is <= last_step */
-    if (!first && strtoll(line, NULL, 10) > last_step) continue;
-    first = 0;
     size_t n = strlen(line);
+    int c = 0;
+    for (size_t q = 0; q < n; q++) c += line[q] == ',';
+    /* the header, then complete rows (a newline and the header's field
+     * count: a row torn by a crash is dropped, its step redone) whose first
+     * column (step) is <= last_step */
+    if (first) commas = c;
+    else if (n == 0 || line[n - 1] != '\n' || c != commas || strtoll(line, NULL, 10) > last_step)
+      continue;
+    first = 0;
     if (len + n + 1 > cap) {
       char *q = realloc(keep, cap = 2 * (len + n + 1));
       if (!q) {
@@ -91,12 +100,31 @@ dx_status dx_series_reopen(const char *path, int64_t last_step, dx_series **out,
   return DX_OK;
 }
 
+/* Discards the unwritten bytes of a stream (glibc's __fpurge). */
+static int fpurge_compat(FILE *f) {
+  __fpurge(f);
+  return 0;
+}
+
 dx_status dx_series_row(dx_series *s, const double *v, dx_error *err) {
   int n = dx_series_ncolumns();
+  /* the row is written whole or not at all: a write cut short (a full disk,
+   * a file-size limit) is cut back to the last complete row, so no reader
+   * ever sees a torn row */
+  long good = ftell(s->f);
   for (int k = 0; k < n; k++) fprintf(s->f, k ? ",%.10g" : "%.10g", v[k]);
   fputc('\n', s->f);
+  dx_fault_point("series-row");
   /* flushed per row so an interrupted run keeps its rows */
-  if (fflush(s->f) != 0) return dx_error_set(err, DX_ERR_IO, "cannot write %s: %s", s->path, strerror(errno));
+  if (dx_fault_fails("series-row") || fflush(s->f) != 0) {
+    int e = errno;
+    /* drop what the stream still holds, then the partial bytes on disk */
+    if (good >= 0) {
+      (void)fpurge_compat(s->f);
+      if (ftruncate(fileno(s->f), (off_t)good) == 0) fseek(s->f, good, SEEK_SET);
+    }
+    return dx_error_set(err, DX_ERR_IO, "cannot write %s: %s", s->path, strerror(e));
+  }
   return DX_OK;
 }
 

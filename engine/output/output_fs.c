@@ -6,6 +6,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include "base/fault.h"
 #include "base/error.h"
 #include "engine/output/output.h"
 
@@ -35,7 +36,7 @@ dx_status dx_write_atomic(const char *path, const char *text, size_t n, dx_error
   if (fd < 0) return dx_error_set(err, DX_ERR_IO, "cannot write %s: %s", tmp, strerror(errno));
   size_t done = 0;
   while (done < n) {
-    ssize_t w = write(fd, text + done, n - done);
+    ssize_t w = dx_fault_fails("atomic-write") ? -1 : write(fd, text + done, n - done);
     if (w < 0) {
       int e = errno;
       close(fd);
@@ -48,6 +49,7 @@ dx_status dx_write_atomic(const char *path, const char *text, size_t n, dx_error
     unlink(tmp);
     return dx_error_set(err, DX_ERR_IO, "cannot flush %s: %s", tmp, strerror(errno));
   }
+  dx_fault_point("atomic-write");
   if (rename(tmp, path) != 0) {
     unlink(tmp);
     return dx_error_set(err, DX_ERR_IO, "cannot rename %s to %s: %s", tmp, path, strerror(errno));

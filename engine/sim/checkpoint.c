@@ -13,6 +13,7 @@
 #include "engine/breakage/breakage.h"
 #include "engine/dem/contacts.h"
 #include "base/bytes.h"
+#include "base/fault.h"
 #include "base/error.h"
 #include "engine/output/run_row.h"
 #include "engine/protocol/protocol.h"
@@ -195,6 +196,7 @@ dx_status dx_checkpoint_write(const dx_sim *sim, const char *path, dx_error *err
   if (ok) ok = fwrite(&h, sizeof h, 1, f) == 1 && (b.n == 0 || fwrite(b.p, b.n, 1, f) == 1);
   if (ok) ok = fflush(f) == 0;
   if (ok) ok = fsync(fd) == 0;
+  if (ok && dx_fault_fails("checkpoint-write")) ok = 0; /* a test's injected EIO */
   int e = errno;
   if (f) ok &= fclose(f) == 0; else close(fd);
   if (!ok) {
@@ -202,6 +204,7 @@ dx_status dx_checkpoint_write(const dx_sim *sim, const char *path, dx_error *err
     st = dx_error_set(err, DX_ERR_IO, "cannot write checkpoint %s: %s", tmp, strerror(e));
     goto done;
   }
+  dx_fault_point("checkpoint-write"); /* a crash test's kill: the .tmp is complete */
   if (rename(tmp, path) != 0) {
     e = errno;
     unlink(tmp);

@@ -6,6 +6,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "base/fault.h"
 #include "base/error.h"
 #include "base/profile.h"
 #include "engine/output/run_row.h"
@@ -89,7 +90,10 @@ dx_status dx_sim_step_once(dx_sim *s, dx_proto_info *info, dx_error *err) {
   DX_CHECK(dx_world_step_once(w, err));
   /* fracture checks (docs/breakage.md): only when breakage is on */
   if (s->bk && s->fracture_armed && w->step % s->scene->breakage.interval == 0)
-    DX_TIMED(&w->prof, "fracture", DX_CHECK(dx_breakage_stage(s->bk, w, err)));
+    DX_TIMED(&w->prof, "fracture", {
+      dx_fault_point("fracture");
+      DX_CHECK(dx_breakage_stage(s->bk, w, err));
+    });
   DX_CHECK(dx_world_check_finite(w, err));
   if (s->protocol) {
     DX_CHECK(dx_protocol_end_step(s->protocol, w, &s->info, err));

@@ -1,0 +1,202 @@
+#!/usr/bin/python3
+"""Crash-consistent runs (docs/testing.md): runs killed with SIGKILL at named
+fault points (base/fault.h: inside a checkpoint write between its write and
+its rename, inside the fracture stage, while writing a series row or a whole
+file) and at seeded random moments, 20 kills in all, each resumed with
+--resume: every resumed run ends with the uninterrupted run's state hash and
+series, and after every kill each file in the results folder is either absent
+or one its reader accepts.  Then failed writes (an injected EIO, a file-size
+limit with SIGXFSZ ignored) stop the run with a message naming the file, and
+the last good checkpoint still resumes to the right end.
+
+usage: test_crash.py [FILTER]   (DX_BUILD_DIR: the build folder; run from the
+source root, as meson test does).  Prints "N passed, N failed"."""
+import json
+import os
+import random
+import resource
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+import xml.etree.ElementTree as ET
+
+BUILD = os.environ.get('DX_BUILD_DIR', 'build')
+EXE = os.path.join(BUILD, 'dexfem')
+FREE = ['scenes/examples/falling-box.json', '--set', 'output.interval=20']
+results = {'passed': 0, 'failed': 0}
+
+
+def run(args, fault=None, timeout=600, limit=None):
+    env = dict(os.environ, OMP_NUM_THREADS='2')
+    env.pop('DX_FAULT', None)
+    if fault:
+        env['DX_FAULT'] = fault
+
+    def pre():
+        if limit is not None:
+            signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+            resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+    return subprocess.run([EXE, 'run'] + args + ['--quiet', '--no-figures'], env=env,
+                          capture_output=True, text=True, timeout=timeout, preexec_fn=pre)
+
+
+def state_hash(d):
+    return json.load(open(os.path.join(d, 'run.json')))['counters']['state_hash']
+
+
+def check_folder(d):
+    """Every file present is one its reader accepts (a torn file would fail)."""
+    bad = []
+    for root, _, files in os.walk(d):
+        for f in files:
+            p = os.path.join(root, f)
+            try:
+                if f.endswith('.json'):
+                    json.load(open(p))
+                elif f.endswith(('.vtp', '.pvd')):
+                    ET.parse(p)
+                elif f.endswith('.csv'):
+                    lines = open(p).read().split('\n')
+                    n = lines[0].count(',')
+                    # complete rows only: a last line without its newline
+                    # would be a torn write
+                    assert lines[-1] == '', 'no newline at the end'
+                    assert all(l.count(',') == n for l in lines[1:-1]), 'a row with the wrong field count'
+            except Exception as e:  # noqa: BLE001 - any reader failure is the finding
+                bad.append(f'{p}: {e}')
+    return bad
+
+
+def expect(cond, msg):
+    if not cond:
+        raise AssertionError(msg)
+
+
+def kill_and_resume(args, out, faults, ref_dir, label):
+    """Runs args into out under each fault in turn (a kill), resuming after
+    each, then to the end; returns the number of kills that happened."""
+    kills = 0
+    started = False
+    for fault in faults:
+        if isinstance(fault, float):
+            # a seeded random moment: SIGKILL from outside after `fault` s
+            env = dict(os.environ, OMP_NUM_THREADS='2')
+            env.pop('DX_FAULT', None)
+            cmd = [EXE, 'run'] + args + ['--quiet', '--no-figures'] + (['--resume'] if started else [])
+            pr = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+            time.sleep(fault)
+            pr.send_signal(signal.SIGKILL)
+            pr.wait()
+            rc = pr.returncode
+        else:
+            rc = run(args + (['--resume'] if started else []), fault=fault).returncode
+        started = True
+        if rc == -signal.SIGKILL:
+            kills += 1
+        elif rc != 0:
+            raise AssertionError(f'{label}: {fault}: exit {rc}')
+        bad = check_folder(out)
+        expect(not bad, f'{label}: after {fault}: {bad}')
+        if os.path.exists(os.path.join(out, 'run.json')):
+            break  # the run finished before the fault was due
+    if not os.path.exists(os.path.join(out, 'run.json')):
+        r = run(args + ['--resume'])
+        expect(r.returncode == 0, f'{label}: final resume: {r.stderr}')
+    expect(state_hash(out) == state_hash(ref_dir),
+           f'{label}: hash {state_hash(out)} after {kills} kills, uninterrupted {state_hash(ref_dir)}')
+    a = open(os.path.join(out, 'series.csv')).read()
+    b = open(os.path.join(ref_dir, 'series.csv')).read()
+    expect(a == b, f'{label}: series.csv differs from the uninterrupted run')
+    return kills
+
+
+def test_kills_at_fault_points_and_random_moments(tmp):
+    ref = os.path.join(tmp, 'ref')
+    r = run(FREE + ['--out', ref])
+    expect(r.returncode == 0, r.stderr)
+    rows = open(os.path.join(ref, 'series.csv')).read().count('\n') - 1
+    rng = random.Random(20261217)
+    faults = ['kill:checkpoint-write:1', 'kill:series-row:3', 'kill:atomic-write:2']
+    faults += [f'kill:series-row:{rng.randint(1, rows // 2)}' for _ in range(5)]
+    faults += [f'kill:checkpoint-write:{rng.randint(1, 3)}' for _ in range(3)]
+    faults += [f'kill:atomic-write:{rng.randint(1, 4)}' for _ in range(2)]
+    faults += [rng.uniform(0.05, 0.3) for _ in range(3)]
+    out = os.path.join(tmp, 'killed')
+    kills = kill_and_resume(FREE + ['--out', out], out, faults, ref, 'free run')
+    print(f'  free run: {kills} kills of {len(faults)} faults, resumed to the uninterrupted hash')
+    expect(kills >= 14, f'only {kills} of the faults killed the run')
+    return kills
+
+
+def test_kills_in_the_fracture_stage(tmp):
+    """The small breakable scene from its BD confined checkpoint (the BE half
+    of the paper's job), killed inside the fracture stage."""
+    bd = os.path.join(tmp, 'bd')
+    base = ['scenes/direct-shear-small-be.json', '--set', 'shear_box.rld_end=0.006',
+            '--set', 'shear_box.output_rld=0.0002']
+    r = run(base + ['--set', 'breakage.enabled=false', '--out', bd])
+    expect(r.returncode == 0, r.stderr)
+    ck = os.path.join(bd, 'checkpoint-confined.dxc')
+    be = base + ['--from', ck]
+    ref = os.path.join(tmp, 'be-ref')
+    r = run(be + ['--out', ref])
+    expect(r.returncode == 0, r.stderr)
+    out = os.path.join(tmp, 'be-killed')
+    # breakage.interval steps apart; the stage runs from the start of shearing
+    faults = ['kill:fracture:3', 'kill:fracture:40', 'kill:fracture:90', 'kill:fracture:150']
+    kills = kill_and_resume(be + ['--out', out], out, faults, ref, 'breakable run')
+    print(f'  breakable run: {kills} kills in the fracture stage, resumed to the uninterrupted hash')
+    expect(kills >= 3, f'only {kills} fracture kills')
+    return kills
+
+
+def test_failed_writes_name_the_file_and_keep_the_last_checkpoint(tmp):
+    ref = os.path.join(tmp, 'ref2')
+    expect(run(FREE + ['--out', ref]).returncode == 0, 'reference run')
+    # an injected EIO in the second checkpoint write: the first stays usable
+    out = os.path.join(tmp, 'eio')
+    r = run(FREE + ['--out', out], fault='fail:checkpoint-write:2')
+    expect(r.returncode == 1, f'exit {r.returncode}')
+    expect('checkpoint-last.dxc.tmp' in r.stderr and 'Input/output error' in r.stderr,
+           f'message: {r.stderr.strip()}')
+    expect(r.stderr.startswith('dexfem run:'), f'message: {r.stderr!r}')
+    r = run(FREE + ['--out', out, '--resume'])
+    expect(r.returncode == 0 and state_hash(out) == state_hash(ref), f'resume: {r.stderr}')
+    # an injected EIO on a series row
+    out = os.path.join(tmp, 'eio-row')
+    r = run(FREE + ['--out', out], fault='fail:series-row:30')
+    expect(r.returncode == 1 and 'series.csv' in r.stderr, f'message: {r.stderr.strip()}')
+    # a file-size limit (SIGXFSZ ignored: write() fails with EFBIG)
+    out = os.path.join(tmp, 'fsize')
+    r = run(FREE + ['--out', out], limit=48 * 1024)
+    expect(r.returncode == 1 and 'File too large' in r.stderr and out in r.stderr,
+           f'message: {r.stderr.strip()}')
+    expect(not check_folder(out), f'torn files: {check_folder(out)}')
+    # a read-only folder is not tested: the tests run as root, whom the
+    # permission bits do not stop (the injected EIO covers the same path)
+
+
+def main():
+    flt = sys.argv[1] if len(sys.argv) > 1 else ''
+    tests = [(n, f) for n, f in sorted(globals().items()) if n.startswith('test_') and flt in n]
+    for name, fn in tests:
+        tmp = tempfile.mkdtemp(prefix='dexfem-crash-')
+        t0 = time.time()
+        try:
+            fn(tmp)
+            print(f'ok      {name} ({time.time() - t0:.2f} s)')
+            results['passed'] += 1
+        except Exception as e:  # noqa: BLE001
+            print(f'not ok  {name}: {e}')
+            results['failed'] += 1
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
+    print(f"{results['passed']} passed, {results['failed']} failed")
+    return 1 if results['failed'] or not tests else 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
