@@ -1,0 +1,116 @@
+#!/usr/bin/python3
+"""One factor at a time: BD shear runs of a scene under named sets of
+overrides, several seeds each, with the macro measures of
+tools/study_stiffness.py (e at the start of shearing, contraction, dilation,
+peak of phi smoothed over 0.5 % RLD and its RLD, residual phi, softening) plus
+the boundary friction angle atan(tau / sigma_v) and its peak RLD, and the RLD
+at which s11 levels off.  A markdown table (means ± standard deviations over
+the seeds) and a figure of phi against RLD per setting.
+
+usage: tools/study_factors.py --scene S --out DIR [--seeds 1,2,3]
+         --case 'label:key=value;key=value' [--case ...]
+A case with no overrides ('base:') is the scene as it is.  Finished runs
+(run.json present) are not run again."""
+import argparse
+import os
+import subprocess
+import sys
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import study_stiffness as st  # noqa: E402
+
+
+def boundary_peak(d):
+    s = st.read_series(os.path.join(d, 'series.csv'))
+    sh = s['phase'] == 4
+    rld = s['rld'][sh]
+    phib = np.degrees(np.arctan2(s['sb_shear'][sh], s['sb_vertical'][sh]))
+    ps = st.smooth(rld, phib, 0.005)
+    i = int(np.nanargmax(ps))
+    res = np.nanmean(phib[rld >= rld.max() - 0.02])
+    s11 = st.smooth(rld, s['s11'][sh], 0.005)
+    # s11 levels off: the first RLD where it reaches 95 % of its final plateau
+    plateau = np.nanmean(s11[rld >= rld.max() - 0.02])
+    k = int(np.argmax(s11 >= 0.95 * plateau)) if np.any(s11 >= 0.95 * plateau) else -1
+    return {'phib_peak': float(ps[i]), 'rld_phib_peak': float(rld[i]), 'phib_res': float(res),
+            'rld_s11_level': float(rld[k]) if k >= 0 else float('nan')}
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument('--scene', required=True)
+    ap.add_argument('--out', required=True)
+    ap.add_argument('--seeds', default='1,2,3')
+    ap.add_argument('--threads', default='2')
+    ap.add_argument('--exe', default=os.path.join(st.ROOT, 'build', 'dexfem'))
+    ap.add_argument('--case', action='append', required=True)
+    a = ap.parse_args()
+    seeds = [int(x) for x in a.seeds.split(',')]
+    cases = []
+    for c in a.case:
+        label, _, sets = c.partition(':')
+        cases.append((label, [x for x in sets.split(';') if x]))
+    os.makedirs(a.out, exist_ok=True)
+    for sd in seeds:
+        for label, sets in cases:
+            d = os.path.join(a.out, f'{label}-s{sd}')
+            if os.path.exists(os.path.join(d, 'run.json')):
+                continue
+            cmd = [a.exe, 'run', a.scene, '--set', 'breakage.enabled=false', '--set', f'seed={sd}',
+                   '--out', d, '--no-figures', '--quiet', '--threads', a.threads, '--force']
+            for x in sets:
+                cmd += ['--set', x]
+            print(f'factors: {label} seed {sd}', file=sys.stderr, flush=True)
+            r = subprocess.run(cmd)
+            if r.returncode != 0:
+                # an older build without --force: retry without it
+                subprocess.run([x for x in cmd if x != '--force'])
+    keys = ['e0', 'contraction', 'dilation', 'phi_peak', 'rld_peak', 'phi_res', 'softening',
+            'phib_peak', 'rld_phib_peak', 'phib_res', 'rld_s11_level', 'inertial', 'steps']
+    lines = ['| case | seeds | ' + ' | '.join(keys) + ' |', '|' + '---|' * (len(keys) + 2)]
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for ci, (label, sets) in enumerate(cases):
+        ms = []
+        for sd in seeds:
+            d = os.path.join(a.out, f'{label}-s{sd}')
+            if not os.path.exists(os.path.join(d, 'run.json')):
+                continue
+            m = st.metrics(d)
+            m.update(boundary_peak(d))
+            ms.append(m)
+            ax.plot(100 * m['rld'], m['phi_s'], color=plt.cm.tab10(ci % 10), lw=1,
+                    label=label if len(ms) == 1 else None)
+        if not ms:
+            continue
+        cell = []
+        for k in keys:
+            v = np.array([x[k] for x in ms], dtype=float)
+            sdv = v.std(ddof=1) if len(v) > 1 else 0.0
+            if k.startswith('rld'):
+                cell.append(f'{100 * np.nanmean(v):.1f} ± {100 * sdv:.1f} %')
+            elif k.startswith('phi') or k == 'softening':
+                cell.append(f'{np.nanmean(v):.2f} ± {sdv:.2f}°')
+            elif k == 'steps':
+                cell.append(f'{v.mean():.0f}')
+            elif k == 'inertial':
+                cell.append(f'{v.mean():.2g}')
+            else:
+                cell.append(f'{v.mean():.4f} ± {sdv:.4f}')
+        lines.append(f'| {label} | {len(ms)} | ' + ' | '.join(cell) + ' |')
+    ax.set_xlabel('RLD (%)')
+    ax.set_ylabel('φ, eq. 28, smoothed over 0.5 % RLD (°)')
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(os.path.join(a.out, 'factors.png'), dpi=120)
+    txt = '\n'.join(lines)
+    open(os.path.join(a.out, 'table.md'), 'w').write(txt + '\n')
+    print(txt)
+
+
+if __name__ == '__main__':
+    main()
