@@ -200,9 +200,21 @@ DX_TEST(split_in_world_conserves_mass_momentum_angular_momentum) {
     boundary_point(w->v.lx + vb, w->v.ly + vb, nv, (int)(rnd(&seed) * nv), 0.1 + 0.8 * rnd(&seed), p1);
     totals t0 = totals_of(w);
     int32_t id0 = w->p.id[0];
+    double cx0 = w->p.x[0], cy0 = w->p.y[0];
     bool done = false;
     dx_error e = {0};
     DX_EXPECT(dx_breakage_split(fx_sim_of(w)->bk, w, 0, p0, p1, &done, &e) == DX_OK);
+    size_t nev = 0;
+    const dx_break_event *ev = dx_breakage_events(fx_sim_of(w)->bk, &nev);
+    DX_EXPECT_INT((int)nev, done ? 1 : 0);
+    if (done && nev == 1) {
+      /* the event breaks.csv logs: the parent, its fragments, where, how long */
+      DX_EXPECT_INT(ev->particle, id0);
+      DX_EXPECT(ev->fragment[0] == w->p.id[0] && ev->fragment[1] == w->p.id[1]);
+      DX_EXPECT(ev->x == cx0 && ev->y == cy0 && ev->step == w->step);
+      DX_EXPECT_REL(ev->crack_length, hypot(p1[0] - p0[0], p1[1] - p0[1]), 1e-15);
+    }
+    dx_breakage_events_clear(fx_sim_of(w)->bk);
     if (done) {
       done_count++;
       totals t1 = totals_of(w);

@@ -2,10 +2,12 @@
  * writes series.csv, snapshots, collections, gradation.csv and run.json;
  * the VTK files read back with an independent XML parser and carry the
  * run's numbers; a failing run leaves no run.json. */
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include "engine/sim/run.h"
@@ -192,4 +194,348 @@ DX_TEST(interrupted_run_resumes_to_the_same_result) {
   free(sa), free(sb);
   snprintf(p, sizeof p, "rm -rf %s %s", a, b);
   if (system(p) != 0) fprintf(stderr, "  could not remove the test folders\n");
+}
+
+/* ---- the results folder never loses data ------------------------------ */
+
+static dx_status run_full(const char *dirname, const char *const *sets, int nsets, const char *from,
+                          bool resume, bool force, dx_error *e) {
+  dx_scene *s = NULL;
+  dx_status st = dx_scene_load("scenes/examples/falling-box.json", sets, nsets, &s, e);
+  if (st != DX_OK) return st;
+  dx_run_options opt = {.out_dir = dirname, .from = from, .progress_interval = 1.0,
+                        .command_line = resume ? "test-resume" : "test-start", .resume = resume,
+                        .force = force, .scene_path = "scenes/examples/falling-box.json",
+                        .sets = sets, .nsets = nsets};
+  dx_run_summary sum;
+  st = dx_run(s, &opt, &sum, e);
+  dx_scene_destroy(s);
+  return st;
+}
+
+static void write_text(const char *path, const char *text) {
+  FILE *f = fopen(path, "w");
+  if (!f) abort();
+  fputs(text, f);
+  fclose(f);
+}
+
+static void rm_rf(const char *d) {
+  char p[600];
+  snprintf(p, sizeof p, "rm -rf '%s'", d);
+  if (system(p) != 0) fprintf(stderr, "  could not remove %s\n", d);
+}
+
+static const char *const short_run[] = {"time.duration=0.2", "output.interval=200",
+                                        "output.snapshot_interval=400"};
+
+DX_TEST(folder_with_another_run_is_refused_and_force_replaces_only_dexfem_files) {
+  char d[200], p[512], q[512];
+  snprintf(d, sizeof d, "/tmp/dexfem-test-refuse-%d", (int)getpid());
+  rm_rf(d);
+  dx_error e = {0};
+  DX_EXPECT_MSG(run_full(d, short_run, 3, NULL, false, false, &e) == DX_OK, "%s", e.message);
+  snprintf(p, sizeof p, "%s/series.csv", d);
+  char *before = slurp(p);
+  snprintf(q, sizeof q, "%s/notes.txt", d);
+  write_text(q, "mine\n");
+  snprintf(q, sizeof q, "%s/snapshots/mine.txt", d);
+  write_text(q, "mine too\n");
+  /* a second run into it: refused, naming the folder and the ways out, and
+   * nothing changed */
+  const char *other[] = {"time.duration=0.1", "output.interval=100"};
+  DX_EXPECT_INT(run_full(d, other, 2, NULL, false, false, &e), DX_ERR_ARGUMENT);
+  DX_EXPECT_MSG(strstr(e.message, d) && strstr(e.message, "--resume") && strstr(e.message, "--out") &&
+                    strstr(e.message, "--force"),
+                "message: %s", e.message);
+  char *after = slurp(p);
+  DX_EXPECT(before && after && !strcmp(before, after));
+  free(after);
+  snprintf(q, sizeof q, "%s/run.json", d);
+  DX_EXPECT(file_size(q) > 0);
+  /* --force: the old run's files go, the user's stay */
+  DX_EXPECT_MSG(run_full(d, other, 2, NULL, false, true, &e) == DX_OK, "%s", e.message);
+  after = slurp(p);
+  DX_EXPECT(before && after && strcmp(before, after) != 0);
+  free(before), free(after);
+  snprintf(q, sizeof q, "%s/notes.txt", d);
+  DX_EXPECT(file_size(q) == 5);
+  snprintf(q, sizeof q, "%s/snapshots/mine.txt", d);
+  DX_EXPECT(file_size(q) == 9);
+  /* snapshots of the first run beyond the second's are gone (0.2 s vs 0.1 s) */
+  snprintf(q, sizeof q, "%s/snapshots/particles_2.vtp", d);
+  DX_EXPECT_MSG(file_size(q) < 0, "%s left from the replaced run", q);
+  rm_rf(d);
+}
+
+DX_TEST(failed_start_changes_nothing_and_leaves_no_new_folder) {
+  char d[200], n[200], p[512], bad[256];
+  snprintf(d, sizeof d, "/tmp/dexfem-test-failstart-%d", (int)getpid());
+  snprintf(n, sizeof n, "/tmp/dexfem-test-failnew-%d/deeper", (int)getpid());
+  snprintf(bad, sizeof bad, "/tmp/dexfem-test-badckpt-%d.dxc", (int)getpid());
+  rm_rf(d);
+  write_text(bad, "not a checkpoint\n");
+  dx_error e = {0};
+  DX_EXPECT_MSG(run_full(d, short_run, 3, NULL, false, false, &e) == DX_OK, "%s", e.message);
+  snprintf(p, sizeof p, "%s/series.csv", d);
+  char *before = slurp(p);
+  /* --force with a checkpoint that cannot be read: refused before the
+   * folder is cleared */
+  DX_EXPECT(run_full(d, short_run, 3, bad, false, true, &e) != DX_OK);
+  char *after = slurp(p);
+  DX_EXPECT_MSG(before && after && !strcmp(before, after), "series.csv changed by a failed start");
+  free(before), free(after);
+  snprintf(p, sizeof p, "%s/run.json", d);
+  DX_EXPECT_MSG(file_size(p) > 0, "run.json removed by a failed start");
+  /* into a new folder: none is left behind */
+  DX_EXPECT(run_full(n, short_run, 3, bad, false, false, &e) != DX_OK);
+  DX_EXPECT_MSG(file_size(n) < 0, "%s left by a failed start", n);
+  n[strlen(n) - strlen("/deeper")] = 0;
+  rm_rf(n);
+  unlink(bad);
+  rm_rf(d);
+}
+
+/* A run stopped before its first checkpoint (or never started) resumes
+ * from the beginning, to the same result; a resumed run's run.json counts
+ * every row of its series.csv and records both commands. */
+DX_TEST(resume_without_checkpoint_starts_over_and_run_json_counts_all_rows) {
+  char a[200], b[200], c[200], p[512];
+  snprintf(a, sizeof a, "/tmp/dexfem-test-rs-a-%d", (int)getpid());
+  snprintf(b, sizeof b, "/tmp/dexfem-test-rs-b-%d", (int)getpid());
+  snprintf(c, sizeof c, "/tmp/dexfem-test-rs-c-%d", (int)getpid());
+  rm_rf(a), rm_rf(b), rm_rf(c);
+  const char *sets[] = {"time.duration=0.6", "output.interval=100", "output.snapshot_interval=800",
+                        "output.vtk=false"};
+  dx_error e = {0};
+  DX_EXPECT_MSG(run_full(a, sets, 4, NULL, false, false, &e) == DX_OK, "%s", e.message);
+  /* no folder at all */
+  DX_EXPECT_MSG(run_full(b, sets, 4, NULL, true, false, &e) == DX_OK, "resume, no folder: %s", e.message);
+  /* a folder with partial files and no checkpoint, plus a file of the user's */
+  DX_EXPECT(system("true") == 0);
+  char cmd[600];
+  snprintf(cmd, sizeof cmd, "mkdir -p %s/snapshots", c);
+  DX_EXPECT(system(cmd) == 0);
+  snprintf(p, sizeof p, "%s/series.csv", c);
+  write_text(p, "step,time\n0,0\n");
+  snprintf(p, sizeof p, "%s/notes.txt", c);
+  write_text(p, "mine\n");
+  DX_EXPECT_MSG(run_full(c, sets, 4, NULL, true, false, &e) == DX_OK, "resume, partial: %s", e.message);
+  DX_EXPECT(file_size(p) == 5);
+  char pa[512], pb[512];
+  snprintf(pa, sizeof pa, "%s/series.csv", a);
+  char *sa = slurp(pa);
+  for (int k = 0; k < 2; k++) {
+    snprintf(pb, sizeof pb, "%s/series.csv", k ? c : b);
+    char *sb = slurp(pb);
+    DX_EXPECT_MSG(sa && sb && !strcmp(sa, sb), "%s differs from the straight run", pb);
+    free(sb);
+  }
+  free(sa);
+  /* stopped after a checkpoint and resumed: series_rows is the file's */
+  rm_rf(b);
+  stop_flag = 0;
+  stop_at = 1950; /* past the first periodic checkpoint (20 rows of 100 steps), of 2029 */
+  DX_EXPECT_INT(run_opts(b, sets, 4, false, stopper, &e), DX_ERR_INTERRUPTED);
+  stop_flag = 0;
+  DX_EXPECT_MSG(run_opts(b, sets, 4, true, NULL, &e) == DX_OK, "resume: %s", e.message);
+  snprintf(pb, sizeof pb, "%s/series.csv", b);
+  int rows = count_lines(pb) - 1;
+  snprintf(pb, sizeof pb, "%s/run.json", b);
+  char *j = slurp(pb);
+  char want[64];
+  snprintf(want, sizeof want, "\"series_rows\":\t%d,", rows);
+  DX_EXPECT_MSG(j && strstr(j, want), "run.json has no %s", want);
+  DX_EXPECT_MSG(j && strstr(j, "\"command\":\t\"test\"") && strstr(j, "\"resumed_by\":\t[\"test\"]"),
+                "run.json: the command and resumed_by are not both recorded");
+  free(j);
+  rm_rf(a), rm_rf(b), rm_rf(c);
+}
+
+/* The progress fractions never decrease (the whole run's, and the phase's
+ * within one phase) through a shear test's preparation. */
+static int prog_bad, prog_last_phase = -1;
+static double prog_last_f = -1, prog_last_pf = -1;
+static char prog_name[32];
+static void prog_check(void *user, const dx_progress *p) {
+  (void)user;
+  if (p->fraction < prog_last_f) prog_bad++;
+  if (!strcmp(p->phase, prog_name) && p->phase_fraction < prog_last_pf) prog_bad++;
+  snprintf(prog_name, sizeof prog_name, "%s", p->phase);
+  prog_last_f = p->fraction, prog_last_pf = p->phase_fraction;
+  (void)prog_last_phase;
+}
+
+DX_TEST(shear_run_progress_summary_top_wall_snapshot_times_and_restarts) {
+  char d[200], p[512];
+  snprintf(d, sizeof d, "/tmp/dexfem-test-prog-%d", (int)getpid());
+  rm_rf(d);
+  const char *ov[] = {"shear_box.rld_end=0.004"};
+  dx_scene *s = NULL;
+  dx_error e = {0};
+  DX_EXPECT_MSG(dx_scene_load("scenes/direct-shear-small.json", ov, 1, &s, &e) == DX_OK, "%s", e.message);
+  if (!s) return;
+  dx_run_options opt = {.out_dir = d, .progress = prog_check, .progress_interval = 0};
+  dx_run_summary sum;
+  DX_EXPECT_MSG(dx_run(s, &opt, &sum, &e) == DX_OK, "%s", e.message);
+  DX_EXPECT_MSG(prog_bad == 0, "%d progress reports went backwards", prog_bad);
+  DX_EXPECT(sum.steps_run == sum.steps && sum.steps > 0);
+  dx_scene_destroy(s);
+  /* top_wall_dy: the last column, 0 at the rld-0 row (the last confinement
+   * row), the top wall's rise while shearing */
+  snprintf(p, sizeof p, "%s/series.csv", d);
+  FILE *f = fopen(p, "r");
+  static char line[16384];
+  int ncol = dx_series_ncolumns(), rows0 = 0, nshear = 0;
+  double last_conf_dy = NAN;
+  if (f && fgets(line, sizeof line, f)) {
+    char *lastc = strrchr(line, ',');
+    DX_EXPECT_MSG(lastc && !strcmp(lastc + 1, "top_wall_dy\n"), "last column: %s", lastc ? lastc + 1 : "?");
+    DX_EXPECT(!strcmp(dx_series_columns[ncol - 1], "top_wall_dy"));
+    while (fgets(line, sizeof line, f)) {
+      rows0++;
+      char *c = line;
+      int k = 0;
+      double phase = NAN;
+      for (; c; c = strchr(c, ','), c = c ? c + 1 : NULL, k++) {
+        if (k == 2) phase = strtod(c, NULL);
+        if (k == ncol - 1) {
+          double dy = strtod(c, NULL);
+          if (phase == DX_PHASE_CONFINEMENT) last_conf_dy = dy;
+          if (phase == DX_PHASE_SHEARING) {
+            nshear++;
+            DX_EXPECT(isfinite(dy));
+          }
+        }
+      }
+    }
+  }
+  if (f) fclose(f);
+  DX_EXPECT(nshear >= 3);
+  DX_EXPECT_MSG(last_conf_dy == 0, "top_wall_dy at rld 0: %g", last_conf_dy);
+  /* the summary block */
+  snprintf(p, sizeof p, "%s/run.json", d);
+  char *j = slurp(p);
+  const char *keys[] = {"\"summary\"", "\"void_ratio_start_of_shearing\"", "\"void_ratio_min\"",
+                        "\"void_ratio_end\"", "\"dilation_max_m\"", "\"top_wall_dy_end_m\"",
+                        "\"phi_eq28_deg\"", "\"phi_boundary_deg\"", "\"tau_over_sigma_n\"",
+                        "\"peak_rld\"", "\"residual\"", "\"fragments_alive\"", "\"fragments_created\"",
+                        "\"cracked_pct\"", "\"broken_pct\"", "\"breaks\""};
+  for (size_t k = 0; k < sizeof keys / sizeof keys[0]; k++)
+    DX_EXPECT_MSG(j && strstr(j, keys[k]), "run.json has no %s", keys[k]);
+  free(j);
+  /* the collections' timesteps are simulation times: increasing */
+  snprintf(p, sizeof p, "%s/particles.pvd", d);
+  j = slurp(p);
+  double prev = -1;
+  int nts = 0;
+  for (char *q = j ? strstr(j, "timestep=\"") : NULL; q; q = strstr(q + 1, "timestep=\"")) {
+    double t = strtod(q + 10, NULL);
+    DX_EXPECT_MSG(t > prev, "timestep %g after %g", t, prev);
+    prev = t, nts++;
+  }
+  DX_EXPECT(nts >= 3);
+  free(j);
+  /* restarts with named changes, from this run's confined checkpoint */
+  char ck[512], d2[256];
+  snprintf(ck, sizeof ck, "%s/checkpoint-confined.dxc", d);
+  snprintf(d2, sizeof d2, "%s-from", d);
+  rm_rf(d2);
+  /* a key outside the table: refused, naming it */
+  const char *bad[] = {"shear_box.rld_end=0.004", "materials[0].kn=3e8"};
+  DX_EXPECT(dx_scene_load("scenes/direct-shear-small.json", bad, 2, &s, &e) == DX_OK);
+  dx_run_options o2 = {.out_dir = d2, .from = ck, .progress_interval = 1.0};
+  DX_EXPECT_INT(dx_run(s, &o2, &sum, &e), DX_ERR_CHECKPOINT);
+  DX_EXPECT_MSG(strstr(e.message, "materials[0].kn") && strstr(e.message, "shear_box.sigma_v"),
+                "message: %s", e.message);
+  DX_EXPECT_MSG(file_size(d2) < 0, "%s made by a refused start", d2);
+  dx_scene_destroy(s);
+  /* a new sigma_v: re-confined to it before shearing; the rld-0 row after
+   * the re-confinement rows */
+  const char *nsv[] = {"shear_box.rld_end=0.003", "shear_box.sigma_v=3e6"};
+  DX_EXPECT(dx_scene_load("scenes/direct-shear-small.json", nsv, 2, &s, &e) == DX_OK);
+  DX_EXPECT_MSG(dx_run(s, &o2, &sum, &e) == DX_OK, "--from with a new sigma_v: %s", e.message);
+  dx_scene_destroy(s);
+  snprintf(p, sizeof p, "%s/series.csv", d2);
+  f = fopen(p, "r");
+  int nconf = 0, nsh = 0, bad_order = 0;
+  double sv_first = NAN;
+  if (f && fgets(line, sizeof line, f)) {
+    while (fgets(line, sizeof line, f)) {
+      double v[12];
+      char *c = line;
+      for (int k = 0; k < 12 && c; k++, c = strchr(c, ','), c = c ? c + 1 : NULL) v[k] = strtod(c, NULL);
+      if (v[2] == DX_PHASE_CONFINEMENT) nconf++, bad_order += nsh > 0;
+      if (v[2] == DX_PHASE_SHEARING && nsh++ == 0) sv_first = v[8];
+    }
+  }
+  if (f) fclose(f);
+  DX_EXPECT_MSG(nconf >= 1 && nsh >= 2 && !bad_order, "rows: %d confinement, %d shearing", nconf, nsh);
+  DX_EXPECT_MSG(fabs(sv_first / 3e6 - 1) < 0.05, "sb_vertical %g at the first shearing row, want 3e6", sv_first);
+  snprintf(p, sizeof p, "%s/checkpoint-confined.dxc", d2);
+  DX_EXPECT_MSG(file_size(p) > 0, "no confined checkpoint after the re-confinement");
+  rm_rf(d2);
+  rm_rf(d);
+}
+
+/* ---- the command's messages ------------------------------------------- */
+
+static int run_cli(const char *args, char *out, size_t cap) {
+  const char *bd = getenv("DX_BUILD_DIR");
+  char exe[1024], cmd[4096];
+  if (!bd) return -1;
+  snprintf(exe, sizeof exe, "%s/dexfem", bd);
+  if (access(exe, X_OK) != 0) return -1;
+  snprintf(cmd, sizeof cmd, "'%s' %s 2>&1", exe, args);
+  FILE *p = popen(cmd, "r");
+  if (!p) return -1;
+  size_t n = fread(out, 1, cap - 1, p);
+  out[n] = '\0';
+  int st = pclose(p);
+  return WIFEXITED(st) ? WEXITSTATUS(st) : 128;
+}
+
+DX_TEST(cli_run_options_help_and_messages) {
+  static char out[1 << 16];
+  if (run_cli("run --help", out, sizeof out) < 0) {
+    fprintf(stderr, "  (no DX_BUILD_DIR/dexfem: skipped)\n");
+    return;
+  }
+  DX_EXPECT_INT(run_cli("run --help", out, sizeof out), 0);
+  const char *opts[] = {"--set", "--out", "--threads", "--from", "--resume", "--force", "--quiet",
+                        "--profile", "--simd", "--no-figures", "--help"};
+  for (size_t k = 0; k < sizeof opts / sizeof opts[0]; k++)
+    DX_EXPECT_MSG(strstr(out, opts[k]) != NULL, "dexfem run --help does not list %s", opts[k]);
+  DX_EXPECT_INT(run_cli("help", out, sizeof out), 0);
+  for (size_t k = 0; k < sizeof opts / sizeof opts[0]; k++)
+    DX_EXPECT_MSG(strstr(out, opts[k]) != NULL, "dexfem help does not list %s", opts[k]);
+  const char *cmds[] = {"sif", "brazilian", "contact", "bench"};
+  for (size_t k = 0; k < sizeof cmds / sizeof cmds[0]; k++) {
+    char a[64];
+    snprintf(a, sizeof a, "%s --help", cmds[k]);
+    DX_EXPECT_MSG(run_cli(a, out, sizeof out) == 0 && strstr(out, "usage:"), "dexfem %s: %s", a, out);
+  }
+  DX_EXPECT_INT(run_cli("run scenes/examples/falling-box.json --threads one", out, sizeof out), 2);
+  DX_EXPECT_MSG(strstr(out, "--threads") && strstr(out, "positive integer"), "message: %s", out);
+  DX_EXPECT_INT(run_cli("run scenes/examples/falling-box.json --threads 0", out, sizeof out), 2);
+  /* an error line starts the output: no blank line before it */
+  char d[200], a[512];
+  snprintf(d, sizeof d, "/tmp/dexfem-test-cli-%d", (int)getpid());
+  rm_rf(d);
+  snprintf(a, sizeof a, "run scenes/examples/falling-box.json --quiet --no-figures --out %s "
+                        "--set time.duration=0.05", d);
+  DX_EXPECT_INT(run_cli(a, out, sizeof out), 0);
+  DX_EXPECT_INT(run_cli(a, out, sizeof out), 1);
+  DX_EXPECT_MSG(!strncmp(out, "dexfem run: ", 12) && strstr(out, "--force"), "output: '%s'", out);
+  /* --resume with nothing given takes the recorded scene and overrides;
+   * given other overrides, it names the key */
+  snprintf(a, sizeof a, "run --resume --quiet --no-figures --out %s --set time.duration=0.07", d);
+  DX_EXPECT_INT(run_cli(a, out, sizeof out), 2);
+  DX_EXPECT_MSG(strstr(out, "time.duration") != NULL, "output: '%s'", out);
+  rm_rf(d);
+  snprintf(a, sizeof a, "run --resume --out %s --quiet --no-figures scenes/examples/falling-box.json "
+                        "--set time.duration=0.05", d);
+  DX_EXPECT_INT(run_cli(a, out, sizeof out), 0);
+  DX_EXPECT_MSG(strstr(out, "no checkpoint yet") != NULL, "output: '%s'", out);
+  rm_rf(d);
 }

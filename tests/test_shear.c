@@ -661,11 +661,11 @@ DX_TEST(section5_columns_through_the_run_driver) {
   ok &= series_read(p, &tc);
   DX_EXPECT_MSG(ok, "a series.csv is missing or empty");
   if (ok) {
-    /* appended at the end, in this order */
+    /* appended after overlap_max (index 43 on), in this order */
     DX_EXPECT_INT(ta.ncol, dx_series_ncolumns());
     for (int k = 0; k < S5_N; k++)
-      DX_EXPECT_MSG(!strcmp(ta.name[ta.ncol - S5_N + k], S5_COLS[k]), "column %d is %s, want %s",
-                    ta.ncol - S5_N + k, ta.name[ta.ncol - S5_N + k], S5_COLS[k]);
+      DX_EXPECT_MSG(!strcmp(ta.name[43 + k], S5_COLS[k]), "column %d is %s, want %s",
+                    43 + k, ta.name[43 + k], S5_COLS[k]);
     int ph = series_col(&ta, "phase"), nc = series_col(&ta, "n_contacts");
     int s0 = series_col(&ta, "n_strong0"), m0 = series_col(&ta, "n_medium0"), w0 = series_col(&ta, "n_weak0");
     int f0 = series_col(&ta, "fn_mean0"), sh = series_col(&ta, "fn_share_strong0");
@@ -690,8 +690,8 @@ DX_TEST(section5_columns_through_the_run_driver) {
           continue;
         }
         for (int k = 0; k < S5_N; k++)
-          DX_EXPECT_MSG(isfinite(cell(&ta, r, ta.ncol - S5_N + k)), "row %d: %s = %g", r, S5_COLS[k],
-                        cell(&ta, r, ta.ncol - S5_N + k));
+          DX_EXPECT_MSG(isfinite(cell(&ta, r, 43 + k)), "row %d: %s = %g", r, S5_COLS[k],
+                        cell(&ta, r, 43 + k));
         DX_EXPECT(cell(&ta, r, f0) == fn0);
         DX_EXPECT(cell(&ta, r, s0) + cell(&ta, r, m0) + cell(&ta, r, w0) == cell(&ta, r, nc));
         DX_EXPECT_NEAR(cell(&ta, r, sh) + cell(&ta, r, sh + 1) + cell(&ta, r, sh + 2), 1.0, 1e-8);

@@ -80,7 +80,7 @@ def main():
     for dp, _, fn in os.walk(build):
         for f in fn:
             # the shared library's object folder carries its version
-            # (libdexfem.so.1.0.0.p): the soname follows DX_API_VERSION
+            # (libdexfem.so.2.0.0.p): the soname follows DX_API_VERSION
             lib = re.fullmatch(r'libdexfem\.so(\.[0-9]+)*\.p', os.path.basename(dp))
             if f.endswith('.c.o') and (lib or 'dxk_base.a.p' in dp):
                 objs[f[:-4]] = os.path.join(dp, f)

@@ -6,13 +6,27 @@
 #include "bench/bench.h"
 #include "commands.h"
 
+void dx_cmd_bench_usage(FILE *f) {
+  fprintf(f, "usage: dexfem bench contact|step|fracture|broad [options]\n"
+             "  dexfem bench contact --pairs FILE [--reps N] [--threads 1,2]\n"
+             "  dexfem bench step [--n N] [--threads 1,2] [--steps S] [--warmup W] [--reps R] [--ref]\n"
+             "  dexfem bench fracture [--threads LIST] [--reps N] [--n PARTICLES] [--h FRAC]\n"
+             "                        [--accuracy-csv FILE] [--only particle,batch,refactor,accuracy]\n"
+             "                        [--malloc-keep]\n"
+             "  dexfem bench broad [--threads N] [--reps R (1..64)]\n");
+}
+
 int dx_cmd_bench(int argc, char **argv) {
+  if (argc >= 1 && (!strcmp(argv[0], "--help") || !strcmp(argv[0], "-h"))) {
+    dx_cmd_bench_usage(stdout);
+    return 0;
+  }
 #ifdef DX_WITH_BENCH
   if (argc >= 1 && !strcmp(argv[0], "contact")) return dx_bench_contact(argc - 1, argv + 1);
   if (argc >= 1 && !strcmp(argv[0], "step")) return dx_bench_step(argc - 1, argv + 1);
   if (argc >= 1 && !strcmp(argv[0], "fracture")) return dx_bench_fracture(argc - 1, argv + 1);
   if (argc >= 1 && !strcmp(argv[0], "broad")) return dx_bench_broad(argc - 1, argv + 1);
-  fprintf(stderr, "usage: dexfem bench contact|step|fracture|broad [options]\n");
+  dx_cmd_bench_usage(stderr);
   return 2;
 #else
   (void)argc;

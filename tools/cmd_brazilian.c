@@ -13,14 +13,27 @@
 #include "commands.h"
 #include "engine/xfem/xfem.h"
 
+void dx_cmd_brazilian_usage(FILE *f) {
+  fprintf(f, "usage: dexfem brazilian SCENE [--h H]\n"
+             "  the Brazilian disc test of the scene's disc: tensile strength (JSON)\n"
+             "  --h H    element size (m; default: the scene's)\n"
+             "  --help   this text\n");
+}
+#define usage_text dx_cmd_brazilian_usage
+
 static int usage(void) {
-  fprintf(stderr, "usage: dexfem brazilian SCENE [--h H]   (H: element size, m)\n");
+  usage_text(stderr);
   return 2;
 }
 
 int dx_cmd_brazilian(int argc, char **argv) {
   const char *path = NULL;
   double h = 0;
+  for (int a = 0; a < argc; a++)
+    if (!strcmp(argv[a], "--help") || !strcmp(argv[a], "-h")) {
+      usage_text(stdout);
+      return 0;
+    }
   for (int a = 0; a < argc; a++) {
     if (!strcmp(argv[a], "--h") && a + 1 < argc) {
       char *end;

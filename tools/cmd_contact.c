@@ -7,8 +7,18 @@
 #include "kernels/kernels.h"
 #include "engine/input/pairs_io.h"
 
+void dx_cmd_contact_usage(FILE *f) {
+  fprintf(f, "usage: dexfem contact --pairs FILE [--simd none|avx2|avx512] [--ref]\n"
+             "  the narrow phase alone on a pairs file, one CSV row a pair\n"
+             "  --pairs FILE   the pairs (docs: dexfem-pairs format)\n"
+             "  --simd L       kernels' instruction set (default: the best)\n"
+             "  --ref          the scalar reference kernel\n"
+             "  --help         this text\n");
+}
+#define usage_text dx_cmd_contact_usage
+
 static int usage(void) {
-  fprintf(stderr, "usage: dexfem contact --pairs FILE [--simd none|avx2|avx512] [--ref]\n");
+  usage_text(stderr);
   return 2;
 }
 
@@ -16,6 +26,11 @@ int dx_cmd_contact(int argc, char **argv) {
   const char *path = NULL;
   const char *simd = NULL;
   int use_ref = 0;
+  for (int a = 0; a < argc; a++)
+    if (!strcmp(argv[a], "--help") || !strcmp(argv[a], "-h")) {
+      usage_text(stdout);
+      return 0;
+    }
   for (int a = 0; a < argc; a++) {
     if (!strcmp(argv[a], "--pairs") && a + 1 < argc) path = argv[++a];
     else if (!strcmp(argv[a], "--simd") && a + 1 < argc) simd = argv[++a];

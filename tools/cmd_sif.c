@@ -14,8 +14,16 @@
 #include "commands.h"
 #include "engine/xfem/xfem.h"
 
+void dx_cmd_sif_usage(FILE *f) {
+  fprintf(f, "usage: dexfem sif SCENE [--grow]\n"
+             "  one XFEM solve of the scene's particle: K_I, K_II per crack tip (JSON)\n"
+             "  --grow   grow the cracks to arrest or through\n"
+             "  --help   this text\n");
+}
+#define usage_text dx_cmd_sif_usage
+
 static int usage(void) {
-  fprintf(stderr, "usage: dexfem sif SCENE [--grow]\n");
+  usage_text(stderr);
   return 2;
 }
 
@@ -54,6 +62,11 @@ static cJSON *tips_json(const dx_xfem_tip *t, int n) {
 int dx_cmd_sif(int argc, char **argv) {
   const char *path = NULL;
   bool grow = false;
+  for (int a = 0; a < argc; a++)
+    if (!strcmp(argv[a], "--help") || !strcmp(argv[a], "-h")) {
+      usage_text(stdout);
+      return 0;
+    }
   for (int a = 0; a < argc; a++) {
     if (!strcmp(argv[a], "--grow")) grow = true;
     else if (argv[a][0] == '-' || path) {

@@ -10,13 +10,26 @@ static void usage(FILE *f) {
           "dexfem %s: DEM of breakable angular particles with XFEM fracture\n"
           "usage:\n"
           "  dexfem run SCENE [--set key.path=value ...] [--out DIR] [--threads N]\n"
-          "                   [--from CHECKPOINT] [--quiet] [--profile] [--simd none|avx2|avx512]\n"
+          "                   [--from CHECKPOINT] [--resume] [--force] [--quiet] [--profile]\n"
+          "                   [--simd none|avx2|avx512] [--no-figures]\n"
           "  dexfem sif SCENE [--grow]          one XFEM solve: K_I, K_II per crack tip\n"
-          "  dexfem brazilian SCENE             disc test, tensile strength\n"
+          "  dexfem brazilian SCENE [--h H]     disc test, tensile strength\n"
           "  dexfem contact --pairs FILE        narrow phase alone, one CSV row a pair\n"
           "  dexfem bench contact|step|fracture|broad [options]\n"
+          "  dexfem help | --help | COMMAND --help\n"
           "  dexfem --version\n",
           dx_version());
+}
+
+/* `dexfem help`: every command with every option */
+static void help_all(FILE *f) {
+  usage(f);
+  void (*const each[])(FILE *) = {dx_cmd_run_usage, dx_cmd_sif_usage, dx_cmd_brazilian_usage,
+                                  dx_cmd_contact_usage, dx_cmd_bench_usage};
+  for (size_t k = 0; k < sizeof each / sizeof each[0]; k++) {
+    fputc('\n', f);
+    each[k](f);
+  }
 }
 
 int main(int argc, char **argv) {
@@ -26,7 +39,7 @@ int main(int argc, char **argv) {
   }
   const char *cmd = argv[1];
   if (!strcmp(cmd, "--help") || !strcmp(cmd, "-h") || !strcmp(cmd, "help")) {
-    usage(stdout);
+    help_all(stdout);
     return 0;
   }
   if (!strcmp(cmd, "--version")) {

@@ -46,7 +46,17 @@ void dx_breakage_destroy(dx_breakage_state *s) {
   free(s->orig_cracked);
   free(s->orig_broken);
   free(s->jobs);
+  free(s->events);
   free(s);
+}
+
+const dx_break_event *dx_breakage_events(const dx_breakage_state *s, size_t *n) {
+  *n = s ? s->nevents : 0;
+  return s ? s->events : NULL;
+}
+
+void dx_breakage_events_clear(dx_breakage_state *s) {
+  if (s) s->nevents = 0;
 }
 
 dx_status dx_breakage_attach(dx_breakage_state **sp, dx_world *w, dx_error *err) {
@@ -318,6 +328,7 @@ static dx_status refresh_forces(dx_breakage_state *s, dx_world *w, dx_error *err
 
 dx_status dx_breakage_stage(dx_breakage_state *s, dx_world *w, dx_error *err) {
   if (!s) return DX_OK;
+  s->nevents = 0; /* the last stage's, drained or not */
   dx_particles *p = &w->p;
   size_t nj = 0;
   for (size_t k = 0; k < p->count; k++)

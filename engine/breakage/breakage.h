@@ -81,6 +81,22 @@ void dx_breakage_stats(const dx_breakage_state *s, const dx_world *w, double *cr
                        double *broken_pct, int64_t *n_fragments);
 /* NULL without breakage (s NULL). */
 const dx_breakage_counters *dx_breakage_counters_get(const dx_breakage_state *s);
+
+/* One split, as the run driver logs it (breaks.csv): the step and time it
+ * happened at (s), the parent's id and its two fragments' ids, the
+ * parent's centroid (m) and the length of the chord it split along (m). */
+typedef struct dx_break_event {
+  int64_t step;
+  double time;
+  int32_t particle, fragment[2];
+  double x, y, crack_length;
+} dx_break_event;
+/* The splits of the last fracture stage (the list is emptied when a stage
+ * starts, so it never grows past one stage's breaks): *n of them, valid
+ * until the next step.  NULL, 0 without breakage. */
+const dx_break_event *dx_breakage_events(const dx_breakage_state *s, size_t *n);
+/* Empties the list (a driver that has written them). */
+void dx_breakage_events_clear(dx_breakage_state *s);
 /* The XFEM body of particle k (NULL if it has none yet); tests preset cracks. */
 dx_xfem_body *dx_breakage_body(dx_breakage_state *s, dx_world *w, int32_t k, dx_error *err);
 

@@ -40,6 +40,9 @@ struct dx_breakage_state {
   dx_bk_job *jobs;
   size_t jobs_cap;
   dx_breakage_counters ctr;
+  /* the splits since the list was last emptied (dx_breakage_events) */
+  dx_break_event *events;
+  size_t nevents, events_cap;
 };
 
 /* Equal-area diameter (m) of a particle of area `area` (m^2): the size

@@ -308,6 +308,9 @@ dx_status dx_breakage_split(dx_breakage_state *s, dx_world *w, int32_t k, const 
   s->orig_cracked[root] = 1;
   s->ctr.breaks++;
   s->ctr.fragments += 2;
+  DX_CHECK(grow_bytes((void **)&s->events, &s->events_cap, s->nevents + 1, sizeof *s->events, err));
+  s->events[s->nevents++] = (dx_break_event){w->step, w->t, pid, {p->id[k], p->id[kb]}, x, y,
+                                             hypot(p1[0] - p0[0], p1[1] - p0[1])};
 
   /* bookkeeping audit: relative to the natural scales of each quantity */
   double vs = fabs(vx) + fabs(vy) + fabs(om) * p->radius[k] + 1e-300;

@@ -12,11 +12,18 @@
 typedef struct dx_series dx_series;
 dx_status dx_series_open(const char *path, dx_series **out, dx_error *err);
 /* Opens an existing series for appending after dropping its rows of a
- * step greater than last_step (a resumed run repeats those). */
-dx_status dx_series_reopen(const char *path, int64_t last_step, dx_series **out, dx_error *err);
+ * step greater than last_step (a resumed run repeats those); *kept (may be
+ * NULL) gets the number of rows left. */
+dx_status dx_series_reopen(const char *path, int64_t last_step, size_t *kept, dx_series **out,
+                           dx_error *err);
 /* One row; values in the column order of docs/output-format.md. */
 dx_status dx_series_row(dx_series *s, const double *values, dx_error *err);
 void dx_series_close(dx_series *s);
+/* breaks.csv (docs/output-format.md): a series of one row per split, the
+ * step first so dx_series_reopen drops those after a checkpoint. */
+dx_status dx_breaks_open(const char *path, dx_series **out, dx_error *err);
+/* The split e, at relative lateral displacement rld (fraction; NaN: none). */
+dx_status dx_breaks_row(dx_series *s, const dx_break_event *e, double rld, dx_error *err);
 extern const char *const dx_series_columns[];
 int dx_series_ncolumns(void);
 
@@ -31,5 +38,16 @@ dx_status dx_vtk_collections(const char *dir, int n, const double *times, bool c
 dx_status dx_mkdirs(const char *path, dx_error *err);
 /* Writes text to path atomically (path.tmp, fsync, rename). */
 dx_status dx_write_atomic(const char *path, const char *text, size_t n, dx_error *err);
+
+/* What a results folder holds before a run writes into it: nothing there,
+ * a folder without a run's files (free to use), or another run (run.json,
+ * series.csv, checkpoint-*.dxc or snapshots/ present). */
+typedef enum { DX_RESULTS_ABSENT, DX_RESULTS_FREE, DX_RESULTS_HOLDS_RUN } dx_results_state;
+dx_status dx_results_probe(const char *dir, dx_results_state *state, dx_error *err);
+/* Removes what a run writes in dir (run.json, series.csv, gradation.csv,
+ * breaks.csv, run-args.json, checkpoint-*.dxc, *.pvd, their .tmp files,
+ * snapshots/ and figures/ with the files dexfem puts there), never another
+ * file; a subfolder still holding something else stays. */
+dx_status dx_results_clear(const char *dir, dx_error *err);
 
 #endif

@@ -19,7 +19,9 @@ const char *const dx_series_columns[] = {
     /* appended, so the indices above do not move: the section 5 statistics
      * in the paper's own reading (docs/analysis.md) */
     "an_eq25", "theta_n_eq25", "at_eq25", "fn_mean0", "n_strong0", "n_medium0", "n_weak0",
-    "fn_share_strong0", "fn_share_medium0", "fn_share_weak0", NULL};
+    "fn_share_strong0", "fn_share_medium0", "fn_share_weak0",
+    /* appended: the top wall's vertical displacement (docs/output-format.md) */
+    "top_wall_dy", NULL};
 
 int dx_series_ncolumns(void) {
   int n = 0;
@@ -32,7 +34,8 @@ struct dx_series {
   char path[1024];
 };
 
-dx_status dx_series_open(const char *path, dx_series **out, dx_error *err) {
+/* A new CSV file at path (truncated), for rows after its header. */
+static dx_status csv_create(const char *path, dx_series **out, dx_error *err) {
   dx_series *s = calloc(1, sizeof *s);
   if (!s) return dx_error_set(err, DX_ERR_NOMEM, "out of memory");
   snprintf(s->path, sizeof s->path, "%s", path);
@@ -41,6 +44,13 @@ dx_status dx_series_open(const char *path, dx_series **out, dx_error *err) {
     free(s);
     return dx_error_set(err, DX_ERR_IO, "cannot write %s: %s", path, strerror(errno));
   }
+  *out = s;
+  return DX_OK;
+}
+
+dx_status dx_series_open(const char *path, dx_series **out, dx_error *err) {
+  dx_series *s = NULL;
+  DX_CHECK(csv_create(path, &s, err));
   for (int k = 0; dx_series_columns[k]; k++)
     fprintf(s->f, "%s%s", k ? "," : "", dx_series_columns[k]);
   fputc('\n', s->f);
@@ -48,7 +58,9 @@ dx_status dx_series_open(const char *path, dx_series **out, dx_error *err) {
   return DX_OK;
 }
 
-dx_status dx_series_reopen(const char *path, int64_t last_step, dx_series **out, dx_error *err) {
+dx_status dx_series_reopen(const char *path, int64_t last_step, size_t *kept, dx_series **out,
+                           dx_error *err) {
+  if (kept) *kept = 0;
   FILE *f = fopen(path, "r");
   if (!f) return dx_error_set(err, DX_ERR_IO, "cannot resume: cannot read %s: %s", path, strerror(errno));
   size_t cap = 1 << 16, len = 0;
@@ -61,6 +73,7 @@ dx_status dx_series_reopen(const char *path, int64_t last_step, dx_series **out,
   while (fgets(line, sizeof line, f)) {
     /* the header, then rows whose first column (step) is <= last_step */
     if (!first && strtoll(line, NULL, 10) > last_step) continue;
+    if (!first && kept) ++*kept;
     first = 0;
     size_t n = strlen(line);
     if (len + n + 1 > cap) {
@@ -104,4 +117,20 @@ void dx_series_close(dx_series *s) {
   if (!s) return;
   if (s->f) fclose(s->f);
   free(s);
+}
+
+dx_status dx_breaks_open(const char *path, dx_series **out, dx_error *err) {
+  dx_series *s = NULL;
+  DX_CHECK(csv_create(path, &s, err));
+  fputs("step,time,rld,particle,fragment_a,fragment_b,x,y,crack_length\n", s->f);
+  *out = s;
+  return DX_OK;
+}
+
+dx_status dx_breaks_row(dx_series *s, const dx_break_event *e, double rld, dx_error *err) {
+  if (fprintf(s->f, "%lld,%.10g,%.10g,%d,%d,%d,%.10g,%.10g,%.10g\n", (long long)e->step, e->time, rld,
+              (int)e->particle, (int)e->fragment[0], (int)e->fragment[1], e->x, e->y, e->crack_length) < 0 ||
+      fflush(s->f) != 0)
+    return dx_error_set(err, DX_ERR_IO, "cannot write %s: %s", s->path, strerror(errno));
+  return DX_OK;
 }

@@ -114,6 +114,7 @@ dx_status dx_row_compute(const dx_world *w, const dx_row_context *ctx, double *v
   /* N per m of out-of-plane thickness, like f0 */
   if (ctx->fn_mean0 > 0) v[46] = ctx->fn_mean0;
   v[31] = ctx->cracked_pct, v[32] = ctx->broken_pct, v[33] = ctx->n_fragments;
+  v[53] = ctx->top_wall_dy;
   /* overlap depth A/L relative to the smaller particle's equal-area
    * diameter: how far the soft-contact idealization is stretched */
   double osum = 0, omax = 0;

@@ -16,6 +16,7 @@ typedef struct dx_row_context {
    * contact forces are (dx_row_fn_mean): the fixed thresholds of n_strong0,
    * n_medium0, n_weak0.  <= 0 or NaN: unknown, those columns are NaN. */
   double fn_mean0;
+  double top_wall_dy; /* the top wall's displacement since the reference (m, + up); NaN: none */
 } dx_row_context;
 
 /* <fn> over the particle-particle contacts that touch (N, the slice's

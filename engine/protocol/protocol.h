@@ -25,6 +25,10 @@ typedef struct dx_proto_info {
   double tau;              /* shear stress on the boundary: horizontal force on the upper half / length (Pa) */
   double servo_error;      /* (sigma_v - target) / target */
   double inertial_number;
+  /* the top wall's vertical displacement since the reference state (the
+   * start of shearing; before it, the start of the run), m, + upwards:
+   * the dilation of the sample while shearing */
+  double top_dy;
   bool row_due;            /* write a series row now */
   bool snapshot_due;       /* write a snapshot now, labelled: */
   const char *snapshot_label;  /* "end-compaction", "end-confinement", "rld-0", "rld-4", "rld-18", "interval" */
@@ -48,6 +52,15 @@ dx_status dx_protocol_begin_step(dx_protocol *p, dx_world *w, dx_error *err);
 dx_status dx_protocol_end_step(dx_protocol *p, dx_world *w, dx_proto_info *info, dx_error *err);
 /* The current phase (after dx_protocol_begin_step: the phase this step runs in). */
 dx_phase dx_protocol_phase(const dx_protocol *p);
+/* The state is the start of shearing: the phase is shearing and the shear
+ * walls have not moved yet (the confined checkpoint's state). */
+bool dx_protocol_at_shear_start(const dx_protocol *p, const dx_world *w);
+/* A state at the start of shearing loaded for a scene with another
+ * shear_box.sigma_v: goes back to the confinement, which servos the top wall
+ * to the new stress and holds it as the first confinement did, then starts
+ * shearing (the rld-0 row, snapshot and confined checkpoint come after it).
+ * Does nothing in any other state. */
+void dx_protocol_reconfine(dx_protocol *p, dx_world *w);
 /* What the preparation did, for reports and tests (additive, shear protocol). */
 typedef struct dx_proto_stats {
   double void_ratio;          /* now: pores / solids, solids = particle areas less overlaps (docs) */

@@ -55,6 +55,7 @@ struct dx_protocol {
   double mu_max;            /* upper end of the compaction friction search */
   int gl, gu, gt, gleft, gright; /* indices of the wall groups in w->groups */
   int32_t side[4];          /* particle indices of the side walls (W_LL..W_UR) */
+  int32_t top;              /* particle index of the top wall (made at creation: not saved) */
   double face_off[4];       /* inner face x minus particle x of each side wall (m) */
   /* phase state */
   int inited;
@@ -83,6 +84,10 @@ struct dx_protocol {
   double end_stress[3];     /* sigma_h left, right and sigma_v at the end of compaction (Pa) */
   int64_t last_row;         /* index of the last series row during shearing */
   int rld4_done;
+  /* re-confining a sample loaded at the start of shearing to a new sigma_v
+   * (dx_protocol_reconfine): the confinement then ends in shearing without
+   * the void-ratio search (saved: bit 0 of the state's pad word) */
+  int reconfine;
   int64_t nbuilds;          /* w->broad_builds after the last mu_c application */
   int64_t pending;          /* action for the start of the next step (PENDING_*): a
                                contact rebuild zeroes the overlap areas, which the
@@ -368,6 +373,7 @@ dx_status dx_protocol_create(dx_world *w, const dx_scene *scene, dx_protocol **o
   w->p.flags[p->side[W_UL]] |= DX_PF_UPPER;
   w->p.flags[p->side[W_UR]] |= DX_PF_UPPER;
   w->p.flags[w0 + 5] |= DX_PF_UPPER;
+  p->top = (int32_t)(w0 + 5);
   DX_GOTO(ensure_group(w, G_UPPER, err), fail);
   dx_generator g = scene->gen;
   g.region[0] = -dL;
@@ -506,6 +512,19 @@ static double shear_velocity(const dx_protocol *p, const dx_world *w) {
 
 dx_phase dx_protocol_phase(const dx_protocol *p) { return p->phase; }
 
+bool dx_protocol_at_shear_start(const dx_protocol *p, const dx_world *w) {
+  return p->inited && p->phase == DX_PHASE_SHEARING && w->groups[p->gu].disp[0] == p->shear_x0;
+}
+
+void dx_protocol_reconfine(dx_protocol *p, dx_world *w) {
+  if (!dx_protocol_at_shear_start(p, w)) return;
+  /* back to the confinement: the servo on the new sigma_v and the same
+   * hold and balance test as the first one; the shear walls stand still */
+  w->groups[p->gt].vel[0] = w->groups[p->gu].vel[0] = 0;
+  set_phase(p, w, DX_PHASE_CONFINEMENT);
+  p->reconfine = 1;
+}
+
 dx_status dx_protocol_begin_step(dx_protocol *p, dx_world *w, dx_error *err) {
   const dx_shear *sh = &w->scene->shear;
   if (!p->inited) DX_CHECK(lazy_init(p, w, err));
@@ -577,6 +596,7 @@ dx_status dx_protocol_end_step(dx_protocol *p, dx_world *w, dx_proto_info *info,
   info->servo_error = serr;
   double rld = p->phase >= DX_PHASE_SHEARING ? (gu->disp[0] - p->shear_x0) / p->L : 0;
   info->rld = rld;
+  info->top_dy = w->p.y[p->top] - w->y_ref[p->top];
 
   switch (p->phase) {
   case DX_PHASE_COMPACTION: {
@@ -643,7 +663,8 @@ dx_status dx_protocol_end_step(dx_protocol *p, dx_world *w, dx_proto_info *info,
     double e = void_ratio(p, w);
     info->row_due = true;
     double tgt = sh->target_void_ratio;
-    bool accept = tgt <= 0 || fabs(e - tgt) <= sh->void_ratio_tol || p->attempt + 1 >= MAX_ATTEMPTS ||
+    /* a re-confinement keeps the sample it was given */
+    bool accept = p->reconfine || tgt <= 0 || fabs(e - tgt) <= sh->void_ratio_tol || p->attempt + 1 >= MAX_ATTEMPTS ||
                   (e < tgt && p->mu_c >= p->mu_max) || (e > tgt && p->mu_c <= 0);
     if (!accept) {
       p->mu_c = next_mu(p, e, tgt);
@@ -652,6 +673,7 @@ dx_status dx_protocol_end_step(dx_protocol *p, dx_world *w, dx_proto_info *info,
       break;
     }
     p->e_reached = e;
+    p->reconfine = 0;
     info->snapshot_due = true;
     info->snapshot_label = "rld-0";
     info->checkpoint_due = true;
@@ -659,6 +681,7 @@ dx_status dx_protocol_end_step(dx_protocol *p, dx_world *w, dx_proto_info *info,
     p->last_row = 0;
     p->rld4_done = 0;
     dx_world_mark_reference(w);
+    info->top_dy = 0; /* the rld-0 row is the new reference's */
     /* breakage (when on) acts from the start of shearing: the simulation
      * arms it from dx_protocol_phase */
     set_phase(p, w, DX_PHASE_SHEARING);
@@ -741,6 +764,7 @@ void dx_protocol_save(const dx_protocol *p, dx_bytes_writer *out) {
   saved_state s;
   memset(&s, 0, sizeof s);
   s.magic = SAVE_MAGIC;
+  s.pad = p->reconfine ? 1u : 0u;
   s.phase = p->inited ? (int64_t)p->phase : -1;
   s.attempt = p->attempt, s.hold = p->hold, s.phase_steps = p->phase_steps;
   s.phase_step0 = p->phase_step0, s.last_row = p->last_row, s.rld4_done = p->rld4_done;
@@ -807,6 +831,7 @@ dx_status dx_protocol_load(dx_protocol *p, const void *buf, size_t n, dx_error *
   p->phase = s.phase >= 0 ? (dx_phase)s.phase : DX_PHASE_GENERATION;
   p->attempt = (int)s.attempt, p->hold = s.hold, p->phase_steps = s.phase_steps;
   p->phase_step0 = s.phase_step0, p->last_row = s.last_row, p->rld4_done = (int)s.rld4_done;
+  p->reconfine = (int)(s.pad & 1u);
   p->nbuilds = s.nbuilds;
   p->pending = s.pending;
   p->mu_c = s.mu_c, p->lo = s.lo, p->hi = s.hi, p->e_lo = s.e_lo, p->e_hi = s.e_hi;

@@ -31,6 +31,10 @@ static const char MAGIC[8] = {'D', 'X', 'C', 'H', 'K', 'P', 'T', '\0'};
 /* optional: what the simulation keeps beyond its parts (<fn>_0); a file
  * without it (older builds) leaves the reader to recompute what it can */
 #define T_SIMS TAG('S', 'I', 'M', 'S')
+/* optional: the resolved scene JSON the file was written for, so a reader
+ * refusing another scene can name the keys that differ (older files
+ * without it get the hash alone) */
+#define T_SCNJ TAG('S', 'C', 'N', 'J')
 
 typedef struct header {
   char magic[8];
@@ -57,11 +61,27 @@ static uint64_t fnv64(uint64_t h, const void *data, size_t n) {
 }
 #define FNV0 1469598103934665603ull
 
-uint64_t dx_checkpoint_scene_hash(const dx_scene *scene) {
-  const cJSON *root = scene->json;
-  if (!root) return 0;
+/* The resolved scene less the keys that may differ between runs from one
+ * checkpoint (docs/direct-shear.md, "Checkpoints": the table of keys per
+ * state); NULL when out of memory. */
+/* Which keys may differ depends on the state the file holds (its class,
+ * kept in the header's reserved0 word; 0 in files from before classes):
+ * 0, any state: breakage, xfem, output, threads, name, time.steps and
+ *    time.duration;
+ * 1, the start of shearing (the confined checkpoint): also
+ *    shear_box.sigma_v (the protocol re-confines the sample to it),
+ *    shear_box.rld_end and shear_box.rld_rate. */
+#define CLASS_ANY 0u
+#define CLASS_SHEAR_START 1u
+static cJSON *hashed_copy(const cJSON *root, uint32_t cls) {
   cJSON *c = cJSON_Duplicate(root, 1);
-  if (!c) return 0;
+  if (!c) return NULL;
+  cJSON *sb = cJSON_GetObjectItemCaseSensitive(c, "shear_box");
+  if (sb && cls == CLASS_SHEAR_START) {
+    static const char *const free_keys[] = {"sigma_v", "rld_end", "rld_rate"};
+    for (size_t k = 0; k < sizeof free_keys / sizeof free_keys[0]; k++)
+      cJSON_DeleteItemFromObjectCaseSensitive(sb, free_keys[k]);
+  }
   static const char *const drop[] = {"breakage", "xfem", "output", "threads", "name"};
   for (size_t k = 0; k < sizeof drop / sizeof drop[0]; k++) cJSON_DeleteItemFromObjectCaseSensitive(c, drop[k]);
   cJSON *t = cJSON_GetObjectItemCaseSensitive(c, "time");
@@ -69,6 +89,51 @@ uint64_t dx_checkpoint_scene_hash(const dx_scene *scene) {
     cJSON_DeleteItemFromObjectCaseSensitive(t, "steps");
     cJSON_DeleteItemFromObjectCaseSensitive(t, "duration");
   }
+  return c;
+}
+
+/* Appends to msg (cap bytes, len used) the key paths where a and b differ
+ * (a key missing on one side differs), at most *room more of them; *more
+ * counts those left out. */
+static void scene_diff(const cJSON *a, const cJSON *b, const char *at, char *msg, size_t cap,
+                       size_t *len, int *room, int *more) {
+  if (cJSON_IsObject(a) && cJSON_IsObject(b)) {
+    char path[512];
+    for (int side = 0; side < 2; side++) {
+      const cJSON *x = side ? b : a, *y = side ? a : b;
+      for (const cJSON *e = x->child; e; e = e->next) {
+        const cJSON *o = cJSON_GetObjectItemCaseSensitive(y, e->string);
+        if (side && o) continue; /* seen from a's side */
+        snprintf(path, sizeof path, "%s%s%s", at, at[0] ? "." : "", e->string);
+        if (o) scene_diff(side ? o : e, side ? e : o, path, msg, cap, len, room, more);
+        else scene_diff(side ? NULL : e, side ? e : NULL, path, msg, cap, len, room, more);
+      }
+    }
+    return;
+  }
+  if (cJSON_IsArray(a) && cJSON_IsArray(b) && cJSON_GetArraySize(a) == cJSON_GetArraySize(b)) {
+    char path[512];
+    int k = 0;
+    for (const cJSON *x = a->child, *y = b->child; x && y; x = x->next, y = y->next, k++) {
+      snprintf(path, sizeof path, "%s[%d]", at, k);
+      scene_diff(x, y, path, msg, cap, len, room, more);
+    }
+    return;
+  }
+  if (a && b && cJSON_Compare(a, b, 1)) return;
+  if (*room <= 0) {
+    ++*more;
+    return;
+  }
+  --*room;
+  if (*len < cap) *len += (size_t)snprintf(msg + *len, cap - *len, "%s%s", *len ? ", " : "", at);
+}
+
+static uint64_t scene_hash_class(const dx_scene *scene, uint32_t cls) {
+  const cJSON *root = scene->json;
+  if (!root) return 0;
+  cJSON *c = hashed_copy(root, cls);
+  if (!c) return 0;
   char *s = cJSON_PrintUnformatted(c);
   cJSON_Delete(c);
   if (!s) return 0;
@@ -76,6 +141,8 @@ uint64_t dx_checkpoint_scene_hash(const dx_scene *scene) {
   free(s);
   return h ? h : 1;
 }
+
+uint64_t dx_checkpoint_scene_hash(const dx_scene *scene) { return scene_hash_class(scene, CLASS_ANY); }
 
 /* ---- writing ------------------------------------------------------------- */
 
@@ -160,6 +227,14 @@ static dx_status serialize(const dx_sim *sim, dx_bytes_writer *b, uint32_t *nsec
   at = sec_begin(b, T_SIMS, 0, nsec);
   dx_bytes_put_f64(b, sim->fn_mean0);
   sec_end(b, at);
+  if (sim->scene->json) {
+    char *txt = cJSON_PrintUnformatted(sim->scene->json);
+    if (!txt) return dx_error_set(err, DX_ERR_NOMEM, "out of memory serializing the checkpoint");
+    at = sec_begin(b, T_SCNJ, 0, nsec);
+    dx_bytes_put(b, txt, strlen(txt));
+    sec_end(b, at);
+    free(txt);
+  }
   if (b->nomem) return dx_error_set(err, DX_ERR_NOMEM, "out of memory serializing the checkpoint");
   return DX_OK;
 }
@@ -176,7 +251,11 @@ dx_status dx_checkpoint_write(const dx_sim *sim, const char *path, dx_error *err
   h.format = DX_CHECKPOINT_FORMAT;
   h.bom = BOM;
   snprintf(h.version, sizeof h.version, "%s", DX_VERSION_STRING);
-  h.scene_hash = dx_checkpoint_scene_hash(sim->scene);
+  /* the state decides which keys a later run may change */
+  uint32_t cls = sim->protocol && dx_protocol_at_shear_start(sim->protocol, sim->w) ? CLASS_SHEAR_START
+                                                                                   : CLASS_ANY;
+  h.scene_hash = scene_hash_class(sim->scene, cls);
+  h.reserved0 = cls;
   h.payload_len = b.n;
   h.checksum = fnv64(FNV0, b.p, b.n);
   h.nsections = nsec;
@@ -456,14 +535,6 @@ dx_status dx_checkpoint_read(dx_sim *sim, const char *path, dx_error *err) {
                       (unsigned long long)sum, (unsigned long long)h.checksum);
     goto done;
   }
-  uint64_t sh = dx_checkpoint_scene_hash(sim->scene);
-  if (sh != h.scene_hash) {
-    st = dx_error_set(err, DX_ERR_CHECKPOINT,
-                      "checkpoint %s: written for another scene (scene hash %016llx, this scene %016llx): "
-                      "only breakage, xfem, output, threads, name, time.steps and time.duration may differ",
-                      path, (unsigned long long)h.scene_hash, (unsigned long long)sh);
-    goto done;
-  }
   dx_bytes_reader r = dx_bytes_reader_of(data + sizeof h, n - sizeof h);
   for (uint32_t k = 0; k < h.nsections; k++) {
     uint32_t tag = dx_bytes_get_u32(&r), flags = dx_bytes_get_u32(&r);
@@ -474,7 +545,7 @@ dx_status dx_checkpoint_read(dx_sim *sim, const char *path, dx_error *err) {
       goto done;
     }
     bool known = tag == T_WRLD || tag == T_PART || tag == T_VERT || tag == T_CONT || tag == T_PROT ||
-                 tag == T_XFEM || tag == T_SIMS;
+                 tag == T_XFEM || tag == T_SIMS || tag == T_SCNJ;
     if (!known && (flags & SEC_REQUIRED)) {
       char t4[5] = {(char)(tag & 255), (char)(tag >> 8 & 255), (char)(tag >> 16 & 255), (char)(tag >> 24), 0};
       st = dx_error_set(err, DX_ERR_CHECKPOINT, "checkpoint %s: required section '%s' unknown to this build",
@@ -492,7 +563,52 @@ dx_status dx_checkpoint_read(dx_sim *sim, const char *path, dx_error *err) {
     st = fail(err, path, "checkpoint %s: %s", "bytes after the last section");
     goto done;
   }
+  if (h.reserved0 > CLASS_SHEAR_START) {
+    st = dx_error_set(err, DX_ERR_CHECKPOINT, "checkpoint %s: state class %u unknown to this build", path,
+                      h.reserved0);
+    goto done;
+  }
+  const char *may = h.reserved0 == CLASS_SHEAR_START
+                        ? "breakage, xfem, output, threads, name, time.steps, time.duration, "
+                          "shear_box.sigma_v, shear_box.rld_end and shear_box.rld_rate"
+                        : "breakage, xfem, output, threads, name, time.steps and time.duration";
+  const sec *scnj = NULL;
+  for (int k = 0; k < ns; k++)
+    if (secs[k].tag == T_SCNJ) scnj = &secs[k];
+  uint64_t sh = scene_hash_class(sim->scene, h.reserved0);
+  if (sh != h.scene_hash) {
+    /* name the keys, from the scene the file holds (when it does) */
+    char keys[768] = "";
+    size_t kl = 0;
+    int room = 12, more = 0;
+    if (scnj && sim->scene->json) {
+      cJSON *old = cJSON_ParseWithLength((const char *)scnj->data, scnj->len);
+      cJSON *a = old ? hashed_copy(old, h.reserved0) : NULL, *b = hashed_copy(sim->scene->json, h.reserved0);
+      if (a && b) scene_diff(a, b, "", keys, sizeof keys, &kl, &room, &more);
+      cJSON_Delete(a), cJSON_Delete(b), cJSON_Delete(old);
+    }
+    if (kl)
+      st = dx_error_set(err, DX_ERR_CHECKPOINT,
+                        "checkpoint %s: written for another scene: %s%s %s (only %s may)", path, keys,
+                        more ? " and more keys" : "", room == 11 && !more ? "differs" : "differ", may);
+    else
+      st = dx_error_set(err, DX_ERR_CHECKPOINT,
+                        "checkpoint %s: written for another scene (scene hash %016llx, this scene %016llx): "
+                        "only %s may differ",
+                        path, (unsigned long long)h.scene_hash, (unsigned long long)sh, may);
+    goto done;
+  }
+  /* the confined sample, loaded for another sigma_v: re-confined first */
+  double old_sv = NAN;
+  if (h.reserved0 == CLASS_SHEAR_START && scnj) {
+    cJSON *old = cJSON_ParseWithLength((const char *)scnj->data, scnj->len);
+    const cJSON *sv = cJSON_GetObjectItemCaseSensitive(cJSON_GetObjectItemCaseSensitive(old, "shear_box"), "sigma_v");
+    if (cJSON_IsNumber(sv)) old_sv = sv->valuedouble;
+    cJSON_Delete(old);
+  }
   st = apply(sim, path, secs, ns, err);
+  if (st == DX_OK && sim->protocol && isfinite(old_sv) && old_sv != sim->scene->shear.sigma_v)
+    dx_protocol_reconfine(sim->protocol, sim->w);
   if (st == DX_OK) dx_sim_rearm(sim);
 done:
   free(data);

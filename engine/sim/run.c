@@ -5,6 +5,7 @@
 #include "engine/sim/run.h"
 
 #include <errno.h>
+#include <stdbool.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -27,6 +28,7 @@ typedef struct driver {
   dx_sim *sim;
   dx_world *w;              /* sim->w */
   dx_series *series;
+  dx_series *breaks;        /* breaks.csv (breakage runs only) */
   char dir[1024];
   double *row;
   int nsnap;
@@ -45,11 +47,34 @@ typedef struct driver {
    * run resumed or started from a checkpoint begins part way, so the ETA is
    * the rate since then, not since fraction 0 (s, 0..1; fraction < 0: none yet) */
   double eta_f0, eta_t0;
+  /* --resume found no checkpoint: the run started from the beginning */
+  bool fresh_restart;
+  bool resumed; /* continued from checkpoint-last.dxc */
+  /* the progress line: the phase it shows, the largest phase fraction and
+   * whole-run fraction reported so far (0..1; the protocol's estimates
+   * fluctuate, the line must not run backwards) */
+  int prog_phase;
+  double prog_max, frac_max;
+  /* run-args.json as read or made at the start (command, resumed_by, scene,
+   * set); owned */
+  cJSON *args;
+  /* the step this invocation started at (after a checkpoint was read) */
+  int64_t step0;
 } driver;
 
 static const char *phase_name(int ph) {
   static const char *n[] = {"generation", "compaction", "relaxation", "confinement", "shearing", "run"};
   return ph >= 0 && ph <= 5 ? n[ph] : "?";
+}
+
+/* The splits of the step just made, to breaks.csv (rld: the step's, NaN
+ * in a free run). */
+static dx_status drain_breaks(driver *d, double rld, dx_error *err) {
+  size_t n = 0;
+  const dx_break_event *e = dx_breakage_events(d->sim->bk, &n);
+  for (size_t k = 0; k < n && d->breaks; k++) DX_CHECK(dx_breaks_row(d->breaks, &e[k], rld, err));
+  dx_breakage_events_clear(d->sim->bk);
+  return DX_OK;
 }
 
 /* The row of the step just made (sim_row.c), written to series.csv and
@@ -66,7 +91,9 @@ static dx_status snapshot(driver *d, const char *label, double rld, int phase, d
   if (d->nsnap >= 4096) return DX_OK; /* enough for any reading; more would be noise */
   if (d->scene->output.vtk) DX_CHECK(dx_vtk_snapshot(d->w, d->sim->bk, d->dir, d->nsnap, err));
   int k = d->nsnap++;
-  d->snap_time[k] = phase == DX_PHASE_SHEARING ? rld : d->w->t;
+  /* simulation time (s) in every phase, so the collections' timesteps
+   * increase; the RLD is in index.csv */
+  d->snap_time[k] = d->w->t;
   snprintf(d->snap_label[k], sizeof d->snap_label[k], "%s", label);
   d->snap_rld[k] = rld;
   d->snap_step[k] = d->w->step;
@@ -90,12 +117,13 @@ static dx_status snapshot(driver *d, const char *label, double rld, int phase, d
   return st;
 }
 
-static void progress(driver *d, const char *phase, double rld, double fraction, int force) {
+static void progress(driver *d, const char *phase, double rld, double fraction, double phase_fraction,
+                     int force) {
   if (!d->opt->progress) return;
   double now = dx_now();
   double iv = d->opt->progress_interval >= 0 ? d->opt->progress_interval : 1.0;
   if (!force && now - d->t_last_progress < iv) return;
-  dx_progress pr = {phase, rld, fraction, 0, -1, d->w->step};
+  dx_progress pr = {phase, rld, fraction, 0, -1, d->w->step, phase_fraction};
   double dt = now - d->t_last_progress;
   if (dt > 0) pr.steps_per_s = (double)(d->w->step - d->step_last_progress) / dt;
   if (d->eta_f0 < 0) d->eta_f0 = fraction, d->eta_t0 = now;
@@ -172,10 +200,234 @@ static dx_status gradation_csv(driver *d, dx_error *err) {
   return st;
 }
 
+/* run-args.json: what started the run and every command that resumed it
+ * (docs/output-format.md).  A fresh start makes it; a resume reads it (an
+ * older folder may have none) and appends this command. */
+static dx_status args_prepare(driver *d, bool resume, dx_error *err) {
+  char path[1200];
+  snprintf(path, sizeof path, "%s/run-args.json", d->dir);
+  if (resume) {
+    FILE *f = fopen(path, "rb");
+    if (f) {
+      char buf[65536];
+      size_t n = fread(buf, 1, sizeof buf - 1, f);
+      fclose(f);
+      buf[n] = 0;
+      d->args = cJSON_Parse(buf);
+      if (!d->args || !cJSON_IsObject(d->args))
+        return dx_error_set(err, DX_ERR_PARSE, "cannot resume: %s is not a JSON object", path);
+    }
+  }
+  if (!d->args) {
+    /* a fresh start, or a folder from before run-args.json */
+    d->args = cJSON_CreateObject();
+    if (!d->args) return dx_error_set(err, DX_ERR_NOMEM, "out of memory");
+    const dx_run_options *o = d->opt;
+    if (o->command_line && !resume) cJSON_AddStringToObject(d->args, "command", o->command_line);
+    else cJSON_AddNullToObject(d->args, "command");
+    if (o->scene_path && !resume) cJSON_AddStringToObject(d->args, "scene", o->scene_path);
+    else cJSON_AddNullToObject(d->args, "scene");
+    cJSON *sets = cJSON_AddArrayToObject(d->args, "set");
+    for (int k = 0; !resume && o->sets && k < o->nsets; k++)
+      cJSON_AddItemToArray(sets, cJSON_CreateString(o->sets[k]));
+    cJSON_AddArrayToObject(d->args, "resumed_by");
+  }
+  if (resume) {
+    cJSON *rb = cJSON_GetObjectItem(d->args, "resumed_by");
+    if (!cJSON_IsArray(rb)) {
+      cJSON_DeleteItemFromObject(d->args, "resumed_by");
+      rb = cJSON_AddArrayToObject(d->args, "resumed_by");
+    }
+    cJSON_AddItemToArray(rb, d->opt->command_line ? cJSON_CreateString(d->opt->command_line) : cJSON_CreateNull());
+  }
+  return DX_OK;
+}
+
+static dx_status args_write(driver *d, dx_error *err) {
+  char path[1200];
+  snprintf(path, sizeof path, "%s/run-args.json", d->dir);
+  char *txt = cJSON_Print(d->args);
+  if (!txt) return dx_error_set(err, DX_ERR_NOMEM, "out of memory (run-args.json)");
+  dx_status st = dx_write_atomic(path, txt, strlen(txt), err);
+  free(txt);
+  return st;
+}
+
+/* ---- the run's one set of numbers (run.json "summary", docs/output-format.md) */
+
+/* The columns the summary reads, from series.csv as written (a resumed run's
+ * rows before the resume included): n rows of each. */
+enum { SC_PHASE, SC_RLD, SC_TAU, SC_SIGV, SC_E, SC_PHI, SC_DY, SC_CR, SC_BR, SC_NF, SC_N };
+static const char *const sum_cols[SC_N] = {"phase", "rld", "sb_shear", "sb_vertical", "void_ratio",
+                                           "phi_macro", "top_wall_dy", "cracked_pct",
+                                           "broken_pct", "n_fragments"};
+typedef struct sum_table {
+  size_t n, cap;
+  double *v[SC_N];
+} sum_table;
+
+static void sum_table_free(sum_table *t) {
+  for (int c = 0; c < SC_N; c++) free(t->v[c]);
+}
+
+#define SUM_LINE 16384 /* bytes: a series row is under 1 kB */
+static dx_status sum_table_read(const char *path, sum_table *t, dx_error *err) {
+  FILE *f = fopen(path, "r");
+  if (!f) return dx_error_set(err, DX_ERR_IO, "cannot read %s: %s", path, strerror(errno));
+  /* on the heap, not static: two runs may end at once in one process */
+  char *line = malloc(SUM_LINE), *save = NULL;
+  if (!line) {
+    fclose(f);
+    return dx_error_set(err, DX_ERR_NOMEM, "out of memory (summary)");
+  }
+  int at[SC_N];
+  for (int c = 0; c < SC_N; c++) at[c] = -1;
+  dx_status st = DX_OK;
+  if (fgets(line, SUM_LINE, f)) {
+    int k = 0;
+    for (char *tok = strtok_r(line, ",\n", &save); tok; tok = strtok_r(NULL, ",\n", &save), k++)
+      for (int c = 0; c < SC_N; c++)
+        if (!strcmp(tok, sum_cols[c])) at[c] = k;
+  }
+  while (st == DX_OK && fgets(line, SUM_LINE, f)) {
+    if (t->n == t->cap) {
+      t->cap = t->cap ? 2 * t->cap : 256;
+      for (int c = 0; c < SC_N; c++) {
+        double *q = realloc(t->v[c], t->cap * sizeof(double));
+        if (!q) {
+          st = dx_error_set(err, DX_ERR_NOMEM, "out of memory (summary)");
+          break;
+        }
+        t->v[c] = q;
+      }
+      if (st != DX_OK) break;
+    }
+    for (int c = 0; c < SC_N; c++) t->v[c][t->n] = NAN;
+    int k = 0;
+    char *p = line;
+    for (;;) {
+      char *end = NULL;
+      double x = strtod(p, &end);
+      for (int c = 0; c < SC_N; c++)
+        if (at[c] == k) t->v[c][t->n] = end != p ? x : NAN;
+      p = strchr(p, ',');
+      if (!p) break;
+      p++, k++;
+    }
+    t->n++;
+  }
+  fclose(f);
+  free(line);
+  return st;
+}
+
+/* The peak of a quantity x(rld) smoothed by a centred moving average over
+ * a window of width RLD 0.5 % (the rows are RLD 0.1 % apart: noise of one
+ * row is not a peak), and the RLD where it is; the residual is the mean
+ * over the last RLD 2 % of the test. */
+#define PEAK_WINDOW 0.005
+#define RESIDUAL_SPAN 0.02
+static void peak_residual(const double *rld, const double *x, size_t n, double rld_end, double *peak,
+                          double *peak_rld, double *residual) {
+  *peak = *peak_rld = *residual = NAN;
+  double rs = 0;
+  size_t rn = 0;
+  for (size_t i = 0; i < n; i++) {
+    if (!isfinite(x[i])) continue;
+    double s = 0;
+    size_t m = 0;
+    for (size_t j = 0; j < n; j++)
+      if (fabs(rld[j] - rld[i]) <= 0.5 * PEAK_WINDOW + 1e-12 && isfinite(x[j])) s += x[j], m++;
+    double avg = s / (double)m;
+    if (!(avg <= *peak)) *peak = avg, *peak_rld = rld[i];
+    if (rld[i] >= rld_end - RESIDUAL_SPAN - 1e-12) rs += x[i], rn++;
+  }
+  if (rn) *residual = rs / (double)rn;
+}
+
+static cJSON *num_or_null(double x) { return isfinite(x) ? cJSON_CreateNumber(x) : cJSON_CreateNull(); }
+
+static void add_peak(cJSON *o, const char *name, const double *rld, const double *x, size_t n,
+                     double rld_end) {
+  double pk, pr, res;
+  peak_residual(rld, x, n, rld_end, &pk, &pr, &res);
+  cJSON *b = cJSON_AddObjectToObject(o, name);
+  cJSON_AddItemToObject(b, "peak", num_or_null(pk));
+  cJSON_AddItemToObject(b, "peak_rld", num_or_null(pr));
+  cJSON_AddItemToObject(b, "residual", num_or_null(res));
+}
+
+/* The summary of a shear run from its series (the shearing rows, the rld-0
+ * row included), the protocol's e at the start of shearing and the
+ * breakage counters; NULL for a free run or when series.csv cannot be read. */
+static cJSON *summary_json(driver *d, const dx_breakage_counters *bc) {
+  if (!d->sim->protocol) return NULL;
+  char path[1200];
+  snprintf(path, sizeof path, "%s/series.csv", d->dir);
+  sum_table t = {0};
+  if (sum_table_read(path, &t, NULL) != DX_OK) {
+    sum_table_free(&t);
+    return NULL;
+  }
+  /* the shearing rows; the last confinement row is the rld-0 state */
+  size_t n = 0, first = t.n;
+  for (size_t i = 0; i < t.n; i++)
+    if (t.v[SC_PHASE][i] == DX_PHASE_SHEARING) {
+      if (first == t.n) first = i;
+    }
+  if (first > 0 && first < t.n && t.v[SC_PHASE][first - 1] == DX_PHASE_CONFINEMENT) first--;
+  for (size_t i = first; i < t.n; i++) {
+    /* the rows used, packed to the front (same index in every column) */
+    for (int c = 0; c < SC_N; c++) t.v[c][n] = t.v[c][i];
+    n++;
+  }
+  double *phi_b = malloc((n + 1) * sizeof(double)), *ratio = malloc((n + 1) * sizeof(double));
+  cJSON *o = cJSON_CreateObject();
+  if (!phi_b || !ratio || !o) {
+    free(phi_b), free(ratio), cJSON_Delete(o), sum_table_free(&t);
+    return NULL;
+  }
+  double emin = INFINITY, dymax = -INFINITY;
+  for (size_t i = 0; i < n; i++) {
+    ratio[i] = t.v[SC_TAU][i] / t.v[SC_SIGV][i];
+    phi_b[i] = atan(ratio[i]) * 180 / M_PI;
+    if (isfinite(t.v[SC_E][i])) emin = fmin(emin, t.v[SC_E][i]);
+    if (isfinite(t.v[SC_DY][i])) dymax = fmax(dymax, t.v[SC_DY][i]);
+  }
+  dx_proto_stats ps;
+  dx_protocol_stats(d->sim->protocol, d->w, &ps);
+  double rld_end = n ? t.v[SC_RLD][n - 1] : NAN;
+  cJSON_AddNumberToObject(o, "shearing_rows", (double)n);
+  cJSON_AddItemToObject(o, "void_ratio_start_of_shearing", num_or_null(ps.void_ratio_start));
+  cJSON_AddItemToObject(o, "void_ratio_min", num_or_null(emin));
+  cJSON_AddItemToObject(o, "void_ratio_end", num_or_null(n ? t.v[SC_E][n - 1] : NAN));
+  cJSON_AddItemToObject(o, "dilation_max_m", num_or_null(dymax));
+  cJSON_AddItemToObject(o, "top_wall_dy_end_m", num_or_null(n ? t.v[SC_DY][n - 1] : NAN));
+  cJSON_AddItemToObject(o, "rld_end", num_or_null(rld_end));
+  add_peak(o, "phi_eq28_deg", t.v[SC_RLD], t.v[SC_PHI], n, rld_end);
+  add_peak(o, "phi_boundary_deg", t.v[SC_RLD], phi_b, n, rld_end);
+  add_peak(o, "tau_over_sigma_n", t.v[SC_RLD], ratio, n, rld_end);
+  cJSON_AddItemToObject(o, "cracked_pct", num_or_null(n ? t.v[SC_CR][n - 1] : NAN));
+  cJSON_AddItemToObject(o, "broken_pct", num_or_null(n ? t.v[SC_BR][n - 1] : NAN));
+  cJSON_AddItemToObject(o, "breaks", bc ? cJSON_CreateNumber((double)bc->breaks) : cJSON_CreateNull());
+  cJSON_AddItemToObject(o, "fragments_alive", num_or_null(n ? t.v[SC_NF][n - 1] : NAN));
+  cJSON_AddItemToObject(o, "fragments_created",
+                        bc ? cJSON_CreateNumber((double)bc->fragments) : cJSON_CreateNull());
+  free(phi_b), free(ratio);
+  sum_table_free(&t);
+  return o;
+}
+
 static dx_status run_json(driver *d, dx_run_summary *sum, dx_error *err) {
   cJSON *root = cJSON_CreateObject();
   cJSON_AddStringToObject(root, "dexfem_version", dx_version());
-  if (d->opt->command_line) cJSON_AddStringToObject(root, "command", d->opt->command_line);
+  /* the command that started the run and those that resumed it */
+  const cJSON *c0 = cJSON_GetObjectItem(d->args, "command");
+  if (cJSON_IsString(c0)) cJSON_AddStringToObject(root, "command", c0->valuestring);
+  else if (d->opt->command_line && !d->resumed) cJSON_AddStringToObject(root, "command", d->opt->command_line);
+  else cJSON_AddNullToObject(root, "command");
+  const cJSON *rb = cJSON_GetObjectItem(d->args, "resumed_by");
+  cJSON_AddItemToObject(root, "resumed_by", rb ? cJSON_Duplicate(rb, 1) : cJSON_CreateArray());
   cJSON_AddStringToObject(root, "simd", dx_simd_name(dx_simd_active()));
   cJSON_AddNumberToObject(root, "seed", (double)d->scene->seed);
   char *scene_txt = NULL;
@@ -207,7 +459,9 @@ static dx_status run_json(driver *d, dx_run_summary *sum, dx_error *err) {
     cJSON_AddNumberToObject(b, "initiations", (double)bc->initiations);
     cJSON_AddNumberToObject(b, "growths", (double)bc->growths);
     cJSON_AddNumberToObject(b, "breaks", (double)bc->breaks);
-    cJSON_AddNumberToObject(b, "fragments", (double)bc->fragments);
+    /* made by all splits so far (a fragment split again counts its pieces
+     * too); series.csv's n_fragments is those alive now */
+    cJSON_AddNumberToObject(b, "fragments_created", (double)bc->fragments);
     cJSON_AddNumberToObject(b, "refused_splits", (double)bc->refused);
     cJSON_AddNumberToObject(b, "max_conservation_error", bc->max_conservation_error);
     double fs = 0;
@@ -219,7 +473,9 @@ static dx_status run_json(driver *d, dx_run_summary *sum, dx_error *err) {
   cJSON_AddNumberToObject(ctr, "snapshots", d->nsnap);
   double wall = dx_now() - d->t_start;
   cJSON_AddNumberToObject(ctr, "wall_s", wall);
-  cJSON_AddNumberToObject(ctr, "steps_per_s", wall > 0 ? (double)d->w->step / wall : 0);
+  /* of this invocation: a run from a checkpoint or resumed began at step0 */
+  cJSON_AddNumberToObject(ctr, "steps_this_invocation", (double)(d->w->step - d->step0));
+  cJSON_AddNumberToObject(ctr, "steps_per_s", wall > 0 ? (double)(d->w->step - d->step0) / wall : 0);
   if (d->sim->protocol) {
     cJSON *ph = cJSON_AddArrayToObject(root, "phases");
     for (int k = 0; k < 6; k++) {
@@ -250,6 +506,8 @@ static dx_status run_json(driver *d, dx_run_summary *sum, dx_error *err) {
     cJSON *ce = cJSON_AddArrayToObject(hy, "end_sigma_left_right_top_pa");
     for (int k = 0; k < 3; k++) cJSON_AddItemToArray(ce, cJSON_CreateNumber(ps.compaction_end[k]));
   }
+  cJSON *summ = summary_json(d, bc);
+  if (summ) cJSON_AddItemToObject(root, "summary", summ);
   cJSON *stages = cJSON_AddArrayToObject(root, "stages");
   double tot = 0;
   for (int k = 0; k < d->w->prof.n; k++) tot += d->w->prof.seconds[k];
@@ -271,6 +529,7 @@ static dx_status run_json(driver *d, dx_run_summary *sum, dx_error *err) {
   if (sum) {
     snprintf(sum->out_dir, sizeof sum->out_dir, "%s", d->dir);
     sum->steps = d->w->step;
+    sum->steps_run = d->w->step - d->step0;
     sum->wall_s = wall;
     sum->rows = d->rows;
     sum->snapshots = (size_t)d->nsnap;
@@ -311,6 +570,7 @@ static dx_status run_protocol(driver *d, dx_error *err) {
   double t_prev = dx_now();
   for (;;) {
     DX_CHECK(dx_sim_step_once(d->sim, &info, err));
+    DX_CHECK(drain_breaks(d, info.rld, err));
     double t_now = dx_now();
     if (info.phase >= 0 && info.phase <= 5) {
       d->phase_steps[info.phase]++;
@@ -328,9 +588,16 @@ static dx_status run_protocol(driver *d, dx_error *err) {
       snprintf(path, sizeof path, "%s/checkpoint-confined.dxc", d->dir);
       DX_CHECK(dx_checkpoint_write(d->sim, path, err));
     }
+    if ((int)info.phase != d->prog_phase) d->prog_phase = (int)info.phase, d->prog_max = 0;
+    d->prog_max = fmax(d->prog_max, info.progress);
+    /* preparation (compaction, relaxation, confinement: phases 1..3) is the
+     * first fifth of the run, shearing the rest */
     double frac = info.phase == DX_PHASE_SHEARING ? 0.2 + 0.8 * info.rld / d->scene->shear.rld_end
-                                                  : 0.2 * (info.phase + info.progress) / 4.0;
-    progress(d, phase_name((int)info.phase), info.rld, frac, 0);
+                  : info.phase >= DX_PHASE_COMPACTION && info.phase <= DX_PHASE_CONFINEMENT
+                      ? 0.2 * ((double)info.phase - DX_PHASE_COMPACTION + d->prog_max) / 3.0
+                      : d->frac_max;
+    d->frac_max = fmax(d->frac_max, fmin(frac, 1.0));
+    progress(d, phase_name((int)info.phase), info.rld, d->frac_max, d->prog_max, 0);
     if (info.finished) break;
   }
   return DX_OK;
@@ -347,6 +614,7 @@ static dx_status run_free(driver *d, dx_error *err) {
   }
   while (w->step < total) {
     DX_CHECK(dx_sim_step_once(d->sim, NULL, err));
+    DX_CHECK(drain_breaks(d, NAN, err));
     int64_t k = w->step;
     if (dx_sim_free_row_due(d->sim, k, total)) {
       DX_CHECK(write_row(d, err));
@@ -354,7 +622,7 @@ static dx_status run_free(driver *d, dx_error *err) {
     }
     if ((snap > 0 && k % snap == 0) || k == total)
       DX_CHECK(snapshot(d, k == total ? "end" : "interval", 0, DX_PHASE_FREE, err));
-    progress(d, "run", 0, (double)k / (double)total, 0);
+    progress(d, "run", 0, (double)k / (double)total, (double)k / (double)total, 0);
     DX_CHECK(check_stop(d, err));
   }
   return DX_OK;
@@ -373,45 +641,106 @@ dx_status dx_sim_run_results(dx_sim *sim, const dx_run_options *opt, dx_run_summ
   d->w = sim->w;
   d->t_start = d->t_last_progress = dx_now();
   d->eta_f0 = -1;
+  d->prog_phase = -1;
   if (opt->out_dir) snprintf(d->dir, sizeof d->dir, "%s", opt->out_dir);
   else if (scene->output.dir[0]) snprintf(d->dir, sizeof d->dir, "%s", scene->output.dir);
   else snprintf(d->dir, sizeof d->dir, "results/%s", scene->name);
-  char path[1200];
-  DX_GOTO(dx_mkdirs(d->dir, err), done);
-  snprintf(path, sizeof path, "%s/run.json", d->dir);
-  if (unlink(path) != 0 && errno != ENOENT) {
-    st = dx_error_set(err, DX_ERR_IO, "cannot remove the old %s: %s", path, strerror(errno));
-    goto done;
-  }
+  char path[1200], ckpt[1200];
+  /* Every check comes before the folder is created or touched, so a start
+   * that fails changes nothing there: the folder's state, the checkpoint to
+   * resume or start from (read into the simulation, not the folder). */
+  dx_results_state state;
+  bool created = false, started = false, resume = opt->resume;
   d->row = calloc((size_t)dx_series_ncolumns(), sizeof(double));
   if (!d->row) {
     st = dx_error_set(err, DX_ERR_NOMEM, "out of memory");
     goto done;
   }
-  if (opt->resume) {
-    snprintf(path, sizeof path, "%s/checkpoint-last.dxc", d->dir);
-    DX_GOTO(dx_checkpoint_read(d->sim, path, err), done);
+  DX_GOTO(dx_results_probe(d->dir, &state, err), done);
+  snprintf(ckpt, sizeof ckpt, "%s/checkpoint-last.dxc", d->dir);
+  snprintf(path, sizeof path, "%s/run.json", d->dir);
+  if (resume && access(ckpt, F_OK) != 0) {
+    /* nothing to resume from: the run was stopped before its first
+     * checkpoint (or never started), so it starts from the beginning; but a
+     * finished run without a checkpoint is another run's data */
+    if (access(path, F_OK) == 0) {
+      st = dx_error_set(err, DX_ERR_ARGUMENT,
+                        "cannot resume %s: it holds a finished run (run.json) and no "
+                        "checkpoint-last.dxc; use another --out, or --force to replace it",
+                        d->dir);
+      goto done;
+    }
+    resume = false;
+    d->fresh_restart = true;
+  }
+  d->resumed = resume;
+  DX_GOTO(args_prepare(d, resume, err), done);
+  if (resume) {
+    DX_GOTO(dx_checkpoint_read(d->sim, ckpt, err), done);
     d->sim->generation++; /* the particles were replaced */
-    snprintf(path, sizeof path, "%s/series.csv", d->dir);
-    DX_GOTO(dx_series_reopen(path, d->w->step, &d->series, err), done);
-    DX_GOTO(resume_snapshots(d, err), done);
   } else {
+    if (state == DX_RESULTS_HOLDS_RUN && !opt->force && !d->fresh_restart) {
+      st = dx_error_set(err, DX_ERR_ARGUMENT,
+                        "results folder %s holds another run: continue it with --resume, choose "
+                        "another --out, or --force to replace it",
+                        d->dir);
+      goto done;
+    }
     if (opt->from) {
       DX_GOTO(dx_checkpoint_read(d->sim, opt->from, err), done);
       d->sim->generation++;
     }
-    snprintf(path, sizeof path, "%s/series.csv", d->dir);
+  }
+  /* the checks passed: now the folder */
+  if (state == DX_RESULTS_ABSENT) {
+    DX_GOTO(dx_mkdirs(d->dir, err), done);
+    created = true;
+  } else if (!resume && state == DX_RESULTS_HOLDS_RUN) {
+    DX_GOTO(dx_results_clear(d->dir, err), done);
+  }
+  snprintf(path, sizeof path, "%s/series.csv", d->dir);
+  if (resume) {
+    /* a folder without run.json is an incomplete run */
+    char rj[1200];
+    snprintf(rj, sizeof rj, "%s/run.json", d->dir);
+    if (unlink(rj) != 0 && errno != ENOENT) {
+      st = dx_error_set(err, DX_ERR_IO, "cannot remove the old %s: %s", rj, strerror(errno));
+      goto done;
+    }
+    /* the rows before the checkpoint count: run.json's series_rows is the file's */
+    DX_GOTO(dx_series_reopen(path, d->w->step, &d->rows, &d->series, err), done);
+    DX_GOTO(resume_snapshots(d, err), done);
+  } else {
     DX_GOTO(dx_series_open(path, &d->series, err), done);
   }
+  if (d->sim->bk) {
+    snprintf(path, sizeof path, "%s/breaks.csv", d->dir);
+    /* a folder from before breaks.csv has none: it starts here */
+    if (resume && access(path, F_OK) == 0)
+      DX_GOTO(dx_series_reopen(path, d->w->step, NULL, &d->breaks, err), done);
+    else
+      DX_GOTO(dx_breaks_open(path, &d->breaks, err), done);
+  }
+  DX_GOTO(args_write(d, err), done);
+  started = true;
+  d->step0 = d->w->step;
   if (d->sim->protocol)
     DX_GOTO(run_protocol(d, err), done);
   else
     DX_GOTO(run_free(d, err), done);
-  progress(d, "done", 0, 1.0, 1);
+  progress(d, "done", 0, 1.0, 1.0, 1);
   DX_GOTO(gradation_csv(d, err), done);
   DX_GOTO(run_json(d, sum, err), done);
 done:
   dx_series_close(d->series);
+  dx_series_close(d->breaks);
+  d->series = d->breaks = NULL;
+  /* no empty results folder left by a failed start */
+  if (st != DX_OK && !started && created) {
+    dx_results_clear(d->dir, NULL);
+    rmdir(d->dir);
+  }
+  cJSON_Delete(d->args);
   free(d->row);
   free(d);
   return st;

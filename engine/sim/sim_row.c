@@ -28,6 +28,7 @@ dx_status dx_sim_row_compute(const dx_sim *s, double *values, dx_error *err) {
     ctx.phase = (int)info->phase, ctx.rld = info->rld, ctx.tau = info->tau;
     ctx.sigma_v = info->sigma_v, ctx.servo_error = info->servo_error;
     ctx.inertial_number = info->inertial_number;
+    ctx.top_wall_dy = info->top_dy;
     ctx.area = info->box_length * info->box_height;
     dx_proto_stats ps;
     dx_protocol_stats(s->protocol, s->w, &ps);
@@ -36,6 +37,7 @@ dx_status dx_sim_row_compute(const dx_sim *s, double *values, dx_error *err) {
     ctx.void_ratio = NAN;
     ctx.phase = DX_PHASE_FREE;
     ctx.tau = ctx.sigma_v = ctx.servo_error = ctx.inertial_number = NAN;
+    ctx.top_wall_dy = NAN;
     ctx.area = free_area(s->w);
   }
   int64_t nfrag = 0;

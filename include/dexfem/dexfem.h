@@ -25,7 +25,7 @@ extern "C" {
  * struct changes incompatibly.  It is the shared library's soversion
  * (libdexfem.so.DX_API_VERSION, read from this line by meson.build), so a
  * program built against one interface never loads another. */
-#define DX_API_VERSION 1
+#define DX_API_VERSION 2
 
 typedef enum dx_status {
   DX_OK = 0,
@@ -321,6 +321,10 @@ typedef struct dx_progress {
   double steps_per_s;
   double eta_s;         /* estimated seconds left (< 0: unknown) */
   int64_t step;
+  /* of the current phase (named by phase), 0..1, never decreasing within
+   * it; fraction never decreases either (a new preparation attempt goes
+   * back to compaction: phase_fraction restarts, fraction holds) */
+  double phase_fraction;
 } dx_progress;
 
 typedef void (*dx_progress_fn)(void *user, const dx_progress *p);
@@ -334,12 +338,27 @@ typedef struct dx_run_options {
   const char *command_line; /* recorded in run.json; may be NULL */
   /* Continue an interrupted run in out_dir from its checkpoint-last.dxc:
    * series rows and snapshots after the checkpoint are dropped, the rest
-   * kept, and the run goes on as if it had not stopped. */
+   * kept, and the run goes on as if it had not stopped.  Without a
+   * checkpoint there yet (stopped before its first one, or no folder) the run
+   * starts from the beginning, first removing the files of that run's
+   * (dx_run_options.force's list); a folder with run.json and no checkpoint
+   * is refused. */
   bool resume;
   /* Set (to nonzero) by the caller, e.g. from a signal handler, to stop the
    * run cleanly (as dx_sim_request_stop does): checkpoint-last.dxc is
    * written and the run returns DX_ERR_INTERRUPTED.  May be NULL. */
   volatile int *stop;
+  /* out_dir holds another run (run.json, series.csv, checkpoint-*.dxc or
+   * snapshots/): false refuses to start (DX_ERR_ARGUMENT, naming the
+   * folder); true first removes the files a run writes there (only those:
+   * docs/output-format.md, "The results folder"). */
+  bool force;
+  /* What made the run, recorded in out_dir/run-args.json at a fresh start
+   * (so `dexfem run --resume --out DIR` can find them): the scene file and
+   * the --set overrides (nsets of them).  May be NULL / 0. */
+  const char *scene_path;
+  const char *const *sets;
+  int nsets;
 } dx_run_options;
 
 typedef struct dx_run_summary {
@@ -347,6 +366,9 @@ typedef struct dx_run_summary {
   int64_t steps;
   double wall_s;
   size_t rows, snapshots;
+  /* steps made by this call (steps counts from step 0: a run started from
+   * a checkpoint or resumed began part way) */
+  int64_t steps_run;
 } dx_run_summary;
 
 /* Runs sim from where it stands (or from opt->from, or resumed) to the end
@@ -356,7 +378,9 @@ typedef struct dx_run_summary {
  * written.  Stops on dx_sim_request_stop(sim) or *opt->stop, after writing
  * checkpoint-last.dxc (DX_ERR_INTERRUPTED, naming it).  Errors: DX_ERR_IO
  * for the folder, DX_ERR_CHECKPOINT for opt->from or a resume, and
- * dx_sim_step's. */
+ * dx_sim_step's; DX_ERR_ARGUMENT for a folder holding another run (see
+ * force).  Every check is made before the folder is created or changed, so
+ * a failed start leaves an existing folder as it was and no new folder. */
 dx_status dx_sim_run_results(dx_sim *sim, const dx_run_options *opt, dx_run_summary *sum,
                              dx_error *err);
 /* dx_sim_create, dx_sim_run_results and dx_sim_destroy in one call. */

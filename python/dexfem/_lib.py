@@ -15,7 +15,7 @@ import ctypes as C
 import glob
 import os
 
-API_VERSION = 1
+API_VERSION = 2
 
 c_double_p = C.POINTER(C.c_double)
 c_int32_p = C.POINTER(C.c_int32)
