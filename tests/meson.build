@@ -56,6 +56,17 @@ if not get_option('sanitize')
     depends: [libdexfem.get_shared_lib(), dexfem_exe], timeout: 300)
 endif
 
+# tools/envelope.py on the small shear scene (two stresses, one seed, 1 % RLD):
+# its table against the runs' series.csv and the fit through the two points.
+# Not in a sanitize build: it only runs build/dexfem, which the other tests
+# already check instrumented, and the instrumented runs would be slow.
+if not get_option('sanitize')
+  test('envelope', find_program('/usr/bin/python3', 'python3'), args: [files('test_envelope.py')],
+    workdir: meson.project_source_root(),
+    env: ['DX_BUILD_DIR=' + meson.project_build_root(), 'OMP_WAIT_POLICY=passive'],
+    depends: [dexfem_exe], timeout: 120)
+endif
+
 # The installed library and its pkg-config file, used by a program outside the tree.
 # Not in a sanitize build: the outside program links the instrumented library
 # without the ASan runtime first, which ASan refuses (the library itself is
