@@ -1,10 +1,13 @@
 /* engine/input/generate.c: shapes, gradation by mass, non-overlapping placement.
  * The checks use their own geometry (shoelace areas, Sutherland-Hodgman
  * clipping for the overlap area), not the generator's SAT test. */
+#include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "engine/input/generate.h"
+#include "engine/input/scene.h"
 #include "harness.h"
 
 #ifndef M_PI
@@ -464,4 +467,213 @@ DX_TEST(generate_rejects_bad_parameters) {
     dx_gen_result_free(&r);
   }
   dx_gen_result_free(NULL);
+}
+
+/* ---- generator.gradation_file, shapes_file, shape_polygons ------------- */
+
+static char files_dir[256];
+
+/* path of name in this run's temporary folder (made once) */
+static const char *tmp_file(const char *name) {
+  static char path[512];
+  if (!files_dir[0]) {
+    snprintf(files_dir, sizeof files_dir, "/tmp/dx-gen-files-XXXXXX");
+    if (!mkdtemp(files_dir)) dx_test_fail(__FILE__, __LINE__, "mkdtemp failed");
+  }
+  snprintf(path, sizeof path, "%s/%s", files_dir, name);
+  return path;
+}
+
+static void write_file(const char *name, const char *text) {
+  FILE *f = fopen(tmp_file(name), "w");
+  DX_EXPECT(f != NULL);
+  if (!f) return;
+  fputs(text, f);
+  fclose(f);
+}
+
+/* A free-run scene in the temporary folder whose generator section gets
+ * `gen` (the files it names are relative to it). */
+static dx_status load_gen_scene(const char *gen, dx_scene **sc, dx_error *e) {
+  char text[4096];
+  snprintf(text, sizeof text,
+           "{\"name\": \"files\", \"generator\": {\"enabled\": true, \"count\": 60,"
+           " \"region\": [0, 0, 6, 6], %s}}",
+           gen);
+  write_file("scene.json", text);
+  memset(e, 0, sizeof *e);
+  return dx_scene_load(tmp_file("scene.json"), NULL, 0, sc, e);
+}
+
+/* The scene with generator section gen fails with st, its message holding want. */
+static void expect_load_fails(const char *gen, dx_status st, const char *want) {
+  dx_scene *sc = NULL;
+  dx_error e;
+  dx_status got = load_gen_scene(gen, &sc, &e);
+  DX_EXPECT_MSG(got == st && strstr(e.message, want), "status %d, message %s (want %d, %s)",
+                (int)got, e.message, (int)st, want);
+  dx_scene_destroy(sc);
+}
+
+DX_TEST(generate_gradation_file_is_the_curve) {
+  write_file("sieve.csv",
+             "# a sieve curve: size (m), percent passing by mass\n"
+             "size_m, passing_pct\n"
+             "0.2, 0\n"
+             "\n"
+             "0.3, 40   # the middle point\n"
+             "0.45,100\n");
+  dx_scene *sc = NULL;
+  dx_error e;
+  DX_EXPECT_MSG(load_gen_scene("\"gradation_file\": \"sieve.csv\"", &sc, &e) == DX_OK, "%s",
+                e.message);
+  if (!sc) return;
+  DX_EXPECT_INT(sc->gen.ngrad, 3);
+  DX_EXPECT_NEAR(sc->gen.grad_size[1], 0.3, 0);
+  DX_EXPECT_NEAR(sc->gen.grad_pass[1], 40, 0);
+  DX_EXPECT_NEAR(sc->gen.grad_size[2], 0.45, 0);
+  /* the resolved scene carries the curve, not the file name */
+  char *json = NULL;
+  DX_EXPECT(dx_scene_to_json(sc, &json, &e) == DX_OK);
+  DX_EXPECT(json && strstr(json, "\"gradation\"") && !strstr(json, "gradation_file"));
+  free(json);
+  dx_gen_result r;
+  DX_EXPECT_MSG(dx_generate(&sc->gen, &r, &e) == DX_OK, "%s", e.message);
+  for (int64_t k = 0; k < r.n; k++) DX_EXPECT(r.size[k] >= 0.2 - 1e-12 && r.size[k] <= 0.45 + 1e-12);
+  dx_gen_result_free(&r);
+  dx_scene_destroy(sc);
+}
+
+DX_TEST(generate_gradation_file_errors_name_file_and_line) {
+  struct { const char *text, *want; } cases[] = {
+      {"0.2, 0\n0.3, 40\n0.25, 100\n", "sieve.csv:3: sizes must increase"},
+      {"0.2, 0\n0.3, 140\n0.4, 100\n", "sieve.csv:2: passing must be in [0, 100]"},
+      {"0.2, 50\n0.3, 40\n0.4, 100\n", "sieve.csv:2: percent passing must not decrease"},
+      {"# c\n0, 0\n0.3, 100\n", "sieve.csv:2: size must be > 0"},
+      {"0.2, 0\n0.3, 90\n", "sieve.csv:2: the last passing must be 100"},
+      {"0.2, 0\n0.3, x\n", "sieve.csv:2: expected \"size, passing\""},
+      {"0.2, 0, 1\n", "sieve.csv:1: expected \"size, passing\""},
+      {"0.2, 100\n", "needs 2 to 32"},
+  };
+  for (size_t c = 0; c < sizeof cases / sizeof cases[0]; c++) {
+    write_file("sieve.csv", cases[c].text);
+    dx_scene *sc = NULL;
+    dx_error e;
+    DX_EXPECT(load_gen_scene("\"gradation_file\": \"sieve.csv\"", &sc, &e) == DX_ERR_SCENE);
+    DX_EXPECT_MSG(strstr(e.message, cases[c].want) && strstr(e.message, "generator.gradation_file"),
+                  "case %zu: %s", c, e.message);
+    dx_scene_destroy(sc);
+  }
+  expect_load_fails("\"gradation_file\": \"no-such.csv\"", DX_ERR_IO, "no-such.csv: cannot open");
+  write_file("sieve.csv", "0.2, 0\n0.3, 100\n");
+  expect_load_fails("\"gradation_file\": \"sieve.csv\", \"gradation\": {\"size\": [0.2, 0.3],"
+                    " \"passing\": [0, 100]}",
+                    DX_ERR_SCENE, "not both");
+  expect_load_fails("\"seed\": 3", DX_ERR_SCENE, "or give 'gradation_file'"); /* no curve */
+}
+
+/* Each particle is its base shape, scaled: the given outline up to a
+ * similarity (same vertex count, same angles). */
+static double min_edge_ratio(int n, const double *x, const double *y) {
+  double lo = INFINITY, hi = 0;
+  for (int i = 0; i < n; i++) {
+    int j = (i + 1) % n;
+    double l = hypot(x[j] - x[i], y[j] - y[i]);
+    lo = fmin(lo, l), hi = fmax(hi, l);
+  }
+  return lo / hi;
+}
+
+DX_TEST(generate_shapes_file_json_and_csv) {
+  /* a clockwise 2:1 rectangle in mm and a triangle: any units, any order */
+  write_file("shapes.json", "[ [[0, 0], [0, 10], [20, 10], [20, 0]],\n"
+                            "  [[0, 0], [3, 0], [0, 4]] ]\n");
+  write_file("shapes.csv", "# x0, y0, x1, y1, ...\n"
+                           "0, 0, 20, 0, 20, 10, 0, 10\n"
+                           "0, 0, 3, 0, 0, 4\n");
+  const char *files[] = {"shapes.json", "shapes.csv"};
+  for (int f = 0; f < 2; f++) {
+    char gen[512];
+    snprintf(gen, sizeof gen,
+             "\"shapes_file\": \"%s\", \"gradation\": {\"size\": [0.3, 0.5], \"passing\": [0, 100]}",
+             files[f]);
+    dx_scene *sc = NULL;
+    dx_error e;
+    DX_EXPECT_MSG(load_gen_scene(gen, &sc, &e) == DX_OK, "%s: %s", files[f], e.message);
+    if (!sc) continue;
+    DX_EXPECT_INT(sc->gen.nuser_shapes, 2);
+    DX_EXPECT_INT(sc->gen.user_begin[1], 4);
+    DX_EXPECT_INT(sc->gen.user_begin[2], 7);
+    DX_EXPECT(shoelace(4, sc->gen.user_x, sc->gen.user_y) > 0); /* stored CCW */
+    dx_gen_result r;
+    DX_EXPECT_MSG(dx_generate(&sc->gen, &r, &e) == DX_OK, "%s", e.message);
+    DX_EXPECT_INT(r.nshapes, 2);
+    int seen[2] = {0, 0};
+    for (int64_t k = 0; k < r.n; k++) {
+      int s = r.shape[k], nv = r.nverts[k];
+      const double *x = r.vx + r.begin[k], *y = r.vy + r.begin[k];
+      seen[s]++;
+      DX_EXPECT_INT(nv, s == 0 ? 4 : 3);
+      /* scaled to the sampled size: area pi d^2 / 4 */
+      DX_EXPECT_REL(shoelace(nv, x, y), M_PI / 4 * r.size[k] * r.size[k], 1e-9);
+      DX_EXPECT_NEAR(min_edge_ratio(nv, x, y), s == 0 ? 0.5 : 0.6, 1e-9);
+    }
+    DX_EXPECT(seen[0] == 30 && seen[1] == 30);
+    /* the resolved scene has the polygons inline, and reads back to them */
+    char *json = NULL;
+    DX_EXPECT(dx_scene_to_json(sc, &json, &e) == DX_OK);
+    DX_EXPECT(json && strstr(json, "\"shape_polygons\"") && !strstr(json, "shapes_file"));
+    dx_scene *back = NULL;
+    DX_EXPECT_MSG(json && dx_scene_parse("resolved", json, NULL, 0, &back, &e) == DX_OK, "%s",
+                  e.message);
+    if (back) {
+      DX_EXPECT_INT(back->gen.nuser_shapes, 2);
+      for (int v = 0; v < 7; v++) {
+        DX_EXPECT_NEAR(back->gen.user_x[v], sc->gen.user_x[v], 0);
+        DX_EXPECT_NEAR(back->gen.user_y[v], sc->gen.user_y[v], 0);
+      }
+    }
+    dx_scene_destroy(back);
+    free(json);
+    dx_gen_result_free(&r);
+    dx_scene_destroy(sc);
+  }
+}
+
+DX_TEST(generate_shapes_file_errors_name_file_and_line) {
+  struct { const char *name, *text, *want; dx_status st; } cases[] = {
+      {"bad.csv", "0,0, 1,0, 1,1, 0,1\n# comment\n0,0, 2,0, 1,0.2, 2,2, 0,2\n",
+       "bad.csv:3: shape 1: not convex", DX_ERR_GEOMETRY},
+      {"bad.csv", "0,0, 1,0, 2,0, 1,1\n", "bad.csv:1: shape 0: ", DX_ERR_GEOMETRY},
+      {"bad.csv", "0,0, 1,0\n", "bad.csv:1: shape 0: 2 vertices", DX_ERR_GEOMETRY},
+      {"bad.csv", "0,0, 1,0, 1\n", "bad.csv:1: 5 numbers", DX_ERR_SCENE},
+      {"bad.csv", "0,0, 1,0, a,1\n", "bad.csv:1: field 5 is not a finite number", DX_ERR_SCENE},
+      {"bad.csv", "# nothing\n", "no polygons", DX_ERR_SCENE},
+      {"bad.json", "[\n [[0,0],[1,0],[1,1]],\n [[0,0],[1,0],[0.5,0.5],[1,1],[0,1]]\n]\n",
+       "bad.json:3:", DX_ERR_GEOMETRY},
+      {"bad.json", "[ [[0,0],[1,0],[1]] ]", "shapes[0][2]: expected [x, y]", DX_ERR_SCENE},
+      {"bad.json", "{\"a\": 1}", "expected a list of polygons", DX_ERR_SCENE},
+  };
+  for (size_t c = 0; c < sizeof cases / sizeof cases[0]; c++) {
+    write_file(cases[c].name, cases[c].text);
+    char gen[512];
+    snprintf(gen, sizeof gen,
+             "\"shapes_file\": \"%s\", \"gradation\": {\"size\": [0.3, 0.5], \"passing\": [0, 100]}",
+             cases[c].name);
+    dx_scene *sc = NULL;
+    dx_error e;
+    dx_status st = load_gen_scene(gen, &sc, &e);
+    DX_EXPECT_MSG(st == cases[c].st, "case %zu: status %d: %s", c, (int)st, e.message);
+    DX_EXPECT_MSG(strstr(e.message, cases[c].want) && strstr(e.message, "generator.shapes_file"),
+                  "case %zu: %s", c, e.message);
+    dx_scene_destroy(sc);
+  }
+  /* inline polygons: the same checks, positioned in the scene */
+  expect_load_fails("\"shape_polygons\": [[[0,0],[1,0],[0.5,0.1],[1,1],[0,1]]],"
+                    " \"gradation\": {\"size\": [0.3, 0.5], \"passing\": [0, 100]}",
+                    DX_ERR_GEOMETRY, "generator.shape_polygons[0]: not convex");
+  write_file("ok.csv", "0,0, 1,0, 0,1\n");
+  expect_load_fails("\"shapes_file\": \"ok.csv\", \"shape_polygons\": [[[0,0],[1,0],[0,1]]],"
+                    " \"gradation\": {\"size\": [0.3, 0.5], \"passing\": [0, 100]}",
+                    DX_ERR_SCENE, "not both");
 }

@@ -254,7 +254,8 @@ DX_TEST(scene_resolved_json_round_trips) {
     DX_EXPECT_INT(b->nbodies, a->nbodies);
     DX_EXPECT(!memcmp(a->bodies, b->bodies, sizeof *a->bodies * (size_t)a->nbodies));
     DX_EXPECT(!memcmp(a->materials, b->materials, sizeof a->materials));
-    DX_EXPECT(!memcmp(&a->gen, &b->gen, sizeof a->gen));
+    DX_EXPECT(!memcmp(&a->gen, &b->gen, offsetof(dx_generator, nuser_shapes)));
+    DX_EXPECT_INT(b->gen.nuser_shapes, a->gen.nuser_shapes);
     DX_EXPECT(!memcmp(a->servos, b->servos, sizeof a->servos));
     DX_EXPECT(!memcmp(&a->shear, &b->shear, sizeof a->shear));
     DX_EXPECT(!memcmp(&a->breakage, &b->breakage, sizeof a->breakage));
@@ -296,6 +297,10 @@ static const struct {
   {"servos[].group", {"2", "3"}},
   {"generator.max_vertices", {"11"}},
   {"generator.gradation", {"{\"size\": [0.1, 0.2, 0.4], \"passing\": [0, 40, 100]}"}},
+  /* "" is "no file"; the files themselves: tests/test_generate.c */
+  {"generator.gradation_file", {"\"\""}},
+  {"generator.shapes_file", {"\"\""}},
+  {"generator.shape_polygons", {"[[[0, 0], [1, 0], [0, 1]], [[0, 0], [0, 1], [2, 1], [2, 0]]]"}},
   {"generator.region", {"[-5, 0, 5, 4]"}},
   {"generator.seed", {"99"}},
   {"generator.material", {"\"steel\""}},
@@ -513,7 +518,20 @@ DX_TEST(scene_every_table_key_round_trips) {
     DX_EXPECT_INT(b->nbodies, a->nbodies);
     if (b->nbodies == a->nbodies)
       DX_EXPECT(!memcmp(a->bodies, b->bodies, sizeof *a->bodies * (size_t)a->nbodies));
-    DX_EXPECT(!memcmp(&a->gen, &b->gen, sizeof a->gen));
+    /* the generator's fields, then its given shapes by value (they are on the heap) */
+    DX_EXPECT(!memcmp(&a->gen, &b->gen, offsetof(dx_generator, nuser_shapes)));
+    DX_EXPECT_INT(b->gen.nuser_shapes, 2);
+    if (a->gen.nuser_shapes == 2 && b->gen.nuser_shapes == 2) {
+      DX_EXPECT(!memcmp(a->gen.user_begin, b->gen.user_begin, 3 * sizeof(int32_t)));
+      DX_EXPECT(!memcmp(a->gen.user_x, b->gen.user_x, 7 * sizeof(double)));
+      DX_EXPECT(!memcmp(a->gen.user_y, b->gen.user_y, 7 * sizeof(double)));
+      double area2 = 0; /* the clockwise one stored counter-clockwise */
+      for (int v = 3; v < 7; v++) {
+        int w = v == 6 ? 3 : v + 1;
+        area2 += b->gen.user_x[v] * b->gen.user_y[w] - b->gen.user_x[w] * b->gen.user_y[v];
+      }
+      DX_EXPECT_NEAR(area2, 4, 1e-12);
+    }
     DX_EXPECT(!memcmp(a->materials, b->materials, sizeof a->materials));
     DX_EXPECT(!memcmp(a->servos, b->servos, sizeof a->servos));
     DX_EXPECT(!memcmp(&a->shear, &b->shear, sizeof a->shear));

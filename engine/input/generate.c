@@ -3,7 +3,8 @@
  * Three stages, each from its own random stream derived from the seed, so
  * that changing the count does not change the shapes:
  *   1. base shapes: random convex polygons around an ellipse, rejected until
- *      they are "angular but not degenerate", normalized to unit size;
+ *      they are "angular but not degenerate", normalized to unit size (or the
+ *      scene's own polygons, generator.shapes_file, normalized the same way);
  *   2. sizes: stratified inverse-CDF sampling of the NUMBER density implied
  *      by the MASS gradation (n(d) ~ m(d) / d^2 in 2D);
  *   3. placement: random sequential addition, largest first, random
@@ -107,6 +108,9 @@ static dx_status validate(const dx_generator *g, dx_error *err) {
     return dx_error_set(err, DX_ERR_SCENE,
                         "generator.gradation.passing[%d]: the last point must be 100 %%, got %g",
                         g->ngrad - 1, g->grad_pass[g->ngrad - 1]);
+  if (g->nuser_shapes < 0 || (g->nuser_shapes > 0 && !(g->user_begin && g->user_x && g->user_y)))
+    return dx_error_set(err, DX_ERR_SCENE, "generator: %d given shapes without their vertices",
+                        g->nuser_shapes);
   const double *r = g->region;
   for (int k = 0; k < 4; k++)
     if (!isfinite(r[k]))
@@ -223,16 +227,44 @@ static int shape_try(const dx_generator *g, rng *r, double *sx, double *sy) {
   return m;
 }
 
+/* The scene's own shapes (generator.shapes_file / shape_polygons) as base
+ * shapes: each moved to its centroid and scaled to unit equal-area diameter,
+ * so that the size the generator samples for a particle is its size whatever
+ * the units of the outline. */
+static dx_status user_shapes(const dx_generator *g, dx_gen_result *out, dx_error *err) {
+  int32_t off = 0;
+  for (int s = 0; s < g->nuser_shapes; s++) {
+    int32_t b = g->user_begin[s];
+    int m = (int)(g->user_begin[s + 1] - b);
+    out->shape_begin[s] = off;
+    double cx, cy, a = poly_area_centroid(m, g->user_x + b, g->user_y + b, &cx, &cy);
+    if (!(m >= 3 && m <= DX_GEN_MAX_VERTS && a > 0 && isfinite(a)))
+      return dx_error_set(err, DX_ERR_SCENE,
+                          "generator: given shape %d has %d vertices and area %g (needs 3..%d "
+                          "vertices counter-clockwise, area > 0)",
+                          s, m, a, DX_GEN_MAX_VERTS);
+    double scale = 1 / sqrt(4 * a / M_PI); /* equal-area diameter -> 1 */
+    for (int k = 0; k < m; k++) {
+      out->shape_vx[off + k] = (g->user_x[b + k] - cx) * scale;
+      out->shape_vy[off + k] = (g->user_y[b + k] - cy) * scale;
+    }
+    off += m;
+  }
+  out->shape_begin[g->nuser_shapes] = off;
+  return DX_OK;
+}
+
 static dx_status make_shapes(const dx_generator *g, dx_gen_result *out, dx_error *err) {
   rng r;
   rng_seed(&r, g->seed, 1);
-  int ns = g->shapes;
+  int ns = g->nuser_shapes > 0 ? g->nuser_shapes : g->shapes;
   out->nshapes = ns;
   out->shape_begin = malloc(sizeof(int32_t) * (size_t)(ns + 1));
   out->shape_vx = malloc(sizeof(double) * (size_t)ns * DX_GEN_MAX_VERTS);
   out->shape_vy = malloc(sizeof(double) * (size_t)ns * DX_GEN_MAX_VERTS);
   if (!out->shape_begin || !out->shape_vx || !out->shape_vy)
     return dx_error_set(err, DX_ERR_NOMEM, "generator: no memory for %d base shapes", ns);
+  if (g->nuser_shapes > 0) return user_shapes(g, out, err);
   int32_t off = 0;
   for (int s = 0; s < ns; s++) {
     out->shape_begin[s] = off;
@@ -524,7 +556,7 @@ dx_status dx_generate(const dx_generator *g, dx_gen_result *out, dx_error *err) 
   }
   /* shapes: each of the base shapes used about equally often (all of them
    * when count >= shapes), in a random order independent of size */
-  for (int64_t i = 0; i < n; i++) out->shape[i] = (int32_t)(i % g->shapes);
+  for (int64_t i = 0; i < n; i++) out->shape[i] = (int32_t)(i % out->nshapes);
   for (int64_t i = n - 1; i > 0; i--) {
     int64_t j = (int64_t)rng_below(&rs, (uint64_t)(i + 1));
     int32_t t = out->shape[i];

@@ -1,1 +1,1 @@
-dx_engine_src += files('json.c', 'scene_keys.c', 'scene.c', 'generate.c', 'pairs_io.c')
+dx_engine_src += files('json.c', 'scene_keys.c', 'scene.c', 'generate.c', 'gen_files.c', 'pairs_io.c')

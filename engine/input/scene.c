@@ -26,6 +26,7 @@
 #include "base/error.h"
 #include "engine/input/json.h"
 #include "engine/geom/polygon_check.h"
+#include "engine/input/gen_files.h"
 #include "engine/input/scene.h"
 #include "engine/input/scene_keys.h"
 
@@ -452,17 +453,98 @@ static dx_status read_gradation(dx_jobj *g, dx_generator *gen, dx_error *err) {
   return DX_OK;
 }
 
-/* generator.gradation: required when the generator is enabled. */
+/* generator.gradation_file: a CSV sieve curve, relative to the scene file
+ * (engine/input/gen_files.h).  It fills the gradation; the resolved scene
+ * then carries the curve itself under "gradation" (what the engine got, and
+ * what the checkpoint's scene hash covers), not the file's name. */
+typedef dx_status (*gen_file_reader)(const char *path, dx_generator *g, dx_error *err);
+
+/* A generator key naming a file relative to the scene file ("" = none):
+ * read reads it into sc->gen; an error says where the key is. */
+static dx_status read_gen_file(dx_jobj *o, const dx_scene_key *key, dx_scene *sc,
+                               gen_file_reader read, dx_error *err) {
+  const char *rel;
+  DX_CHECK(dx_json_string(o, key->name, false, "", &rel, err));
+  if (!rel[0]) return DX_OK;
+  char path[1024], where[700];
+  const cJSON *node = cJSON_GetObjectItemCaseSensitive(o->node, key->name);
+  dx_json_where(o->doc, node, where, sizeof where);
+  dx_status st = dx_path_beside(sc->path, rel, path, sizeof path, err);
+  if (st == DX_OK) st = read(path, &sc->gen, err);
+  if (st != DX_OK) dx_error_prefix(err, "%s: %s.%s", where, o->path, key->name);
+  return st;
+}
+
+static dx_status read_gradation_file(dx_jobj *o, const dx_scene_key *key, dx_scene *sc,
+                                     void *base, dx_error *err) {
+  (void)base;
+  return read_gen_file(o, key, sc, dx_gradation_file_read, err);
+}
+
+/* Written as "gradation" (read_gradation_file says why). */
+static void write_nothing(cJSON *go, const dx_scene_key *key, const dx_scene *sc,
+                          const void *base) {
+  (void)go, (void)key, (void)sc, (void)base;
+}
+
+/* generator.gradation: required when the generator is enabled, unless
+ * gradation_file (the row before) gave the curve; not both. */
 static dx_status read_gradation_key(dx_jobj *o, const dx_scene_key *key, dx_scene *sc,
                                     void *base, dx_error *err) {
   (void)base;
   dx_jobj g;
   DX_CHECK(dx_json_object(o, key->name, &g, err));
+  if (g.node && sc->gen.ngrad)
+    return node_fail(o->doc, g.node, DX_ERR_SCENE, err,
+                     "%s: give one of '%s' and 'gradation_file', not both", o->path, key->name);
   if (g.node) return read_gradation(&g, &sc->gen, err);
-  if (sc->gen.enabled)
+  if (sc->gen.enabled && !sc->gen.ngrad)
     return node_fail(o->doc, o->node, DX_ERR_SCENE, err,
-                     "%s: missing required key '%s' (required when enabled)", o->path, key->name);
+                     "%s: missing required key '%s' (required when enabled; or give "
+                     "'gradation_file')",
+                     o->path, key->name);
   return DX_OK;
+}
+
+/* generator.shapes_file: polygons to draw the base shapes from, relative to
+ * the scene file (JSON or CSV, engine/input/gen_files.h).  The resolved scene
+ * carries them under "shape_polygons", as the gradation. */
+static dx_status read_shapes_file(dx_jobj *o, const dx_scene_key *key, dx_scene *sc, void *base,
+                                  dx_error *err) {
+  (void)base;
+  return read_gen_file(o, key, sc, dx_shapes_file_read, err);
+}
+
+/* generator.shape_polygons: the same polygons inline; not with shapes_file. */
+static dx_status read_shape_polygons(dx_jobj *o, const dx_scene_key *key, dx_scene *sc,
+                                     void *base, dx_error *err) {
+  (void)base;
+  cJSON *arr;
+  int n;
+  DX_CHECK(dx_json_array(o, key->name, &arr, &n, err));
+  if (!arr) return DX_OK;
+  if (sc->gen.nuser_shapes)
+    return node_fail(o->doc, arr, DX_ERR_SCENE, err,
+                     "%s: give one of '%s' and 'shapes_file', not both", o->path, key->name);
+  char what[300];
+  snprintf(what, sizeof what, "%s.%s", o->path, key->name);
+  return dx_shapes_json_read(o->doc, arr, what, &sc->gen, err);
+}
+
+static void write_shape_polygons(cJSON *go, const dx_scene_key *key, const dx_scene *sc,
+                                 const void *base) {
+  (void)base;
+  const dx_generator *g = &sc->gen;
+  if (!g->nuser_shapes) return;
+  cJSON *list = cJSON_AddArrayToObject(go, key->name);
+  for (int s = 0; list && s < g->nuser_shapes; s++) {
+    cJSON *poly = cJSON_CreateArray();
+    for (int32_t v = g->user_begin[s]; poly && v < g->user_begin[s + 1]; v++) {
+      double xy[2] = {g->user_x[v], g->user_y[v]};
+      cJSON_AddItemToArray(poly, vec_json(xy, 2));
+    }
+    cJSON_AddItemToArray(list, poly);
+  }
 }
 
 static void write_gradation(cJSON *go, const dx_scene_key *key, const dx_scene *sc,
@@ -670,9 +752,18 @@ static const dx_scene_key generator_keys[] = {
    .doc = "at least min_vertices, which also raises the default"},
   {NUM("aspect_min", dx_scene, gen.aspect_min), .def = 0.5, IN(0, 1, true, false),
    .doc = "smallest minor/major axis ratio"},
+  {.name = "gradation_file", .kind = DX_KEY_CUSTOM, .read = read_gradation_file,
+   .write = write_nothing,
+   .doc = "CSV sieve curve (size m, percent passing), relative to the scene file"},
   {.name = "gradation", .kind = DX_KEY_CUSTOM, .read = read_gradation_key,
    .write = write_gradation,
    .doc = "{\"size\": [m...], \"passing\": [%...]}; required when enabled"},
+  {.name = "shapes_file", .kind = DX_KEY_CUSTOM, .read = read_shapes_file,
+   .write = write_nothing,
+   .doc = "polygons (JSON list of vertex lists, or CSV x0,y0,x1,y1,... a line) for the base "
+          "shapes, relative to the scene file"},
+  {.name = "shape_polygons", .kind = DX_KEY_CUSTOM, .read = read_shape_polygons,
+   .write = write_shape_polygons, .doc = "the base shapes inline: [[[x, y], ...], ...]"},
   {VEC("region", dx_scene, gen.region, no_region), .unit = "m", .read = read_region,
    .write = write_region,
    .doc = "[xmin, ymin, xmax, ymax]; required when enabled without shear_box"},
@@ -821,6 +912,7 @@ dx_status dx_scene_parse(const char *name, const char *text, const char *const *
 void dx_scene_destroy(dx_scene *scene) {
   if (!scene) return;
   cJSON_Delete(scene->json);
+  dx_gen_user_shapes_free(&scene->gen);
   free(scene->bodies);
   free(scene);
 }

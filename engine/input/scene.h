@@ -62,6 +62,14 @@ typedef struct dx_generator {
   double region[4];     /* xmin, ymin, xmax, ymax of the placement region (m) */
   uint64_t seed;
   int material;
+  /* base shapes the scene gives (generator.shapes_file or shape_polygons):
+   * nuser_shapes polygons, counter-clockwise, in the units given (the
+   * generator scales each to the sizes it samples); 0 = random shapes.
+   * Polygon s is user_x, user_y[user_begin[s] .. user_begin[s + 1] - 1].
+   * Owned by the scene (freed by dx_scene_destroy). */
+  int nuser_shapes;
+  int32_t *user_begin;
+  double *user_x, *user_y;
 } dx_generator;
 
 /* Servo on a wall group: drives its velocity along axis so that the stress
