@@ -4,6 +4,7 @@
 #include <stdarg.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/wait.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -37,6 +38,27 @@ const char *dx_test_shared(const char *rel) {
   static char buf[1024];
   snprintf(buf, sizeof buf, "../shared/%s", rel);
   return access(buf, R_OK) == 0 ? buf : NULL;
+}
+
+int dx_test_dexfem(char *out, size_t cap, const char *fmt, ...) {
+  const char *bd = getenv("DX_BUILD_DIR"); /* no guessing: a stale binary misleads */
+  char exe[1024], args[3072], cmd[4200];
+  if (!bd) return -1;
+  snprintf(exe, sizeof exe, "%s/dexfem", bd);
+  if (access(exe, X_OK) != 0) return -1;
+  va_list ap;
+  va_start(ap, fmt);
+  vsnprintf(args, sizeof args, fmt, ap);
+  va_end(ap);
+  snprintf(cmd, sizeof cmd, "'%s' %s 2>&1", exe, args);
+  FILE *p = popen(cmd, "r");
+  if (!p) return -1;
+  size_t n = fread(out, 1, cap - 1, p);
+  out[n] = '\0';
+  int st = pclose(p);
+  DX_EXPECT_MSG(!strstr(out, "Sanitizer") && !strstr(out, "runtime error:"),
+                "dexfem %s: sanitizer report:\n%s", args, out);
+  return WIFEXITED(st) ? WEXITSTATUS(st) : 128;
 }
 
 static double now(void) {

@@ -61,4 +61,11 @@ int dx_test_failures(void);
  * working directory) and of the shared folder beside the checkout. */
 const char *dx_test_shared(const char *rel); /* "../shared/<rel>", NULL if missing */
 
+/* Runs `$DX_BUILD_DIR/dexfem ARGS` (printf-style) with stdout and stderr
+ * into out (cap bytes); returns its exit status, or -1 when the binary is not
+ * there (the caller skips).  A sanitizer report in the output fails the test:
+ * in the sanitize build a report exits 1 too, the status error cases expect. */
+int dx_test_dexfem(char *out, size_t cap, const char *fmt, ...)
+    __attribute__((format(printf, 3, 4)));
+
 #endif

@@ -8,6 +8,8 @@ int dx_cmd_run(int argc, char **argv);
 int dx_cmd_contact(int argc, char **argv);
 int dx_cmd_sif(int argc, char **argv);
 int dx_cmd_brazilian(int argc, char **argv);
+/* dexfem export RUN --snapshot N --csv: a snapshot's VTK files as CSV */
+int dx_cmd_export(int argc, char **argv);
 /* dexfem bench KIND: dispatches to the entry points of bench/bench.h */
 int dx_cmd_bench(int argc, char **argv);
 

@@ -14,6 +14,7 @@ static void usage(FILE *f) {
           "  dexfem sif SCENE [--grow]          one XFEM solve: K_I, K_II per crack tip\n"
           "  dexfem brazilian SCENE             disc test, tensile strength\n"
           "  dexfem contact --pairs FILE        narrow phase alone, one CSV row a pair\n"
+          "  dexfem export RUN --snapshot N --csv [--out DIR]  a snapshot's particles and contacts\n"
           "  dexfem bench contact|step|fracture|broad [options]\n"
           "  dexfem --version\n",
           dx_version());
@@ -38,6 +39,7 @@ int main(int argc, char **argv) {
   if (!strcmp(cmd, "sif")) return dx_cmd_sif(argc - 2, argv + 2);
   if (!strcmp(cmd, "brazilian")) return dx_cmd_brazilian(argc - 2, argv + 2);
   if (!strcmp(cmd, "bench")) return dx_cmd_bench(argc - 2, argv + 2);
+  if (!strcmp(cmd, "export")) return dx_cmd_export(argc - 2, argv + 2);
   fprintf(stderr, "dexfem: unknown command '%s'\n", cmd);
   usage(stderr);
   return 2;

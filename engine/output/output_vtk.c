@@ -178,6 +178,21 @@ static dx_status contacts_vtp(const dx_world *w, const char *path, dx_error *err
   arr_begin(f, "Float64", "normal", 3);
   for (size_t q = 0; q < n; q++) fprintf(f, "%.9g %.9g 0 ", c->nx[idx[q]], c->ny[idx[q]]);
   arr_end(f);
+  /* which particles touch (their ids, as particles_<k>.vtp's id) and where:
+   * the line ends alone do not say it (a wall's end is the contact point),
+   * and `dexfem export` writes them per contact */
+  arr_begin(f, "Int32", "id_i", 1);
+  for (size_t q = 0; q < n; q++) fprintf(f, "%d ", p->id[c->i[idx[q]]]);
+  arr_end(f);
+  arr_begin(f, "Int32", "id_j", 1);
+  for (size_t q = 0; q < n; q++) fprintf(f, "%d ", p->id[c->j[idx[q]]]);
+  arr_end(f);
+  arr_begin(f, "Float64", "point", 3);
+  for (size_t q = 0; q < n; q++) fprintf(f, "%.9g %.9g 0 ", c->px[idx[q]], c->py[idx[q]]);
+  arr_end(f);
+  arr_begin(f, "Float64", "area", 1);
+  for (size_t q = 0; q < n; q++) fprintf(f, "%.9g ", c->area[idx[q]]);
+  arr_end(f);
   fprintf(f, "      </CellData>\n    </Piece>\n  </PolyData>\n</VTKFile>\n");
   free(idx), free(fn), free(cls);
   return close_rename(path, f, err);
