@@ -76,7 +76,8 @@ static void cleanup(void) {
   if (tmp[0]) run("rm -rf '%s'%s", tmp, "");
 }
 
-/* one temporary folder with a BE and a BD synthetic run, made once */
+/* one temporary folder with synthetic runs, made once: BE, BD, a BD run cut
+ * at 6 % RLD (short) and a run without a shear box (free) */
 static const char *synthetic(void) {
   if (tmp[0]) return tmp;
   snprintf(tmp, sizeof tmp, "/tmp/dexfem_plot_XXXXXX");
@@ -86,7 +87,10 @@ static const char *synthetic(void) {
   }
   atexit(cleanup);
   if (run(PY " tools/plot/make_synthetic.py '%s/be' --variant be --seed 3 2>/dev/null%s", tmp, "") ||
-      run(PY " tools/plot/make_synthetic.py '%s/bd' --variant bd --seed 2 2>/dev/null%s", tmp, ""))
+      run(PY " tools/plot/make_synthetic.py '%s/bd' --variant bd --seed 2 2>/dev/null%s", tmp, "") ||
+      run(PY " tools/plot/make_synthetic.py '%s/short' --variant bd --seed 4 --rld-end 0.06 2>/dev/null%s",
+          tmp, "") ||
+      run(PY " tools/plot/make_synthetic.py '%s/free' --variant free --seed 5 2>/dev/null%s", tmp, ""))
     return NULL;
   return tmp;
 }
@@ -149,7 +153,8 @@ DX_TEST(plot_skips_figures_whose_inputs_are_missing) {
 static void expect_compare(const char *d, const char *bd_name, const char *md, const char *classes,
                            const char *directions, const char *no_dash) {
   char cmd[1024];
-  snprintf(cmd, sizeof cmd, PY " tools/plot/compare.py '%s/%s' '%s/be' > '%s/%s' 2>&1", d, bd_name, d, d, md);
+  snprintf(cmd, sizeof cmd, PY " tools/plot/compare.py '%s/%s' '%s/be' --labels BD BE > '%s/%s' 2>&1", d,
+           bd_name, d, d, md);
   DX_EXPECT_INT(run("%s%s", cmd, ""), 0);
   const char *want[2] = {classes, directions};
   for (int k = 0; k < 2; k++) {
@@ -171,10 +176,10 @@ DX_TEST(compare_prints_fixed_classes_and_directions_at_the_table4_marks) {
   /* BD cut at 10 % RLD: the 18 % cells are "—", nothing else changes */
   char cmd[1024];
   snprintf(cmd, sizeof cmd,
-           "rm -rf '%s/short' && cp -r '%s/bd' '%s/short' && awk -F, 'NR == 1 || $4 <= 0.1' '%s/bd/series.csv' "
-           "> '%s/short/series.csv'", d, d, d, d, d);
+           "rm -rf '%s/cut' && cp -r '%s/bd' '%s/cut' && awk -F, 'NR == 1 || $4 <= 0.1' '%s/bd/series.csv' "
+           "> '%s/cut/series.csv'", d, d, d, d, d);
   DX_EXPECT_INT(run("%s%s", cmd, ""), 0);
-  expect_compare(d, "short", "short.md",
+  expect_compare(d, "cut", "cut.md",
                  "| BD | 32 | 250 | — | 215 | 191 | — | 300 | 191 | — | 0.25 | 0.645 | — |",
                  "| BD | 90 | 40 | — | 90 | 38 | — | 90 | 45 | — |", "BE");
 }
@@ -199,4 +204,87 @@ DX_TEST(vtk_files_pass_the_structure_check_and_broken_ones_fail) {
   DX_EXPECT_INT(run("sed 's/contacts_1.vtp/contacts_99.vtp/' '%s/be/contacts.pvd' > '%s/be/bad4.pvd'", d, d), 0);
   DX_EXPECT_INT(run(PY " tools/plot/check_vtk.py '%s/be/bad4.pvd' 2>/dev/null%s", d, ""), 1);
   DX_EXPECT_INT(run("rm '%s/be/bad4.pvd'%s", d, ""), 0);
+}
+
+/* true when file d/name has a line containing text (grep -F) */
+static int has_line(const char *d, const char *name, const char *text) {
+  char cmd[1024];
+  snprintf(cmd, sizeof cmd, "grep -qF -- '%s' '%s/%s'", text, d, name);
+  return run("%s%s", cmd, "") == 0;
+}
+
+/* compare.py on N runs: each run's own marks (the short one stops at 6 %:
+ * no 9 % or 18 % cell of its own, and never its 6 % values in their place),
+ * breakage rows only with a breakable run and "n/a" for the others, the run
+ * without a shear box in a table over time. */
+DX_TEST(compare_any_runs_reports_what_each_reached) {
+  if (!have_python()) return;
+  const char *d = synthetic();
+  if (!d) return;
+  char cmd[1024];
+  snprintf(cmd, sizeof cmd,
+           PY " tools/plot/compare.py '%s/bd' '%s/short' '%s/free' --labels BD short free > '%s/three.md'",
+           d, d, d, d);
+  DX_EXPECT_INT(run("%s%s", cmd, ""), 0);
+  DX_EXPECT(has_line(d, "three.md", "| quantity | BD | short |"));
+  DX_EXPECT(has_line(d, "three.md", "| 4 % | short |"));
+  DX_EXPECT(has_line(d, "three.md", "| 6 % (end) | short |"));
+  DX_EXPECT(has_line(d, "three.md", "| 9 % | BD |"));
+  DX_EXPECT_MSG(!has_line(d, "three.md", "| 9 % | short |"), "short has a 9 %% row");
+  DX_EXPECT(has_line(d, "three.md", "| short | 32 | 250 | — | 215 | 191 | — | 300 | 191 | — |"));
+  DX_EXPECT(has_line(d, "three.md", "| RLD at the end, % | 18 | 6 |"));
+  DX_EXPECT_MSG(!has_line(d, "three.md", "Cr %"), "breakage rows without a breakable run");
+  DX_EXPECT(has_line(d, "three.md", "Runs without a shear box"));
+  DX_EXPECT(has_line(d, "three.md", "| free | 59000 | 2.95 |"));
+  /* with BE: its rows, and n/a for the others */
+  snprintf(cmd, sizeof cmd,
+           PY " tools/plot/compare.py '%s/bd' '%s/be' '%s/short' --labels BD BE short > '%s/withbe.md'",
+           d, d, d, d);
+  DX_EXPECT_INT(run("%s%s", cmd, ""), 0);
+  DX_EXPECT(has_line(d, "withbe.md", "| Cr % at 4 % RLD | n/a |"));
+  snprintf(cmd, sizeof cmd, "grep '^| 4 %% | BD |' '%s/withbe.md' | grep -qF '| n/a | n/a |'%s", d, "");
+  DX_EXPECT_MSG(run("%s%s", cmd, "") == 0, "the BD row along the test has no n/a Cr %%, Br %%");
+  snprintf(cmd, sizeof cmd, "grep '^| 4 %% | BE |' '%s/withbe.md' | grep -qF 'n/a'%s", d, "");
+  DX_EXPECT_MSG(run("%s%s", cmd, "") != 0, "the BE row along the test has an n/a");
+  DX_EXPECT(has_line(d, "withbe.md", "BE fragments per third"));
+  DX_EXPECT_MSG(!has_line(d, "withbe.md", "BD fragments per third"), "fragments of a BD run");
+  /* labels must match the folders */
+  snprintf(cmd, sizeof cmd, PY " tools/plot/compare.py '%s/bd' '%s/be' --labels A 2>/dev/null%s", d, d, "");
+  DX_EXPECT_INT(run("%s%s", cmd, ""), 2);
+}
+
+/* dexfem_plot.py on N runs: the shear figures of the shear runs, cracking
+ * only with a breakable one, time figures for the free run; a free run alone
+ * gets no RLD figure at all. */
+/* a few figures of each kind (all of them: the tests above) */
+#define FEW "stress.png void_ratio.png profile_x.png cracking.png assembly.png time_series.png"
+
+DX_TEST(plot_any_runs_shear_and_free) {
+  if (!have_python()) return;
+  const char *d = synthetic();
+  if (!d) return;
+  char cmd[1024];
+  snprintf(cmd, sizeof cmd,
+           PY " tools/plot/dexfem_plot.py '%s/bd' '%s/short' '%s/free' --labels BD short free "
+           "--out '%s/three' --only " FEW " 2>'%s/three.log'",
+           d, d, d, d, d);
+  DX_EXPECT_INT(run("%s%s", cmd, ""), 0);
+  char figs[512];
+  snprintf(figs, sizeof figs, "%s/three", d);
+  const char *drawn[] = {"stress.png", "void_ratio.png", "profile_x.png", "assembly.png",
+                         "time_series.png"};
+  expect_figures(figs, drawn, sizeof drawn / sizeof drawn[0]);
+  DX_EXPECT_MSG(png_size(figs, "cracking.png") < 0, "cracking.png without a breakable run");
+  DX_EXPECT(has_line(d, "three.log", "skipped cracking.png: no shear run with breakage"));
+  snprintf(cmd, sizeof cmd, PY " tools/plot/dexfem_plot.py '%s/free' --out '%s/freeonly' --only " FEW
+           " 2>'%s/free.log'",
+           d, d, d);
+  DX_EXPECT_INT(run("%s%s", cmd, ""), 0);
+  snprintf(figs, sizeof figs, "%s/freeonly", d);
+  const char *free_drawn[] = {"time_series.png", "assembly.png"};
+  expect_figures(figs, free_drawn, 2);
+  const char *not_drawn[] = {"stress.png", "void_ratio.png", "profile_x.png", "cracking.png"};
+  for (size_t k = 0; k < 4; k++)
+    DX_EXPECT_MSG(png_size(figs, not_drawn[k]) < 0, "%s drawn for a free run", not_drawn[k]);
+  DX_EXPECT(has_line(d, "free.log", "skipped stress.png: no run with a shear box"));
 }

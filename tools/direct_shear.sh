@@ -28,7 +28,7 @@ if /usr/bin/python3 -c "import matplotlib" 2>/dev/null; then
   echo "== figures -> $out/figures" >&2
   /usr/bin/python3 tools/plot/dexfem_plot.py "$out/bd" "$out/be" --labels BD BE --out "$out/figures" >&2 ||
     echo "direct_shear: some figures failed (the results are complete)" >&2
-  /usr/bin/python3 tools/plot/compare.py "$out/bd" "$out/be" > "$out/comparison.md"
+  /usr/bin/python3 tools/plot/compare.py "$out/bd" "$out/be" --labels BD BE > "$out/comparison.md"
   echo "== comparison ($out/comparison.md)" >&2
   cat "$out/comparison.md"
 else

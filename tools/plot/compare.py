@@ -1,25 +1,32 @@
 #!/usr/bin/python3
-"""Compare a breakage-disabled (BD) and a breakage-enabled (BE) results folder
-the way the paper's section 5 does, as Markdown on stdout:
+"""Compare results folders the way the paper's section 5 compares BD and BE,
+as Markdown on stdout:
 
-    compare.py BD_DIR BE_DIR
+    compare.py DIR [DIR ...] [--labels A B ...]
 
-Peak and residual mobilized friction angle (eq. 28), maximum dilation, void
-ratio at the start and at the end, Cr % and Br % at 4 % and 18 % RLD, number
-of particles at the end, Table 4 (strong contacts and participation number at
-0, 4 and 18 % RLD), in the same layout the contact classes with the
-thresholds fixed at the start of shearing and the principal directions θa, θn,
-θt, the anisotropies at the peak, the two samples along the test (0.1, 1, 4,
-9 % and the end) and the overlap depths.  Every number is read from the
-folders' series.csv, so the table is reproducible from the runs.
+Any number of runs (labels default to the folder names).  For the shear box
+runs: peak and residual mobilized friction angle (eq. 28), maximum dilation,
+void ratio at the start and at the end, particles at the end, Table 4 (strong
+contacts and participation number at 0, 4 % RLD and the end), in the same
+layout the contact classes with the thresholds fixed at the start of
+shearing and the principal directions θa, θn, θt, the anisotropies at the
+peak, the runs along the test (0.1, 1, 4, 9 % and the end) and the overlap
+depths.  Cr % and Br % (and the fragments per third of the height) are shown
+only when a run is breakable (runinfo.py: run.json says it), and only for the
+breakable runs.  Runs without a shear box get a table of their own, over
+time: steps, time, kinetic energy, coordination, contacts.  Every number is
+read from the folders' series.csv, so the table is reproducible from the
+runs.
 
-The fixed-threshold and direction tables read each mark where the run has it:
-RLD 0 is the rld-0 row (the last confinement row, the state shearing starts
-from; a run started --from a checkpoint has none, and its first shearing row,
-0.1 % RLD, stands in, said under the table), 4 % and 18 % the nearest
-shearing row; a mark the run did not reach prints "—" (an undefined value or
-a column the folder lacks prints "–").
+Each run reports only the RLD marks it reached: a mark past its last row
+prints "—" (never the value of its last row), and a row of the along-the-test
+table appears only when some run reached it.  RLD 0 is the rld-0 row (the
+last confinement row, the state shearing starts from; a run started --from a
+checkpoint has none, and its first shearing row, 0.1 % RLD, stands in, said
+under the table).  An undefined value or a column the folder lacks prints
+"–"; a breakage cell of a run without breakage "n/a".
 """
+import argparse
 import csv
 import glob
 import math
@@ -27,20 +34,42 @@ import os
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from runinfo import SHEARING, labels_for, run_kind  # noqa: E402
 
 
 def load(d):
-    """The shearing rows (phase 4) as columns; under "rld0" the rld-0 row
-    (the last confinement row before them) as a dict, or None."""
+    """The shearing rows (phase 4) as columns, or, without any, every row (a
+    free run); under "rld0" the rld-0 row (the last confinement row before
+    the shearing rows) as a dict, or None."""
     with open(f"{d}/series.csv") as f:
         rows = [r for r in csv.DictReader(f)]
-    out = {k: [float(r[k]) for r in rows] for k in rows[0]} if rows else {}
+    out = {k: [float(r[k]) if r[k] != "" else math.nan for r in rows] for k in rows[0]} if rows else {}
     phase = out.get("phase", [])
-    shear = [i for i, p in enumerate(phase) if p == 4]
-    s = {k: [v[i] for i in shear] for k, v in out.items()}
+    shear = [i for i, p in enumerate(phase) if p == SHEARING]
+    keep = shear or list(range(len(phase)))
+    s = {k: [v[i] for i in keep] for k, v in out.items()}
     conf = [i for i in range(shear[0] if shear else len(phase)) if phase[i] == 3]
     s["rld0"] = {k: v[conf[-1]] for k, v in out.items()} if conf and shear else None
+    s.setdefault("rld", [])
     return s
+
+
+class Run:
+    """One folder: its label, kind (runinfo.run_kind) and series."""
+
+    def __init__(self, path, label):
+        self.path, self.label = path, label
+        self.shear, self.breakage = run_kind(path)
+        self.s = load(path)
+        if self.shear and not self.s["rld"]:
+            self.shear = False          # a shear scene that never sheared: report it over time
+        self.end = self.s["rld"][-1] if self.shear else None
+
+
+def reached(s, rld):
+    """Did the run's shearing rows get to rld (fraction)?  A 1e-6 slack
+    absorbs the output RLD's rounding (a row at 0.0399999)."""
+    return bool(s["rld"]) and max(s["rld"]) >= rld - 1e-6
 
 
 def at(s, key, rld):
@@ -51,7 +80,9 @@ def at(s, key, rld):
 
 
 MARKS = (0.0, 0.04, 0.18)   # Table 4's RLD marks (fractions)
+ALONG = (0.001, 0.01, 0.04, 0.09)  # the along-the-test marks, then each run's end
 NOT_REACHED = "—"
+NOT_APPLICABLE = "n/a"
 
 
 def at_mark(s, key, mark):
@@ -62,33 +93,41 @@ def at_mark(s, key, mark):
         return None
     if mark == 0:
         return s["rld0"][key] if s["rld0"] else s[key][0]
-    if max(s["rld"]) < mark - 1e-6:
+    if not reached(s, mark):
         return NOT_REACHED
     return at(s, key, mark)
 
 
 def fmt(x, nd=3):
-    if x is NOT_REACHED:
+    if x is NOT_REACHED or x is NOT_APPLICABLE:
         return x
     return "–" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{nd}g}"
 
 
-def summary(s):
+def summary(run):
+    """The shear quantities of one run (a dict of numbers, NOT_REACHED or
+    NOT_APPLICABLE)."""
+    s = run.s
     phi = s["phi_macro"]
     ip = max(range(len(phi)), key=lambda k: phi[k])
     e = s["void_ratio"]
-    end = s["rld"][-1]
+    end = run.end
     tail = [phi[k] for k in range(len(phi)) if s["rld"][k] >= end - 0.02]
+
+    def brk(key, mark):
+        if not run.breakage:
+            return NOT_APPLICABLE
+        return at(s, key, end) if mark is None else at_mark(s, key, mark)
     return {
         "peak_phi": phi[ip], "peak_rld": 100 * s["rld"][ip],
         "residual_phi": sum(tail) / len(tail),
         "e0": e[0], "emin": min(e), "emax": max(e), "e_end": e[-1],
         "dilation": max(e) - min(e),
-        "cr4": at(s, "cracked_pct", 0.04), "br4": at(s, "broken_pct", 0.04),
-        "cr18": at(s, "cracked_pct", end), "br18": at(s, "broken_pct", end),
+        "cr4": brk("cracked_pct", 0.04), "br4": brk("broken_pct", 0.04),
+        "cr_end": brk("cracked_pct", None), "br_end": brk("broken_pct", None),
         "n_end": s["n_particles"][-1], "end_rld": 100 * end,
-        "strong": [at(s, "n_strong", x) for x in (0.0, 0.04, end)],
-        "gamma": [at(s, "gamma", x) for x in (0.0, 0.04, end)],
+        "strong": [at_mark(s, "n_strong", 0.0), at_mark(s, "n_strong", 0.04), at(s, "n_strong", end)],
+        "gamma": [at_mark(s, "gamma", 0.0), at_mark(s, "gamma", 0.04), at(s, "gamma", end)],
         "aniso": [s[k][ip] for k in ("a", "an", "at")],
         "sb_peak": max(s["sb_shear"]) / max(1e-300, s["sb_vertical"][ip]),
     }
@@ -117,15 +156,17 @@ def thirds(d):
             for a, b in ((0, 1 / 3), (1 / 3, 2 / 3), (2 / 3, 1.01))]
 
 
-def main():
-    if len(sys.argv) != 3:
-        print(__doc__, file=sys.stderr)
-        return 2
-    sbd, sbe = (load(d) for d in sys.argv[1:])
-    bd, be = summary(sbd), summary(sbe)
-    end = bd["end_rld"]
-    print("| quantity | BD | BE |")
-    print("|---|---|---|")
+def table(head, rows):
+    print("| " + " | ".join(head) + " |")
+    print("|" + "---|" * len(head))
+    for r in rows:
+        print("| " + " | ".join(r) + " |")
+
+
+def shear_report(runs):
+    sums = [summary(r) for r in runs]
+    labels = [r.label for r in runs]
+    any_breakage = any(r.breakage for r in runs)
     rows = [
         ("peak mobilized friction angle φ (eq. 28), °", "peak_phi"),
         ("RLD at the peak, %", "peak_rld"),
@@ -134,43 +175,43 @@ def main():
         ("minimum void ratio (contraction)", "emin"),
         ("maximum dilation (e_max − e_min)", "dilation"),
         ("final void ratio", "e_end"),
-        ("Cr % at 4 % RLD", "cr4"), ("Br % at 4 % RLD", "br4"),
-        (f"Cr % at {end:.0f} % RLD", "cr18"), (f"Br % at {end:.0f} % RLD", "br18"),
-        ("particles at the end", "n_end"),
-        ("peak boundary τ/σv", "sb_peak"),
+        ("RLD at the end, %", "end_rld"),
     ]
-    for label, k in rows:
-        print(f"| {label} | {fmt(bd[k], 4)} | {fmt(be[k], 4)} |")
+    if any_breakage:
+        rows += [("Cr % at 4 % RLD", "cr4"), ("Br % at 4 % RLD", "br4"),
+                 ("Cr % at the end", "cr_end"), ("Br % at the end", "br_end")]
+    rows += [("particles at the end", "n_end"), ("peak boundary τ/σv", "sb_peak")]
+    table(["quantity"] + labels, [[lab] + [fmt(x[k], 4) for x in sums] for lab, k in rows])
     print()
-    print(f"Table 4 layout (RLD 0 %, 4 %, {end:.0f} %):")
+    print("Table 4 layout (RLD 0 %, 4 %, the run's end):")
     print()
-    print("| sample | strong contacts 0 | 4 | end | Γ 0 | 4 | end |")
-    print("|---|---|---|---|---|---|---|")
-    for name, s in (("BD", bd), ("BE", be)):
-        print(f"| {name} | " + " | ".join(fmt(x, 4) for x in s["strong"]) + " | " +
-              " | ".join(fmt(x, 3) for x in s["gamma"]) + " |")
-    fixed_and_directions(sbd, sbe)
-    th = thirds(sys.argv[2])
-    if th:
-        print()
-        print(f"BE fragments per third of the height (lower, middle, upper): {th[0]}, {th[1]}, {th[2]}")
+    table(["sample", "strong contacts 0", "4", "end", "Γ 0", "4", "end"],
+          [[r.label] + [fmt(x, 4) for x in sm["strong"]] + [fmt(x, 3) for x in sm["gamma"]]
+           for r, sm in zip(runs, sums)])
+    fixed_and_directions(runs)
+    for r in runs:
+        th = thirds(r.path) if r.breakage else None
+        if th:
+            print()
+            print(f"{r.label} fragments per third of the height (lower, middle, upper): "
+                  f"{th[0]}, {th[1]}, {th[2]}")
     print()
-    print("| anisotropy at the peak | a | a_n | a_t |")
-    print("|---|---|---|---|")
-    for name, s in (("BD", bd), ("BE", be)):
-        print(f"| {name} | " + " | ".join(fmt(x, 3) for x in s["aniso"]) + " |")
+    table(["anisotropy at the peak", "a", "a_n", "a_t"],
+          [[r.label] + [fmt(x, 3) for x in sm["aniso"]] for r, sm in zip(runs, sums)])
     print()
-    along(sbd, sbe, end)
+    along(runs)
     print()
     print("Overlap depth / size at the start of shearing -> at the end (mean, max):")
     print()
-    for name, s in (("BD", sbd), ("BE", sbe)):
-        print(f"- {name}: mean {100 * s['overlap_mean'][0]:.2g} % -> {100 * s['overlap_mean'][-1]:.2g} %, "
+    for r in runs:
+        s = r.s
+        if "overlap_mean" not in s:
+            continue
+        print(f"- {r.label}: mean {100 * s['overlap_mean'][0]:.2g} % -> {100 * s['overlap_mean'][-1]:.2g} %, "
               f"max {100 * s['overlap_max'][0]:.2g} % -> {100 * s['overlap_max'][-1]:.2g} %")
-    return 0
 
 
-def fixed_and_directions(bd, be):
+def fixed_and_directions(runs):
     """Table 4's layout for the classes of the fixed thresholds of the start
     of shearing (series.csv n_strong0, n_medium0, n_weak0, fn_share_strong0;
     docs/analysis.md) and the principal directions θa, θn, θt."""
@@ -187,38 +228,99 @@ def fixed_and_directions(bd, be):
     print(f"| sample | strong {marks} | medium {marks} | weak {marks} | strong share of Σfn {marks} |")
     print("|---|" + "---|" * (4 * len(MARKS)))
     keys = (("n_strong0", 4), ("n_medium0", 4), ("n_weak0", 4), ("fn_share_strong0", 3))
-    for name, s in (("BD", bd), ("BE", be)):
-        print(row(name, s, keys))
+    for r in runs:
+        print(row(r.label, r.s, keys))
     print()
     print(f"Principal directions, ° (RLD {heads}; {NOT_REACHED}: not reached):")
     print()
     print(f"| sample | θa {marks} | θn {marks} | θt {marks} |")
     print("|---|" + "---|" * (3 * len(MARKS)))
-    for name, s in (("BD", bd), ("BE", be)):
-        print(row(name, s, (("theta_a", 3), ("theta_n", 3), ("theta_t", 3))))
-    for name, s in (("BD", bd), ("BE", be)):
-        if s["rld"] and not s["rld0"]:
+    for r in runs:
+        print(row(r.label, r.s, (("theta_a", 3), ("theta_n", 3), ("theta_t", 3))))
+    for r in runs:
+        if r.s["rld"] and not r.s["rld0"]:
             print()
-            print(f"{name}: no rld-0 row in series.csv (run --from a checkpoint): RLD 0 is its "
-                  f"first shearing row, {100 * s['rld'][0]:.2g} %.")
+            print(f"{r.label}: no rld-0 row in series.csv (run --from a checkpoint): RLD 0 is its "
+                  f"first shearing row, {100 * r.s['rld'][0]:.2g} %.")
 
 
-def along(bd, be, end):
-    """The two samples along the test: friction angle, void ratio, slope of
-    the horizontal displacement profile, SD of the vertical displacements,
-    mean |rotation|, and BE's Cr % and Br %."""
-    print("| RLD | φ BD | φ BE | e BD | e BE | slope BD | BE | SD of Δy (m) BD | BE "
-          "| mean \\|Δθ\\| (rad) BD | BE | Cr % | Br % |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
-    for rld in (0.001, 0.01, 0.04, 0.09, end / 100):
-        def v(s, k, f):
-            return format(at(s, k, rld), f)
-        print(f"| {100 * rld:.3g} % | {v(bd, 'phi_macro', '.1f')}° | {v(be, 'phi_macro', '.1f')}° "
-              f"| {v(bd, 'void_ratio', '.3f')} | {v(be, 'void_ratio', '.3f')} "
-              f"| {v(bd, 'dx_height_slope', '.3f')} | {v(be, 'dx_height_slope', '.3f')} "
-              f"| {v(bd, 'dy_std', '.3f')} | {v(be, 'dy_std', '.3f')} "
-              f"| {v(bd, 'rotation_mean_abs', '.3f')} | {v(be, 'rotation_mean_abs', '.3f')} "
-              f"| {v(be, 'cracked_pct', '.1f')} | {v(be, 'broken_pct', '.1f')} |")
+def along(runs):
+    """The runs along the test: friction angle, void ratio, slope of the
+    horizontal displacement profile, SD of the vertical displacements, mean
+    |rotation|, and Cr %, Br % where a run is breakable.  One row per mark and
+    run, only the marks the run reached; each run's end last."""
+    any_breakage = any(r.breakage for r in runs)
+    head = ["RLD", "sample", "φ (°)", "e", "slope d(Δx)/dy", "SD of Δy (m)", "mean \\|Δθ\\| (rad)"]
+    if any_breakage:
+        head += ["Cr %", "Br %"]
+    rows = []
+    marks = sorted({m for m in ALONG if any(reached(r.s, m) for r in runs)})
+    for m in marks + ["end"]:
+        for r in runs:
+            rld = r.end if m == "end" else m
+            if m != "end" and not reached(r.s, m):
+                continue
+            if m != "end" and abs(r.end - m) < 1e-6:
+                continue    # the end row says it
+
+            def v(k, f):
+                return format(at(r.s, k, rld), f) if k in r.s else "–"
+            row = [f"{100 * rld:.3g} %" + (" (end)" if m == "end" else ""), r.label,
+                   v("phi_macro", ".1f"), v("void_ratio", ".3f"), v("dx_height_slope", ".3f"),
+                   v("dy_std", ".3f"), v("rotation_mean_abs", ".3f")]
+            if any_breakage:
+                row += ([v("cracked_pct", ".1f"), v("broken_pct", ".1f")] if r.breakage
+                        else [NOT_APPLICABLE, NOT_APPLICABLE])
+            rows.append(row)
+    table(head, rows)
+
+
+def free_report(runs):
+    """Runs without a shear box, over time: the last row and the extremes."""
+    print("Runs without a shear box (series over time; the last row):")
+    print()
+
+    def last(s, k, nd=4):
+        return fmt(s[k][-1], nd) if k in s and s[k] else "–"
+
+    def peak(s, k):
+        vals = [x for x in s.get(k, []) if not math.isnan(x)]
+        return fmt(max(vals), 4) if vals else "–"
+    rows = []
+    for r in runs:
+        s = r.s
+        rows.append([r.label, last(s, "step", 10), last(s, "time"), last(s, "n_particles"),
+                     last(s, "n_contacts"), last(s, "coordination"), last(s, "kinetic_energy"),
+                     peak(s, "kinetic_energy")] +
+                    ([last(s, "cracked_pct"), last(s, "broken_pct")] if any(x.breakage for x in runs) and r.breakage
+                     else ([NOT_APPLICABLE, NOT_APPLICABLE] if any(x.breakage for x in runs) else [])))
+    head = ["run", "steps", "time (s)", "particles", "contacts", "coordination",
+            "kinetic energy (J/m)", "max kinetic energy (J/m)"]
+    if any(x.breakage for x in runs):
+        head += ["Cr %", "Br %"]
+    table(head, rows)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("folders", nargs="+", metavar="DIR", help="results folders")
+    ap.add_argument("--labels", nargs="+", help="one label per folder (default: the folder names)")
+    args = ap.parse_args(argv)
+    labels = labels_for(ap, args.folders, args.labels)
+    for p in args.folders:
+        if not os.path.isfile(os.path.join(p, "series.csv")):
+            ap.error(f"{p}: no series.csv")
+    runs = [Run(p, lab) for p, lab in zip(args.folders, labels)]
+    shear = [r for r in runs if r.shear]
+    free = [r for r in runs if not r.shear]
+    if shear:
+        shear_report(shear)
+    if free:
+        if shear:
+            print()
+        free_report(free)
+    return 0
 
 
 if __name__ == "__main__":

@@ -1,10 +1,16 @@
 #!/usr/bin/python3
 """Draws the figures of the seed paper's section 5 from a dexfem results
-folder (docs/output-format.md), or from two side by side (BD and BE).
+folder (docs/output-format.md), or from several side by side (BD and BE, a
+few seeds or stresses).
 
-    dexfem_plot.py RESULTS_DIR [RESULTS_DIR2] [--labels BD BE] [--out DIR]
+    dexfem_plot.py RESULTS_DIR [RESULTS_DIR ...] [--labels A B ...] [--out DIR]
 
-PNGs go to RESULTS_DIR/figures unless --out is given.  A figure whose input
+PNGs go to the first RESULTS_DIR/figures unless --out is given.  The figures
+against RLD (stress, void ratio, friction angles, anisotropy, participation,
+displacement profiles) draw the runs with a shear box only; cracking.png the
+breakable ones only (runinfo.py reads both from run.json); runs without a
+shear box get time_series.png instead (kinetic energy, coordination and
+contacts against time).  The snapshot figures draw every run.  A figure whose input
 files are missing is skipped with a note on stderr; the exit status is 0
 unless a figure failed for another reason (then 1, after drawing the rest).
 Run with Debian's /usr/bin/python3 (matplotlib, numpy).  docs/analysis.md
@@ -26,6 +32,7 @@ from matplotlib.collections import LineCollection, PolyCollection  # noqa: E402
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import vtp  # noqa: E402
+from runinfo import labels_for, run_kind  # noqa: E402
 
 SHEARING = 4                      # series.csv phase of the lateral displacement
 WANTED = ("rld-0", "rld-4", "rld-18")
@@ -69,6 +76,7 @@ class Results:
         self.path, self.label = path, label
         self.series = self.index = self.gradation = None
         self._cache = {}
+        self.shear, self.breakage = run_kind(path)
         sp = os.path.join(path, "series.csv")
         if os.path.isfile(sp):
             s = read_csv(sp)
@@ -208,7 +216,11 @@ def series_figure(results, out, name, panels, title, figsize=None):
 
 
 def sample_colours(results):
-    return [None] * len(results) if len(results) == 1 else ["tab:blue", "tab:red", "tab:green", "tab:purple"]
+    if len(results) == 1:
+        return [None]
+    base = ["tab:blue", "tab:red", "tab:green", "tab:purple", "tab:orange", "tab:brown", "tab:pink",
+            "tab:gray", "tab:olive", "tab:cyan"]
+    return [base[k % len(base)] for k in range(len(results))]
 
 
 # ------------------------------------------------------------ series figures
@@ -390,6 +402,41 @@ def fig_gradation(results, out):
     ax.set_title("Gradation at the end of the test (seed Fig. 7a)")
     fig.tight_layout()
     return save(fig, out, "gradation.png")
+
+
+def fig_time(results, out):
+    """Runs without a shear box: kinetic energy, coordination and contacts
+    against time, one line per run."""
+    panels = (("kinetic_energy", "kinetic energy (J per m of thickness)", True),
+              ("coordination", "coordination number (-)", False),
+              ("n_contacts", "contacts", False))
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.0))
+    cs = sample_colours(results)
+    drawn = 0
+    for si, res in enumerate(results):
+        for ax, (col, ylabel, log) in zip(axes, panels):
+            try:
+                t, y = res.col("time"), res.col(col)
+            except Skip as e:
+                note(f"time_series.png: {e}")
+                continue
+            if log:
+                y = np.where(y > 0, y, np.nan)
+            ax.plot(t, y, SAMPLE_STYLES[si % 4], color=cs[si] or "tab:blue", label=res.label, lw=1.5)
+            ax.set_yscale("log" if log else "linear")
+            drawn += 1
+    if not drawn:
+        plt.close(fig)
+        raise Skip("no time / kinetic_energy / coordination / n_contacts columns")
+    for ax, (_, ylabel, _) in zip(axes, panels):
+        ax.set_xlabel("time (s)")
+        ax.set_ylabel(ylabel)
+        ax.grid(alpha=0.3)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=8)
+    fig.suptitle("Runs without a shear box: energy and contacts over time")
+    fig.tight_layout()
+    return save(fig, out, "time_series.png")
 
 
 # ---------------------------------------------------------- snapshot figures
@@ -680,6 +727,12 @@ def fig_polar(results, out, which):
 
 
 # ------------------------------------------------------------------ driver
+# The figures against RLD: only the runs with a shear box.
+SHEAR_FIGURES = {"stress.png", "void_ratio.png", "friction_angles.png", "cracking.png",
+                 "anisotropy.png", "participation.png", "profile_x.png", "profile_y.png"}
+BREAKAGE_FIGURES = {"cracking.png"}     # and of those, the breakable runs only
+TIME_FIGURES = {"time_series.png"}      # the runs without a shear box
+
 FIGURES = [
     ("stress.png", fig_stress),
     ("void_ratio.png", lambda r, o: _per_sample_colour(r, o, "void_ratio.png", "void_ratio", "void ratio e (-)",
@@ -705,21 +758,30 @@ FIGURES = [
     ("polar_orientation.png", lambda r, o: fig_polar(r, o, "orientation")),
     ("polar_normal.png", lambda r, o: fig_polar(r, o, "normal")),
     ("polar_tangential.png", lambda r, o: fig_polar(r, o, "tangential")),
+    ("time_series.png", fig_time),
 ]
+
+
+def runs_for(name, results):
+    """The runs figure name draws, and why none when it draws none."""
+    if name in TIME_FIGURES:
+        return [r for r in results if not r.shear], "every run has a shear box"
+    if name in SHEAR_FIGURES:
+        rs = [r for r in results if r.shear]
+        if name in BREAKAGE_FIGURES:
+            return [r for r in rs if r.breakage], "no shear run with breakage"
+        return rs, "no run with a shear box"
+    return results, "no runs"
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("results", nargs="+", metavar="RESULTS_DIR", help="one or two results folders")
+    ap.add_argument("results", nargs="+", metavar="RESULTS_DIR", help="results folders")
     ap.add_argument("--labels", nargs="+", help="sample labels, e.g. BD BE (default: folder names)")
     ap.add_argument("--out", help="folder for the PNGs (default RESULTS_DIR/figures)")
     ap.add_argument("--only", nargs="+", help="draw only these figures (file names)")
     args = ap.parse_args(argv)
-    if len(args.results) > 2:
-        ap.error("at most two results folders")
-    labels = args.labels or [os.path.basename(os.path.normpath(p)) for p in args.results]
-    if len(labels) != len(args.results):
-        ap.error(f"{len(args.results)} folders but {len(labels)} labels")
+    labels = labels_for(ap, args.results, args.labels)
     for p in args.results:
         if not os.path.isdir(p):
             ap.error(f"{p} is not a folder")
@@ -730,8 +792,12 @@ def main(argv=None):
     for name, fn in FIGURES:
         if args.only and name not in args.only:
             continue
+        rs, why = runs_for(name, results)
+        if not rs:
+            note(f"skipped {name}: {why}")
+            continue
         try:
-            path = fn(results, out)
+            path = fn(rs, out)
             note(f"wrote {path}")
         except Skip as e:
             note(f"skipped {name}: {e}")

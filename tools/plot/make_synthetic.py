@@ -2,7 +2,15 @@
 """Writes a small synthetic results folder in the format of
 docs/output-format.md, for testing the figure command without a simulation.
 
-    make_synthetic.py OUTDIR [--variant be|bd] [--seed N]
+    make_synthetic.py OUTDIR [--variant be|bd|free] [--seed N] [--rld-end R]
+
+--rld-end cuts the shear test short (default 0.18: the paper's 18 %): the
+series and the snapshots stop there (an "end" snapshot at R instead of
+rld-18).  --variant free is a run without a shear box: rows over time
+(phase 5, RLD 0) with the kinetic energy decaying and the contacts building
+up, and snapshots labelled start, interval, end.  run.json carries the
+resolved scene's shear_box.enabled and breakage.enabled, and a "breakage"
+object only for the breakable variant (be), as the engine writes it.
 
 The numbers are made up but shaped like the paper's direct shear test
 (18 m x 9 m box, peak at RLD 4 %, anisotropies rotating from 90 deg to about
@@ -234,10 +242,13 @@ def snapshot(rng, base, r, be, outdir, k):
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("outdir")
-    ap.add_argument("--variant", choices=["be", "bd"], default="be")
+    ap.add_argument("--variant", choices=["be", "bd", "free"], default="be")
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--rld-end", type=float, default=0.18)
     args = ap.parse_args()
     be = args.variant == "be"
+    free = args.variant == "free"
+    rld_end = args.rld_end
     rng = np.random.default_rng(args.seed)
     out = args.outdir
     os.makedirs(os.path.join(out, "snapshots"), exist_ok=True)
@@ -252,6 +263,10 @@ def main():
     # snapshots: (phase, rld, label)
     snaps = [(3, 0.0, "end-confinement"), (4, 0.0, "rld-0"), (4, 0.02, "interval"),
              (4, 0.04, "rld-4"), (4, 0.10, "interval"), (4, 0.18, "rld-18")]
+    if free:
+        snaps = [(5, 0.0, "start"), (5, 0.0, "interval"), (5, 0.0, "end")]
+    elif rld_end < 0.18 - 1e-9:
+        snaps = [x for x in snaps if x[1] < rld_end - 1e-9] + [(4, rld_end, "end")]
     dt_step = 1e-5
     steps_per_rld = 2.0e6     # steps per unit RLD (made up)
     t_conf = 0.5
@@ -261,7 +276,11 @@ def main():
     for k, (ph, r, lab) in enumerate(snaps):
         size, mass, st = snapshot(np.random.default_rng(args.seed * 1000 + k), base, r, be, out, k)
         step = int(t_conf / dt_step + r * steps_per_rld)
-        idx_rows.append(f"{k},{step},{step * dt_step:.10g},{ph},{r:.10g},{lab}")
+        t = step * dt_step
+        if free:            # the series' clock: 1000 steps a row, 0.05 s a row
+            step = 29500 * k
+            t = step * 5e-5
+        idx_rows.append(f"{k},{step},{t:.10g},{ph},{r:.10g},{lab}")
         for name in pvd:
             if os.path.exists(os.path.join(out, "snapshots", f"{name}_{k}.vtp")):
                 pvd[name].append((r, f"snapshots/{name}_{k}.vtp"))
@@ -291,7 +310,9 @@ def main():
     n_part0 = NX * NY
     for ph in (1, 2, 3):
         rows.append((ph, 0.0))
-    rows += [(4, r) for r in np.arange(0, 0.1805, 0.001)]
+    rows += [(4, r) for r in np.arange(0, rld_end + 0.0005, 0.001)]
+    if free:
+        rows = [(5, 0.0)] * 60
     srng = np.random.default_rng(args.seed + 7)
     with open(os.path.join(out, "series.csv"), "w") as f:
         f.write(",".join(SERIES_COLUMNS) + "\n")
@@ -344,12 +365,23 @@ def main():
                         n_strong0=n_strong0, n_medium0=n_c - n_strong0 - n_weak0 if known else math.nan,
                         n_weak0=n_weak0, fn_share_strong0=sh_s0, fn_share_medium0=1 - sh_s0 - sh_w0,
                         fn_share_weak0=sh_w0)
+            if free:
+                # settling under gravity: energy decays, contacts build up
+                t = 0.05 * n
+                z_c = 3.6 * (1 - math.exp(-t))
+                vals.update(step=1000 * n, time=t, kinetic_energy=1e3 * math.exp(-2 * t) + 1e-3,
+                            coordination=z_c, n_contacts=int(z_c * n_p / 2))
             f.write(",".join(f"{vals[c]:.10g}" if isinstance(vals[c], float) else str(vals[c])
                              for c in SERIES_COLUMNS) + "\n")
 
+    run = {"version": "0.1.0", "synthetic": True, "variant": args.variant, "seed": args.seed,
+           "box": {"length": L, "height": H},
+           "scene": {"shear_box": {"enabled": not free, "rld_end": rld_end},
+                     "breakage": {"enabled": be}}}
+    if be:
+        run["breakage"] = {"cracked_pct": 45.0, "broken_pct": 10.8}
     with open(os.path.join(out, "run.json"), "w") as f:
-        json.dump({"version": "0.1.0", "synthetic": True, "variant": args.variant, "seed": args.seed,
-                   "box": {"length": L, "height": H}}, f, indent=2)
+        json.dump(run, f, indent=2)
     print(f"wrote synthetic results ({args.variant}) to {out}", file=sys.stderr)
 
 
