@@ -27,9 +27,10 @@ normal stress gets its own sample: the same scene and seed, generated,
 compacted (shear_box.compaction_stress) and confined at that sigma.  The
 samples then differ in their compaction stress, not in their particles.
 Once the engine re-confines a checkpoint to a new sigma_v, --shared-sample
-prepares ONE sample per seed (run to its confined checkpoint with a tiny
-rld_end) and shears it at every sigma --from that checkpoint: see
-shared_sample_runs, the only function that differs.
+prepares ONE sample per seed (BD, run to the start of shearing and
+checkpointed through the Python module) and shears it at every sigma --from
+that checkpoint: see shared_sample_runs, the only function that differs
+(today dexfem refuses those runs: "written for another scene").
 
 Needs the dexfem command (build/dexfem by default, or --dexfem, or
 $DEXFEM) and Debian's /usr/bin/python3 with numpy (matplotlib for the
@@ -49,7 +50,6 @@ ROOT = os.path.dirname(HERE)
 SHEARING = 4              # series.csv phase of the lateral displacement
 PEAK_WINDOW = 0.005       # moving average window of the peak (RLD, fraction)
 RESIDUAL_WINDOW = 0.02    # the residual is the mean over the last 2 % RLD
-PREPARE_RLD_END = 1e-4    # a shared sample: shear this little past confinement
 
 
 def floats(text):
@@ -85,8 +85,8 @@ def dexfem_run(args, sets, out, extra=()):
 
 
 def common_sets(args, seed):
-    sets = [f"seed={seed}", f"breakage.enabled={'true' if args.breakage else 'false'}"]
-    return sets
+    """The overrides every shear run of a seed gets."""
+    return [f"seed={seed}", f"breakage.enabled={'true' if args.breakage else 'false'}"]
 
 
 def per_sigma_runs(args, seed):
@@ -101,16 +101,29 @@ def per_sigma_runs(args, seed):
     return out
 
 
+def prepare_sample(args, seed, path):
+    """One confined sample per seed, BD (as tools/direct_shear.sh prepares the
+    sample BE starts from), checkpointed at the first shearing step
+    (run(until_rld=0), the Python module over build/libdexfem): the scene
+    and overrides of the shear runs, so only sigma_v differs from them."""
+    if not args.rerun and os.path.isfile(path):
+        return path
+    sys.path.insert(0, os.path.join(ROOT, "python"))
+    import dexfem
+    sets = list(args.set) + [f"seed={seed}", "breakage.enabled=false"]
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    print(f"envelope: preparing the sample of seed {seed} -> {path}", file=sys.stderr)
+    with dexfem.Simulation(args.scene, overrides=sets) as sim:
+        sim.run(until_rld=0.0)
+        sim.checkpoint(path)
+    return path
+
+
 def shared_sample_runs(args, seed):
-    """One sample per seed: prepared once (to its confined checkpoint, at the
-    scene's own sigma_v and compaction stress), then sheared at each sigma
-    --from that checkpoint.  Needs the engine's re-confinement to a new
-    sigma_v (until then the checkpoint's scene hash refuses the runs)."""
-    prep = os.path.join(args.out, "runs", f"s{seed}-sample")
-    dexfem_run(args, common_sets(args, seed) + [f"shear_box.rld_end={PREPARE_RLD_END!r}"], prep)
-    ckpt = os.path.join(prep, "checkpoint-confined.dxc")
-    if not os.path.isfile(ckpt):
-        sys.exit(f"envelope: {prep} has no checkpoint-confined.dxc")
+    """One sample per seed (prepare_sample), sheared at each sigma --from its
+    checkpoint.  Needs the engine's re-confinement to a new sigma_v (until
+    then the checkpoint's scene hash refuses the runs)."""
+    ckpt = prepare_sample(args, seed, os.path.join(args.out, "runs", f"s{seed}-sample.dxc"))
     out = []
     for s in args.sigma:
         d = os.path.join(args.out, "runs", f"s{seed}-{sigma_tag(s)}")
