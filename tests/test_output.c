@@ -75,18 +75,20 @@ DX_TEST(free_run_writes_a_complete_results_folder) {
              "sys.exit(0 if pc.get('NumberOfPolys')=='12' and a['id']==[str(k) for k in range(12)] and a['wall'].count('1')==3 else 1)\"",
              dir);
     DX_EXPECT_MSG(system(cmd) == 0, "particles_0.vtp does not hold the scene's 12 bodies");
-    /* the figure command on this real folder (no shearing: the RLD curves
-     * become curves against time; a snapshot without contacts must not
-     * break it) */
+    /* the figure command on this real folder (no shear box: no figure
+     * against RLD, time_series.png instead; a snapshot without contacts must
+     * not break it) */
     if (system("/usr/bin/python3 -c 'import matplotlib' 2>/dev/null") == 0) {
       snprintf(cmd, sizeof cmd, "/usr/bin/python3 tools/plot/dexfem_plot.py %s >/dev/null 2>&1", dir);
       DX_EXPECT_MSG(system(cmd) == 0, "the figure command failed on %s", dir);
-      const char *png[] = {"assembly.png", "force_chains.png", "stress.png", "displacement_x.png",
-                           "gradation.png"};
+      const char *png[] = {"assembly.png", "force_chains.png", "time_series.png",
+                           "displacement_x.png", "gradation.png"};
       for (size_t k = 0; k < sizeof png / sizeof png[0]; k++) {
         snprintf(p, sizeof p, "%s/figures/%s", dir, png[k]);
         DX_EXPECT_MSG(file_size(p) > 5000, "%s missing or empty", p);
       }
+      snprintf(p, sizeof p, "%s/figures/stress.png", dir);
+      DX_EXPECT_MSG(file_size(p) <= 0, "%s drawn for a run without a shear box", p);
     }
   } else {
     fprintf(stderr, "  (no /usr/bin/python3: VTK read-back skipped)\n");
