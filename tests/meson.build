@@ -4,7 +4,7 @@
 dx_tests = ['error', 'json', 'scene', 'narrow', 'broad', 'kernels',
             'physics', 'determinism', 'contact_cli', 'shear', 'checkpoint',
             'generate', 'analysis', 'output', 'breakage',
-            'xfem_mesh', 'xfem_sif', 'xfem_grow', 'xfem_brazilian', 'plot', 'api']
+            'xfem_mesh', 'xfem_sif', 'xfem_grow', 'xfem_brazilian', 'plot', 'api', 'export_cli']
 # seconds each test may take on the 2-core CI machine
 slow = {'physics': 900, 'shear': 1200, 'breakage': 1200, 'xfem_sif': 900,
         'xfem_brazilian': 900, 'determinism': 600, 'plot': 600, 'api': 600}
@@ -54,6 +54,17 @@ if not get_option('sanitize')
           'PYTHONPATH=' + meson.project_source_root() / 'python',
           'DX_BUILD_DIR=' + meson.project_build_root(), 'OMP_WAIT_POLICY=passive'],
     depends: [libdexfem.get_shared_lib(), dexfem_exe], timeout: 300)
+endif
+
+# tools/envelope.py on the small shear scene (two stresses, one seed, 1 % RLD):
+# its table against the runs' series.csv and the fit through the two points.
+# Not in a sanitize build: it only runs build/dexfem, which the other tests
+# already check instrumented, and the instrumented runs would be slow.
+if not get_option('sanitize')
+  test('envelope', find_program('/usr/bin/python3', 'python3'), args: [files('test_envelope.py')],
+    workdir: meson.project_source_root(),
+    env: ['DX_BUILD_DIR=' + meson.project_build_root(), 'OMP_WAIT_POLICY=passive'],
+    depends: [dexfem_exe], timeout: 120)
 endif
 
 # The installed library and its pkg-config file, used by a program outside the tree.
