@@ -2,6 +2,8 @@
 #include "harness.h"
 
 #include <stdarg.h>
+#include <stdio.h>
+#include <sys/wait.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
@@ -68,4 +70,21 @@ int main(int argc, char **argv) {
     return 1;
   }
   return failed ? 1 : 0;
+}
+
+int dx_test_run_dexfem(const char *args, char *out, size_t cap) {
+  const char *bd = getenv("DX_BUILD_DIR");
+  char exe[1024], cmd[4096];
+  if (!bd) return -1;
+  snprintf(exe, sizeof exe, "%s/dexfem", bd);
+  if (access(exe, X_OK) != 0) return -1;
+  snprintf(cmd, sizeof cmd, "'%s' %s 2>&1", exe, args);
+  FILE *p = popen(cmd, "r");
+  if (!p) return -1;
+  size_t n = fread(out, 1, cap - 1, p);
+  out[n] = '\0';
+  int st = pclose(p);
+  if (strstr(out, "Sanitizer") || strstr(out, "runtime error:"))
+    dx_test_fail(__FILE__, __LINE__, "dexfem %s: sanitizer report:\n%s", args, out);
+  return WIFEXITED(st) ? WEXITSTATUS(st) : 128;
 }

@@ -61,4 +61,11 @@ int dx_test_failures(void);
  * working directory) and of the shared folder beside the checkout. */
 const char *dx_test_shared(const char *rel); /* "../shared/<rel>", NULL if missing */
 
+/* Runs `DX_BUILD_DIR/dexfem ARGS` with stdout and stderr into out (cap
+ * bytes, NUL-terminated); returns its exit status, or -1 when the binary is
+ * not there (skip: no guessing, a stale binary misleads).  In the sanitize
+ * build a report from the child (a leak on an error path, say) exits 1 too,
+ * the status error cases expect: its text fails the running case instead. */
+int dx_test_run_dexfem(const char *args, char *out, size_t cap);
+
 #endif

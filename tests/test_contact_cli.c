@@ -4,7 +4,6 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include "harness.h"
@@ -12,23 +11,9 @@
 /* Runs `dexfem contact ARGS` with stdout+stderr into out; returns the exit
  * status, or -1 when the binary is not there (skip). */
 static int run_contact(const char *args, char *out, size_t cap) {
-  const char *bd = getenv("DX_BUILD_DIR"); /* no guessing: a stale binary misleads */
-  char exe[1024], cmd[4096];
-  if (!bd) return -1;
-  snprintf(exe, sizeof exe, "%s/dexfem", bd);
-  if (access(exe, X_OK) != 0) return -1;
-  snprintf(cmd, sizeof cmd, "'%s' contact %s 2>&1", exe, args);
-  FILE *p = popen(cmd, "r");
-  if (!p) return -1;
-  size_t n = fread(out, 1, cap - 1, p);
-  out[n] = '\0';
-  int st = pclose(p);
-  /* In the sanitize build a report from the child (a leak on an error path,
-   * say) exits 1 too, the status the error cases expect: its text must fail
-   * the test instead. */
-  DX_EXPECT_MSG(!strstr(out, "Sanitizer") && !strstr(out, "runtime error:"),
-                "dexfem contact %s: sanitizer report:\n%s", args, out);
-  return WIFEXITED(st) ? WEXITSTATUS(st) : 128;
+  char a[4096];
+  snprintf(a, sizeof a, "contact %s", args);
+  return dx_test_run_dexfem(a, out, cap);
 }
 
 static void write_file(const char *path, const char *text) {

@@ -7,7 +7,6 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include "engine/sim/run.h"
@@ -480,20 +479,7 @@ DX_TEST(shear_run_progress_summary_top_wall_snapshot_times_and_restarts) {
 
 /* ---- the command's messages ------------------------------------------- */
 
-static int run_cli(const char *args, char *out, size_t cap) {
-  const char *bd = getenv("DX_BUILD_DIR");
-  char exe[1024], cmd[4096];
-  if (!bd) return -1;
-  snprintf(exe, sizeof exe, "%s/dexfem", bd);
-  if (access(exe, X_OK) != 0) return -1;
-  snprintf(cmd, sizeof cmd, "'%s' %s 2>&1", exe, args);
-  FILE *p = popen(cmd, "r");
-  if (!p) return -1;
-  size_t n = fread(out, 1, cap - 1, p);
-  out[n] = '\0';
-  int st = pclose(p);
-  return WIFEXITED(st) ? WEXITSTATUS(st) : 128;
-}
+static int run_cli(const char *args, char *out, size_t cap) { return dx_test_run_dexfem(args, out, cap); }
 
 DX_TEST(cli_run_options_help_and_messages) {
   static char out[1 << 16];

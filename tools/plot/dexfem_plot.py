@@ -466,7 +466,7 @@ def fig_assembly(results, out):
         except Skip:
             pass
         frame(ax, pd, snap_title(res, label, rld) +
-              f"\n{int(np.sum(broken[wall == 0]))} broken/fragments, {int(np.sum(cracked[wall == 0]))} cracked")
+              f"\n{int(np.sum(broken[wall == 0]))} fragments alive, {int(np.sum(cracked[wall == 0]))} cracked")
 
     if not each_snapshot(results, axes, picks, "assembly.png", draw):
         plt.close(fig)
