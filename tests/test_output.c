@@ -518,6 +518,11 @@ DX_TEST(cli_run_options_help_and_messages) {
   snprintf(a, sizeof a, "run --resume --quiet --no-figures --out %s --set time.duration=0.07", d);
   DX_EXPECT_INT(run_cli(a, out, sizeof out), 2);
   DX_EXPECT_MSG(strstr(out, "time.duration") != NULL, "output: '%s'", out);
+  /* the recorded overrides given again, no SCENE: the recorded scene is
+   * used (and this finished run without a checkpoint is refused by name) */
+  snprintf(a, sizeof a, "run --resume --quiet --no-figures --out %s --set time.duration=0.05", d);
+  DX_EXPECT_INT(run_cli(a, out, sizeof out), 1);
+  DX_EXPECT_MSG(strstr(out, "finished run") != NULL, "output: '%s'", out);
   rm_rf(d);
   snprintf(a, sizeof a, "run --resume --out %s --quiet --no-figures scenes/examples/falling-box.json "
                         "--set time.duration=0.05", d);

@@ -1,6 +1,7 @@
 /* dexfem run SCENE [--set k=v ...] [--out DIR] [--threads N] [--from CKPT]
  *                  [--resume] [--force] [--quiet] [--profile]
  *                  [--simd none|avx2|avx512] [--no-figures] */
+#include <limits.h>
 #include <math.h>
 #include <omp.h>
 #include <signal.h>
@@ -153,6 +154,13 @@ static const char *set_value(const char *const *sets, int n, const char *k, size
   return v;
 }
 
+/* a and b name one file (two spellings of a path), or are the same text */
+static int same_file(const char *a, const char *b) {
+  if (!strcmp(a, b)) return 1;
+  char ra[PATH_MAX], rb[PATH_MAX];
+  return realpath(a, ra) && realpath(b, rb) && !strcmp(ra, rb);
+}
+
 /* --resume: the scene and --set overrides the run in dir was started with
  * (dir/run-args.json).  None given: *scene_path, *sets, *nsets become the
  * recorded ones (*rec owns them).  Given: they must be the recorded ones;
@@ -192,7 +200,7 @@ static int resume_record(const char *dir, const char **scene_path, const char **
   /* given: the same scene file and the same value for every key */
   char diff[1024] = "";
   size_t dl = 0;
-  if (*scene_path && strcmp(*scene_path, sc->valuestring))
+  if (*scene_path && !same_file(*scene_path, sc->valuestring))
     dl += (size_t)snprintf(diff + dl, sizeof diff - dl, " the scene (%s, recorded %s);", *scene_path,
                            sc->valuestring);
   for (int side = 0; side < 2; side++) {
@@ -209,7 +217,10 @@ static int resume_record(const char *dir, const char **scene_path, const char **
     }
   }
   free(rs);
-  if (!dl) return 0;
+  if (!dl) {
+    if (!*scene_path) *scene_path = sc->valuestring; /* the overrides given are the recorded ones */
+    return 0;
+  }
   diff[dl - 1] = 0; /* the last ';' */
   fprintf(stderr,
           "dexfem run: --resume: %s was started with another scene or overrides:%s; give none to "

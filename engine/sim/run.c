@@ -55,6 +55,10 @@ typedef struct driver {
    * fluctuate, the line must not run backwards) */
   int prog_phase;
   double prog_max, frac_max;
+  /* the preparation (the void-ratio search's attempt, 1 on) and the label
+   * of the phase shown, "compaction#2" from the second preparation on */
+  int prep;
+  char prog_label[32];
   /* run-args.json as read or made at the start (command, resumed_by, scene,
    * set); owned */
   cJSON *args;
@@ -588,7 +592,16 @@ static dx_status run_protocol(driver *d, dx_error *err) {
       snprintf(path, sizeof path, "%s/checkpoint-confined.dxc", d->dir);
       DX_CHECK(dx_checkpoint_write(d->sim, path, err));
     }
-    if ((int)info.phase != d->prog_phase) d->prog_phase = (int)info.phase, d->prog_max = 0;
+    if ((int)info.phase != d->prog_phase) {
+      dx_proto_stats ps;
+      dx_protocol_stats(d->sim->protocol, d->w, &ps);
+      d->prep = ps.attempts;
+      d->prog_phase = (int)info.phase, d->prog_max = 0;
+      if (d->prep > 1 && info.phase < DX_PHASE_SHEARING)
+        snprintf(d->prog_label, sizeof d->prog_label, "%s#%d", phase_name((int)info.phase), d->prep);
+      else
+        snprintf(d->prog_label, sizeof d->prog_label, "%s", phase_name((int)info.phase));
+    }
     d->prog_max = fmax(d->prog_max, info.progress);
     /* preparation (compaction, relaxation, confinement: phases 1..3) is the
      * first fifth of the run, shearing the rest */
@@ -597,7 +610,7 @@ static dx_status run_protocol(driver *d, dx_error *err) {
                       ? 0.2 * ((double)info.phase - DX_PHASE_COMPACTION + d->prog_max) / 3.0
                       : d->frac_max;
     d->frac_max = fmax(d->frac_max, fmin(frac, 1.0));
-    progress(d, phase_name((int)info.phase), info.rld, d->frac_max, d->prog_max, 0);
+    progress(d, d->prog_label, info.rld, d->frac_max, d->prog_max, 0);
     if (info.finished) break;
   }
   return DX_OK;
