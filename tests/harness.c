@@ -2,6 +2,8 @@
 #include "harness.h"
 
 #include <stdarg.h>
+#include <stdio.h>
+#include <sys/wait.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/wait.h>

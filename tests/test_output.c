@@ -7,7 +7,6 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include "engine/sim/run.h"
@@ -482,20 +481,7 @@ DX_TEST(shear_run_progress_summary_top_wall_snapshot_times_and_restarts) {
 
 /* ---- the command's messages ------------------------------------------- */
 
-static int run_cli(const char *args, char *out, size_t cap) {
-  const char *bd = getenv("DX_BUILD_DIR");
-  char exe[1024], cmd[4096];
-  if (!bd) return -1;
-  snprintf(exe, sizeof exe, "%s/dexfem", bd);
-  if (access(exe, X_OK) != 0) return -1;
-  snprintf(cmd, sizeof cmd, "'%s' %s 2>&1", exe, args);
-  FILE *p = popen(cmd, "r");
-  if (!p) return -1;
-  size_t n = fread(out, 1, cap - 1, p);
-  out[n] = '\0';
-  int st = pclose(p);
-  return WIFEXITED(st) ? WEXITSTATUS(st) : 128;
-}
+static int run_cli(const char *args, char *out, size_t cap) { return dx_test_dexfem(out, cap, "%s", args); }
 
 DX_TEST(cli_run_options_help_and_messages) {
   static char out[1 << 16];
@@ -534,6 +520,11 @@ DX_TEST(cli_run_options_help_and_messages) {
   snprintf(a, sizeof a, "run --resume --quiet --no-figures --out %s --set time.duration=0.07", d);
   DX_EXPECT_INT(run_cli(a, out, sizeof out), 2);
   DX_EXPECT_MSG(strstr(out, "time.duration") != NULL, "output: '%s'", out);
+  /* the recorded overrides given again, no SCENE: the recorded scene is
+   * used (and this finished run without a checkpoint is refused by name) */
+  snprintf(a, sizeof a, "run --resume --quiet --no-figures --out %s --set time.duration=0.05", d);
+  DX_EXPECT_INT(run_cli(a, out, sizeof out), 1);
+  DX_EXPECT_MSG(strstr(out, "finished run") != NULL, "output: '%s'", out);
   rm_rf(d);
   snprintf(a, sizeof a, "run --resume --out %s --quiet --no-figures scenes/examples/falling-box.json "
                         "--set time.duration=0.05", d);
