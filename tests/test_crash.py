@@ -77,38 +77,45 @@ def expect(cond, msg):
 
 def kill_and_resume(args, out, faults, ref_dir, label):
     """Runs args into out under each fault in turn (a kill), resuming after
-    each, then to the end; returns the number of kills that happened."""
+    each (`dexfem run --resume --out DIR`: the scene, the overrides and the
+    checkpoint it started from come from the folder's own record), then to the
+    end; returns the number of kills that happened."""
     kills = 0
     started = False
+    resume = ['--out', out, '--resume']
     for fault in faults:
         if isinstance(fault, float):
             # a seeded random moment: SIGKILL from outside after `fault` s
             env = dict(os.environ, OMP_NUM_THREADS='2')
             env.pop('DX_FAULT', None)
-            cmd = [EXE, 'run'] + args + ['--quiet', '--no-figures'] + (['--resume'] if started else [])
+            cmd = [EXE, 'run'] + (resume if started else args) + ['--quiet', '--no-figures']
             pr = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
             time.sleep(fault)
             pr.send_signal(signal.SIGKILL)
             pr.wait()
             rc = pr.returncode
         else:
-            rc = run(args + (['--resume'] if started else []), fault=fault).returncode
+            r = run(resume if started else args, fault=fault)
+            rc = r.returncode
         started = True
         if rc == -signal.SIGKILL:
             kills += 1
         elif rc != 0:
-            raise AssertionError(f'{label}: {fault}: exit {rc}')
+            raise AssertionError(f'{label}: {fault}: exit {rc}')  # the message is in the run's stderr
         bad = check_folder(out)
         expect(not bad, f'{label}: after {fault}: {bad}')
         if os.path.exists(os.path.join(out, 'run.json')):
             break  # the run finished before the fault was due
     if not os.path.exists(os.path.join(out, 'run.json')):
-        r = run(args + ['--resume'])
+        r = run(resume)
         expect(r.returncode == 0, f'{label}: final resume: {r.stderr}')
     expect(state_hash(out) == state_hash(ref_dir),
            f'{label}: hash {state_hash(out)} after {kills} kills, uninterrupted {state_hash(ref_dir)}')
     a = open(os.path.join(out, 'series.csv')).read()
     b = open(os.path.join(ref_dir, 'series.csv')).read()
+    if a != b and os.environ.get('DX_TEST_KEEP'):
+        shutil.copytree(out, os.environ['DX_TEST_KEEP'] + '/killed', dirs_exist_ok=True)
+        shutil.copytree(ref_dir, os.environ['DX_TEST_KEEP'] + '/ref', dirs_exist_ok=True)
     expect(a == b, f'{label}: series.csv differs from the uninterrupted run')
     return kills
 
@@ -117,17 +124,19 @@ def test_kills_at_fault_points_and_random_moments(tmp):
     ref = os.path.join(tmp, 'ref')
     r = run(FREE + ['--out', ref])
     expect(r.returncode == 0, r.stderr)
-    rows = open(os.path.join(ref, 'series.csv')).read().count('\n') - 1
     rng = random.Random(20261217)
     faults = ['kill:checkpoint-write:1', 'kill:series-row:3', 'kill:atomic-write:2']
-    faults += [f'kill:series-row:{rng.randint(1, rows // 2)}' for _ in range(5)]
+    # counts from the start of each (resumed) process, which redoes the rows
+    # since its checkpoint (one every 20 rows): small counts kill soon
+    faults += [f'kill:series-row:{rng.randint(1, 45)}' for _ in range(5)]
     faults += [f'kill:checkpoint-write:{rng.randint(1, 3)}' for _ in range(3)]
     faults += [f'kill:atomic-write:{rng.randint(1, 4)}' for _ in range(2)]
     faults += [rng.uniform(0.05, 0.3) for _ in range(3)]
     out = os.path.join(tmp, 'killed')
     kills = kill_and_resume(FREE + ['--out', out], out, faults, ref, 'free run')
     print(f'  free run: {kills} kills of {len(faults)} faults, resumed to the uninterrupted hash')
-    expect(kills >= 14, f'only {kills} of the faults killed the run')
+    # a random moment may come after the run ended (it takes well under 1 s)
+    expect(kills >= 13, f'only {kills} of the faults killed the run')
     return kills
 
 

@@ -64,6 +64,10 @@ typedef struct driver {
   cJSON *args;
   /* the step this invocation started at (after a checkpoint was read) */
   int64_t step0;
+  /* the checkpoint this run starts from (opt->from, or on a fresh restart
+   * of a resumed folder the one its run-args.json records; NULL: none) */
+  const char *from;
+  char from_rec[1024];
 } driver;
 
 static const char *phase_name(int ph) {
@@ -234,6 +238,10 @@ static dx_status args_prepare(driver *d, bool resume, dx_error *err) {
     cJSON *sets = cJSON_AddArrayToObject(d->args, "set");
     for (int k = 0; !resume && o->sets && k < o->nsets; k++)
       cJSON_AddItemToArray(sets, cJSON_CreateString(o->sets[k]));
+    /* the checkpoint the run started from: a resume that finds no checkpoint
+     * of its own starts over from it */
+    if (d->from && !resume) cJSON_AddStringToObject(d->args, "from", d->from);
+    else cJSON_AddNullToObject(d->args, "from");
     cJSON_AddArrayToObject(d->args, "resumed_by");
   }
   if (resume) {
@@ -685,7 +693,22 @@ dx_status dx_sim_run_results(dx_sim *sim, const dx_run_options *opt, dx_run_summ
     }
     resume = false;
     d->fresh_restart = true;
+    /* the run's own record says where it started: the same checkpoint */
+    char rec[1200];
+    snprintf(rec, sizeof rec, "%s/run-args.json", d->dir);
+    FILE *f = opt->from ? NULL : fopen(rec, "rb");
+    if (f) {
+      char buf[65536];
+      size_t n = fread(buf, 1, sizeof buf - 1, f);
+      fclose(f);
+      buf[n] = 0;
+      cJSON *a = cJSON_Parse(buf);
+      const cJSON *fr = a ? cJSON_GetObjectItem(a, "from") : NULL;
+      if (cJSON_IsString(fr)) snprintf(d->from_rec, sizeof d->from_rec, "%s", fr->valuestring);
+      cJSON_Delete(a);
+    }
   }
+  d->from = opt->from ? opt->from : d->from_rec[0] ? d->from_rec : NULL;
   d->resumed = resume;
   DX_GOTO(args_prepare(d, resume, err), done);
   if (resume) {
@@ -699,8 +722,8 @@ dx_status dx_sim_run_results(dx_sim *sim, const dx_run_options *opt, dx_run_summ
                         d->dir);
       goto done;
     }
-    if (opt->from) {
-      DX_GOTO(dx_checkpoint_read(d->sim, opt->from, err), done);
+    if (d->from) {
+      DX_GOTO(dx_checkpoint_read(d->sim, d->from, err), done);
       d->sim->generation++;
     }
   }
