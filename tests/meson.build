@@ -33,6 +33,17 @@ foreach t : dx_tests
   test(t, exe, workdir: meson.project_source_root(), env: test_env, timeout: slow.get(t, 300))
 endforeach
 
+# Allocation-failure injection on the loaders (tests/test_alloc.c): the
+# allocation functions are wrapped at link time so the n-th one can fail.
+alloc_wrap = []
+foreach f : ['malloc', 'calloc', 'realloc', 'aligned_alloc', 'posix_memalign', 'strdup', 'strndup']
+  alloc_wrap += '-Wl,--wrap=' + f
+endforeach
+test('alloc', executable('test_alloc', ['test_alloc.c', 'harness.c'],
+    dependencies: [dexfem_dep], include_directories: include_directories('.'),
+    link_args: alloc_wrap),
+  workdir: meson.project_source_root(), env: test_env, timeout: 300)
+
 # The layering rules of docs/architecture.md on this tree and its objects,
 # and a tree built to break them (so the check is known to fail).
 py3 = find_program('python3')
@@ -43,6 +54,8 @@ test('layers_self_test', py3, args: [files('../tools/check_layers.py'), '--self-
 if get_option('sanitize')
   subdir('sanitize')
 endif
+
+subdir('fuzz')
 
 # The Python module (python/dexfem, ctypes) over this build's shared library.
 # Not in a sanitize build: the Python process would load the instrumented

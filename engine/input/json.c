@@ -335,6 +335,18 @@ static int nesting_at(const char *text, long off) {
   return depth;
 }
 
+/* cJSON_ParseWithLengthOpts (NUL required inside n), tried twice: cJSON
+ * returns NULL both for a syntax error and for a failed allocation, and
+ * a transient allocation failure reported as "invalid JSON near ..." (or,
+ * for a --set value, read as a string) names a fault the file does not
+ * have.  A syntax error fails the second time too; an allocation that fails
+ * twice is still reported as a syntax error (cJSON does not say which). */
+static cJSON *parse_text(const char *text, size_t n, const char **end) {
+  cJSON *r = cJSON_ParseWithLengthOpts(text, n, end, 1);
+  if (!r) r = cJSON_ParseWithLengthOpts(text, n, end, 1);
+  return r;
+}
+
 static dx_status parse_owned(const char *name, char *text, size_t len, dx_json **out,
                              dx_error *err) {
   *out = NULL;
@@ -368,7 +380,7 @@ static dx_status parse_owned(const char *name, char *text, size_t len, dx_json *
   const char *end = NULL;
   /* The length includes the terminating NUL: with require_null_terminated,
    * cJSON looks for the NUL inside the given length. */
-  d->root = cJSON_ParseWithLengthOpts(text, len + 1, &end, 1);
+  d->root = parse_text(text, len + 1, &end);
   if (!d->root) {
     long off = end ? (long)(end - text) : 0;
     if (off < 0 || (size_t)off > len) off = (long)len;
@@ -935,7 +947,7 @@ static cJSON *parse_override_value(const char *v) {
     }
   }
   t[o] = 0;
-  cJSON *r = o ? cJSON_ParseWithLengthOpts(t, o + 1, NULL, 1) : NULL;
+  cJSON *r = o ? parse_text(t, o + 1, NULL) : NULL;
   if (r) {
     unmark(r);
   } else {
@@ -985,6 +997,14 @@ dx_status dx_json_override(dx_json *doc, const char *assignment, dx_error *err) 
       if (last) {
         bool ok = child ? cJSON_ReplaceItemInObjectCaseSensitive(cur, steps[k].key, v)
                         : cJSON_AddItemToObject(cur, steps[k].key, v);
+        /* cJSON's replace puts v in the tree even when copying the key
+         * failed: an item without a name, which every later lookup in this
+         * object stops at (cJSON's get_object_item ends on a NULL name), so
+         * the next --set or the scene reader would see the wrong value */
+        if (ok && !v->string) {
+          cJSON_Delete(cJSON_DetachItemViaPointer(cur, v));
+          return dx_error_set(err, DX_ERR_NOMEM, "--set '%s': out of memory", assignment);
+        }
         if (!ok || !record_tree(doc, v, origin)) {
           if (!ok) cJSON_Delete(v);
           return dx_error_set(err, DX_ERR_NOMEM, "--set '%s': out of memory", assignment);

@@ -57,11 +57,17 @@ static uint64_t fnv64(uint64_t h, const void *data, size_t n) {
 }
 #define FNV0 1469598103934665603ull
 
-uint64_t dx_checkpoint_scene_hash(const dx_scene *scene) {
+/* The hash of dx_checkpoint_scene_hash; DX_ERR_NOMEM when the copy or the
+ * text of the tree could not be made.  Returning 0 there (as the public
+ * function must) made a reader under memory pressure refuse a good file as
+ * "written for another scene", and a writer store hash 0 in a file that no
+ * reader would accept. */
+static dx_status scene_hash(const dx_scene *scene, uint64_t *out, dx_error *err) {
+  *out = 0;
   const cJSON *root = scene->json;
-  if (!root) return 0;
+  if (!root) return DX_OK;
   cJSON *c = cJSON_Duplicate(root, 1);
-  if (!c) return 0;
+  if (!c) return dx_error_set(err, DX_ERR_NOMEM, "out of memory hashing the scene of a checkpoint");
   static const char *const drop[] = {"breakage", "xfem", "output", "threads", "name"};
   for (size_t k = 0; k < sizeof drop / sizeof drop[0]; k++) cJSON_DeleteItemFromObjectCaseSensitive(c, drop[k]);
   cJSON *t = cJSON_GetObjectItemCaseSensitive(c, "time");
@@ -71,10 +77,17 @@ uint64_t dx_checkpoint_scene_hash(const dx_scene *scene) {
   }
   char *s = cJSON_PrintUnformatted(c);
   cJSON_Delete(c);
-  if (!s) return 0;
+  if (!s) return dx_error_set(err, DX_ERR_NOMEM, "out of memory hashing the scene of a checkpoint");
   uint64_t h = fnv64(FNV0, s, strlen(s));
   free(s);
-  return h ? h : 1;
+  *out = h ? h : 1;
+  return DX_OK;
+}
+
+uint64_t dx_checkpoint_scene_hash(const dx_scene *scene) {
+  uint64_t h;
+  dx_error e = {0};
+  return scene_hash(scene, &h, &e) == DX_OK ? h : 0;
 }
 
 /* ---- writing ------------------------------------------------------------- */
@@ -176,7 +189,7 @@ dx_status dx_checkpoint_write(const dx_sim *sim, const char *path, dx_error *err
   h.format = DX_CHECKPOINT_FORMAT;
   h.bom = BOM;
   snprintf(h.version, sizeof h.version, "%s", DX_VERSION_STRING);
-  h.scene_hash = dx_checkpoint_scene_hash(sim->scene);
+  DX_GOTO(scene_hash(sim->scene, &h.scene_hash, err), done);
   h.payload_len = b.n;
   h.checksum = fnv64(FNV0, b.p, b.n);
   h.nsections = nsec;
@@ -324,6 +337,27 @@ static dx_status apply(dx_sim *sim, const char *path, sec *secs, int ns, dx_erro
   for (uint64_t k = 0; k < nc; k++)
     if (ci[k] < 0 || cj[k] <= ci[k] || (uint64_t)cj[k] >= np)
       return fail(err, path, "checkpoint %s: %s", "a contact names a particle that does not exist");
+  /* the contact list is sorted by (i, j) without repeats: the next rebuild
+   * carries the history over by merging on that key */
+  for (uint64_t k = 1; k < nc; k++)
+    if (ci[k] < ci[k - 1] || (ci[k] == ci[k - 1] && cj[k] <= cj[k - 1]))
+      return fail(err, path, "checkpoint %s: %s", "the contact list is not sorted by particle pair");
+  /* indices the arrays are read through: the contact parameters index the
+   * scene's materials by p.material (a file of another build or a damaged
+   * one made dx_contacts_rebuild read past them: found by fuzzing), the
+   * force reduction walks the incidence */
+  for (uint64_t k = 0; k < np; k++)
+    if (pi[2][k] < 0 || pi[2][k] >= sim->scene->nmaterials)
+      return fail(err, path, "checkpoint %s: %s", "a particle's material is not one of the scene's");
+  if (ioff[0] != 0 || (uint64_t)ioff[np] != 2 * nc)
+    return fail(err, path, "checkpoint %s: %s", "the contact incidence does not cover the contacts");
+  for (uint64_t k = 0; k < np; k++) {
+    if (ioff[k + 1] < ioff[k])
+      return fail(err, path, "checkpoint %s: %s", "the contact incidence is not ascending");
+    for (int32_t q = ioff[k]; q < ioff[k + 1]; q++)
+      if (iidx[q] < 0 || (uint64_t)iidx[q] >= nc || (ci[iidx[q]] != (int32_t)k && cj[iidx[q]] != (int32_t)k))
+        return fail(err, path, "checkpoint %s: %s", "the contact incidence names a contact of another particle");
+  }
   npv = np;
   /* the crack state, when both the file and the world have one */
   if (sx && sim->bk) {
@@ -456,7 +490,8 @@ dx_status dx_checkpoint_read(dx_sim *sim, const char *path, dx_error *err) {
                       (unsigned long long)sum, (unsigned long long)h.checksum);
     goto done;
   }
-  uint64_t sh = dx_checkpoint_scene_hash(sim->scene);
+  uint64_t sh;
+  if ((st = scene_hash(sim->scene, &sh, err)) != DX_OK) goto done;
   if (sh != h.scene_hash) {
     st = dx_error_set(err, DX_ERR_CHECKPOINT,
                       "checkpoint %s: written for another scene (scene hash %016llx, this scene %016llx): "
