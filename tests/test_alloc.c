@@ -78,6 +78,9 @@ typedef struct op {
   void (*setup)(void);
   dx_status (*run)(dx_error *e);
   void (*cleanup)(void);
+  /* optional, after a run that succeeded despite a failed allocation: is
+   * the result the one of a run without failure? */
+  bool (*same)(void);
 } op;
 
 /* Every allocation of o fails in turn; the report says how many there were
@@ -91,6 +94,7 @@ static void inject_all(const op *o) {
     counted = 0, injected = 0, fail_at = n;
     dx_status st = o->run(&e);
     fail_at = 0;
+    bool same = st != DX_OK || !injected || !o->same || o->same();
     if (o->cleanup) o->cleanup();
     if (!injected) {
       /* fewer than n allocations: the run without a failure must succeed */
@@ -99,8 +103,11 @@ static void inject_all(const op *o) {
       break;
     }
     if (st == DX_OK) {
-      /* the library retried (engine/input/json.c parse_text) and got it */
+      /* the library retried (engine/input/json.c parse_text) and got it;
+       * a success that lost something on the way is a bug */
       recovered++;
+      DX_EXPECT_MSG(same, "%s: allocation %ld failed and the call succeeded with another result",
+                    o->name, n);
     } else if (!e.message[0]) {
       dx_test_fail(__FILE__, __LINE__, "%s: allocation %ld failed: status %d with no message", o->name,
                    n, (int)st);
@@ -124,6 +131,27 @@ static void scene_free(void) {
   dx_scene_destroy(scene);
   scene = NULL;
 }
+/* the resolved scene of a run without failures, to compare with */
+static char *scene_ref;
+static bool scene_same(void) {
+  char *j = NULL;
+  dx_error e = {0};
+  fail_at = 0;
+  bool same = dx_scene_to_json(scene, &j, &e) == DX_OK && strcmp(j, scene_ref) == 0;
+  free(j);
+  return same;
+}
+static void scene_case(const char *name, dx_status (*run)(dx_error *)) {
+  dx_error e = {0};
+  if (run(&e) != DX_OK || dx_scene_to_json(scene, &scene_ref, &e) != DX_OK) {
+    dx_test_fail(__FILE__, __LINE__, "%s: %s", name, e.message);
+    return;
+  }
+  scene_free();
+  inject_all(&(op){name, NULL, run, scene_free, scene_same});
+  free(scene_ref);
+  scene_ref = NULL;
+}
 static dx_status scene_box(dx_error *e) {
   const char *ov[] = {"gravity=[0,-5]", "materials[0].mu=0.5"};
   return dx_scene_load("scenes/examples/falling-box.json", ov, 2, &scene, e);
@@ -133,8 +161,8 @@ static dx_status scene_full(dx_error *e) {
 }
 
 DX_TEST(scene_load_survives_every_failed_allocation) {
-  inject_all(&(op){"falling-box.json with two --set", NULL, scene_box, scene_free});
-  inject_all(&(op){"tests/scenes/full.json", NULL, scene_full, scene_free});
+  scene_case("falling-box.json with two --set", scene_box);
+  scene_case("tests/scenes/full.json", scene_full);
 }
 
 /* ---- world ---- */
@@ -157,7 +185,7 @@ static void load_base(const char *path, const char *ov) {
 
 DX_TEST(world_creation_survives_every_failed_allocation) {
   load_base("scenes/examples/falling-box.json", NULL);
-  if (base_scene) inject_all(&(op){"dx_sim_create falling-box", NULL, sim_make, sim_free});
+  if (base_scene) inject_all(&(op){"dx_sim_create falling-box", NULL, sim_make, sim_free, NULL});
   dx_scene_destroy(base_scene);
   base_scene = NULL;
 }
@@ -184,7 +212,7 @@ static void checkpoint_case(const char *path, const char *ov, int64_t steps) {
   sim_free();
   char name[300];
   snprintf(name, sizeof name, "dx_sim_restore %s", path);
-  inject_all(&(op){name, sim_setup, restore, sim_free});
+  inject_all(&(op){name, sim_setup, restore, sim_free, NULL});
   remove(ckpt);
   dx_scene_destroy(base_scene);
   base_scene = NULL;
@@ -213,7 +241,7 @@ static void pf_free(void) {
 static dx_status pairs(dx_error *e) { return dx_pairs_file_read("tests/fuzz/corpus/pairs/pairs-3.txt", &pf, e); }
 
 DX_TEST(xfem_scene_and_pairs_survive_every_failed_allocation) {
-  inject_all(&(op){"scenes/verify/center-crack.json", NULL, sif, xs_free});
-  inject_all(&(op){"scenes/verify/granite.json", NULL, braz, xs_free});
-  inject_all(&(op){"pairs-3.txt", NULL, pairs, pf_free});
+  inject_all(&(op){"scenes/verify/center-crack.json", NULL, sif, xs_free, NULL});
+  inject_all(&(op){"scenes/verify/granite.json", NULL, braz, xs_free, NULL});
+  inject_all(&(op){"pairs-3.txt", NULL, pairs, pf_free, NULL});
 }

@@ -238,47 +238,48 @@ static dx_status read_walls(dx_jobj *top, const dx_scene_key *key, dx_scene *sc,
   return DX_OK;
 }
 
-static cJSON *vec_json(const double *v, int n) {
-  cJSON *a = cJSON_CreateArray();
-  for (int k = 0; a && k < n; k++) cJSON_AddItemToArray(a, cJSON_CreateNumber(v[k]));
-  return a;
-}
-
 static cJSON *polygon_json(const dx_scene_body *b) {
   cJSON *a = cJSON_CreateArray();
   for (int k = 0; a && k < b->nverts; k++) {
     double p[2] = {b->vx[k], b->vy[k]};
-    cJSON_AddItemToArray(a, vec_json(p, 2));
+    if (!cJSON_AddItemToArray(a, dx_json_vec_new(p, 2))) {
+      cJSON_Delete(a);
+      return NULL;
+    }
   }
   return a;
 }
 
 /* The "particles" (walls false) or "walls" row: the bodies of that kind in
- * body order, walls with their name, motion and group. */
-static void write_bodies(cJSON *r, const char *key, const dx_scene *sc, bool walls) {
-  cJSON *arr = cJSON_AddArrayToObject(r, key);
-  for (int k = 0; arr && k < sc->nbodies; k++) {
+ * body order, walls with their name, motion and group; false when out of
+ * memory. */
+static bool write_bodies(cJSON *r, const char *key, const dx_scene *sc, bool walls) {
+  cJSON *arr = cJSON_CreateArray();
+  if (!dx_json_add(r, key, arr)) return false;
+  for (int k = 0; k < sc->nbodies; k++) {
     const dx_scene_body *b = &sc->bodies[k];
     if (b->kinematic != walls) continue;
     cJSON *o = cJSON_CreateObject();
-    cJSON_AddItemToArray(arr, o);
-    if (walls) cJSON_AddStringToObject(o, "name", b->name);
-    cJSON_AddItemToObject(o, "vertices", polygon_json(b));
-    if (walls) cJSON_AddStringToObject(o, "motion", wall_motions[b->motion]);
-    cJSON_AddItemToObject(o, "velocity", vec_json(b->vel, 2));
-    cJSON_AddNumberToObject(o, "omega", b->vel[2]);
-    if (walls) cJSON_AddNumberToObject(o, "group", b->group);
-    cJSON_AddNumberToObject(o, "material", b->material);
+    if (!cJSON_AddItemToArray(arr, o)) return false;
+    bool ok = (!walls || dx_json_add(o, "name", cJSON_CreateString(b->name))) &&
+              dx_json_add(o, "vertices", polygon_json(b)) &&
+              (!walls || dx_json_add(o, "motion", cJSON_CreateString(wall_motions[b->motion]))) &&
+              dx_json_add(o, "velocity", dx_json_vec_new(b->vel, 2)) &&
+              dx_json_add(o, "omega", cJSON_CreateNumber(b->vel[2])) &&
+              (!walls || dx_json_add(o, "group", cJSON_CreateNumber(b->group))) &&
+              dx_json_add(o, "material", cJSON_CreateNumber(b->material));
+    if (!ok) return false;
   }
+  return true;
 }
-static void write_particles(cJSON *r, const dx_scene_key *key, const dx_scene *sc,
+static bool write_particles(cJSON *r, const dx_scene_key *key, const dx_scene *sc,
                             const void *base) {
   (void)base;
-  write_bodies(r, key->name, sc, false);
+  return write_bodies(r, key->name, sc, false);
 }
-static void write_walls(cJSON *r, const dx_scene_key *key, const dx_scene *sc, const void *base) {
+static bool write_walls(cJSON *r, const dx_scene_key *key, const dx_scene *sc, const void *base) {
   (void)base;
-  write_bodies(r, key->name, sc, true);
+  return write_bodies(r, key->name, sc, true);
 }
 
 /* ---- hooks of rows with rules of their own --------------------------- */
@@ -465,14 +466,14 @@ static dx_status read_gradation_key(dx_jobj *o, const dx_scene_key *key, dx_scen
   return DX_OK;
 }
 
-static void write_gradation(cJSON *go, const dx_scene_key *key, const dx_scene *sc,
+static bool write_gradation(cJSON *go, const dx_scene_key *key, const dx_scene *sc,
                             const void *base) {
   (void)base;
   const dx_generator *g = &sc->gen;
-  if (!g->ngrad) return;
-  cJSON *gr = cJSON_AddObjectToObject(go, key->name);
-  cJSON_AddItemToObject(gr, "size", vec_json(g->grad_size, g->ngrad));
-  cJSON_AddItemToObject(gr, "passing", vec_json(g->grad_pass, g->ngrad));
+  if (!g->ngrad) return true;
+  cJSON *gr = cJSON_CreateObject();
+  return dx_json_add(go, key->name, gr) && dx_json_add(gr, "size", dx_json_vec_new(g->grad_size, g->ngrad)) &&
+         dx_json_add(gr, "passing", dx_json_vec_new(g->grad_pass, g->ngrad));
 }
 
 /* generator.region: required when enabled without the shear box (the box is
@@ -493,9 +494,9 @@ static dx_status read_region(dx_jobj *o, const dx_scene_key *key, dx_scene *sc, 
   return DX_OK;
 }
 
-static void write_region(cJSON *go, const dx_scene_key *key, const dx_scene *sc,
+static bool write_region(cJSON *go, const dx_scene_key *key, const dx_scene *sc,
                          const void *base) {
-  if (sc->gen.region[2] > sc->gen.region[0]) dx_scene_key_write(go, key, sc, base);
+  return !(sc->gen.region[2] > sc->gen.region[0]) || dx_scene_key_write(go, key, sc, base);
 }
 
 /* generator.max_vertices: at least min_vertices, which also raises the
@@ -777,8 +778,8 @@ static dx_status read_scene(dx_json *doc, const char *path, dx_scene *sc, dx_err
     return node_fail(doc, root, DX_ERR_SCENE, err,
                      "the scene has no particles: give 'particles' or enable 'generator'");
   sc->json = cJSON_CreateObject();
-  dx_scene_table_write(sc->json, &top_table, sc, sc);
-  if (!sc->json) return dx_error_set(err, DX_ERR_NOMEM, "%s: out of memory", path);
+  if (!dx_scene_table_write(sc->json, &top_table, sc, sc))
+    return dx_error_set(err, DX_ERR_NOMEM, "%s: out of memory", path);
   return DX_OK;
 }
 

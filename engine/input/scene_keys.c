@@ -121,59 +121,66 @@ dx_status dx_scene_table_read(dx_jobj *o, const dx_scene_table *t, dx_scene *sc,
   return dx_json_check_unknown(o, err);
 }
 
-static cJSON *vec_json(const double *v, int n) {
+bool dx_json_add(cJSON *o, const char *name, cJSON *item) {
+  if (!item) return false;
+  if (o && cJSON_AddItemToObject(o, name, item)) return true;
+  cJSON_Delete(item);
+  return false;
+}
+
+cJSON *dx_json_vec_new(const double *v, int n) {
   cJSON *a = cJSON_CreateArray();
-  for (int i = 0; a && i < n; i++) cJSON_AddItemToArray(a, cJSON_CreateNumber(v[i]));
+  for (int i = 0; a && i < n; i++)
+    if (!cJSON_AddItemToArray(a, cJSON_CreateNumber(v[i]))) {
+      cJSON_Delete(a);
+      return NULL;
+    }
   return a;
 }
 
-void dx_scene_key_write(cJSON *o, const dx_scene_key *k, const dx_scene *sc, const void *base) {
+bool dx_scene_key_write(cJSON *o, const dx_scene_key *k, const dx_scene *sc, const void *base) {
   const void *p = cfield(base, k);
   switch (k->kind) {
   case DX_KEY_DOUBLE:
-    cJSON_AddNumberToObject(o, k->name, *(const double *)p);
-    return;
+    return dx_json_add(o, k->name, cJSON_CreateNumber(*(const double *)p));
   case DX_KEY_INT:
-    cJSON_AddNumberToObject(o, k->name, (double)dx_scene_key_get_int(k, base));
-    return;
+    return dx_json_add(o, k->name, cJSON_CreateNumber((double)dx_scene_key_get_int(k, base)));
   case DX_KEY_BOOL:
-    cJSON_AddBoolToObject(o, k->name, *(const bool *)p);
-    return;
+    return dx_json_add(o, k->name, cJSON_CreateBool(*(const bool *)p));
   case DX_KEY_ENUM:
-    cJSON_AddStringToObject(o, k->name, k->choices[dx_scene_key_get_int(k, base)]);
-    return;
+    return dx_json_add(o, k->name, cJSON_CreateString(k->choices[dx_scene_key_get_int(k, base)]));
   case DX_KEY_STRING:
-    cJSON_AddStringToObject(o, k->name, p);
-    return;
+    return dx_json_add(o, k->name, cJSON_CreateString(p));
   case DX_KEY_VEC:
-    cJSON_AddItemToObject(o, k->name, vec_json(p, (int)(k->size / sizeof(double))));
-    return;
-  case DX_KEY_OBJECT:
-    dx_scene_table_write(cJSON_AddObjectToObject(o, k->name), k->sub, sc, base);
-    return;
+    return dx_json_add(o, k->name, dx_json_vec_new(p, (int)(k->size / sizeof(double))));
+  case DX_KEY_OBJECT: {
+    cJSON *sub = cJSON_CreateObject();
+    return dx_json_add(o, k->name, sub) && dx_scene_table_write(sub, k->sub, sc, base);
+  }
   case DX_KEY_LIST: {
-    cJSON *arr = cJSON_AddArrayToObject(o, k->name);
-    for (int i = 0; arr && i < dx_scene_key_count(k, base); i++) {
+    cJSON *arr = cJSON_CreateArray();
+    if (!dx_json_add(o, k->name, arr)) return false;
+    for (int i = 0; i < dx_scene_key_count(k, base); i++) {
       cJSON *e = cJSON_CreateObject();
-      cJSON_AddItemToArray(arr, e);
-      dx_scene_table_write(e, k->sub, sc, dx_scene_key_element(k, (void *)base, i));
+      if (!cJSON_AddItemToArray(arr, e) ||
+          !dx_scene_table_write(e, k->sub, sc, dx_scene_key_element(k, (void *)base, i)))
+        return false;
     }
-    return;
+    return true;
   }
   case DX_KEY_CUSTOM:
     break;
   }
   assert(!"a CUSTOM row has a write hook");
+  return false;
 }
 
-void dx_scene_table_write(cJSON *o, const dx_scene_table *t, const dx_scene *sc,
+bool dx_scene_table_write(cJSON *o, const dx_scene_table *t, const dx_scene *sc,
                           const void *base) {
-  if (!o) return; /* out of memory above: shows in the print */
+  if (!o) return false;
   for (int i = 0; i < t->n; i++) {
     const dx_scene_key *k = &t->keys[t->json_order ? t->json_order[i] : i];
-    if (k->write)
-      k->write(o, k, sc, base);
-    else
-      dx_scene_key_write(o, k, sc, base);
+    if (!(k->write ? k->write(o, k, sc, base) : dx_scene_key_write(o, k, sc, base))) return false;
   }
+  return true;
 }

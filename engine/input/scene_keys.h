@@ -47,8 +47,9 @@ typedef struct dx_scene_table dx_scene_table;
  * far, for rules that depend on earlier keys). */
 typedef dx_status (*dx_scene_key_read_fn)(dx_jobj *o, const dx_scene_key *k, dx_scene *sc,
                                           void *base, dx_error *err);
-/* Adds key k of the struct at base to the cJSON object o. */
-typedef void (*dx_scene_key_write_fn)(cJSON *o, const dx_scene_key *k, const dx_scene *sc,
+/* Adds key k of the struct at base to the cJSON object o; false when an
+ * allocation failed (o then lacks the key). */
+typedef bool (*dx_scene_key_write_fn)(cJSON *o, const dx_scene_key *k, const dx_scene *sc,
                                       const void *base);
 
 struct dx_scene_key {
@@ -89,12 +90,18 @@ dx_status dx_scene_table_read(dx_jobj *o, const dx_scene_table *t, dx_scene *sc,
  * it with a changed copy of its row: a default or bound from an earlier key). */
 dx_status dx_scene_key_read(dx_jobj *o, const dx_scene_key *k, dx_scene *sc, void *base,
                             dx_error *err);
-/* Every row of t in json_order (its hook or the generic write).  A failed
- * allocation shows as a missing item: the caller checks the printed text. */
-void dx_scene_table_write(cJSON *o, const dx_scene_table *t, const dx_scene *sc,
+/* Every row of t in json_order (its hook or the generic write); false when
+ * an allocation failed: the tree then lacks items, and a resolved scene
+ * missing keys would hash and print as another scene, so the caller fails. */
+bool dx_scene_table_write(cJSON *o, const dx_scene_table *t, const dx_scene *sc,
                           const void *base);
 /* The generic write of one row by its kind, ignoring k->write. */
-void dx_scene_key_write(cJSON *o, const dx_scene_key *k, const dx_scene *sc, const void *base);
+bool dx_scene_key_write(cJSON *o, const dx_scene_key *k, const dx_scene *sc, const void *base);
+/* Adds item (NULL: a failed allocation) to o under name, freeing it when
+ * the add fails; false then. */
+bool dx_json_add(cJSON *o, const char *name, cJSON *item);
+/* [v0, .., v(n-1)] or NULL when out of memory. */
+cJSON *dx_json_vec_new(const double *v, int n);
 
 /* The value of an INT or ENUM row's field (stored 4 or 8 bytes wide). */
 long dx_scene_key_get_int(const dx_scene_key *k, const void *base);

@@ -277,6 +277,13 @@ static dx_status load_file(const char *path, unsigned char **data, size_t *n, dx
   return DX_OK;
 }
 
+/* Element k of an int32 array inside the file, whatever its alignment. */
+static int32_t at_i32(const void *a, uint64_t k) {
+  int32_t v;
+  memcpy(&v, (const unsigned char *)a + 4 * k, 4);
+  return v;
+}
+
 static dx_status realloc_d(double **a, size_t n, dx_error *err) {
   free(*a);
   *a = aligned_alloc(64, ((n + 1) * sizeof(double) + 63) & ~(size_t)63);
@@ -340,23 +347,27 @@ static dx_status apply(dx_sim *sim, const char *path, sec *secs, int ns, dx_erro
   /* the contact list is sorted by (i, j) without repeats: the next rebuild
    * carries the history over by merging on that key */
   for (uint64_t k = 1; k < nc; k++)
-    if (ci[k] < ci[k - 1] || (ci[k] == ci[k - 1] && cj[k] <= cj[k - 1]))
+    if (at_i32(ci, k) < at_i32(ci, k - 1) || (at_i32(ci, k) == at_i32(ci, k - 1) && at_i32(cj, k) <= at_i32(cj, k - 1)))
       return fail(err, path, "checkpoint %s: %s", "the contact list is not sorted by particle pair");
   /* indices the arrays are read through: the contact parameters index the
    * scene's materials by p.material (a file of another build or a damaged
    * one made dx_contacts_rebuild read past them: found by fuzzing), the
    * force reduction walks the incidence */
   for (uint64_t k = 0; k < np; k++)
-    if (pi[2][k] < 0 || pi[2][k] >= sim->scene->nmaterials)
+    if (at_i32(pi[2], k) < 0 || at_i32(pi[2], k) >= sim->scene->nmaterials)
       return fail(err, path, "checkpoint %s: %s", "a particle's material is not one of the scene's");
-  if (ioff[0] != 0 || (uint64_t)ioff[np] != 2 * nc)
+  /* the incidence follows the contacts' slip bytes: not 4-byte aligned in
+   * the file, so it is read through at_i32 (memcpy) */
+  if (at_i32(ioff, 0) != 0 || (uint64_t)at_i32(ioff, np) != 2 * nc)
     return fail(err, path, "checkpoint %s: %s", "the contact incidence does not cover the contacts");
   for (uint64_t k = 0; k < np; k++) {
-    if (ioff[k + 1] < ioff[k])
-      return fail(err, path, "checkpoint %s: %s", "the contact incidence is not ascending");
-    for (int32_t q = ioff[k]; q < ioff[k + 1]; q++)
-      if (iidx[q] < 0 || (uint64_t)iidx[q] >= nc || (ci[iidx[q]] != (int32_t)k && cj[iidx[q]] != (int32_t)k))
+    int32_t q0 = at_i32(ioff, k), q1 = at_i32(ioff, k + 1);
+    if (q1 < q0) return fail(err, path, "checkpoint %s: %s", "the contact incidence is not ascending");
+    for (int32_t q = q0; q < q1; q++) {
+      int32_t m = at_i32(iidx, (uint64_t)q);
+      if (m < 0 || (uint64_t)m >= nc || (at_i32(ci, (uint64_t)m) != (int32_t)k && at_i32(cj, (uint64_t)m) != (int32_t)k))
         return fail(err, path, "checkpoint %s: %s", "the contact incidence names a contact of another particle");
+    }
   }
   npv = np;
   /* the crack state, when both the file and the world have one */

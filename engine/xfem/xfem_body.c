@@ -234,7 +234,12 @@ dx_status dx_xfem_body_add_crack(dx_xfem_body *b, const double *x, const double 
     b->crack_cap = cap;
   }
   dx_xfem_crack *k = &b->cracks[b->ncrack];
-  if (crack_set(k, x, y, n) != DX_OK) return dx_error_set(err, DX_ERR_NOMEM, "xfem crack: out of memory");
+  if (crack_set(k, x, y, n) != DX_OK) {
+    /* slot ncrack is not counted yet, so dx_xfem_body_destroy would not free
+     * the half that dx_xfem_crack_reserve did get (a leak: test alloc) */
+    crack_free(k);
+    return dx_error_set(err, DX_ERR_NOMEM, "xfem crack: out of memory");
+  }
   /* ends outside (or on) the boundary are clipped to it and are not tips */
   for (int end = 0; end < 2; end++) {
     int a = end ? n - 1 : 0, p = end ? n - 2 : 1;
