@@ -228,6 +228,30 @@ static void slot_name(const dx_world *w, int32_t k, char *buf, size_t n) {
   else snprintf(buf, n, "generated particle %d", k - s->nbodies);
 }
 
+/* A body wholly inside another (the overlap is all of the smaller's area,
+ * or the boundaries do not cross: chord 0) is refused with its own message:
+ * "overlap by 100 %" did not say what is wrong, and initial_overlap.resolve
+ * pushed it by A/L with L = 0, an infinite step that left the world with
+ * non-finite positions and was then accepted (found by tests/test_hard.c). */
+static dx_status check_inside(dx_world *w, dx_error *err) {
+  for (size_t k = 0; k < w->c.count; k++) {
+    if (!(w->ov.area[k] > 0)) continue;
+    int32_t i = w->c.i[k], j = w->c.j[k];
+    double ai = w->p.flags[i] & DX_PF_KINEMATIC ? INFINITY : w->p.area[i];
+    double aj = w->p.flags[j] & DX_PF_KINEMATIC ? INFINITY : w->p.area[j];
+    int32_t in = ai <= aj ? i : j, out = ai <= aj ? j : i;
+    if (w->ov.chord[k] > 0 && w->ov.area[k] < (1 - 1e-9) * fmin(ai, aj)) continue;
+    char nin[48], nout[48];
+    slot_name(w, in, nin, sizeof nin);
+    slot_name(w, out, nout, sizeof nout);
+    return dx_error_set(err, DX_ERR_GEOMETRY,
+                        "%s: %s lies inside %s (their overlap, %.3g m^2, is all of its area): every "
+                        "body must start outside the others (initial_overlap.resolve cannot push it out)",
+                        w->scene->path[0] ? w->scene->path : "scene", nin, nout, w->ov.area[k]);
+  }
+  return DX_OK;
+}
+
 /* Initial overlaps beyond the tolerance are an error, unless the scene asks
  * to resolve them: then overlapping particles are pushed apart along the
  * contact normal by the mean depth A/L (split between two particles, all of
@@ -236,6 +260,7 @@ static dx_status check_initial_overlaps(dx_world *w, dx_error *err) {
   const dx_scene *s = w->scene;
   size_t k;
   double worst = worst_overlap(w, &k);
+  if (worst > s->overlap_tol) DX_CHECK(check_inside(w, err));
   for (int sweep = 0; sweep < 500 && worst > s->overlap_tol && s->resolve_overlaps; sweep++) {
     for (size_t m = 0; m < w->c.count; m++) {
       if (!(w->ov.area[m] > 0)) continue;
@@ -249,6 +274,8 @@ static dx_status check_initial_overlaps(dx_world *w, dx_error *err) {
     dx_transform_ref(&w->p, &w->v);
     DX_CHECK(dx_contacts_rebuild(w, err));
     worst = worst_overlap(w, &k);
+    /* a push may leave one body inside another too */
+    if (worst > s->overlap_tol) DX_CHECK(check_inside(w, err));
   }
   if (worst > s->overlap_tol) {
     char ni[48], nj[48];
