@@ -118,6 +118,29 @@ static int blank_or_comment(const char *s) {
   return *s == '#' || *s == '\n' || *s == '\r' || *s == '\0';
 }
 
+/* Grows every array of pf to n pairs (at least 1) and sets *cap; 0 when out
+ * of memory (the arrays that did grow are kept, dx_pairs_file_destroy frees
+ * them). */
+static int reserve_pairs(dx_pairs_file *pf, size_t n, size_t *cap) {
+  if (n < 1) n = 1;
+  size_t nvmax = 2 * n * DX_MAX_VERTS;
+  void *q;
+#define DX_GROW_(a, m)                         \
+  if (!(q = realloc(a, (m) * sizeof *(a)))) return 0; \
+  a = q
+  DX_GROW_(pf->x, nvmax);
+  DX_GROW_(pf->y, nvmax);
+  DX_GROW_(pf->begin, 2 * n);
+  DX_GROW_(pf->nverts, 2 * n);
+  DX_GROW_(pf->pi, n);
+  DX_GROW_(pf->pj, n);
+  DX_GROW_(pf->ref_area, n);
+  DX_GROW_(pf->ref_chord, n);
+#undef DX_GROW_
+  *cap = n;
+  return 1;
+}
+
 dx_status dx_pairs_file_read(const char *path, dx_pairs_file **out, dx_error *err) {
   *out = NULL;
   FILE *f = fopen(path, "r");
@@ -125,7 +148,7 @@ dx_status dx_pairs_file_read(const char *path, dx_pairs_file **out, dx_error *er
   dx_status st = DX_OK;
   dx_pairs_file *pf = calloc(1, sizeof *pf);
   char *buf = NULL;
-  size_t cap = 0, count = 0, k = 0, nv = 0;
+  size_t cap = 0, count = 0, k = 0, nv = 0, pcap = 0; /* pcap: pairs the arrays hold */
   long line = 0;
   ssize_t len;
   int have_header = 0;
@@ -148,17 +171,11 @@ dx_status dx_pairs_file_read(const char *path, dx_pairs_file **out, dx_error *er
         goto done;
       }
       count = (size_t)n;
-      size_t npoly = 2 * count, nvmax = npoly * DX_MAX_VERTS;
-      pf->x = malloc((nvmax ? nvmax : 1) * sizeof *pf->x);
-      pf->y = malloc((nvmax ? nvmax : 1) * sizeof *pf->y);
-      pf->begin = malloc((npoly ? npoly : 1) * sizeof *pf->begin);
-      pf->nverts = malloc((npoly ? npoly : 1) * sizeof *pf->nverts);
-      pf->pi = malloc((count ? count : 1) * sizeof *pf->pi);
-      pf->pj = malloc((count ? count : 1) * sizeof *pf->pj);
-      pf->ref_area = malloc((count ? count : 1) * sizeof *pf->ref_area);
-      pf->ref_chord = malloc((count ? count : 1) * sizeof *pf->ref_chord);
-      if (!pf->x || !pf->y || !pf->begin || !pf->nverts || !pf->pi || !pf->pj ||
-          !pf->ref_area || !pf->ref_chord) {
+      /* room for the first pairs only: the header's count (up to 2^28) is
+       * not trusted with the allocation, a damaged or hostile header would
+       * ask for up to 270 GB before a single pair is read (found by
+       * fuzzing: ASan's allocator refused 54 GB); reserve_pairs grows it */
+      if (!reserve_pairs(pf, count < 1024 ? count : 1024, &pcap)) {
         st = dx_error_set(err, DX_ERR_NOMEM, "%s: out of memory for %zu pairs", path, count);
         goto done;
       }
@@ -168,6 +185,10 @@ dx_status dx_pairs_file_read(const char *path, dx_pairs_file **out, dx_error *er
     if (k == count) {
       st = dx_error_set(err, DX_ERR_PARSE, "%s:%ld: more pairs than the header's %zu", path, line,
                         count);
+      goto done;
+    }
+    if (k == pcap && k < count && !reserve_pairs(pf, 2 * k < count ? 2 * k : count, &pcap)) {
+      st = dx_error_set(err, DX_ERR_NOMEM, "%s: out of memory for %zu pairs", path, count);
       goto done;
     }
     DX_GOTO(read_polygon(&c, "A", pf, &nv, 2 * k, err), done);
