@@ -131,7 +131,10 @@ int dx_fuzz_scene(const uint8_t *data, size_t n) {
   }
   dx_scene *s = NULL;
   dx_error e = {0};
-  if (write_temp(body, strlen(body)) == 0 && dx_scene_load(temp_path(), ov, nov, &s, &e) == DX_OK) {
+  /* the file gets the raw bytes after the overrides, NUL bytes included
+   * (the reader has a message for those) */
+  size_t off = (size_t)(body - t);
+  if (write_temp(data + off, n - off) == 0 && dx_scene_load(temp_path(), ov, nov, &s, &e) == DX_OK) {
     char *json = NULL;
     if (dx_scene_to_json(s, &json, &e) == DX_OK) free(json);
     step_small(s);
