@@ -114,6 +114,31 @@ DX_TEST(polygons_of_32_vertices_beside_triangles) {
   run_scene(s, 4000, "32-gons and triangles");
 }
 
+/* Most of it at once: rows of 32-gons, triangles, slivers and 12-gons
+ * 2 cm apart, thrown at each other at 2 m/s in a box under gravity, with
+ * breakage on (the slivers set dt: 3000 steps are 17 ms). */
+DX_TEST(mixed_assembly_with_breakage) {
+  dx_scene *s = fx_break_scene(true);
+  s->materials[0].kn = s->materials[0].ks = 2e7;
+  s->materials[0].damping = 0;
+  s->gravity[1] = -9.81;
+  box(s, 0, 0, 1.0, 0.8);
+  for (int r = 0; r < 4; r++)
+    for (int c = 0; c < 5; c++) {
+      double x = 0.1 + 0.2 * c, y = 0.1 + 0.18 * r;
+      dx_scene_body *b;
+      switch ((r + c) % 4) {
+      case 0: b = fx_ngon(s, 32, 0.08, x, y, 0.1 * c); break;
+      case 1: b = fx_ngon(s, 3, 0.08, x, y, 0.2 * r); break;
+      case 2: b = fx_rect(s, x - 0.08, y, x + 0.08, y + 1.6e-4); break;
+      default: b = fx_ngon(s, 12, 0.08, x, y, 0); break;
+      }
+      b->vel[0] = c % 2 ? 1 : -1;
+      b->vel[1] = r % 2 ? -2 : 2;
+    }
+  run_scene(s, 3000, "mixed assembly");
+}
+
 DX_TEST(slivers_of_aspect_ratio_one_to_a_thousand) {
   dx_scene *s = fx_scene();
   s->gravity[1] = -9.81;
