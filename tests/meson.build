@@ -4,7 +4,7 @@
 dx_tests = ['error', 'json', 'scene', 'narrow', 'broad', 'kernels',
             'physics', 'determinism', 'contact_cli', 'shear', 'checkpoint',
             'generate', 'analysis', 'output', 'breakage',
-            'xfem_mesh', 'xfem_sif', 'xfem_grow', 'xfem_brazilian', 'plot', 'api', 'export_cli']
+            'xfem_mesh', 'xfem_sif', 'xfem_grow', 'xfem_brazilian', 'plot', 'api', 'export_cli', 'hard']
 # seconds each test may take on the 2-core CI machine
 slow = {'physics': 900, 'shear': 1200, 'breakage': 1200, 'xfem_sif': 900,
         'xfem_brazilian': 900, 'determinism': 600, 'plot': 600, 'api': 600}
@@ -33,6 +33,17 @@ foreach t : dx_tests
   test(t, exe, workdir: meson.project_source_root(), env: test_env, timeout: slow.get(t, 300))
 endforeach
 
+# Allocation-failure injection on the loaders (tests/test_alloc.c): the
+# allocation functions are wrapped at link time so the n-th one can fail.
+alloc_wrap = []
+foreach f : ['malloc', 'calloc', 'realloc', 'aligned_alloc', 'posix_memalign', 'strdup', 'strndup']
+  alloc_wrap += '-Wl,--wrap=' + f
+endforeach
+test('alloc', executable('test_alloc', ['test_alloc.c', 'harness.c'],
+    dependencies: [dexfem_dep], include_directories: include_directories('.'),
+    link_args: alloc_wrap),
+  workdir: meson.project_source_root(), env: test_env, timeout: 300)
+
 # The layering rules of docs/architecture.md on this tree and its objects,
 # and a tree built to break them (so the check is known to fail).
 py3 = find_program('python3')
@@ -44,9 +55,20 @@ if get_option('sanitize')
   subdir('sanitize')
 endif
 
+subdir('fuzz')
+
 # The Python module (python/dexfem, ctypes) over this build's shared library.
 # Not in a sanitize build: the Python process would load the instrumented
 # library without the ASan runtime, which ASan refuses (as for 'install').
+# Runs killed with SIGKILL at fault points and resumed (docs/testing.md):
+# the release build only (it runs the dexfem command some 30 times).
+if not get_option('sanitize')
+  test('crash', find_program('/usr/bin/python3', 'python3'), args: [files('test_crash.py')],
+    workdir: meson.project_source_root(),
+    env: ['DX_BUILD_DIR=' + meson.project_build_root(), 'OMP_WAIT_POLICY=passive'],
+    depends: [dexfem_exe], timeout: 600)
+endif
+
 if not get_option('sanitize')
   test('python', find_program('/usr/bin/python3', 'python3'), args: [files('test_python.py')],
     workdir: meson.project_source_root(),

@@ -130,20 +130,32 @@ static void scene_diff(const cJSON *a, const cJSON *b, const char *at, char *msg
   if (*len < cap) *len += (size_t)snprintf(msg + *len, cap - *len, "%s%s", *len ? ", " : "", at);
 }
 
-static uint64_t scene_hash_class(const dx_scene *scene, uint32_t cls) {
+/* The hash of the scene for a checkpoint holding a state of class cls;
+ * DX_ERR_NOMEM when the copy or the text of the tree could not be made.
+ * Returning 0 there (as the public function must) made a reader under memory
+ * pressure refuse a good file as "written for another scene", and a writer
+ * store hash 0 in a file that no reader would accept. */
+static dx_status scene_hash_class(const dx_scene *scene, uint32_t cls, uint64_t *out,
+                                  dx_error *err) {
+  *out = 0;
   const cJSON *root = scene->json;
-  if (!root) return 0;
+  if (!root) return DX_OK;
   cJSON *c = hashed_copy(root, cls);
-  if (!c) return 0;
-  char *s = cJSON_PrintUnformatted(c);
+  if (!c) return dx_error_set(err, DX_ERR_NOMEM, "out of memory hashing the scene of a checkpoint");
+  char *t = cJSON_PrintUnformatted(c);
   cJSON_Delete(c);
-  if (!s) return 0;
-  uint64_t h = fnv64(FNV0, s, strlen(s));
-  free(s);
-  return h ? h : 1;
+  if (!t) return dx_error_set(err, DX_ERR_NOMEM, "out of memory hashing the scene of a checkpoint");
+  uint64_t h = fnv64(FNV0, t, strlen(t));
+  free(t);
+  *out = h ? h : 1;
+  return DX_OK;
 }
 
-uint64_t dx_checkpoint_scene_hash(const dx_scene *scene) { return scene_hash_class(scene, CLASS_ANY); }
+uint64_t dx_checkpoint_scene_hash(const dx_scene *scene) {
+  uint64_t h;
+  dx_error e = {0};
+  return scene_hash_class(scene, CLASS_ANY, &h, &e) == DX_OK ? h : 0;
+}
 
 /* ---- writing ------------------------------------------------------------- */
 
@@ -255,7 +267,7 @@ dx_status dx_checkpoint_write(const dx_sim *sim, const char *path, dx_error *err
   /* the state decides which keys a later run may change */
   uint32_t cls = sim->protocol && dx_protocol_at_shear_start(sim->protocol, sim->w) ? CLASS_SHEAR_START
                                                                                    : CLASS_ANY;
-  h.scene_hash = scene_hash_class(sim->scene, cls);
+  DX_GOTO(scene_hash_class(sim->scene, cls, &h.scene_hash, err), done);
   h.reserved0 = cls;
   h.payload_len = b.n;
   h.checksum = fnv64(FNV0, b.p, b.n);
@@ -346,6 +358,13 @@ static dx_status load_file(const char *path, unsigned char **data, size_t *n, dx
   return DX_OK;
 }
 
+/* Element k of an int32 array inside the file, whatever its alignment. */
+static int32_t at_i32(const void *a, uint64_t k) {
+  int32_t v;
+  memcpy(&v, (const unsigned char *)a + 4 * k, 4);
+  return v;
+}
+
 static dx_status realloc_d(double **a, size_t n, dx_error *err) {
   free(*a);
   *a = aligned_alloc(64, ((n + 1) * sizeof(double) + 63) & ~(size_t)63);
@@ -406,6 +425,31 @@ static dx_status apply(dx_sim *sim, const char *path, sec *secs, int ns, dx_erro
   for (uint64_t k = 0; k < nc; k++)
     if (ci[k] < 0 || cj[k] <= ci[k] || (uint64_t)cj[k] >= np)
       return fail(err, path, "checkpoint %s: %s", "a contact names a particle that does not exist");
+  /* the contact list is sorted by (i, j) without repeats: the next rebuild
+   * carries the history over by merging on that key */
+  for (uint64_t k = 1; k < nc; k++)
+    if (at_i32(ci, k) < at_i32(ci, k - 1) || (at_i32(ci, k) == at_i32(ci, k - 1) && at_i32(cj, k) <= at_i32(cj, k - 1)))
+      return fail(err, path, "checkpoint %s: %s", "the contact list is not sorted by particle pair");
+  /* indices the arrays are read through: the contact parameters index the
+   * scene's materials by p.material (a file of another build or a damaged
+   * one made dx_contacts_rebuild read past them: found by fuzzing), the
+   * force reduction walks the incidence */
+  for (uint64_t k = 0; k < np; k++)
+    if (at_i32(pi[2], k) < 0 || at_i32(pi[2], k) >= sim->scene->nmaterials)
+      return fail(err, path, "checkpoint %s: %s", "a particle's material is not one of the scene's");
+  /* the incidence follows the contacts' slip bytes: not 4-byte aligned in
+   * the file, so it is read through at_i32 (memcpy) */
+  if (at_i32(ioff, 0) != 0 || (uint64_t)at_i32(ioff, np) != 2 * nc)
+    return fail(err, path, "checkpoint %s: %s", "the contact incidence does not cover the contacts");
+  for (uint64_t k = 0; k < np; k++) {
+    int32_t q0 = at_i32(ioff, k), q1 = at_i32(ioff, k + 1);
+    if (q1 < q0) return fail(err, path, "checkpoint %s: %s", "the contact incidence is not ascending");
+    for (int32_t q = q0; q < q1; q++) {
+      int32_t m = at_i32(iidx, (uint64_t)q);
+      if (m < 0 || (uint64_t)m >= nc || (at_i32(ci, (uint64_t)m) != (int32_t)k && at_i32(cj, (uint64_t)m) != (int32_t)k))
+        return fail(err, path, "checkpoint %s: %s", "the contact incidence names a contact of another particle");
+    }
+  }
   npv = np;
   /* the crack state, when both the file and the world have one */
   if (sx && sim->bk) {
@@ -578,7 +622,8 @@ dx_status dx_checkpoint_read(dx_sim *sim, const char *path, dx_error *err) {
   const sec *scnj = NULL;
   for (int k = 0; k < ns; k++)
     if (secs[k].tag == T_SCNJ) scnj = &secs[k];
-  uint64_t sh = scene_hash_class(sim->scene, h.reserved0);
+  uint64_t sh;
+  if ((st = scene_hash_class(sim->scene, h.reserved0, &sh, err)) != DX_OK) goto done;
   if (sh != h.scene_hash) {
     /* name the keys, from the scene the file holds (when it does) */
     char keys[768] = "";
