@@ -426,6 +426,9 @@ void dx_protocol_destroy(dx_protocol *p) {
 static dx_status lazy_init(dx_protocol *p, dx_world *w, dx_error *err) {
   size_t n = w->p.count;
   p->ngen = n;
+  /* a checkpoint of the state before the first step may have brought poses
+   * (a saved phase -1 with ngen > 0, a fuzzer's find): they are replaced */
+  free(p->gx), free(p->gy), free(p->gth);
   p->gx = malloc((n + 1) * sizeof(double));
   p->gy = malloc((n + 1) * sizeof(double));
   p->gth = malloc((n + 1) * sizeof(double));
