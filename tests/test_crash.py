@@ -6,7 +6,7 @@ file) and at seeded random moments, 20 kills in all, each resumed with
 --resume: every resumed run ends with the uninterrupted run's state hash and
 series, and after every kill each file in the results folder is either absent
 or one its reader accepts.  Then failed writes (an injected EIO, a file-size
-limit with SIGXFSZ ignored) stop the run with a message naming the file, and
+limit with SIGXFSZ ignored, a read-only folder) stop the run with a message naming the file, and
 the last good checkpoint still resumes to the right end.
 
 usage: test_crash.py [FILTER]   (DX_BUILD_DIR: the build folder; run from the
@@ -184,8 +184,30 @@ def test_failed_writes_name_the_file_and_keep_the_last_checkpoint(tmp):
     expect(r.returncode == 1 and 'File too large' in r.stderr and out in r.stderr,
            f'message: {r.stderr.strip()}')
     expect(not check_folder(out), f'torn files: {check_folder(out)}')
-    # a read-only folder is not tested: the tests run as root, whom the
-    # permission bits do not stop (the injected EIO covers the same path)
+    # a read-only folder: root ignores the permission bits, so the folder is
+    # a tmpfs remounted read-only (skipped where mounting is not allowed)
+    mnt = os.path.join(tmp, 'ro')
+    os.makedirs(mnt)
+    if subprocess.run(['mount', '-t', 'tmpfs', '-o', 'size=64m', 'tmpfs', mnt],
+                      capture_output=True).returncode != 0:
+        print('  read-only folder: skipped (this machine does not let the test mount a tmpfs)')
+        return
+    try:
+        out = os.path.join(mnt, 'run')
+        r = run(FREE + ['--out', out], fault='kill:series-row:100')
+        expect(r.returncode == -signal.SIGKILL, f'exit {r.returncode}')
+        before = sorted(os.listdir(out))
+        expect(subprocess.run(['mount', '-o', 'remount,ro', mnt]).returncode == 0, 'remount ro')
+        r = run(['--out', out, '--resume'])
+        expect(r.returncode == 1 and 'Read-only file system' in r.stderr and out in r.stderr,
+               f'read-only resume: exit {r.returncode}: {r.stderr.strip()}')
+        expect(sorted(os.listdir(out)) == before, 'the read-only folder changed')
+        expect(subprocess.run(['mount', '-o', 'remount,rw', mnt]).returncode == 0, 'remount rw')
+        r = run(['--out', out, '--resume'])
+        expect(r.returncode == 0 and state_hash(out) == state_hash(ref),
+               f'resume after the folder is writable again: {r.stderr}')
+    finally:
+        subprocess.run(['umount', mnt], capture_output=True)
 
 
 def main():
