@@ -63,6 +63,13 @@ def main():
             check(close(float(x["residual_tau"]), res), f"residual tau at {x['sigma_n']} Pa")
             check(float(x["peak_tau"]) > 0 and 0 < float(x["peak_phi_macro"]) < 90,
                   "peak tau > 0 and phi_macro in (0, 90) deg")
+            # one shared sample, re-confined: the servo held each sigma while
+            # shearing (the measured sigma_v within 5 %)
+            sm = float(x["sigma_measured"])
+            check(abs(sm / float(x["sigma_n"]) - 1) < 0.05,
+                  f"sigma_v held at {x['sigma_n']} Pa while shearing (measured {sm:.4g})")
+        check(os.path.isfile(os.path.join(tmp, "runs", "s1-sample", "checkpoint-confined.dxc")),
+              "one sample prepared, its confined checkpoint shared by both stresses")
         with open(os.path.join(tmp, "envelope-fit.csv"), newline="") as f:
             fits = {x["envelope"]: x for x in csv.DictReader(f)}
         (s1, a), (s2, b) = sorted((float(x["sigma_n"]), x) for x in rows)

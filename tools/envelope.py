@@ -5,7 +5,7 @@ Mohr-Coulomb fit tau = c + sigma_n tan(phi) through them.
 
     envelope.py SCENE --sigma 0.5e6,1e6,2e6,4e6 [--seeds 1,2] [--breakage]
                 [--out DIR] [--set key.path=value ...] [--threads N]
-                [--dexfem PATH] [--no-figure]
+                [--dexfem PATH] [--no-figure] [--per-sigma]
 
 Writes to DIR (results/envelope-<scene name> by default):
   runs/s<seed>-<sigma>/  one `dexfem run` results folder per test
@@ -21,16 +21,16 @@ Measures, from each run's series.csv (shearing rows, phase 4):
 The fit is least squares of tau = c + sigma_n tan(phi) over every point (all
 seeds), with sigma_n the prescribed shear_box.sigma_v; R^2 of that fit.
 
-The sample.  Today a run --from a confined checkpoint must keep the scene's
-shear_box.sigma_v (the checkpoint's scene hash refuses another), so every
-normal stress gets its own sample: the same scene and seed, generated,
-compacted (shear_box.compaction_stress) and confined at that sigma.  The
-samples then differ in their compaction stress, not in their particles.
-Once the engine re-confines a checkpoint to a new sigma_v, --shared-sample
-prepares ONE sample per seed (BD, run to the start of shearing and
-checkpointed through the Python module) and shears it at every sigma --from
-that checkpoint: see shared_sample_runs, the only function that differs
-(today dexfem refuses those runs: "written for another scene").
+The sample.  By default ONE sample per seed: the scene with breakage off,
+prepared (compaction at shear_box.compaction_stress, relaxation, confinement)
+and run just past the start of shearing (runs/s<seed>-sample); every normal
+stress is then a run --from its checkpoint-confined.dxc with that
+shear_box.sigma_v: the protocol re-confines the sample to it, servo and
+relaxation as in the first confinement, before shearing
+(docs/direct-shear.md).  The samples sheared below the preparation stress are
+then overconsolidated.  --per-sigma gives every normal stress its own sample
+instead: the same scene and seed, compacted and confined at that sigma
+(shear_box.compaction_stress = sigma_v: each normally consolidated).
 
 Needs the dexfem command (build/dexfem by default, or --dexfem, or
 $DEXFEM) and Debian's /usr/bin/python3 with numpy (matplotlib for the
@@ -101,29 +101,22 @@ def per_sigma_runs(args, seed):
     return out
 
 
-def prepare_sample(args, seed, path):
+def prepare_sample(args, seed):
     """One confined sample per seed, BD (as tools/direct_shear.sh prepares the
-    sample BE starts from), checkpointed at the first shearing step
-    (run(until_rld=0), the Python module over build/libdexfem): the scene
-    and overrides of the shear runs, so only sigma_v differs from them."""
-    if not args.rerun and os.path.isfile(path):
-        return path
-    sys.path.insert(0, os.path.join(ROOT, "python"))
-    import dexfem
-    sets = list(args.set) + [f"seed={seed}", "breakage.enabled=false"]
-    os.makedirs(os.path.dirname(path), exist_ok=True)
-    print(f"envelope: preparing the sample of seed {seed} -> {path}", file=sys.stderr)
-    with dexfem.Simulation(args.scene, overrides=sets) as sim:
-        sim.run(until_rld=0.0)
-        sim.checkpoint(path)
-    return path
+    sample BE starts from): the scene with the shear runs' overrides, run just
+    past the start of shearing; its checkpoint-confined.dxc is the rld-0 state,
+    which a run --from it may shear at another sigma_v (the protocol
+    re-confines it, docs/direct-shear.md) or to another rld_end."""
+    d = os.path.join(args.out, "runs", f"s{seed}-sample")
+    sets = [f"seed={seed}", "breakage.enabled=false", "shear_box.rld_end=0.001"]
+    dexfem_run(args, sets, d)
+    return os.path.join(d, "checkpoint-confined.dxc")
 
 
 def shared_sample_runs(args, seed):
-    """One sample per seed (prepare_sample), sheared at each sigma --from its
-    checkpoint.  Needs the engine's re-confinement to a new sigma_v (until
-    then the checkpoint's scene hash refuses the runs)."""
-    ckpt = prepare_sample(args, seed, os.path.join(args.out, "runs", f"s{seed}-sample.dxc"))
+    """One sample per seed (prepare_sample), re-confined to and sheared at each
+    sigma --from its confined checkpoint (the default).  Returns [(sigma, folder)]."""
+    ckpt = prepare_sample(args, seed)
     out = []
     for s in args.sigma:
         d = os.path.join(args.out, "runs", f"s{seed}-{sigma_tag(s)}")
@@ -289,8 +282,10 @@ def parse(argv):
     p.add_argument("--set", action="append", default=[], help="a scene override for every run")
     p.add_argument("--threads", type=int, default=0)
     p.add_argument("--dexfem", default=os.environ.get("DEXFEM", os.path.join(ROOT, "build", "dexfem")))
-    p.add_argument("--shared-sample", action="store_true",
-                   help="prepare one sample per seed and re-confine it (needs the engine's re-confinement)")
+    p.add_argument("--shared-sample", action="store_true", default=True,
+                   help="one sample per seed, re-confined to each sigma (the default)")
+    p.add_argument("--per-sigma", dest="shared_sample", action="store_false",
+                   help="one sample per sigma instead, compacted at that sigma (normally consolidated)")
     p.add_argument("--rerun", action="store_true", help="run again even where a run folder is complete")
     p.add_argument("--no-figure", action="store_true")
     a = p.parse_args(argv)
