@@ -31,7 +31,7 @@ typedef struct dx_proto_info {
   double top_dy;
   bool row_due;            /* write a series row now */
   bool snapshot_due;       /* write a snapshot now, labelled: */
-  const char *snapshot_label;  /* "end-compaction", "end-confinement", "rld-0", "rld-4", "rld-18", "interval" */
+  const char *snapshot_label;  /* "end-compaction", "rld-0", "rld-4", "rld-N" (N = 100 rld_end) */
   bool checkpoint_due;     /* the confined state: write checkpoint-confined.dxc */
   bool finished;
 } dx_proto_info;
