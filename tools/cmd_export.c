@@ -10,7 +10,7 @@
  *                    per-contact field (fn, ft in N per m of thickness,
  *                    the particle ids id_i, id_j, the contact point, ...).
  * N is the snapshot number of snapshots/index.csv; "last" is its last row, a
- * label (rld-4, end-confinement, ...) the last row with that label.  The files
+ * label (rld-4, end-compaction, ...) the last row with that label.  The files
  * go to DIR (RUN/export by default); their paths are printed. */
 #include <errno.h>
 #include <stdio.h>
