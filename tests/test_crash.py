@@ -125,18 +125,20 @@ def test_kills_at_fault_points_and_random_moments(tmp):
     r = run(FREE + ['--out', ref])
     expect(r.returncode == 0, r.stderr)
     rng = random.Random(20261217)
-    faults = ['kill:checkpoint-write:1', 'kill:series-row:3', 'kill:atomic-write:2']
-    # counts from the start of each (resumed) process, which redoes the rows
-    # since its checkpoint (one every 20 rows): small counts kill soon
-    faults += [f'kill:series-row:{rng.randint(1, 45)}' for _ in range(5)]
-    faults += [f'kill:checkpoint-write:{rng.randint(1, 3)}' for _ in range(3)]
-    faults += [f'kill:atomic-write:{rng.randint(1, 4)}' for _ in range(2)]
-    faults += [rng.uniform(0.05, 0.3) for _ in range(3)]
+    # Counts start again in each resumed process, which goes on from its last
+    # checkpoint (one every 20 rows): counts this small kill every process
+    # before it can reach the end, so all 16 faults are kills.  The random
+    # moments come first, while a process has the whole run ahead of it.
+    faults = [rng.uniform(0.02, 0.12) for _ in range(3)]
+    faults += ['kill:checkpoint-write:1', 'kill:series-row:3', 'kill:atomic-write:2']
+    faults += [f'kill:series-row:{rng.randint(1, 19)}' for _ in range(5)]
+    faults += [f'kill:checkpoint-write:{rng.randint(1, 2)}' for _ in range(3)]
+    faults += [f'kill:atomic-write:{rng.randint(1, 3)}' for _ in range(2)]
     out = os.path.join(tmp, 'killed')
     kills = kill_and_resume(FREE + ['--out', out], out, faults, ref, 'free run')
     print(f'  free run: {kills} kills of {len(faults)} faults, resumed to the uninterrupted hash')
-    # a random moment may come after the run ended (it takes well under 1 s)
-    expect(kills >= 13, f'only {kills} of the faults killed the run')
+    # a random moment may still come after a fast machine ended the process
+    expect(kills >= 14, f'only {kills} of the faults killed the run')
     return kills
 
 
@@ -155,10 +157,10 @@ def test_kills_in_the_fracture_stage(tmp):
     expect(r.returncode == 0, r.stderr)
     out = os.path.join(tmp, 'be-killed')
     # breakage.interval steps apart; the stage runs from the start of shearing
-    faults = ['kill:fracture:3', 'kill:fracture:40', 'kill:fracture:90', 'kill:fracture:150']
+    faults = ['kill:fracture:3', 'kill:fracture:8', 'kill:fracture:2', 'kill:fracture:12']
     kills = kill_and_resume(be + ['--out', out], out, faults, ref, 'breakable run')
     print(f'  breakable run: {kills} kills in the fracture stage, resumed to the uninterrupted hash')
-    expect(kills >= 3, f'only {kills} fracture kills')
+    expect(kills == 4, f'only {kills} fracture kills')
     return kills
 
 
