@@ -15,7 +15,7 @@
 
 #define PY "/usr/bin/python3"
 
-static const char *series_figs[] = {"stress.png", "void_ratio.png", "friction_angles.png",
+static const char *series_figs[] = {"stress.png", "stress_ratio.png", "void_ratio.png", "friction_angles.png",
                                     "cracking.png", "anisotropy.png", "participation.png",
                                     "gradation.png"};
 static const char *snapshot_figs[] = {"assembly.png", "displacement_x.png", "displacement_y.png",

@@ -258,6 +258,47 @@ def fig_stress(results, out):
     return save(fig, out, "stress.png")
 
 
+def fig_stress_ratio(results, out):
+    """τ/σn against RLD: the boundary ratio sb_shear / sb_vertical (what a
+    direct-shear study reports, docs/output-format.md) and the contact one
+    −σ12/σ22; beside it the top wall's vertical displacement (dilation +)."""
+    cs = sample_colours(results)
+    fig, axes = plt.subplots(1, 2, figsize=(10.4, 4.0))
+    drawn = 0
+    for si, res in enumerate(results):
+        c = cs[si] or "tab:blue"
+        try:
+            x = rld_pct(res)
+        except Skip:
+            continue
+        s = res.series
+        if s is None:
+            continue
+        if "sb_shear" in s and "sb_vertical" in s:
+            axes[0].plot(x, s["sb_shear"] / s["sb_vertical"], "-", color=c, lw=1.6,
+                         label=f"boundary τ/σn ({res.label})")
+            drawn += 1
+        if "s12" in s and "s22" in s:
+            axes[0].plot(x, -s["s12"] / s["s22"], ":", color=c, lw=1.2,
+                         label=f"contacts −σ12/σ22 ({res.label})")
+        if "top_wall_dy" in s:
+            axes[1].plot(x, 1e3 * (s["top_wall_dy"] - s["top_wall_dy"][0]), "-", color=c, lw=1.6,
+                         label=res.label)
+    if not drawn:
+        plt.close(fig)
+        raise Skip("no sb_shear/sb_vertical columns")
+    axes[0].set_ylabel("stress ratio τ/σn (-)")
+    axes[1].set_ylabel("top wall Δy since shearing began (mm)")
+    for ax in axes:
+        ax.set_xlabel("relative lateral displacement RLD (%)")
+        ax.grid(alpha=0.3)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=8)
+    fig.suptitle("Stress ratio and dilation vs RLD")
+    fig.tight_layout()
+    return save(fig, out, "stress_ratio.png")
+
+
 def _per_sample_colour(results, out, name, col, ylabel, scale, title):
     fig, ax = plt.subplots(figsize=(6, 4.2))
     drawn = 0
@@ -728,13 +769,14 @@ def fig_polar(results, out, which):
 
 # ------------------------------------------------------------------ driver
 # The figures against RLD: only the runs with a shear box.
-SHEAR_FIGURES = {"stress.png", "void_ratio.png", "friction_angles.png", "cracking.png",
+SHEAR_FIGURES = {"stress.png", "stress_ratio.png", "void_ratio.png", "friction_angles.png", "cracking.png",
                  "anisotropy.png", "participation.png", "profile_x.png", "profile_y.png"}
 BREAKAGE_FIGURES = {"cracking.png"}     # and of those, the breakable runs only
 TIME_FIGURES = {"time_series.png"}      # the runs without a shear box
 
 FIGURES = [
     ("stress.png", fig_stress),
+    ("stress_ratio.png", fig_stress_ratio),
     ("void_ratio.png", lambda r, o: _per_sample_colour(r, o, "void_ratio.png", "void_ratio", "void ratio e (-)",
                                                        1.0, "Void ratio vs RLD (seed Fig. 7b)")),
     ("friction_angles.png", fig_friction),
