@@ -113,9 +113,6 @@ def kill_and_resume(args, out, faults, ref_dir, label):
            f'{label}: hash {state_hash(out)} after {kills} kills, uninterrupted {state_hash(ref_dir)}')
     a = open(os.path.join(out, 'series.csv')).read()
     b = open(os.path.join(ref_dir, 'series.csv')).read()
-    if a != b and os.environ.get('DX_TEST_KEEP'):
-        shutil.copytree(out, os.environ['DX_TEST_KEEP'] + '/killed', dirs_exist_ok=True)
-        shutil.copytree(ref_dir, os.environ['DX_TEST_KEEP'] + '/ref', dirs_exist_ok=True)
     expect(a == b, f'{label}: series.csv differs from the uninterrupted run')
     return kills
 

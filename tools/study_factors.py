@@ -87,20 +87,7 @@ def main():
                     label=label if len(ms) == 1 else None)
         if not ms:
             continue
-        cell = []
-        for k in keys:
-            v = np.array([x[k] for x in ms], dtype=float)
-            sdv = v.std(ddof=1) if len(v) > 1 else 0.0
-            if k.startswith('rld'):
-                cell.append(f'{100 * np.nanmean(v):.1f} ± {100 * sdv:.1f} %')
-            elif k.startswith('phi') or k == 'softening':
-                cell.append(f'{np.nanmean(v):.2f} ± {sdv:.2f}°')
-            elif k == 'steps':
-                cell.append(f'{v.mean():.0f}')
-            elif k == 'inertial':
-                cell.append(f'{v.mean():.2g}')
-            else:
-                cell.append(f'{v.mean():.4f} ± {sdv:.4f}')
+        cell = [st.fmt_cell(k, np.array([x[k] for x in ms], dtype=float)) for k in keys]
         lines.append(f'| {label} | {len(ms)} | ' + ' | '.join(cell) + ' |')
     ax.set_xlabel('RLD (%)')
     ax.set_ylabel('φ, eq. 28, smoothed over 0.5 % RLD (°)')

@@ -120,6 +120,23 @@ def sigma_and_thickness(a, d):
     return sc['shear_box']['sigma_v'], sc.get('thickness', 1.0)
 
 
+def fmt_cell(k, v):
+    """One table cell: the mean over the seeds of measure k (values v) with
+    its standard deviation, in the unit the key implies (RLD in %, angles in
+    degrees, counts and seconds whole)."""
+    mean = np.nanmean(v)
+    sd = np.nanstd(v, ddof=1) if np.count_nonzero(~np.isnan(v)) > 1 else 0.0
+    if k in ('steps', 'wall_s'):
+        return f'{mean:.0f}'
+    if k.startswith('rld'):
+        return f'{100 * mean:.1f} ± {100 * sd:.1f} %'
+    if k.startswith('phi') or k == 'softening':
+        return f'{mean:.2f} ± {sd:.2f}°'
+    if k == 'inertial':
+        return f'{mean:.2g}'
+    return f'{mean:.4f} ± {sd:.4f}'
+
+
 def table(a, kappas, seeds, res):
     import matplotlib
     matplotlib.use('Agg')
@@ -143,19 +160,7 @@ def table(a, kappas, seeds, res):
         for k in keys:
             v = np.array([x[k] for x in ms], dtype=float)
             means[kap][k] = v.mean()
-            sdv = v.std(ddof=1) if len(v) > 1 else 0.0
-            if k in ('steps',):
-                cell.append(f'{v.mean():.0f}')
-            elif k == 'wall_s':
-                cell.append(f'{v.mean():.0f}')
-            elif k in ('rld_peak', 'rld_e_min'):
-                cell.append(f'{100 * v.mean():.1f} ± {100 * sdv:.1f} %')
-            elif k.startswith('phi') or k == 'softening':
-                cell.append(f'{v.mean():.2f} ± {sdv:.2f}°')
-            elif k == 'inertial':
-                cell.append(f'{v.mean():.2g}')
-            else:
-                cell.append(f'{v.mean():.4f} ± {sdv:.4f}')
+            cell.append(fmt_cell(k, v))
         lines.append(f'| {kap:g} | {len(ms)} | ' + ' | '.join(cell) + ' |')
     ref = max(means) if means else None
     lines.append('')

@@ -113,12 +113,6 @@ dx_status dx_series_reopen(const char *path, int64_t last_step, size_t *kept, dx
   return DX_OK;
 }
 
-/* Discards the unwritten bytes of a stream (glibc's __fpurge). */
-static int fpurge_compat(FILE *f) {
-  __fpurge(f);
-  return 0;
-}
-
 dx_status dx_series_row(dx_series *s, const double *v, dx_error *err) {
   int n = dx_series_ncolumns();
   /* the row is written whole or not at all: a write cut short (a full disk,
@@ -133,7 +127,7 @@ dx_status dx_series_row(dx_series *s, const double *v, dx_error *err) {
     int e = errno;
     /* drop what the stream still holds, then the partial bytes on disk */
     if (good >= 0) {
-      (void)fpurge_compat(s->f);
+      __fpurge(s->f); /* glibc (stdio_ext.h) */
       if (ftruncate(fileno(s->f), (off_t)good) == 0) fseek(s->f, good, SEEK_SET);
     }
     return dx_error_set(err, DX_ERR_IO, "cannot write %s: %s", s->path, strerror(e));

@@ -224,17 +224,21 @@ def sample_colours(results):
 
 
 # ------------------------------------------------------------ series figures
-def fig_stress(results, out):
+def rld_runs(results):
+    """(run, its colour, its RLD in %) for each run with an RLD column."""
     cs = sample_colours(results)
+    for si, res in enumerate(results):
+        try:
+            yield res, cs[si] or "tab:blue", rld_pct(res)
+        except Skip:
+            continue
+
+
+def fig_stress(results, out):
     ylabels = ("shear stress in the shear direction (MPa)", "horizontal stress σ11 (MPa)")
     fig, axes = plt.subplots(1, 2, figsize=(10.4, 4.0))
     drawn = 0
-    for si, res in enumerate(results):
-        c = cs[si] or "tab:blue"
-        try:
-            x = rld_pct(res)
-        except Skip:
-            continue
+    for res, c, x in rld_runs(results):
         # series.csv is compression-positive, so shearing the upper half
         # towards +x gives a negative sigma12; the paper plots the shear
         # stress in the shear direction, i.e. -sigma12 here
@@ -262,15 +266,9 @@ def fig_stress_ratio(results, out):
     """τ/σn against RLD: the boundary ratio sb_shear / sb_vertical (what a
     direct-shear study reports, docs/output-format.md) and the contact one
     −σ12/σ22; beside it the top wall's vertical displacement (dilation +)."""
-    cs = sample_colours(results)
     fig, axes = plt.subplots(1, 2, figsize=(10.4, 4.0))
     drawn = 0
-    for si, res in enumerate(results):
-        c = cs[si] or "tab:blue"
-        try:
-            x = rld_pct(res)
-        except Skip:
-            continue
+    for res, c, x in rld_runs(results):
         s = res.series
         if s is None:
             continue
