@@ -77,12 +77,16 @@ def expect(cond, msg):
 
 def kill_and_resume(args, out, faults, ref_dir, label):
     """Runs args into out under each fault in turn (a kill), resuming after
-    each (`dexfem run --resume --out DIR`: the scene, the overrides and the
-    checkpoint it started from come from the folder's own record), then to the
+    each (`dexfem run SCENE --set ... --out DIR --resume`; the checkpoint it
+    started from comes from the folder's own record), then to the
     end; returns the number of kills that happened."""
     kills = 0
     started = False
-    resume = ['--out', out, '--resume']
+    # the scene and overrides again (a run killed before it wrote its record
+    # has none to read), the checkpoint it started from not (--from and
+    # --resume exclude each other: the record gives it)
+    resume = [x for i, x in enumerate(args)
+              if x != '--from' and (i == 0 or args[i - 1] != '--from')] + ['--resume']
     for fault in faults:
         if isinstance(fault, float):
             # a seeded random moment: SIGKILL from outside after `fault` s
@@ -105,7 +109,11 @@ def kill_and_resume(args, out, faults, ref_dir, label):
         bad = check_folder(out)
         expect(not bad, f'{label}: after {fault}: {bad}')
         if os.path.exists(os.path.join(out, 'run.json')):
-            break  # the run finished before the fault was due
+            # the run finished before the fault was due (a random moment on a
+            # fast machine): the next fault gets a fresh run to kill
+            expect(state_hash(out) == state_hash(ref_dir), f'{label}: finished run, wrong hash')
+            shutil.rmtree(out)
+            started = False
     if not os.path.exists(os.path.join(out, 'run.json')):
         r = run(resume)
         expect(r.returncode == 0, f'{label}: final resume: {r.stderr}')
@@ -126,7 +134,12 @@ def test_kills_at_fault_points_and_random_moments(tmp):
     # checkpoint (one every 20 rows): counts this small kill every process
     # before it can reach the end, so all 16 faults are kills.  The random
     # moments come first, while a process has the whole run ahead of it.
-    faults = [rng.uniform(0.02, 0.12) for _ in range(3)]
+    # the random moments fall inside the run: fractions of the reference
+    # run's own wall time (the command's start included)
+    t0 = time.time()
+    expect(run(FREE + ['--out', os.path.join(tmp, 'timed')]).returncode == 0, 'timed run')
+    wall = time.time() - t0
+    faults = [rng.uniform(0.1, 0.6) * wall for _ in range(3)]
     faults += ['kill:checkpoint-write:1', 'kill:series-row:3', 'kill:atomic-write:2']
     faults += [f'kill:series-row:{rng.randint(1, 19)}' for _ in range(5)]
     faults += [f'kill:checkpoint-write:{rng.randint(1, 2)}' for _ in range(3)]
@@ -134,8 +147,9 @@ def test_kills_at_fault_points_and_random_moments(tmp):
     out = os.path.join(tmp, 'killed')
     kills = kill_and_resume(FREE + ['--out', out], out, faults, ref, 'free run')
     print(f'  free run: {kills} kills of {len(faults)} faults, resumed to the uninterrupted hash')
-    # a random moment may still come after a fast machine ended the process
-    expect(kills >= 14, f'only {kills} of the faults killed the run')
+    # a random moment may still come after the process ended (that run is
+    # then checked and started again): the 13 fault points always kill
+    expect(kills >= 13, f'only {kills} of the faults killed the run')
     return kills
 
 
