@@ -8,9 +8,14 @@ at which s11 levels off.  A markdown table (means ± standard deviations over
 the seeds) and a figure of phi against RLD per setting.
 
 usage: tools/study_factors.py --scene S --out DIR [--seeds 1,2,3]
+         [--from 'DIR/k1000-s{seed}/checkpoint-confined.dxc']
          --case 'label:key=value;key=value' [--case ...]
 A case with no overrides ('base:') is the scene as it is.  Finished runs
-(run.json present) are not run again."""
+(run.json present) are not run again.  With --from, every case of a seed
+shears the same prepared sample (a confined checkpoint, '{seed}' replaced by
+the seed), so only the shearing-phase factors (rld_rate, damping, viscous,
+sigma_v) differ between cases; the scene and the overrides must otherwise
+match the checkpoint's."""
 import argparse
 import os
 import subprocess
@@ -46,6 +51,8 @@ def main():
     ap.add_argument('--threads', default='2')
     ap.add_argument('--exe', default=os.path.join(st.ROOT, 'build', 'dexfem'))
     ap.add_argument('--case', action='append', required=True)
+    ap.add_argument('--from', dest='from_ckpt', default=None,
+                    help="confined checkpoint to shear from, '{seed}' replaced by the seed")
     a = ap.parse_args()
     seeds = [int(x) for x in a.seeds.split(',')]
     cases = []
@@ -62,6 +69,8 @@ def main():
                    '--out', d, '--no-figures', '--quiet', '--threads', a.threads, '--force']
             for x in sets:
                 cmd += ['--set', x]
+            if a.from_ckpt:
+                cmd += ['--from', a.from_ckpt.replace('{seed}', str(sd))]
             print(f'factors: {label} seed {sd}', file=sys.stderr, flush=True)
             r = subprocess.run(cmd)
             if r.returncode != 0:
