@@ -36,6 +36,9 @@ static struct {
   size_t n0, n1;
   double e_start, target_e, tol_e, sigma_target;
   int attempts, nonfinite;
+  double mu_c;               /* friction of the accepted preparation */
+  double *x_start;           /* free particles' x, y at the start of shearing (2 per particle) */
+  size_t nx_start;
   row confined;              /* the stresses at the end of confinement (equilibrated) */
   int64_t steps[6];
   double sv_inst_max_err;
@@ -202,7 +205,12 @@ static void ensure_run(void) {
       dx_protocol_stats(fx_sim_of(w)->protocol, w, &st);
       R.e_start = st.void_ratio_start;
       R.attempts = st.attempts;
+      R.mu_c = st.compaction_friction;
       R.len_start = st.box_length;
+      free(R.x_start);
+      R.x_start = malloc(2 * w->p.count * sizeof *R.x_start);
+      R.nx_start = R.x_start ? w->p.count : 0;
+      for (size_t q = 0; q < R.nx_start; q++) R.x_start[2 * q] = w->p.x[q], R.x_start[2 * q + 1] = w->p.y[q];
       for (int q = 0; q < 3; q++) R.end_compaction[q] = st.compaction_end[q];
       R.wall_face_err = side_face_error(w, R.L, &R.side_groups_left);
       sv_sum = tau_sum = 0, nsum = 0;
@@ -457,6 +465,60 @@ static int slice_rows(double t, double rows[TH_ROWS][64], int *ncol, uint64_t *h
   fx_destroy(w);
   dx_scene_destroy(s);
   return ok;
+}
+
+/* A preparation depends on its compaction friction alone (each restarts from
+ * the generated poses with no velocity or contact history), so starting the
+ * search at the friction it accepted must accept the first preparation with
+ * the same sample, bit for bit: what makes compaction_friction_start a cost
+ * saving and not a change of the sample. */
+DX_TEST(search_started_at_its_answer_prepares_the_same_sample_once) {
+  ensure_run();
+  DX_EXPECT(R.attempts > 1 && R.nx_start > 0);
+  if (R.attempts <= 1 || !R.nx_start) return;
+  char ov[64];
+  snprintf(ov, sizeof ov, "shear_box.compaction_friction_start=%.17g", R.mu_c);
+  const char *ovs[] = {ov};
+  dx_scene *s = NULL;
+  dx_world *w = NULL;
+  dx_error e = {0};
+  DX_EXPECT(dx_scene_load("scenes/direct-shear-small.json", ovs, 1, &s, &e) == DX_OK);
+  if (!s) return;
+  DX_EXPECT(fx_sim_create(s, &w, &e) == DX_OK);
+  dx_proto_info in;
+  bool at_start = false;
+  for (int64_t k = 0; w && k < 2000000 && !at_start; k++) {
+    if (dx_sim_step_once(fx_sim_of(w), &in, &e) != DX_OK) break;
+    at_start = in.checkpoint_due;
+  }
+  DX_EXPECT(at_start);
+  if (at_start) {
+    dx_proto_stats st;
+    dx_protocol_stats(fx_sim_of(w)->protocol, w, &st);
+    DX_EXPECT_MSG(st.attempts == 1, "%d preparations", st.attempts);
+    DX_EXPECT(st.void_ratio_start == R.e_start);
+    DX_EXPECT(w->p.count == R.nx_start);
+    size_t differ = 0;
+    for (size_t q = 0; q < w->p.count && q < R.nx_start; q++)
+      differ += w->p.x[q] != R.x_start[2 * q] || w->p.y[q] != R.x_start[2 * q + 1];
+    DX_EXPECT_MSG(differ == 0, "%zu particles elsewhere", differ);
+  }
+  fx_destroy(w);
+  dx_scene_destroy(s);
+}
+
+/* compaction_friction_start above the bracket's upper end is refused by name */
+DX_TEST(search_start_above_the_bracket_is_refused) {
+  const char *ovs[] = {"shear_box.compaction_friction_start=2", "shear_box.compaction_friction_max=1.5"};
+  dx_scene *s = NULL;
+  dx_world *w = NULL;
+  dx_error e = {0};
+  DX_EXPECT(dx_scene_load("scenes/direct-shear-small.json", ovs, 2, &s, &e) == DX_OK);
+  if (!s) return;
+  DX_EXPECT(fx_sim_create(s, &w, &e) == DX_ERR_SCENE);
+  DX_EXPECT_MSG(strstr(e.message, "compaction_friction_start") != NULL, "%s", e.message);
+  fx_destroy(w);
+  dx_scene_destroy(s);
 }
 
 DX_TEST(a_slice_does_not_depend_on_its_thickness) {

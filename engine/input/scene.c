@@ -744,6 +744,8 @@ static const dx_scene_key shear_keys[] = {
    IN(1, 4, false, false), .doc = "generation box length / L; side walls close to L"},
   {NUM("compaction_friction_max", dx_scene, shear.compaction_friction_max), .def = 1.5, GE0(NULL),
    .doc = "upper end of the compaction friction search (>= mu: checked by the protocol)"},
+  {NUM("compaction_friction_start", dx_scene, shear.compaction_friction_start), .def = -1, ANY(NULL),
+   .doc = "friction of the search's first preparation (a known answer saves preparations); < 0 = mu"},
 };
 static const dx_scene_table shear_table = {"shear_box", shear_keys, ROWS(shear_keys), NULL};
 

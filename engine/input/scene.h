@@ -102,6 +102,7 @@ typedef struct dx_shear {
   double compaction_widening;   /* generation box length / L (>= 1): the side walls start this far
                                    apart and close to x = 0 and x = L during compaction */
   double compaction_friction_max; /* upper end of the compaction friction search (>= mu) */
+  double compaction_friction_start; /* friction of the first preparation; < 0: mu */
 } dx_shear;
 
 typedef struct dx_breakage {

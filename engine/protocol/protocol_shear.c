@@ -53,6 +53,7 @@ struct dx_protocol {
   double mu;                /* particle-particle friction of the scene's generator material */
   double dL;                /* side wall travel in compaction: (widening - 1) L / 2 (m) */
   double mu_max;            /* upper end of the compaction friction search */
+  double mu_start;          /* friction of the first preparation (mu unless the scene names one) */
   int gl, gu, gt, gleft, gright; /* indices of the wall groups in w->groups */
   int32_t side[4];          /* particle indices of the side walls (W_LL..W_UR) */
   int32_t top;              /* particle index of the top wall (made at creation: not saved) */
@@ -277,6 +278,11 @@ static dx_status restart_preparation(dx_protocol *p, dx_world *w, dx_error *err)
   }
   group_sides(p, w, true);
   reset_hydro(p);
+  /* the servos read the last measured stresses: as at the first preparation
+   * (none measured yet), or the restart's first step would move the walls
+   * differently and the sample would depend on the preparations before it */
+  p->sigma_v = p->tau = p->balance = 0;
+  p->sigma_h[0] = p->sigma_h[1] = 0;
   w->c.count = 0; /* no contact history survives a restart */
   DX_CHECK(refresh_contacts(p, w, true, err));
   set_phase(p, w, DX_PHASE_COMPACTION);
@@ -285,7 +291,8 @@ static dx_status restart_preparation(dx_protocol *p, dx_world *w, dx_error *err)
 
 /* Next compaction friction after a preparation reached e with mu_c: e grows
  * with friction.  The bracket [lo, hi] starts as [0, mu_max]; the first
- * preparation uses mu (the cheapest outcome when it already fits), the next
+ * preparation uses mu_start (mu, the cheapest outcome when it already fits,
+ * or the scene's compaction_friction_start, a known answer), the next
  * the bracket end on the side of the target, then linear interpolation kept
  * inside the middle 80 % of the bracket. */
 static double next_mu(dx_protocol *p, double e, double target) {
@@ -332,6 +339,15 @@ dx_status dx_protocol_create(dx_world *w, const dx_scene *scene, dx_protocol **o
                         "shear_box.compaction_friction_max: %g is below the particle friction mu = "
                         "%g of material %d (the search bracket is [0, max] and starts at mu)",
                         mx, mu, mat);
+  }
+  p->mu_start = sh->compaction_friction_start < 0 ? p->mu : sh->compaction_friction_start;
+  if (p->mu_start > p->mu_max) {
+    double s0 = p->mu_start, mx = p->mu_max;
+    free(p);
+    return dx_error_set(err, DX_ERR_SCENE,
+                        "shear_box.compaction_friction_start: %g is above compaction_friction_max = %g "
+                        "(the search bracket is [0, max])",
+                        s0, mx);
   }
   /* The sample is generated in a box widened by W = compaction_widening and
    * with the generation area of a [0, L] x [0, 2H] region (a loose random
@@ -446,7 +462,7 @@ static dx_status lazy_init(dx_protocol *p, dx_world *w, dx_error *err) {
   p->lo = 0;
   p->hi = p->mu_max;
   p->e_lo = p->e_hi = NAN;
-  p->mu_c = p->mu;
+  p->mu_c = p->mu_start;
   p->attempt = 0;
   p->e_reached = NAN;
   p->inited = 1;

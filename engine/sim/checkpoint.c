@@ -548,6 +548,7 @@ dx_status dx_checkpoint_read(dx_sim *sim, const char *path, dx_error *err) {
   header h;
   sec secs[64];
   int ns = 0;
+  dx_scene *reread = NULL; /* the file's scene as this build reads it */
   if (n < sizeof h) {
     st = dx_error_set(err, DX_ERR_CHECKPOINT, "checkpoint %s: truncated (%zu bytes, the header alone is %zu)",
                       path, n, sizeof h);
@@ -624,13 +625,35 @@ dx_status dx_checkpoint_read(dx_sim *sim, const char *path, dx_error *err) {
     if (secs[k].tag == T_SCNJ) scnj = &secs[k];
   uint64_t sh;
   if ((st = scene_hash_class(sim->scene, h.reserved0, &sh, err)) != DX_OK) goto done;
+  if (sh != h.scene_hash && scnj) {
+    /* The file's scene read by this build: keys added since it was written
+     * take their defaults, which keep the old behaviour, so a file differs
+     * from this scene only where the re-read scene does (a new key alone
+     * must not orphan every checkpoint written before it). */
+    char *text = malloc(scnj->len + 1);
+    dx_error e2 = {0};
+    if (!text) {
+      st = dx_error_set(err, DX_ERR_NOMEM, "out of memory reading the scene of checkpoint %s", path);
+      goto done;
+    }
+    memcpy(text, scnj->data, scnj->len);
+    text[scnj->len] = 0;
+    uint64_t sh_old = 0;
+    if (dx_scene_parse(path, text, NULL, 0, &reread, &e2) == DX_OK &&
+        scene_hash_class(reread, h.reserved0, &sh_old, &e2) == DX_OK && sh_old == sh)
+      h.scene_hash = sh;
+    free(text);
+  }
   if (sh != h.scene_hash) {
     /* name the keys, from the scene the file holds (when it does) */
     char keys[768] = "";
     size_t kl = 0;
     int room = 12, more = 0;
     if (scnj && sim->scene->json) {
-      cJSON *old = cJSON_ParseWithLength((const char *)scnj->data, scnj->len);
+      /* named from the re-read scene when this build could read it: keys
+       * added since then at their defaults are no difference */
+      cJSON *old = reread && reread->json ? cJSON_Duplicate(reread->json, 1)
+                                          : cJSON_ParseWithLength((const char *)scnj->data, scnj->len);
       cJSON *a = old ? hashed_copy(old, h.reserved0) : NULL, *b = hashed_copy(sim->scene->json, h.reserved0);
       if (a && b) scene_diff(a, b, "", keys, sizeof keys, &kl, &room, &more);
       cJSON_Delete(a), cJSON_Delete(b), cJSON_Delete(old);
@@ -659,6 +682,7 @@ dx_status dx_checkpoint_read(dx_sim *sim, const char *path, dx_error *err) {
     dx_protocol_reconfine(sim->protocol, sim->w);
   if (st == DX_OK) dx_sim_rearm(sim);
 done:
+  dx_scene_destroy(reread);
   free(data);
   return st;
 }
