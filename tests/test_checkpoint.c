@@ -198,6 +198,94 @@ DX_TEST(checkpoint_refuses_damaged_truncated_foreign_and_other_scene) {
   dx_scene_destroy(s);
 }
 
+/* FNV-1a 64, the payload checksum of engine/sim/checkpoint.c */
+static uint64_t fnv64_bytes(const unsigned char *b, size_t n) {
+  uint64_t h = 1469598103934665603ull;
+  for (size_t k = 0; k < n; k++) h = (h ^ b[k]) * 1099511628211ull;
+  return h;
+}
+
+/* The file as an older build would have written it: the resolved scene
+ * (section SCNJ) with `drop` removed and `from` replaced by `to` (same
+ * length), the scene hash of a build whose resolved scene differs (the
+ * header's hash + 1), payload length and checksum recomputed. Returns the
+ * new length, 0 when the edit did not apply. */
+static size_t as_older_build(const unsigned char *b, size_t n, unsigned char *out, const char *drop,
+                             const char *from, const char *to) {
+  const size_t HDR = 80;
+  memcpy(out, b, HDR);
+  size_t q = HDR, o = HDR;
+  int edited = 0;
+  while (q + 16 <= n) {
+    uint32_t tag;
+    uint64_t len;
+    memcpy(&tag, b + q, 4);
+    memcpy(&len, b + q + 8, 8);
+    memcpy(out + o, b + q, 16);
+    const unsigned char *d = b + q + 16;
+    size_t nl = (size_t)len;
+    if (tag == ((uint32_t)'S' | (uint32_t)'C' << 8 | (uint32_t)'N' << 16 | (uint32_t)'J' << 24)) {
+      char *t = malloc(len + 1);
+      memcpy(t, d, len);
+      t[len] = 0;
+      char *k = drop ? strstr(t, drop) : NULL;
+      if (k) memmove(k, k + strlen(drop), strlen(k + strlen(drop)) + 1), edited++;
+      char *f = from ? strstr(t, from) : NULL;
+      if (f) memcpy(f, to, strlen(to)), edited++;
+      nl = strlen(t);
+      memcpy(out + o + 16, t, nl);
+      free(t);
+      uint64_t l64 = nl;
+      memcpy(out + o + 8, &l64, 8);
+    } else {
+      memcpy(out + o + 16, d, nl);
+    }
+    q += 16 + (size_t)len;
+    o += 16 + nl;
+  }
+  uint64_t pl = o - HDR, sum = fnv64_bytes(out + HDR, pl), sh;
+  memcpy(&sh, out + 32, 8);
+  sh += 1;
+  memcpy(out + 32, &sh, 8);
+  memcpy(out + 40, &pl, 8);
+  memcpy(out + 48, &sum, 8);
+  return edited == (drop != NULL) + (from != NULL) ? o : 0;
+}
+
+/* A key added after a file was written (here: compaction_friction_start,
+ * absent from the file's scene, its hash another build's) does not orphan
+ * the file: its scene, read by this build, is this scene. A real difference
+ * in the file's scene is still refused, by name. */
+DX_TEST(checkpoint_of_an_older_build_loads_when_its_scene_reads_the_same) {
+  dx_scene *s = scene(NULL);
+  size_t n;
+  char good[512], old[512];
+  snprintf(good, sizeof good, "%s", path_in_tmp("good-newer.dxc"));
+  snprintf(old, sizeof old, "%s", path_in_tmp("older.dxc"));
+  unsigned char *b = good_file(s, &n, good);
+  unsigned char *o = malloc(n);
+  size_t m = as_older_build(b, n, o, ",\"compaction_friction_start\":-1", NULL, NULL);
+  DX_EXPECT(m > 0 && m < n);
+  put_file(old, o, m);
+  dx_world *w = world(s);
+  dx_error e = {0};
+  DX_EXPECT_MSG(dx_checkpoint_read(fx_sim_of(w), old, &e) == DX_OK, "%s", e.message);
+  fx_destroy(w);
+  /* the same older file with another density is another scene */
+  m = as_older_build(b, n, o, ",\"compaction_friction_start\":-1", "\"density\":2500", "\"density\":2600");
+  DX_EXPECT(m > 0);
+  put_file(old, o, m);
+  expect_refused(s, old, "materials", __LINE__);
+  w = world(s);
+  e.message[0] = 0;
+  DX_EXPECT(dx_checkpoint_read(fx_sim_of(w), old, &e) != DX_OK);
+  DX_EXPECT_MSG(strstr(e.message, "density") != NULL, "%s", e.message);
+  fx_destroy(w);
+  free(o);
+  free(b);
+  dx_scene_destroy(s);
+}
+
 DX_TEST(checkpoint_write_is_atomic) {
   dx_scene *s = scene(NULL);
   dx_world *w = world(s);
