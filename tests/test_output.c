@@ -476,6 +476,12 @@ DX_TEST(shear_run_progress_summary_top_wall_snapshot_times_and_restarts) {
   snprintf(p, sizeof p, "%s/checkpoint-confined.dxc", d2);
   DX_EXPECT_MSG(file_size(p) > 0, "no confined checkpoint after the re-confinement");
   rm_rf(d2);
+  /* the shearing phase's dissipation may differ from the confined sample's */
+  const char *damp[] = {"shear_box.rld_end=0.002", "materials[0].damping=0.3", "materials[0].viscous=0.1"};
+  DX_EXPECT(dx_scene_load("scenes/direct-shear-small.json", damp, 3, &s, &e) == DX_OK);
+  DX_EXPECT_MSG(dx_run(s, &o2, &sum, &e) == DX_OK, "--from with another damping: %s", e.message);
+  dx_scene_destroy(s);
+  rm_rf(d2);
   rm_rf(d);
 }
 

@@ -71,7 +71,9 @@ static uint64_t fnv64(uint64_t h, const void *data, size_t n) {
  *    time.duration;
  * 1, the start of shearing (the confined checkpoint): also
  *    shear_box.sigma_v (the protocol re-confines the sample to it),
- *    shear_box.rld_end and shear_box.rld_rate. */
+ *    shear_box.rld_end, shear_box.rld_rate and every material's damping and
+ *    viscous (the dissipation acts on motion; the confined sample is the
+ *    same sample under another one, which the study of the peak needs). */
 #define CLASS_ANY 0u
 #define CLASS_SHEAR_START 1u
 static cJSON *hashed_copy(const cJSON *root, uint32_t cls) {
@@ -83,6 +85,12 @@ static cJSON *hashed_copy(const cJSON *root, uint32_t cls) {
     for (size_t k = 0; k < sizeof free_keys / sizeof free_keys[0]; k++)
       cJSON_DeleteItemFromObjectCaseSensitive(sb, free_keys[k]);
   }
+  cJSON *mats = cJSON_GetObjectItemCaseSensitive(c, "materials");
+  if (cls == CLASS_SHEAR_START && cJSON_IsArray(mats))
+    for (cJSON *m = mats->child; m; m = m->next) {
+      cJSON_DeleteItemFromObjectCaseSensitive(m, "damping");
+      cJSON_DeleteItemFromObjectCaseSensitive(m, "viscous");
+    }
   static const char *const drop[] = {"breakage", "xfem", "output", "threads", "name"};
   for (size_t k = 0; k < sizeof drop / sizeof drop[0]; k++) cJSON_DeleteItemFromObjectCaseSensitive(c, drop[k]);
   cJSON *t = cJSON_GetObjectItemCaseSensitive(c, "time");
@@ -618,7 +626,8 @@ dx_status dx_checkpoint_read(dx_sim *sim, const char *path, dx_error *err) {
   }
   const char *may = h.reserved0 == CLASS_SHEAR_START
                         ? "breakage, xfem, output, threads, name, time.steps, time.duration, "
-                          "shear_box.sigma_v, shear_box.rld_end and shear_box.rld_rate"
+                          "shear_box.sigma_v, shear_box.rld_end, shear_box.rld_rate and "
+                          "materials[].damping and .viscous"
                         : "breakage, xfem, output, threads, name, time.steps and time.duration";
   const sec *scnj = NULL;
   for (int k = 0; k < ns; k++)
