@@ -14,6 +14,7 @@
 
 #include "engine/output/run_row.h"
 #include "engine/protocol/protocol.h"
+#include "engine/sim/checkpoint.h"
 #include "engine/sim/run.h"
 #include "engine/dem/world.h"
 #include "fixtures.h"
@@ -55,6 +56,7 @@ static struct {
   int side_groups_left;      /* wall particles still in the compaction groups when shearing starts */
   double end_compaction[3];  /* sigma_h left, right, sigma_v at the end of the accepted compaction */
   double L_max_compaction;   /* widest box seen in compaction (m) */
+  char confined_path[128];   /* the confined state written as a checkpoint ("" if the write failed) */
 } R;
 
 /* Average stress over the box area A = L h, -(1/A) sum over the contacts of
@@ -213,6 +215,8 @@ static void ensure_run(void) {
       for (size_t q = 0; q < R.nx_start; q++) R.x_start[2 * q] = w->p.x[q], R.x_start[2 * q + 1] = w->p.y[q];
       for (int q = 0; q < 3; q++) R.end_compaction[q] = st.compaction_end[q];
       R.wall_face_err = side_face_error(w, R.L, &R.side_groups_left);
+      snprintf(R.confined_path, sizeof R.confined_path, "/tmp/dexfem-test-confined-%d.dxc", (int)getpid());
+      if (dx_checkpoint_write(fx_sim_of(w), R.confined_path, &e) != DX_OK) R.confined_path[0] = 0;
       sv_sum = tau_sum = 0, nsum = 0;
       for (int q = 0; q < 6; q++) tens_sum[q] = 0;
     }
@@ -424,6 +428,93 @@ DX_TEST(shear_box_is_exactly_L_long_when_shearing_starts) {
                 R.wall_face_err);
   /* all side walls were regrouped into the lower and upper halves */
   DX_EXPECT_INT(R.side_groups_left, 0);
+}
+
+/* Width (m) of the end blocks over which the other half slides: the upper
+ * left wall (group 102, left of the middle) and the lower right one (group
+ * 101, right of the middle, above the bottom). */
+static void end_block_widths(const dx_world *w, double L, double *ul, double *lr) {
+  *ul = *lr = NAN;
+  for (size_t k = 0; k < w->p.count; k++) {
+    if (!(w->p.flags[k] & DX_PF_KINEMATIC)) continue;
+    int32_t b = w->p.vert_begin[k], n = w->p.vert_count[k];
+    double x0 = INFINITY, x1 = -INFINITY, y1 = -INFINITY;
+    for (int32_t q = b; q < b + n; q++)
+      x0 = fmin(x0, w->v.lx[q]), x1 = fmax(x1, w->v.lx[q]), y1 = fmax(y1, w->p.y[k] + w->v.ly[q]);
+    if (w->p.group[k] == 102 && w->p.x[k] < 0.5 * L) *ul = x1 - x0;
+    if (w->p.group[k] == 101 && w->p.x[k] > 0.5 * L && y1 > 1e-9) *lr = x1 - x0;
+  }
+}
+
+/* The confined checkpoint sheared with another shear_box.rld_end, a key it
+ * may differ in (docs/direct-shear.md, Checkpoints).  Its end blocks were
+ * built for the shared run's rld_end (0.12: 0.12 L + t = 1.02 m wide).  Before
+ * 2026-12-17 the protocol measured the box from the face offsets of the
+ * blocks the new scene builds: loaded for rld_end 0.5 (3.3 m blocks) the right
+ * face was taken 1.14 m inside the box, so the box measured 4.86 m instead of
+ * L = 6 m, the void ratio came out 0.23 lower (-0.02 for 0.206), the servo
+ * held F / 4.86 m at sigma_v (the real stress 19 % low), and the 1.02 m
+ * blocks opened the box at the corners after 17 % RLD.  Now the box is
+ * measured from the walls loaded, and blocks narrower than the travel are
+ * widened outwards; wider ones (rld_end 0.01) are kept. */
+DX_TEST(a_confined_checkpoint_sheared_to_another_rld_end_keeps_its_box) {
+  ensure_run();
+  DX_EXPECT_MSG(R.confined_path[0], "the shared run wrote no confined checkpoint");
+  if (!R.confined_path[0]) return;
+  const double t = 0.3;          /* the small scene's wall_thickness (m) */
+  const double old_width = 0.12 * R.L + t;
+  const char *rld_end[] = {"shear_box.rld_end=0.5", "shear_box.rld_end=0.01"};
+  const double want_width[] = {0.5 * R.L + t, old_width};
+  for (int c = 0; c < 2; c++) {
+    dx_scene *s = NULL;
+    dx_world *w = NULL;
+    dx_error e = {0};
+    DX_EXPECT(dx_scene_load("scenes/direct-shear-small.json", &rld_end[c], 1, &s, &e) == DX_OK);
+    if (!s) return;
+    DX_EXPECT(fx_sim_create(s, &w, &e) == DX_OK);
+    if (!w) {
+      dx_scene_destroy(s);
+      return;
+    }
+    DX_EXPECT_MSG(dx_checkpoint_read(fx_sim_of(w), R.confined_path, &e) == DX_OK, "%s: %s",
+                  rld_end[c], e.message);
+    dx_proto_stats st;
+    dx_protocol_stats(fx_sim_of(w)->protocol, w, &st);
+    fprintf(stderr, "  %s: box %.6f m, e %.6f (at the start of shearing %.6f)\n", rld_end[c],
+            st.box_length, st.void_ratio, R.e_start);
+    DX_EXPECT_NEAR(st.box_length, R.L, 1e-12 * R.L);
+    DX_EXPECT_NEAR(st.void_ratio, R.e_start, 1e-12);
+    double ul, lr;
+    end_block_widths(w, R.L, &ul, &lr);
+    DX_EXPECT_NEAR(ul, want_width[c], 1e-9 * R.L);
+    DX_EXPECT_NEAR(lr, want_width[c], 1e-9 * R.L);
+    /* the inner faces stay on their stops, to the bit of the confined run's */
+    int left = 0;
+    DX_EXPECT_MSG(side_face_error(w, R.L, &left) <= 1e-12 * R.L, "a side wall face moved");
+    /* shearing on, the servo's stress is the top wall's force over L */
+    int gt = -1;
+    for (int g = 0; g < w->ngroups; g++)
+      if (w->groups[g].id == 103) gt = g;
+    DX_EXPECT(gt >= 0);
+    double len_err = 0, sv_err = 0;
+    int shearing = 0;
+    for (int k = 0; k < 200 && gt >= 0; k++) {
+      dx_proto_info in;
+      if (dx_sim_step_once(fx_sim_of(w), &in, &e) != DX_OK) {
+        dx_test_fail(__FILE__, __LINE__, "step: %s", e.message);
+        break;
+      }
+      shearing += in.phase == DX_PHASE_SHEARING;
+      len_err = fmax(len_err, fabs(in.box_length - R.L));
+      sv_err = fmax(sv_err, fabs(in.sigma_v - w->groups[gt].force[1] / R.L) / in.sigma_v);
+    }
+    DX_EXPECT_INT(shearing, 200);
+    DX_EXPECT_MSG(len_err <= 1e-12 * R.L, "box length off L by %.3g m while shearing", len_err);
+    DX_EXPECT_MSG(sv_err <= 1e-9, "sigma_v off F_top / L by %.3g (relative)", sv_err);
+    fx_destroy(w);
+    dx_scene_destroy(s);
+  }
+  remove(R.confined_path);
 }
 
 /* ---- thickness invariance (docs/scene-format.md: kn and ks are per unit

@@ -87,5 +87,14 @@ void dx_protocol_stats(const dx_protocol *p, const dx_world *w, dx_proto_stats *
  * nomem flag). */
 void dx_protocol_save(const dx_protocol *p, dx_bytes_writer *out);
 dx_status dx_protocol_load(dx_protocol *p, const void *buf, size_t n, dx_error *err);
+/* After a checkpoint's particles and vertices replaced the world's (before
+ * its first contact rebuild): the side walls are the file's, which were built
+ * for the shear_box.rld_end of the scene that wrote it, a key a confined
+ * checkpoint may be sheared with another value of.  Takes the inner face
+ * offsets from the loaded walls (the box length, and with it sigma_v and the
+ * void ratio, are measured from the walls really there) and widens the end
+ * blocks outwards where they are shorter than this scene's travel needs
+ * (rld_end L + t), so the box never opens at the corners. */
+void dx_protocol_adopt_walls(dx_protocol *p, dx_world *w);
 
 #endif

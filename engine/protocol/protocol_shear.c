@@ -19,6 +19,7 @@
 #include "engine/dem/contacts.h"
 #include "base/error.h"
 #include "engine/protocol/protocol.h"
+#include "engine/geom/polygon.h"
 
 /* Wall group ids (high, so they do not collide with scene-defined groups).
  * During compaction the side walls form the groups G_LEFT and G_RIGHT (each
@@ -760,6 +761,64 @@ void dx_protocol_stats(const dx_protocol *p, const dx_world *w, dx_proto_stats *
     out->compaction_end[q] = p->end_stress[q];
   }
   out->creep_sigma_h_max = p->creep_max;
+}
+
+/* ---- walls of a loaded checkpoint ----------------------------------------------- */
+
+/* Local x extent (m) of side wall k as loaded: false unless it is the
+ * unrotated 4-vertex block the protocol builds (a damaged or foreign file:
+ * the walls are then left as built). */
+static bool wall_extent(const dx_world *w, int32_t k, double *lo, double *hi) {
+  if (k < 0 || (size_t)k >= w->p.count || w->p.vert_count[k] != 4 || w->p.theta[k] != 0) return false;
+  int32_t b = w->p.vert_begin[k];
+  if (b < 0 || (size_t)b + 4 > w->v.count) return false;
+  double a = INFINITY, z = -INFINITY;
+  for (int q = 0; q < 4; q++) a = fmin(a, w->v.lx[b + q]), z = fmax(z, w->v.lx[b + q]);
+  if (!(z > a) || !isfinite(a) || !isfinite(z)) return false;
+  *lo = a, *hi = z;
+  return true;
+}
+
+/* Moves the outer side of end block k (its vertices at local x `outer`) to
+ * local x `to` (m), keeping the inner face to the bit: its pose stays a
+ * reference point, no longer the centroid, which a kinematic wall never
+ * needs (its mass and inertia are not used; its area and bounding radius
+ * are updated for the output and the broad phase). */
+static void widen_block(dx_world *w, int32_t k, double outer, double to) {
+  int32_t b = w->p.vert_begin[k];
+  for (int q = 0; q < 4; q++)
+    if (w->v.lx[b + q] == outer) {
+      w->v.lx[b + q] = to;
+      w->v.wx[b + q] = w->p.x[k] + to;
+    }
+  double area, cx, cy, polar;
+  dx_polygon_props(w->v.lx + b, w->v.ly + b, 4, &area, &cx, &cy, &polar);
+  const dx_material *m = &w->scene->materials[w->p.material[k]];
+  w->p.area[k] = area;
+  w->p.mass[k] = m->density * area;
+  w->p.inertia[k] = m->density * polar;
+  w->p.radius[k] = dx_polygon_radius(w->v.lx + b, w->v.ly + b, 4, 0, 0);
+}
+
+void dx_protocol_adopt_walls(dx_protocol *p, dx_world *w) {
+  double lo[4], hi[4];
+  for (int s = 0; s < 4; s++)
+    if (!wall_extent(w, p->side[s], &lo[s], &hi[s])) return;
+  /* inner faces: the right side of the left walls, the left side of the
+   * right ones.  For walls built by this scene these are the offsets
+   * dx_protocol_create computed, to the bit (the same subtraction); for
+   * end blocks built for another rld_end they differ by half the change in
+   * width (a confined checkpoint of rld_end 0.002 sheared to 0.18 on an 18 m
+   * box: 1.6 m, and the box measured 16.4 m long) */
+  p->face_off[W_LL] = hi[W_LL], p->face_off[W_UL] = hi[W_UL];
+  p->face_off[W_LR] = lo[W_LR], p->face_off[W_UR] = lo[W_UR];
+  /* the end blocks cover the travel of this scene: rld_end L of lateral
+   * displacement plus the wall thickness (dx_protocol_create); a narrower
+   * block would open the box at the corners once the upper half has moved
+   * by its width.  Wider ones (a smaller rld_end) stay as they are */
+  const double need = w->scene->shear.rld_end * p->L + p->t, tol = 1e-9 * p->L;
+  if (hi[W_UL] - lo[W_UL] < need - tol) widen_block(w, p->side[W_UL], lo[W_UL], hi[W_UL] - need);
+  if (hi[W_LR] - lo[W_LR] < need - tol) widen_block(w, p->side[W_LR], hi[W_LR], lo[W_LR] + need);
 }
 
 /* ---- save / load ---------------------------------------------------------------- */

@@ -491,6 +491,10 @@ static dx_status apply(dx_sim *sim, const char *path, sec *secs, int ns, dx_erro
   w->step = ws.step;
   w->ngroups = (int)ws.ngroups;
   memcpy(w->groups, ws.groups, sizeof w->groups);
+  /* the shear box's walls are now the file's: the protocol measures the box
+   * from them and widens end blocks built for a shorter rld_end (before the
+   * rebuild, which sizes the broad phase from their bounding radii) */
+  if (sim->protocol) dx_protocol_adopt_walls(sim->protocol, w);
   /* a rebuild sizes the broad phase boxes and incidence for this particle
    * count (and gives the BVH the new particles); its contact list is then
    * replaced by the saved one, history and rebuild reference included */
