@@ -600,3 +600,54 @@ DX_TEST(fit_rejects_degenerate_input) {
   DX_EXPECT_INT(dx_anisotropy_fit(2, nx2, ny2, NULL, NULL, &r, &e), DX_OK);
   DX_EXPECT_NEAR(r.a, 0, 1e-15);
 }
+
+/* A square of side a (area a²) squeezed along x by two forces F at the
+ * midpoints of its faces: σ11 = F a / a² = F / a, nothing else; a force
+ * couple along y at the top and bottom faces adds σ12 (symmetrized). */
+DX_TEST(particle_stress_of_a_squeezed_square) {
+  const double a = 0.4, F = 3e5, T = 1e5;
+  double f1[4] = {F, -F, T, -T}, f2[4] = {0, 0, 0, 0};
+  double r1[4] = {-a / 2, a / 2, 0, 0}, r2[4] = {0, 0, -a / 2, a / 2};
+  dx_stress2 s = dx_particle_stress(2, f1, f2, r1, r2, a * a);
+  DX_EXPECT_NEAR(s.s11, F / a, 1e-9 * F / a);
+  DX_EXPECT_NEAR(s.s22, 0, 1e-9 * F / a);
+  DX_EXPECT_NEAR(s.s12, 0, 1e-9 * F / a);
+  /* shear on the bottom and top faces: f = (T, 0) at r = (0, -a/2) and
+   * (-T, 0) at (0, a/2): Σ f1 r2 = -T a, so σ12 = -(1/2)(-T a) / a² = T / (2a) */
+  s = dx_particle_stress(4, f1, f2, r1, r2, a * a);
+  DX_EXPECT_NEAR(s.s11, F / a, 1e-9 * F / a);
+  DX_EXPECT_NEAR(s.s12, 0.5 * T / a, 1e-9 * F / a);
+}
+
+/* Summed over every particle of a network, the particle form is the branch
+ * form of dx_contact_stress (f on i = -f on j, l = x_j - x_i): a random
+ * network of 40 particles and 120 contacts at random points, to rounding. */
+DX_TEST(particle_stress_over_all_particles_is_the_contact_stress) {
+  enum { NP = 40, NC = 120 };
+  double px[NP], py[NP];
+  for (int k = 0; k < NP; k++) px[k] = 10 * rng_uniform(), py[k] = 5 * rng_uniform();
+  double nx[NC], ny[NC], fn[NC], ft[NC], lx[NC], ly[NC];
+  double f1[2 * NC], f2[2 * NC], r1[2 * NC], r2[2 * NC];
+  for (int c = 0; c < NC; c++) {
+    int i = (int)(rng_uniform() * NP), j = (i + 1 + (int)(rng_uniform() * (NP - 1))) % NP;
+    double th = 2 * M_PI * rng_uniform();
+    nx[c] = cos(th), ny[c] = sin(th);
+    fn[c] = 1e5 * (0.1 + rng_uniform()), ft[c] = 4e4 * (rng_uniform() - 0.5);
+    lx[c] = px[j] - px[i], ly[c] = py[j] - py[i];
+    /* a contact point anywhere (not on the branch): the identity holds */
+    double cx = px[i] + rng_uniform() * lx[c] + 0.3 * (rng_uniform() - 0.5);
+    double cy = py[i] + rng_uniform() * ly[c] + 0.3 * (rng_uniform() - 0.5);
+    double g1 = fn[c] * nx[c] - ft[c] * ny[c], g2 = fn[c] * ny[c] + ft[c] * nx[c];
+    f1[2 * c] = -g1, f2[2 * c] = -g2, r1[2 * c] = cx - px[i], r2[2 * c] = cy - py[i];
+    f1[2 * c + 1] = g1, f2[2 * c + 1] = g2, r1[2 * c + 1] = cx - px[j], r2[2 * c + 1] = cy - py[j];
+  }
+  dx_stress2 b = dx_contact_stress(NC, nx, ny, fn, ft, lx, ly, 50.0, NULL);
+  dx_stress2 q = dx_particle_stress(2 * NC, f1, f2, r1, r2, 50.0);
+  double sc = fabs(b.s11) + fabs(b.s22) + fabs(b.s12);
+  DX_EXPECT_NEAR(q.s11, b.s11, 1e-12 * sc);
+  DX_EXPECT_NEAR(q.s22, b.s22, 1e-12 * sc);
+  DX_EXPECT_NEAR(q.s12, b.s12, 1e-12 * sc);
+  /* and a half of the particles is not the whole: the test can fail */
+  dx_stress2 h = dx_particle_stress(NC, f1, f2, r1, r2, 50.0);
+  DX_EXPECT(fabs(h.s11 - b.s11) > 1e-3 * sc);
+}

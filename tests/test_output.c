@@ -382,37 +382,50 @@ DX_TEST(shear_run_progress_summary_top_wall_snapshot_times_and_restarts) {
   DX_EXPECT_MSG(prog_bad == 0, "%d progress reports went backwards", prog_bad);
   DX_EXPECT(sum.steps_run == sum.steps && sum.steps > 0);
   dx_scene_destroy(s);
-  /* top_wall_dy: the last column, 0 at the rld-0 row (the last confinement
-   * row), the top wall's rise while shearing */
+  /* top_wall_dy: 0 at the rld-0 row (the last confinement row), the top
+   * wall's rise while shearing; the middle band's s22 carries the vertical
+   * load across the shear plane (vertical equilibrium of the upper part:
+   * near sb_vertical, less what the side walls' friction takes) */
   snprintf(p, sizeof p, "%s/series.csv", d);
   FILE *f = fopen(p, "r");
   static char line[16384];
   int ncol = dx_series_ncolumns(), rows0 = 0, nshear = 0;
-  double last_conf_dy = NAN;
+  int c_dy = -1, c_s22m = -1, c_phim = -1, c_sv = -1;
+  for (int k = 0; k < ncol; k++) {
+    if (!strcmp(dx_series_columns[k], "top_wall_dy")) c_dy = k;
+    if (!strcmp(dx_series_columns[k], "s22_mid")) c_s22m = k;
+    if (!strcmp(dx_series_columns[k], "phi_mid")) c_phim = k;
+    if (!strcmp(dx_series_columns[k], "sb_vertical")) c_sv = k;
+  }
+  DX_EXPECT(c_dy >= 0 && c_s22m >= 0 && c_phim >= 0 && c_sv >= 0);
+  double last_conf_dy = NAN, ratio_sum = 0;
+  int nmid = 0, bad_phim = 0;
   if (f && fgets(line, sizeof line, f)) {
     char *lastc = strrchr(line, ',');
-    DX_EXPECT_MSG(lastc && !strcmp(lastc + 1, "top_wall_dy\n"), "last column: %s", lastc ? lastc + 1 : "?");
-    DX_EXPECT(!strcmp(dx_series_columns[ncol - 1], "top_wall_dy"));
+    DX_EXPECT_MSG(lastc && !strcmp(lastc + 1, "phi_mid\n"), "last column: %s", lastc ? lastc + 1 : "?");
     while (fgets(line, sizeof line, f)) {
       rows0++;
+      double v[128];
       char *c = line;
       int k = 0;
-      double phase = NAN;
-      for (; c; c = strchr(c, ','), c = c ? c + 1 : NULL, k++) {
-        if (k == 2) phase = strtod(c, NULL);
-        if (k == ncol - 1) {
-          double dy = strtod(c, NULL);
-          if (phase == DX_PHASE_CONFINEMENT) last_conf_dy = dy;
-          if (phase == DX_PHASE_SHEARING) {
-            nshear++;
-            DX_EXPECT(isfinite(dy));
-          }
-        }
+      for (; c && k < 128; c = strchr(c, ','), c = c ? c + 1 : NULL, k++) v[k] = strtod(c, NULL);
+      if (k < ncol) continue;
+      if (v[2] == DX_PHASE_CONFINEMENT) last_conf_dy = v[c_dy];
+      if (v[2] == DX_PHASE_SHEARING) {
+        nshear++;
+        DX_EXPECT(isfinite(v[c_dy]));
+        if (isfinite(v[c_s22m]) && v[c_sv] > 0) ratio_sum += v[c_s22m] / v[c_sv], nmid++;
+        bad_phim += !(v[c_phim] >= 0 && v[c_phim] < 90);
       }
     }
   }
   if (f) fclose(f);
   DX_EXPECT(nshear >= 3);
+  DX_EXPECT_MSG(nmid == nshear && bad_phim == 0, "%d of %d shearing rows with a band stress, %d phi_mid out of range",
+                nmid, nshear, bad_phim);
+  DX_EXPECT_MSG(nmid && ratio_sum / nmid > 0.7 && ratio_sum / nmid < 1.3,
+                "middle band s22 / sb_vertical %.3f over the shearing rows", nmid ? ratio_sum / nmid : NAN);
+  fprintf(stderr, "  middle band s22 / sb_vertical: %.3f (mean of %d shearing rows)\n", nmid ? ratio_sum / nmid : NAN, nmid);
   DX_EXPECT_MSG(last_conf_dy == 0, "top_wall_dy at rld 0: %g", last_conf_dy);
   /* the summary block */
   snprintf(p, sizeof p, "%s/run.json", d);

@@ -143,6 +143,18 @@ dx_stress2 dx_contact_stress(size_t n, const double *nx, const double *ny,
   return (dx_stress2){s11 / area, s22 / area, 0.5 * (s12 + s21) / area};
 }
 
+dx_stress2 dx_particle_stress(size_t n, const double *f1, const double *f2, const double *r1,
+                              const double *r2, double area) {
+  assert(area > 0);
+  double s11 = 0, s22 = 0, s12 = 0;
+  for (size_t k = 0; k < n; k++) {
+    s11 += f1[k] * r1[k];
+    s22 += f2[k] * r2[k];
+    s12 += 0.5 * (f1[k] * r2[k] + f2[k] * r1[k]);
+  }
+  return (dx_stress2){-s11 / area, -s22 / area, -s12 / area};
+}
+
 double dx_anisotropy_pressure(size_t n_contacts, double area, double l0, double f0) {
   assert(area > 0);
   return 0.5 * ((double)n_contacts / area) * l0 * f0;

@@ -79,6 +79,15 @@ dx_stress2 dx_contact_stress(size_t n, const double *nx, const double *ny,
                              const double *lx, const double *ly, double area,
                              double *skew);
 
+/* Average stress over a region from its particles, σ = -(1/A) Σ f ⊗ r
+ * (symmetric part; Pa, compression positive) over entries (particle,
+ * contact): f the contact force on the particle, r the contact point less
+ * the particle's centroid; area the region's (m², per unit thickness).
+ * Summed over every particle of an assembly it is dx_contact_stress of its
+ * contacts (f on i is minus f on j).  Asserts area > 0. */
+dx_stress2 dx_particle_stress(size_t n, const double *f1, const double *f2, const double *r1,
+                              const double *r2, double area);
+
 /* P = 0.5 m_v l0 f0 (eq. 25), m_v = n_contacts / area the contact density
  * (1/m²), l0 the mean branch length (m), f0 from the fit (N). */
 double dx_anisotropy_pressure(size_t n_contacts, double area, double l0, double f0);

@@ -24,7 +24,9 @@ const char *const dx_series_columns[] = {
     "an_eq25", "theta_n_eq25", "at_eq25", "fn_mean0", "n_strong0", "n_medium0", "n_weak0",
     "fn_share_strong0", "fn_share_medium0", "fn_share_weak0",
     /* appended: the top wall's vertical displacement (docs/output-format.md) */
-    "top_wall_dy", NULL};
+    "top_wall_dy",
+    /* appended: the stress and phi of the middle third of the height */
+    "s11_mid", "s22_mid", "s12_mid", "phi_mid", NULL};
 
 int dx_series_ncolumns(void) {
   int n = 0;

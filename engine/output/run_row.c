@@ -115,6 +115,38 @@ dx_status dx_row_compute(const dx_world *w, const dx_row_context *ctx, double *v
   if (ctx->fn_mean0 > 0) v[46] = ctx->fn_mean0;
   v[31] = ctx->cracked_pct, v[32] = ctx->broken_pct, v[33] = ctx->n_fragments;
   v[53] = ctx->top_wall_dy;
+  /* the middle band's stress from its particles (a sub-region: the branch
+   * form of s11 needs the whole assembly, the particle form does not) */
+  if (ctx->band_y1 > ctx->band_y0 && ctx->band_area > 0) {
+    double *e = malloc(8 * n * sizeof(double) + 1);
+    if (!e) {
+      free(buf);
+      return dx_error_set(err, DX_ERR_NOMEM, "out of memory (series row, middle band)");
+    }
+    double *f1 = e, *f2 = e + 2 * n, *r1 = e + 4 * n, *r2 = e + 6 * n;
+    size_t m = 0;
+    for (size_t k = 0; k < c->count; k++) {
+      if (!(c->area[k] > 0)) continue;
+      /* the force on j, fn n + ft t with t = (-ny, nx); minus that on i */
+      double g1 = c->fn[k] * c->nx[k] - c->ft[k] * c->ny[k];
+      double g2 = c->fn[k] * c->ny[k] + c->ft[k] * c->nx[k];
+      int32_t ends[2] = {c->i[k], c->j[k]};
+      for (int side = 0; side < 2; side++) {
+        int32_t a = ends[side];
+        if ((p->flags[a] & DX_PF_KINEMATIC) || !(p->y[a] >= ctx->band_y0 && p->y[a] < ctx->band_y1)) continue;
+        double sg = side ? 1.0 : -1.0;
+        f1[m] = sg * g1, f2[m] = sg * g2;
+        r1[m] = c->px[k] - p->x[a], r2[m] = c->py[k] - p->y[a];
+        m++;
+      }
+    }
+    if (m) {
+      dx_stress2 sm = dx_particle_stress(m, f1, f2, r1, r2, ctx->band_area);
+      v[54] = sm.s11, v[55] = sm.s22, v[56] = sm.s12;
+      v[57] = dx_friction_angle(sm) * RAD2DEG;
+    }
+    free(e);
+  }
   /* overlap depth A/L relative to the smaller particle's equal-area
    * diameter: how far the soft-contact idealization is stretched */
   double osum = 0, omax = 0;

@@ -17,6 +17,10 @@ typedef struct dx_row_context {
    * n_medium0, n_weak0.  <= 0 or NaN: unknown, those columns are NaN. */
   double fn_mean0;
   double top_wall_dy; /* the top wall's displacement since the reference (m, + up); NaN: none */
+  /* the middle band, where the shear band forms: the particles whose
+   * centroid has band_y0 <= y < band_y1 (m); band_y1 <= band_y0: none (the
+   * _mid columns are NaN); band_area its area (m²) */
+  double band_y0, band_y1, band_area;
 } dx_row_context;
 
 /* <fn> over the particle-particle contacts that touch (N, the slice's

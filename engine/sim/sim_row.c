@@ -30,6 +30,11 @@ dx_status dx_sim_row_compute(const dx_sim *s, double *values, dx_error *err) {
     ctx.inertial_number = info->inertial_number;
     ctx.top_wall_dy = info->top_dy;
     ctx.area = info->box_length * info->box_height;
+    /* a third of the current height centred on the shear plane y = H / 2
+     * (the gap between the halves; docs/output-format.md) */
+    const double yp = 0.5 * s->scene->shear.height, hb = info->box_height / 6;
+    ctx.band_y0 = yp - hb, ctx.band_y1 = yp + hb;
+    ctx.band_area = ctx.area / 3;
     dx_proto_stats ps;
     dx_protocol_stats(s->protocol, s->w, &ps);
     ctx.void_ratio = ps.void_ratio;
