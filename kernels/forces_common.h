@@ -18,6 +18,23 @@ static inline void force_none(dx_contacts *c, size_t k) {
   c->fn[k] = c->ft[k] = 0.0;
   c->slip[k] = 0;
   c->age[k] = 0;
+  if (c->hold) c->hold[k] = 0.0; /* the inherited overlap is gone with the overlap */
+}
+
+/* The elastic force fel (N) of contact k less what it still holds: the held
+ * force H0 at creation, released linearly over `release` steps of age
+ * (H0 (release - a) / release at age a), so a newborn contact starts from
+ * the force its parent carried and reaches its own law's over `release`
+ * steps.  A spent hold is cleared (the contact goes back to the fast
+ * kernel's vector path).  Only called with c->hold[k] > 0. */
+static inline double force_held(dx_contacts *c, size_t k, double fel, int32_t release) {
+  int32_t a = c->age[k];
+  if (a >= release) {
+    c->hold[k] = 0.0;
+    return fel;
+  }
+  double h = c->hold[k] * (double)(release - a) / (double)release;
+  return fel > h ? fel - h : 0.0;
 }
 
 /* The law for contact k, from its overlap geometry ov (area m^2, chord m,
@@ -47,6 +64,7 @@ static inline void force_one(const dx_particles *p, const dx_overlap *ov,
     px = 0.5 * (ov->ax[k] + ov->bx[k]);
     py = 0.5 * (ov->ay[k] + ov->by[k]);
   }
+  if (c->hold && c->hold[k] > 0.0) fel = force_held(c, k, fel, cp->release);
   int32_t i = c->i[k], j = c->j[k];
   /* velocity of each body at the contact point: v + omega x r (m/s) */
   double vix = p->vx[i] - p->omega[i] * (py - p->y[i]);

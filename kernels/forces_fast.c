@@ -34,6 +34,12 @@ void DX_FN(dx_forces_fast)(const dx_particles *p, const dx_overlap *ov,
         for (size_t q = k; q < k + DX_W; q++) force_none(c, q);
         continue;
       }
+      /* a lane that holds part of its force (a newborn contact, rare and
+       * short-lived): the whole vector takes the reference's body */
+      if (c->hold && dx_any(dx_gt(dx_load(c->hold + k), zero))) {
+        for (size_t q = k; q < k + DX_W; q++) force_one(p, ov, cp, c, q, same);
+        continue;
+      }
       dx_wd nx = dx_load(ov->nx + k), ny = dx_load(ov->ny + k), L = dx_load(ov->chord + k);
       dx_wd kn = dx_load(cp->kn + k), fel, px, py;
       if (poly) {

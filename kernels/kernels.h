@@ -73,11 +73,17 @@ typedef struct dx_contact_params {
   const double *ks;     /* N/m */
   const double *mu;     /* Coulomb coefficient (mu or mu' for walls) */
   const double *cn;     /* viscous normal damping coefficient, N s/m; NULL: none */
+  int32_t release;      /* steps (of contact age) over which c->hold is released; used only
+                           when c->hold is not NULL, then > 0 */
 } dx_contact_params;
 
 /* From the overlap geometry in c (area, chord, nx, ny, and the chord and
  * centroid in ov), computes fn, ft (history in c->ft), slip, px, py, fx, fy.
- * Velocities are read from p.  ov is indexed like c. */
+ * Velocities are read from p.  ov is indexed like c.  With c->hold, a
+ * contact holding H0 > 0 at age a < release has its elastic force lowered by
+ * H0 (release - a) / release (never below 0); at a >= release, or when the
+ * overlap is gone, its hold is set to 0 (the inherited overlap of a fragment,
+ * docs/breakage.md, "Newborn contacts"). */
 void dx_forces_ref(const dx_particles *p, const dx_overlap *ov,
                    const dx_contact_params *cp, dx_contacts *c);
 void dx_forces_fast(const dx_particles *p, const dx_overlap *ov,

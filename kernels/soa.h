@@ -62,6 +62,10 @@ typedef struct dx_contacts {
   double *l0;             /* energy law reference length (m), fixed per contact */
   uint8_t *slip;          /* 1 when |ft| hit the Coulomb limit this step */
   int32_t *age;           /* steps since the contact formed */
+  double *hold;           /* force held back (N, per unit thickness) of a contact born
+                             overlapping, released linearly over the force kernel's
+                             `release` steps of age (kernels/forces_common.h); NULL in a
+                             world that never holds (breakage off): the law is untouched */
 } dx_contacts;
 
 /* The total force on j (N) of contact k, i receiving the opposite: normal

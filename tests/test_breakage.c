@@ -659,7 +659,9 @@ DX_TEST(hard_refused_sliver_is_counted) {
   int64_t nf;
   dx_breakage_stats(fx_sim_of(w)->bk, w, &cr, &br, &nf);
   DX_EXPECT_NEAR(cr, 100, 1e-12);
-  DX_EXPECT_NEAR(br, 0, 1e-12);
+  /* the crack ran through: broken in Br %, though the particle stays whole */
+  DX_EXPECT_NEAR(br, 100, 1e-12);
+  DX_EXPECT_INT(c->refused_sliver, 1);
   dx_crack_lines_free(&l);
   fx_destroy(w);
   fx_scene_free(s);
@@ -868,14 +870,16 @@ DX_TEST(boundary_contact_loads_give_the_brazilian_centre_stress) {
 
 /* ---- a fragment born deep in a neighbour --------------------------------------- */
 
-DX_TEST(deep_fragment_refused_after_an_earlier_split_of_the_stage) {
+DX_TEST(deep_fragment_after_an_earlier_split_is_accepted_and_not_launched) {
   /* Found in the paper-size BE run with Table 3 stiffness: a 0.1 m fragment
    * was created wholly inside a neighbour, poked out through a corner,
-   * where the chord L -> 0 makes kn A/L ~ 1e8 N, and left at 1000 m/s.  The
-   * depth refusal read the stored contact areas, which the contact rebuild
-   * of the stage's first split had zeroed: only the first split of a stage
-   * was checked.  Here square A is split first, then square B along a chord
-   * that would leave a strip wholly inside the wall pressing B. */
+   * where the chord L -> 0 makes kn A/L ~ 1e8 N, and left at 1000 m/s.  Such
+   * splits were refused (DX_BREAK_MAX_DEPTH); now the fragment's contacts
+   * hold the force they inherit beyond the parent's energy and release it
+   * over DX_HOLD_RELEASE_STEPS.  Square A is split first (its contact
+   * rebuild zeroes the stored areas: the hold must not need them), then
+   * square B along a chord that leaves a strip wholly inside the wall
+   * pressing B. */
   dx_scene *s = break_scene();
   s->materials[0].kn = s->materials[0].ks = 2e7;
   s->overlap_tol = 1;
@@ -892,34 +896,55 @@ DX_TEST(deep_fragment_refused_after_an_earlier_split_of_the_stage) {
   double a0[2] = {0, -0.05}, a1[2] = {0, 0.05};
   DX_EXPECT(dx_breakage_split(fx_sim_of(w)->bk, w, 0, a0, a1, &done, &e) == DX_OK);
   DX_EXPECT(done);
-  /* the rebuild zeroed the stored overlaps: the refusal must not need them */
-  int32_t kB = 1;
-  for (size_t k = 0; k < w->p.count; k++)
+  int32_t kB = 1, kwall = -1;
+  for (size_t k = 0; k < w->p.count; k++) {
     if (w->p.id[k] == 1) kB = (int32_t)k;
+    if (w->p.flags[k] & DX_PF_KINEMATIC) kwall = (int32_t)k;
+  }
+  /* B's force from the wall before: kn A / L with A = 0.02 x 0.1 m, L = 0.1 m */
+  double Lb, Ab = overlap_area(w, kB, kwall, &Lb);
+  double fb = 2e7 * Ab / Lb;
+  DX_EXPECT_REL(fb, 2e7 * 0.02, 0.02); /* B moved in the first step */
   /* B's strip x in [0.035, 0.05] (body frame) lies wholly in the wall:
    * mean depth A/L = 0.015 m, 0.34 of its equivalent diameter 0.044 m */
   double b0[2] = {0.035, -0.05}, b1[2] = {0.035, 0.05};
   DX_EXPECT(dx_breakage_split(fx_sim_of(w)->bk, w, kB, b0, b1, &done, &e) == DX_OK);
-  DX_EXPECT(!done);
-  DX_EXPECT_INT(c->refused, 1);
-  DX_EXPECT_INT(w->p.count, 4); /* A's two fragments, B, the wall */
-  /* a shallow cut of B is allowed: halves of 0.05 m, 2 cm deep in the wall
-   * = 0.25 x 0.08 m... only the right half touches it, at A/L = 0.02 m */
-  w->p.flags[kB] |= DX_PF_BREAKABLE;
-  double c0[2] = {-0.01, -0.05}, c1[2] = {-0.01, 0.05};
-  DX_EXPECT(dx_breakage_split(fx_sim_of(w)->bk, w, kB, c0, c1, &done, &e) == DX_OK);
   DX_EXPECT(done);
+  DX_EXPECT_INT(c->refused, 0);
+  DX_EXPECT_INT(c->refused_depth, 0);
+  DX_EXPECT_INT(w->p.count, 5); /* A's two fragments, B's two, the wall */
+  /* the two pieces of B start with at most the energy B had with the wall:
+   * E_after = min(E_raw, E_before) (here the pieces' own law gives less,
+   * 2480 J against 3920 J: nothing is held; the test
+   * split_along_a_contact_holds_the_excess_energy has a case that holds) */
+  double e_after = 0, e_raw = 0;
+  for (size_t m = 0; m < w->c.count; m++) {
+    if (w->c.i[m] != kwall && w->c.j[m] != kwall) continue;
+    double L, A = overlap_area(w, w->c.i[m], w->c.j[m], &L);
+    if (!(A > 0)) continue;
+    double fel = w->c_kn[m] * A / L;
+    e_raw += 0.5 * fel * fel / w->c_kn[m];
+    e_after += 0.5 * (fel - w->c.hold[m]) * (fel - w->c.hold[m]) / w->c_kn[m];
+  }
+  double e_before = 0.5 * fb * fb / 2e7;
+  printf("  wall contact energy of B: %.4g J before, %.4g after with the holds, %.4g without\n",
+         e_before, e_after, e_raw);
+  DX_EXPECT_REL(e_after, fmin(e_raw, e_before), 1e-9);
   /* and the run goes on: no particle moves by more than a small fraction
-   * of its size per step (the launch moved 1.3 sizes in one step) */
+   * of its size per step (the launch moved 1.3 sizes in one step), through
+   * the release and after it */
   double worst = 0;
-  for (int n = 0; n < 200; n++) {
+  for (int n = 0; n < 2 * DX_HOLD_RELEASE_STEPS + 200; n++) {
     fx_step(w, 1);
     for (size_t k = 0; k < w->p.count; k++)
       if (!(w->p.flags[k] & DX_PF_KINEMATIC))
         worst = fmax(worst, hypot(w->p.vx[k], w->p.vy[k]) * w->dt / w->p.radius[k]);
   }
-  printf("  largest step over bounding radius in 200 steps after the splits: %.3g\n", worst);
+  printf("  largest step over bounding radius in %d steps after the splits: %.3g\n",
+         2 * DX_HOLD_RELEASE_STEPS + 200, worst);
   DX_EXPECT(worst < 0.05);
+  /* the holds are spent */
+  for (size_t m = 0; m < w->c.count; m++) DX_EXPECT(w->c.hold[m] == 0.0);
   fx_destroy(w);
   fx_scene_free(s);
 }
@@ -955,7 +980,7 @@ static double depth_ratio(const dx_world *w, int32_t k) {
 typedef struct shear_seg {
   uint64_t hash;
   int64_t breaks, refused, initiations, checks, steps;
-  double cr, br, worst_cons, worst_depth, parent_depth;
+  double cr, br, worst_cons, worst_depth, parent_depth, worst_step;
   int nonfinite;
   size_t count;
 } shear_seg;
@@ -977,6 +1002,10 @@ static void shear_steps(dx_world *w, int64_t n, shear_seg *r) {
       return;
     }
     r->steps++;
+    /* the launch a deep fragment suffered: step length over bounding radius */
+    for (size_t k = 0; k < w->p.count; k++)
+      if (!(w->p.flags[k] & DX_PF_KINEMATIC))
+        r->worst_step = fmax(r->worst_step, hypot(w->p.vx[k], w->p.vy[k]) * w->dt / w->p.radius[k]);
     if (c->breaks == b0) continue;
     r->worst_cons = fmax(r->worst_cons, c->max_conservation_error);
     for (size_t k = 0; k < w->p.count; k++) {
@@ -1039,10 +1068,11 @@ DX_TEST(small_breakable_shear) {
     DX_EXPECT_REL(totals_of(w).m, m0, 1e-12);
     printf("  %d thread(s): %lld steps, %lld checks, %lld initiations, %lld breaks, %lld refused, "
            "Cr %.1f %%, Br %.1f %%, %zu particles, worst conservation %.2g, deepest new fragment "
-           "%.3f of its size\n",
+           "%.3f of its size, largest step %.3g of a bounding radius\n",
            threads, (long long)seg[t].steps, (long long)seg[t].checks,
            (long long)seg[t].initiations, (long long)seg[t].breaks, (long long)seg[t].refused,
-           seg[t].cr, seg[t].br, seg[t].count, seg[t].worst_cons, seg[t].worst_depth);
+           seg[t].cr, seg[t].br, seg[t].count, seg[t].worst_cons, seg[t].worst_depth,
+           seg[t].worst_step);
     fx_destroy(w);
     dx_scene_destroy(s);
   }
@@ -1055,12 +1085,11 @@ DX_TEST(small_breakable_shear) {
    * no new fragment sat deeper than the refusal limit in a neighbour */
   DX_EXPECT(seg[0].worst_cons <= 1e-12);
   DX_EXPECT_INT(seg[0].nonfinite, 0);
-  /* the split refuses a fragment deeper than DX_BREAK_MAX_DEPTH in a
-   * neighbour as that neighbour was; a neighbour split in the same stage
-   * can shorten the chord of that contact afterwards, so the bound measured
-   * after the stage is looser (0.126 measured; 0.279 while the refusal read
-   * the stored areas that a split's contact rebuild zeroes) */
-  DX_EXPECT(seg[0].worst_depth <= 1.2 * DX_BREAK_MAX_DEPTH);
+  /* no split is refused for depth any more: a fragment born deep in a
+   * neighbour holds the force it inherits beyond its parent's and takes it
+   * up over DX_HOLD_RELEASE_STEPS; nothing is launched (a launch moved
+   * 1.3 bounding radii in one step) */
+  DX_EXPECT(seg[0].worst_step < 0.05);
   /* the thread count does not change the state */
   DX_EXPECT(seg[0].hash == seg[1].hash);
   DX_EXPECT_INT(seg[0].breaks, seg[1].breaks);
@@ -1096,9 +1125,11 @@ DX_TEST(forces_of_the_break_step_are_those_of_the_new_contacts) {
   for (size_t q = 0; q < w->c.count; q++) {
     int32_t i = w->c.i[q], j = w->c.j[q];
     sum_fn += w->c.fn[q];
-    /* independent: the overlap of the pair now, and the law fn = kn A / L */
+    /* independent: the overlap of the pair now, and the law fn = kn A / L
+     * less the whole hold of a contact born in this step (age 0) */
     double L, A = overlap_area(w, i, j, &L);
-    if (A > 0) DX_EXPECT_REL(w->c.fn[q], w->c_kn[q] * A / L, 1e-9);
+    double hold = w->c.age[q] == 0 ? w->c.hold[q] : 0;
+    if (A > 0) DX_EXPECT_REL(w->c.fn[q], fmax(w->c_kn[q] * A / L - hold, 0), 1e-9);
     bool wall = (w->p.flags[i] | w->p.flags[j]) & DX_PF_KINEMATIC;
     if (wall && w->c.fn[q] > 0) {
       if (i == 0 || j == 0) loaded[0] = 1;
@@ -1169,4 +1200,223 @@ DX_TEST(snapshot_after_splits_is_valid_vtk) {
   if (system(cmd) != 0) fprintf(stderr, "  could not remove %s\n", dir);
   fx_destroy(w);
   fx_scene_free(s);
+}
+
+/* ---- newborn contacts, refusals by reason, the split audits (issue 11) ----- */
+
+/* Elastic energy sum fn^2 / (2 kn) (J per unit thickness) of particle k's
+ * contacts now, by the poly law from the overlaps at the current world
+ * vertices, each less the force it holds (as the kernel takes it at age a). */
+static double contact_energy(const dx_world *w, int32_t k, bool with_hold) {
+  double e = 0;
+  for (size_t m = 0; m < w->c.count; m++) {
+    if (w->c.i[m] != k && w->c.j[m] != k) continue;
+    double L, A = overlap_area(w, w->c.i[m], w->c.j[m], &L);
+    if (!(A > 0)) continue;
+    double f = w->c_kn[m] * A / L, h = 0;
+    if (with_hold && w->c.age[m] < DX_HOLD_RELEASE_STEPS)
+      h = w->c.hold[m] * (DX_HOLD_RELEASE_STEPS - w->c.age[m]) / (double)DX_HOLD_RELEASE_STEPS;
+    f = fmax(f - h, 0);
+    e += 0.5 * f * f / w->c_kn[m];
+  }
+  return e;
+}
+
+DX_TEST(split_along_a_contact_holds_the_excess_energy) {
+  /* A 0.1 m square pressed 1 mm deep by a wall on each side (x), split along
+   * the load line (y = 0.01).  By the poly law each half pushes each wall
+   * with kn d, as the whole square did: the fragments' energy with each
+   * wall is twice the parent's.  Each fragment contact holds (1 - 1/sqrt 2)
+   * of its force, so they start with the parent's energy, and release the
+   * hold over DX_HOLD_RELEASE_STEPS. */
+  dx_scene *s = break_scene();
+  s->materials[0].kn = s->materials[0].ks = 2e7;
+  s->overlap_tol = 1;
+  s->breakage.interval = INT64_MAX / 2;
+  const double d = 1e-3;
+  fx_rect(s, -0.05, -0.05, 0.05, 0.05);
+  fx_wall(s, -0.2, -0.2, -0.05 + d, 0.2, 1);
+  fx_wall(s, 0.05 - d, -0.2, 0.2, 0.2, 2);
+  dx_world *w = fx_world(s);
+  dx_transform_ref(&w->p, &w->v);
+  dx_breakage_state *bk = fx_sim_of(w)->bk;
+  double e0 = contact_energy(w, 0, false);
+  DX_EXPECT_REL(e0, 2 * 0.5 * (2e7 * d) * (2e7 * d) / 2e7, 1e-9);
+  bool done = false;
+  dx_error e = {0};
+  double p0[2] = {0.05, 0.01}, p1[2] = {-0.05, 0.01};
+  DX_EXPECT(dx_breakage_split(bk, w, 0, p0, p1, &done, &e) == DX_OK);
+  DX_EXPECT(done);
+  int32_t frag[2] = {0, 3};
+  double e1 = 0, e1raw = 0;
+  int held = 0;
+  for (int f = 0; f < 2; f++) {
+    e1 += contact_energy(w, frag[f], true);
+    e1raw += contact_energy(w, frag[f], false);
+    for (size_t m = 0; m < w->c.count; m++) {
+      if (w->c.i[m] != frag[f] && w->c.j[m] != frag[f]) continue;
+      double L, A = overlap_area(w, w->c.i[m], w->c.j[m], &L);
+      if (!(A > 0)) continue;
+      DX_EXPECT_REL(w->c.hold[m], (1 - 1 / sqrt(2.0)) * 2e7 * d, 1e-9);
+      held++;
+    }
+  }
+  DX_EXPECT_INT(held, 4);
+  DX_EXPECT_REL(e1raw, 2 * e0, 1e-9);
+  DX_EXPECT_REL(e1, e0, 1e-9);
+  /* the split's own audit says the same */
+  dx_split_stats st;
+  DX_EXPECT(dx_breakage_split_stats(bk, &st, &e) == DX_OK);
+  DX_EXPECT_INT(st.n_energy, 1);
+  DX_EXPECT_NEAR(st.energy_mean, 0, 1e-9);
+  DX_EXPECT_REL(st.energy_raw_mean, 1.0, 1e-9);
+  DX_EXPECT_REL(st.energy_p99, st.energy_mean, 1e-12);
+  /* the first step takes the whole hold, the release is linear in age, and
+   * after it every contact has its own law's force and no record left */
+  fx_step(w, 1);
+  for (size_t m = 0; m < w->c.count; m++)
+    if (w->c.fn[m] > 0) DX_EXPECT_REL(w->c.fn[m], 2e7 * w->c.area[m] / w->c.chord[m] / sqrt(2.0), 1e-6);
+  fx_step(w, DX_HOLD_RELEASE_STEPS / 2 - 1);
+  for (size_t m = 0; m < w->c.count; m++)
+    if (w->c.fn[m] > 0) {
+      double fel = 2e7 * w->c.area[m] / w->c.chord[m];
+      double h = w->c.hold[m] * (DX_HOLD_RELEASE_STEPS - (w->c.age[m] - 1)) / (double)DX_HOLD_RELEASE_STEPS;
+      DX_EXPECT_REL(w->c.fn[m], fel - h, 1e-9);
+    }
+  fx_step(w, DX_HOLD_RELEASE_STEPS + 2);
+  for (size_t m = 0; m < w->c.count; m++) {
+    DX_EXPECT(w->c.hold[m] == 0.0);
+    if (w->c.fn[m] > 0) DX_EXPECT_REL(w->c.fn[m], 2e7 * w->c.area[m] / w->c.chord[m], 1e-9);
+  }
+  fx_destroy(w);
+  fx_scene_free(s);
+}
+
+DX_TEST(refused_splits_are_counted_by_reason_and_as_broken) {
+  /* a sliver (below 1 % of the area), a fragment below half of min_size, a
+   * degenerate chord (both ends on one edge): three refusals, three
+   * reasons, each original counted broken (Br %) though it stays whole */
+  dx_scene *s = break_scene();
+  s->breakage.interval = INT64_MAX / 2;
+  s->breakage.min_size = 0.05; /* squares of 0.1 m: breakable (0.113 m) */
+  fx_rect(s, -0.05, -0.05, 0.05, 0.05);
+  fx_rect(s, 0.95, -0.05, 1.05, 0.05);
+  fx_rect(s, 1.95, -0.05, 2.05, 0.05);
+  fx_rect(s, 2.95, -0.05, 3.05, 0.05);
+  dx_world *w = fx_world(s);
+  dx_transform_ref(&w->p, &w->v);
+  dx_breakage_state *bk = fx_sim_of(w)->bk;
+  const dx_breakage_counters *c = dx_breakage_counters_get(bk);
+  dx_error e = {0};
+  bool done = true;
+  /* 0: a strip 0.5 mm wide (0.5 % of the area) */
+  DX_EXPECT(dx_breakage_split(bk, w, 0, (double[]){0.0495, -0.05}, (double[]){0.0495, 0.05}, &done, &e) == DX_OK);
+  DX_EXPECT(!done);
+  /* 1: a strip 1.8 mm wide: 1.8 % of the area (no sliver), but its
+   * equal-area diameter 0.015 m is below half of min_size (0.025 m) */
+  DX_EXPECT(dx_breakage_split(bk, w, 1, (double[]){0.0482, -0.05}, (double[]){0.0482, 0.05}, &done, &e) == DX_OK);
+  DX_EXPECT(!done);
+  /* 2: both ends on the bottom edge */
+  DX_EXPECT(dx_breakage_split(bk, w, 2, (double[]){-0.02, -0.05}, (double[]){0.02, -0.05}, &done, &e) == DX_OK);
+  DX_EXPECT(!done);
+  DX_EXPECT_INT(c->refused, 3);
+  DX_EXPECT_INT(c->refused_sliver, 1);
+  DX_EXPECT_INT(c->refused_min_size, 1);
+  DX_EXPECT_INT(c->refused_degenerate, 1);
+  DX_EXPECT_INT(c->refused_verts, 0);
+  DX_EXPECT_INT(c->refused_depth, 0);
+  DX_EXPECT_INT(c->breaks, 0);
+  DX_EXPECT_INT(w->p.count, 4);
+  double cr, br;
+  int64_t nf;
+  dx_breakage_stats(bk, w, &cr, &br, &nf);
+  DX_EXPECT_REL(br, 75.0, 1e-12); /* 3 of the 4 originals */
+  DX_EXPECT_REL(cr, 75.0, 1e-12);
+  DX_EXPECT_INT(nf, 0);
+  /* a refused particle is checked no more */
+  for (int k = 0; k < 3; k++) DX_EXPECT(!(w->p.flags[k] & DX_PF_BREAKABLE));
+  DX_EXPECT(w->p.flags[3] & DX_PF_BREAKABLE);
+  fx_destroy(w);
+  fx_scene_free(s);
+}
+
+/* Kinetic energy (J per unit thickness) of the non-kinematic particles. */
+static double kinetic(const dx_world *w) {
+  double k = 0;
+  for (size_t q = 0; q < w->p.count; q++)
+    if (!(w->p.flags[q] & DX_PF_KINEMATIC))
+      k += 0.5 * w->p.mass[q] * (w->p.vx[q] * w->p.vx[q] + w->p.vy[q] * w->p.vy[q]) +
+           0.5 * w->p.inertia[q] * w->p.omega[q] * w->p.omega[q];
+  return k;
+}
+
+/* A 3 x 2 block of 0.1 m squares pressed 1 mm by four walls, settled; then
+ * square `k` split along the chord p0-p1 (body frame).  Returns the largest
+ * kinetic energy over the next `steps` steps in excess of the same world
+ * continued without the split, over the parent's contact energy; `hold`
+ * false clears the holds right after the split (what the release saves). */
+static double split_kinetic_excess(int32_t k, const double p0[2], const double p1[2], int steps,
+                                   bool hold, double *parent_energy) {
+  dx_world *w[2];
+  dx_scene *s[2];
+  for (int v = 0; v < 2; v++) {
+    s[v] = break_scene();
+    s[v]->materials[0].kn = s[v]->materials[0].ks = 2e7;
+    s[v]->overlap_tol = 1;
+    s[v]->breakage.interval = INT64_MAX / 2;
+    const double d = 1e-3;
+    for (int i = 0; i < 3; i++)
+      for (int j = 0; j < 2; j++) fx_rect(s[v], 0.1 * i, 0.1 * j, 0.1 * i + 0.1, 0.1 * j + 0.1);
+    fx_wall(s[v], -0.2, -0.2, d, 0.4, 1);
+    fx_wall(s[v], 0.3 - d, -0.2, 0.5, 0.4, 2);
+    fx_wall(s[v], -0.2, -0.2, 0.5, d, 3);
+    fx_wall(s[v], -0.2, 0.2 - d, 0.5, 0.4, 4);
+    w[v] = fx_world(s[v]);
+    fx_step(w[v], 2000); /* settles (damping 0.7): the same state in both */
+    dx_transform_ref(&w[v]->p, &w[v]->v);
+  }
+  *parent_energy = contact_energy(w[0], k, false);
+  bool done = false;
+  dx_error e = {0};
+  DX_EXPECT(dx_breakage_split(fx_sim_of(w[0])->bk, w[0], k, p0, p1, &done, &e) == DX_OK);
+  DX_EXPECT(done);
+  if (!hold)
+    for (size_t m = 0; m < w[0]->c.count; m++) w[0]->c.hold[m] = 0;
+  double worst = 0;
+  for (int n = 0; n < steps; n++) {
+    fx_step(w[0], 1);
+    fx_step(w[1], 1);
+    worst = fmax(worst, kinetic(w[0]) - kinetic(w[1]));
+  }
+  for (int v = 0; v < 2; v++) fx_destroy(w[v]), fx_scene_free(s[v]);
+  return worst / *parent_energy;
+}
+
+DX_TEST(split_injects_little_kinetic_energy) {
+  /* The energy audit of issue 11: the fragments' kinetic energy over the
+   * 100 steps after a split, against the same block continued without the
+   * split, as a fraction of the parent's contact energy (target 1 %).
+   * Splits of a confined square along its load lines and across them. */
+  const struct { int32_t k; double p0[2], p1[2]; } cut[] = {
+      {0, {0.02, -0.05}, {-0.01, 0.05}},   /* corner square, top to bottom, oblique */
+      {2, {-0.05, 0.005}, {0.05, -0.01}},  /* middle square, left to right */
+      {4, {-0.05, 0.03}, {0.03, 0.05}},    /* a corner piece */
+  };
+  double worst = 0, worst_raw = 0;
+  for (size_t q = 0; q < sizeof cut / sizeof cut[0]; q++) {
+    double ep, eh = split_kinetic_excess(cut[q].k, cut[q].p0, cut[q].p1, 100, true, &ep);
+    double er = split_kinetic_excess(cut[q].k, cut[q].p0, cut[q].p1, 100, false, &ep);
+    printf("  cut %zu: parent contact energy %.4g J; kinetic excess over 100 steps %.3g %% with "
+           "the hold, %.3g %% without\n", q, ep, 100 * eh, 100 * er);
+    worst = fmax(worst, eh), worst_raw = fmax(worst_raw, er);
+  }
+  /* Measured 3.1-7.9 % with the hold, 4.8-8.3 % without: the issue's 1 %
+   * is not met.  With the hold never released (DX_HOLD_RELEASE_STEPS
+   * 100000) the excess stays at 3.0-7.9 %: it is not the inherited overlap
+   * but the chord face, which carries the parent's internal force before the
+   * split and nothing at birth, so the confined fragments close onto each
+   * other (docs/breakage.md, "Newborn contacts").  Bounds: the hold never
+   * adds kinetic energy, and the excess stays below 10 %. */
+  DX_EXPECT(worst < 0.10);
+  DX_EXPECT(worst <= worst_raw);
 }

@@ -20,6 +20,7 @@ static double sym(double a) { return a * (2 * urand() - 1); }
 
 #define NP 20000 /* above DX_OMP_MIN_CHEAP: the threaded paths run */
 #define NC 40001 /* not a multiple of any lane count: exercises the tails */
+#define RELEASE 3 /* steps over which a held force is released */
 
 typedef struct {
   dx_particles p;
@@ -70,6 +71,7 @@ static void fill(fixture *f) {
   double **cd[] = {&c->nx, &c->ny, &c->px, &c->py, &c->area, &c->chord, &c->fn, &c->ft, &c->l0};
   for (size_t q = 0; q < sizeof cd / sizeof cd[0]; q++) *cd[q] = dalloc(NC);
   c->i = calloc(NC, 4), c->j = calloc(NC, 4), c->slip = calloc(NC, 1), c->age = calloc(NC, 4);
+  c->hold = dalloc(NC);
   dx_overlap *o = &f->ov;
   double **od[] = {&o->area, &o->cx, &o->cy, &o->ax, &o->ay, &o->bx, &o->by, &o->chord, &o->nx, &o->ny};
   for (size_t q = 0; q < sizeof od / sizeof od[0]; q++) *od[q] = dalloc(NC);
@@ -81,6 +83,11 @@ static void fill(fixture *f) {
     c->ft[k] = sym(500);
     c->l0[k] = 0.1 + urand();
     c->age[k] = k % 5;
+    /* a newborn contact holding part of its force (the release runs over
+     * RELEASE = 3 steps of age: ages 3 and 4 are spent and cleared), one in
+     * 13 so some vectors have one holding lane among lanes that hold
+     * nothing; some hold more than the whole force (fn clamps at 0) */
+    c->hold[k] = k % 13 == 0 ? (k % 2 ? 4e3 : 40.0) * urand() : 0.0;
     /* a quarter of the candidates do not overlap */
     o->area[k] = k % 4 == 0 ? 0.0 : 1e-4 * urand();
     double a = sym(3.2);
@@ -107,7 +114,7 @@ static void release(fixture *f) {
                p->inertia, p->inv_mass, p->inv_inertia, p->area, p->radius, p->vert_begin,
                p->vert_count, p->flags, f->v.lx, f->v.ly, f->v.wx, f->v.wy, f->c.nx, f->c.ny,
                f->c.px, f->c.py, f->c.area, f->c.chord, f->c.fn, f->c.ft,
-               f->c.l0, f->c.i, f->c.j, f->c.slip, f->c.age, f->ov.area, f->ov.cx, f->ov.cy,
+               f->c.l0, f->c.hold, f->c.i, f->c.j, f->c.slip, f->c.age, f->ov.area, f->ov.cx, f->ov.cy,
                f->ov.ax, f->ov.ay, f->ov.bx, f->ov.by, f->ov.chord, f->ov.nx, f->ov.ny};
   for (size_t q = 0; q < sizeof a / sizeof a[0]; q++) free(a[q]);
 }
@@ -130,18 +137,25 @@ static size_t ndiff(const double *a, const double *b, size_t n) {
 static size_t forces_diff(fixture *a, fixture *b) {
   size_t d = 0;
   for (int law = 0; law < 2; law++) {
-    dx_contact_params ca = {(dx_contact_law)law, 1e-4, a->kn, a->ks, a->mu, a->cn};
-    dx_contact_params cb = {(dx_contact_law)law, 1e-4, b->kn, b->ks, b->mu, b->cn};
-    static double ft0[NC];
+    dx_contact_params ca = {(dx_contact_law)law, 1e-4, a->kn, a->ks, a->mu, a->cn, RELEASE};
+    dx_contact_params cb = {(dx_contact_law)law, 1e-4, b->kn, b->ks, b->mu, b->cn, RELEASE};
+    static double ft0[NC], h0[NC];
+    static int32_t age0[NC];
     copy_arr(ft0, a->c.ft, NC);
+    copy_arr(h0, a->c.hold, NC);
+    memcpy(age0, a->c.age, sizeof age0);
     dx_forces_ref(&a->p, &a->ov, &ca, &a->c);
     dx_forces_fast(&b->p, &b->ov, &cb, &b->c);
     d += ndiff(a->c.fn, b->c.fn, NC) + ndiff(a->c.ft, b->c.ft, NC) + ndiff(a->c.px, b->c.px, NC) +
          ndiff(a->c.py, b->c.py, NC) + ndiff(a->c.nx, b->c.nx, NC) + ndiff(a->c.ny, b->c.ny, NC) +
-         ndiff(a->c.chord, b->c.chord, NC) + ndiff(a->c.area, b->c.area, NC);
+         ndiff(a->c.chord, b->c.chord, NC) + ndiff(a->c.area, b->c.area, NC) +
+         ndiff(a->c.hold, b->c.hold, NC);
     for (int k = 0; k < NC; k++) d += a->c.slip[k] != b->c.slip[k] || a->c.age[k] != b->c.age[k];
-    copy_arr(a->c.ft, ft0, NC);
-    copy_arr(b->c.ft, ft0, NC);
+    /* the history (and the holds and ages the law updates) as before, for
+     * the next law */
+    copy_arr(a->c.ft, ft0, NC), copy_arr(b->c.ft, ft0, NC);
+    copy_arr(a->c.hold, h0, NC), copy_arr(b->c.hold, h0, NC);
+    memcpy(a->c.age, age0, sizeof age0), memcpy(b->c.age, age0, sizeof age0);
   }
   return d;
 }
@@ -177,18 +191,23 @@ static size_t compare_all(int level, int threads, double perturb_vx0) {
     x->ov.cx = x->c.px, x->ov.cy = x->c.py;
   }
   for (int law = 0; law < 2; law++) {
-    dx_contact_params ca = {(dx_contact_law)law, 1e-4, A.kn, A.ks, A.mu, A.cn};
-    dx_contact_params cb = {(dx_contact_law)law, 1e-4, B.kn, B.ks, B.mu, B.cn};
-    double ft0[NC];
+    dx_contact_params ca = {(dx_contact_law)law, 1e-4, A.kn, A.ks, A.mu, A.cn, RELEASE};
+    dx_contact_params cb = {(dx_contact_law)law, 1e-4, B.kn, B.ks, B.mu, B.cn, RELEASE};
+    static double ft0[NC], h0[NC];
+    static int32_t age0[NC];
     copy_arr(ft0, A.c.ft, NC);
+    copy_arr(h0, A.c.hold, NC);
+    memcpy(age0, A.c.age, sizeof age0);
     dx_forces_ref(&A.p, &A.ov, &ca, &A.c);
     dx_forces_fast(&B.p, &B.ov, &cb, &B.c);
     d += ndiff(A.c.fn, B.c.fn, NC) + ndiff(A.c.ft, B.c.ft, NC) + ndiff(A.c.px, B.c.px, NC) +
          ndiff(A.c.py, B.c.py, NC) + ndiff(A.c.nx, B.c.nx, NC) + ndiff(A.c.ny, B.c.ny, NC) +
-         ndiff(A.c.chord, B.c.chord, NC) + ndiff(A.c.area, B.c.area, NC);
+         ndiff(A.c.chord, B.c.chord, NC) + ndiff(A.c.area, B.c.area, NC) +
+         ndiff(A.c.hold, B.c.hold, NC);
     for (int k = 0; k < NC; k++) d += A.c.slip[k] != B.c.slip[k] || A.c.age[k] != B.c.age[k];
-    copy_arr(A.c.ft, ft0, NC);
-    copy_arr(B.c.ft, ft0, NC);
+    copy_arr(A.c.ft, ft0, NC), copy_arr(B.c.ft, ft0, NC);
+    copy_arr(A.c.hold, h0, NC), copy_arr(B.c.hold, h0, NC);
+    memcpy(A.c.age, age0, sizeof age0), memcpy(B.c.age, age0, sizeof age0);
   }
   A.ov = keep[0], B.ov = keep[1];
   if (getenv("DX_TEST_VERBOSE")) fprintf(stderr, "forces %zu\n", d);
@@ -234,8 +253,8 @@ DX_TEST(forces_obey_the_laws) {
   F.c.i[0] = 1, F.c.j[0] = 2;
   F.p.vx[1] = F.p.vy[1] = F.p.omega[1] = F.p.vx[2] = F.p.vy[2] = F.p.omega[2] = 0;
   F.ov.area[0] = 1e-4, F.ov.chord[0] = 0.2, F.ov.nx[0] = 1, F.ov.ny[0] = 0;
-  F.c.ft[0] = 0, F.c.l0[0] = 0.4, F.kn[0] = 2e7, F.cn[0] = 0;
-  dx_contact_params cp = {DX_LAW_POLY, 1e-4, F.kn, F.ks, F.mu, F.cn};
+  F.c.ft[0] = 0, F.c.l0[0] = 0.4, F.kn[0] = 2e7, F.cn[0] = 0, F.c.hold[0] = 0;
+  dx_contact_params cp = {DX_LAW_POLY, 1e-4, F.kn, F.ks, F.mu, F.cn, RELEASE};
   dx_forces_ref(&F.p, &F.ov, &cp, &F.c);
   DX_EXPECT_REL(F.c.fn[0], 2e7 * 1e-4 / 0.2, 1e-15);
   DX_EXPECT_REL(dx_contact_fx(&F.c, 0), 1e4, 1e-15);
@@ -256,5 +275,25 @@ DX_TEST(forces_obey_the_laws) {
   dx_forces_ref(&F.p, &F.ov, &cp, &F.c);
   DX_EXPECT_REL(F.c.ft[0], -0.5 * 1e4, 1e-15);
   DX_EXPECT_INT(F.c.slip[0], 1);
+  /* a held force: 4000 N held, released over RELEASE = 3 steps of age;
+   * fel = 1e4 N (kn A / L above, no motion) */
+  F.p.vy[2] = 0;
+  F.c.ft[0] = 0;
+  F.c.hold[0] = 4000.0, F.c.age[0] = 1;
+  dx_forces_ref(&F.p, &F.ov, &cp, &F.c);
+  DX_EXPECT_REL(F.c.fn[0], 1e4 - 4000.0 * 2.0 / 3.0, 1e-15);
+  DX_EXPECT_INT(F.c.age[0], 2);
+  DX_EXPECT(F.c.hold[0] == 4000.0); /* the record stays until spent */
+  F.c.hold[0] = 3e4, F.c.age[0] = 0; /* more than the force: no pull */
+  dx_forces_ref(&F.p, &F.ov, &cp, &F.c);
+  DX_EXPECT(F.c.fn[0] == 0.0);
+  F.c.age[0] = RELEASE; /* spent: the law's force, and the record cleared */
+  dx_forces_ref(&F.p, &F.ov, &cp, &F.c);
+  DX_EXPECT_REL(F.c.fn[0], 1e4, 1e-15);
+  DX_EXPECT(F.c.hold[0] == 0.0);
+  F.c.hold[0] = 500.0, F.c.age[0] = 0;
+  F.ov.area[0] = 0; /* the overlap is gone: so is the inherited part */
+  dx_forces_ref(&F.p, &F.ov, &cp, &F.c);
+  DX_EXPECT(F.c.fn[0] == 0.0 && F.c.hold[0] == 0.0);
   release(&F);
 }

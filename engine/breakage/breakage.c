@@ -47,6 +47,7 @@ void dx_breakage_destroy(dx_breakage_state *s) {
   free(s->orig_broken);
   free(s->jobs);
   free(s->events);
+  free(s->audit_e), free(s->audit_e_raw), free(s->audit_area), free(s->nb_scratch);
   free(s);
 }
 
@@ -308,7 +309,7 @@ static dx_status refresh_forces(dx_breakage_state *s, dx_world *w, dx_error *err
   (ref ? dx_transform_ref : dx_transform_fast)(&w->p, &w->v);
   dx_polys polys = {w->v.wx, w->v.wy, w->p.vert_begin, w->p.vert_count};
   (ref ? dx_narrow_ref : dx_narrow_fast)(&polys, w->c.i, w->c.j, nc, &w->ov);
-  dx_contact_params cp = {w->scene->law, w->dt, w->c_kn, w->c_ks, w->c_mu, w->c_cn};
+  dx_contact_params cp = dx_world_contact_params(w);
   (ref ? dx_forces_ref : dx_forces_fast)(&w->p, &w->ov, &cp, &w->c);
   dx_incidence inc = {w->inc_off, w->inc_idx};
   (ref ? dx_reduce_ref : dx_reduce_fast)(&w->p, &w->c, &inc);

@@ -23,11 +23,6 @@
 /* A split leaving a fragment below this fraction of the parent's area is
  * refused (and counted): a sliver's mass, hence dt, would collapse. */
 #define DX_BREAK_MIN_FRACTION 0.01
-/* A split leaving a fragment deeper than this fraction of its equivalent
- * diameter (mean depth A/L) in one of the parent's neighbours is refused
- * (and counted): the contact would launch it (engine/breakage/breakage_split.c,
- * too_deep). */
-#define DX_BREAK_MAX_DEPTH 0.25
 /* At most this many cracks per particle (further initiations are not tried). */
 #define DX_BREAK_MAX_CRACKS 4
 
@@ -43,7 +38,15 @@ typedef struct dx_breakage_counters {
   int64_t junctions;    /* tips stopped on another crack */
   int64_t breaks;       /* particles split */
   int64_t fragments;    /* fragments created (2 per break) */
-  int64_t refused;      /* through cracks whose split was refused (sliver, vertex count) */
+  int64_t refused;      /* through cracks whose split was refused: the total of the
+                           reasons below (each such particle counts in Br %) */
+  int64_t refused_sliver;     /* a fragment below DX_BREAK_MIN_FRACTION of the parent's area */
+  int64_t refused_min_size;   /* a fragment below half of breakage.min_size (equal-area
+                                 diameter) */
+  int64_t refused_verts;      /* a fragment with more than DX_MAX_VERTS vertices */
+  int64_t refused_degenerate; /* a degenerate chord (dx_split_polygon) */
+  int64_t refused_depth;      /* a fragment too deep in a neighbour: always 0 since newborn
+                                 contacts hold their inherited force (kept so run.json says so) */
   int64_t carried;      /* cracks of a parent carried into its fragments (other than the
                            one the split followed) */
   int64_t force_refreshes; /* stages that recomputed the contact forces after a break */
@@ -91,6 +94,25 @@ typedef struct dx_break_event {
   int32_t particle, fragment[2];
   double x, y, crack_length;
 } dx_break_event;
+/* Per-split audits since the breakage state was created (not saved in
+ * checkpoints: a resumed run's cover the splits of its own invocation):
+ *  - energy: e = (E_after - E_before) / E_before, with E = sum over the
+ *    particle's contacts of fn^2 / (2 kn) (J per unit thickness), E_before
+ *    the parent's, E_after the fragments' right after the split with the
+ *    held forces in place; e_raw the same without them (what the hold takes
+ *    out).  Splits whose parent carried no elastic energy are not counted.
+ *  - area: the area between the straight split chord and the crack path it
+ *    follows, over the parent's area. */
+typedef struct dx_split_stats {
+  size_t n_energy;
+  double energy_mean, energy_p99, energy_max;          /* of e */
+  double energy_raw_mean, energy_raw_p99, energy_raw_max; /* of e_raw */
+  size_t n_area;
+  double area_mean, area_p95, area_max, area_share_above_1pct; /* of the fraction; share in [0, 1] */
+} dx_split_stats;
+/* Zeros without breakage (s NULL).  Sorts copies (O(n log n)); not for every step. */
+dx_status dx_breakage_split_stats(const dx_breakage_state *s, dx_split_stats *out, dx_error *err);
+
 /* The splits of the last fracture stage (the list is emptied when a stage
  * starts, so it never grows past one stage's breaks): *n of them, valid
  * until the next step.  NULL, 0 without breakage. */

@@ -43,10 +43,16 @@ struct dx_breakage_state {
   /* the splits since the list was last emptied (dx_breakage_events) */
   dx_break_event *events;
   size_t nevents, events_cap;
+  /* per-split audits (dx_breakage_split_stats): energy change with and
+   * without the held forces, chord-to-crack area fraction */
+  double *audit_e, *audit_e_raw, *audit_area;
+  size_t naudit_e, audit_e_cap, audit_e_raw_cap, naudit_area, audit_area_cap;
+  void *nb_scratch;        /* the split's per-neighbour energies (breakage_split.c) */
+  size_t nb_cap;
 };
 
 /* Equal-area diameter (m) of a particle of area `area` (m^2): the size
- * breakage.min_size and DX_BREAK_MAX_DEPTH are measured in. */
+ * breakage.min_size is measured in. */
 static inline double eq_diameter(double area) { return 2.0 * sqrt(area / M_PI); }
 
 /* Distance (m) from (x, y) to the segment (x0, y0)-(x1, y1). */

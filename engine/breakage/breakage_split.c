@@ -1,6 +1,8 @@
 /* Breakage, job 3 of 4: the split (breakage.h, dx_breakage_split): a
  * particle whose crack runs through becomes two convex fragments, refused
- * when a fragment would be a sliver or sit too deep in a neighbour; the
+ * (and counted by reason) when a fragment would be a sliver; newborn contacts
+ * hold the force they inherit beyond the parent's energy (released over
+ * DX_HOLD_RELEASE_STEPS); the
  * parent's other cracks are carried into the fragments, and mass, momentum
  * and angular momentum are audited across the split. */
 #include <math.h>
@@ -116,45 +118,191 @@ static dx_status carry_crack(dx_xfem_body *fb, double cx, double cy, const dx_xf
 
 typedef struct totals { double m, px, py, L; } totals;
 
-/* Refusal beyond the split geometry: a fragment that would sit deeper in
- * one of the parent's neighbours than DX_BREAK_MAX_DEPTH of its own size.
- * The parent's overlap stays where it was, so a small fragment cut off at a
- * contact can lie almost wholly inside the neighbour; the contact law then
- * launches it (its energy, about kn depth^2 / 2, goes into a small mass):
- * with depth comparable to its size it moves farther than its size in one
- * step, the instability the run driver stops on. */
-#define DX_SPLIT_OVERLAP ((dx_split_result)100)
-static bool too_deep(const dx_world *w, int32_t k, const double *ax, const double *ay, int na,
-                     const double *bx, const double *by, int nb) {
+/* ---- newborn contacts: the inherited overlap ------------------------------- */
+
+/* Overlap area A (m^2) and chord L (m) of the world-frame polygon (x, y, n)
+ * with particle o at its current world vertices (narrow phase reference). */
+static double overlap_with(const dx_world *w, const double *x, const double *y, int n, int32_t o,
+                           double *L) {
+  double fx[2 * DX_MAX_VERTS], fy[2 * DX_MAX_VERTS];
+  int32_t ob = w->p.vert_begin[o], on = w->p.vert_count[o];
+  for (int v = 0; v < n; v++) fx[v] = x[v], fy[v] = y[v];
+  for (int v = 0; v < on; v++) fx[n + v] = w->v.wx[ob + v], fy[n + v] = w->v.wy[ob + v];
+  int32_t beg[2] = {0, n}, cnt[2] = {n, on}, i0 = 0, j0 = 1;
+  dx_polys polys = {fx, fy, beg, cnt};
+  double A = 0, ocx, ocy, onx, ony;
+  *L = 0;
+  dx_overlap ov = {&A, &ocx, &ocy, NULL, NULL, NULL, NULL, L, &onx, &ony};
+  dx_narrow_ref(&polys, &i0, &j0, 1, &ov);
+  return A;
+}
+
+/* The elastic normal force (N) of contact m at overlap A, chord L: the
+ * force kernel's law (kernels/forces_common.h) without damping and hold. */
+static double elastic_fn(const dx_world *w, size_t m, double A, double L) {
+  if (!(A > 0) || !(L > 0)) return 0;
+  if (w->scene->law == DX_LAW_POLY) return w->c_kn[m] * A / L;
+  return w->c_kn[m] * A * L / (w->c.l0[m] * w->c.l0[m]);
+}
+
+/* The force contact m holds back now (N), as the kernel will take it. */
+static double held_now(const dx_world *w, size_t m) {
+  if (!w->c.hold || !(w->c.hold[m] > 0)) return 0;
+  int32_t a = w->c.age[m], n = DX_HOLD_RELEASE_STEPS;
+  return a >= n ? 0 : w->c.hold[m] * (double)(n - a) / (double)n;
+}
+
+/* World-frame vertices of particle k's polygon at its pose. */
+static void world_poly(const dx_world *w, int32_t k, double *x, double *y) {
   const dx_particles *p = &w->p;
   double cs = cos(p->theta[k]), sn = sin(p->theta[k]);
-  double fx[2 * DX_MAX_VERTS], fy[2 * DX_MAX_VERTS];
-  for (int f = 0; f < 2; f++) {
-    const double *x = f ? bx : ax, *y = f ? by : ay;
-    int n = f ? nb : na;
-    double area, cx, cy, J;
-    dx_polygon_props(x, y, n, &area, &cx, &cy, &J);
-    double lim = DX_BREAK_MAX_DEPTH * eq_diameter(area);
-    for (int q = 0; q < n; q++) {
-      fx[q] = p->x[k] + cs * x[q] - sn * y[q];
-      fy[q] = p->y[k] + sn * x[q] + cs * y[q];
-    }
-    for (int32_t q = w->inc_off[k]; q < w->inc_off[k + 1]; q++) {
-      /* every candidate, whatever its stored area: a split earlier in the
-       * same stage rebuilt the contact list, which zeroes the stored areas
-       * and forces until the next narrow phase (the overlap is computed here) */
-      int32_t m = w->inc_idx[q], o = w->c.i[m] == k ? w->c.j[m] : w->c.i[m];
-      int32_t ob = p->vert_begin[o], on = p->vert_count[o];
-      for (int v = 0; v < on; v++) fx[n + v] = w->v.wx[ob + v], fy[n + v] = w->v.wy[ob + v];
-      int32_t beg[2] = {0, n}, cnt[2] = {n, on}, i0 = 0, j0 = 1;
-      dx_polys polys = {fx, fy, beg, cnt};
-      double A = 0, ocx, ocy, L = 0, onx, ony;
-      dx_overlap ov = {&A, &ocx, &ocy, NULL, NULL, NULL, NULL, &L, &onx, &ony};
-      dx_narrow_ref(&polys, &i0, &j0, 1, &ov);
-      if (A > 0 && L > 0 && A / L > lim) return true;
-    }
+  for (int32_t q = 0; q < p->vert_count[k]; q++) {
+    double lx = w->v.lx[p->vert_begin[k] + q], ly = w->v.ly[p->vert_begin[k] + q];
+    x[q] = p->x[k] + cs * lx - sn * ly;
+    y[q] = p->y[k] + sn * lx + cs * ly;
   }
-  return false;
+}
+
+/* Elastic energy sum fn^2 / (2 kn) (J per unit thickness) of one neighbour
+ * o against the parent (ep) and against the two fragments (ef, and with
+ * the holds set: eh). */
+typedef struct nb_energy { int32_t o; double ep, ef, eh; } nb_energy;
+
+static nb_energy *nb_find(nb_energy *nb, int *n, int32_t o) {
+  for (int q = 0; q < *n; q++)
+    if (nb[q].o == o) return &nb[q];
+  nb[*n] = (nb_energy){o, 0, 0, 0};
+  return &nb[(*n)++];
+}
+
+/* Before the split: the parent k's elastic energy with each neighbour, from
+ * the overlaps at the current poses (every candidate: an earlier split of
+ * the stage zeroed the stored areas) less what its contacts still hold.
+ * nb has room for k's contacts plus the fragments' (the caller's). */
+static void parent_energy(const dx_world *w, int32_t k, nb_energy *nb, int *n) {
+  double x[DX_MAX_VERTS], y[DX_MAX_VERTS];
+  world_poly(w, k, x, y);
+  for (int32_t q = w->inc_off[k]; q < w->inc_off[k + 1]; q++) {
+    int32_t m = w->inc_idx[q], o = w->c.i[m] == k ? w->c.j[m] : w->c.i[m];
+    double L, A = overlap_with(w, x, y, w->p.vert_count[k], o, &L);
+    double f = fmax(elastic_fn(w, (size_t)m, A, L) - held_now(w, (size_t)m), 0);
+    nb_find(nb, n, o)->ep += 0.5 * f * f / w->c_kn[m];
+  }
+}
+
+/* After the split and its contact rebuild: each fragment contact's elastic
+ * force fel at the current poses; per neighbour o, when the fragments'
+ * energy ef exceeds the parent's ep, each of their contacts with o holds
+ * (1 - s) fel with s = sqrt(ep / ef), so that they start with the parent's
+ * energy (a fragment's overlap is the part of the parent's overlap on its
+ * side of the chord, but A/L of a small piece can be far deeper than the
+ * parent's: the energy that launched fragments).  The kernel releases the
+ * hold over DX_HOLD_RELEASE_STEPS steps. */
+static void set_holds(dx_world *w, const int32_t frag[2], nb_energy *nb, int *n) {
+  double x[DX_MAX_VERTS], y[DX_MAX_VERTS];
+  for (int pass = 0; pass < 2; pass++)
+    for (int f = 0; f < 2; f++) {
+      int32_t k = frag[f];
+      world_poly(w, k, x, y);
+      for (int32_t q = w->inc_off[k]; q < w->inc_off[k + 1]; q++) {
+        int32_t m = w->inc_idx[q], o = w->c.i[m] == k ? w->c.j[m] : w->c.i[m];
+        /* the sibling pair is counted once, from fragment a */
+        if (f == 1 && o == frag[0]) continue;
+        double L, A = overlap_with(w, x, y, w->p.vert_count[k], o, &L);
+        double fel = elastic_fn(w, (size_t)m, A, L), kn = w->c_kn[m];
+        nb_energy *e = nb_find(nb, n, o);
+        if (pass == 0) {
+          e->ef += 0.5 * fel * fel / kn;
+          continue;
+        }
+        double sc = e->ef > e->ep ? sqrt(e->ep / e->ef) : 1.0;
+        double h = sc < 1.0 ? (1.0 - sc) * fel : 0.0;
+        if (w->c.hold) w->c.hold[m] = h;
+        else h = 0;
+        e->eh += 0.5 * (fel - h) * (fel - h) / kn;
+      }
+    }
+}
+
+/* ---- how far the chord is from the crack ------------------------------------ */
+
+/* Area (m^2) between the chord p0-p1 and the polyline (x, y, n) from p0 to
+ * p1: in the chord's frame, the sum of the absolute areas of the lobes
+ * between the polyline's crossings of the chord line. */
+static double lobe_area(const double *x, const double *y, int n, const double p0[2],
+                        const double p1[2]) {
+  double ex = p1[0] - p0[0], ey = p1[1] - p0[1], l = hypot(ex, ey);
+  if (!(l > 0) || n < 2) return 0;
+  ex /= l, ey /= l;
+  double total = 0, run = 0;
+  double pu = (x[0] - p0[0]) * ex + (y[0] - p0[1]) * ey, pv = (y[0] - p0[1]) * ex - (x[0] - p0[0]) * ey;
+  double su = pu;
+  for (int q = 1; q < n; q++) {
+    double cu = (x[q] - p0[0]) * ex + (y[q] - p0[1]) * ey;
+    double cv = (y[q] - p0[1]) * ex - (x[q] - p0[0]) * ey;
+    if ((pv > 0 && cv < 0) || (pv < 0 && cv > 0)) {
+      /* the lobe closes at the crossing; the next starts there */
+      double t = pv / (pv - cv), xu = pu + t * (cu - pu);
+      run += pu * 0.0 - xu * pv;
+      total += 0.5 * fabs(run);
+      run = 0, su = xu, pu = xu, pv = 0;
+    }
+    run += pu * cv - cu * pv;
+    pu = cu, pv = cv;
+  }
+  run += -su * pv; /* back to the lobe's start along the chord line */
+  return total + 0.5 * fabs(run);
+}
+
+/* The crack path the split follows in body b (the chord's ends are copies
+ * of crack ends): one crack from p0 to p1, or a crack from p0 ending on a
+ * second crack that reaches p1 (a junction: the path runs from the
+ * junction along the second crack to p1).  Returns the area between it and
+ * the chord p0-p1 (m^2), or -1 when no such path is found. */
+static double path_area(const dx_xfem_body *b, const double p0[2], const double p1[2], double tol) {
+  int c0 = -1, c1 = -1;
+  for (int c = 0; c < b->ncrack; c++) {
+    const dx_xfem_crack *ck = &b->cracks[c];
+    if (c0 < 0 && crack_ends_at(ck, p0, tol)) c0 = c;
+    else if (c1 < 0 && crack_ends_at(ck, p1, tol)) c1 = c;
+  }
+  if (c0 >= 0 && c1 < 0 && crack_ends_at(&b->cracks[c0], p1, tol)) c1 = c0;
+  if (c0 < 0 || c1 < 0) return -1;
+  const dx_xfem_crack *a = &b->cracks[c0], *z = &b->cracks[c1];
+  int na = a->n, nz = z->n;
+  double *x = malloc(2 * ((size_t)na + (size_t)nz + 1) * sizeof *x);
+  if (!x) return -1;
+  double *y = x + na + nz + 1;
+  int m = 0;
+  bool a_fwd = hypot(a->x[0] - p0[0], a->y[0] - p0[1]) <= tol;
+  for (int q = 0; q < na; q++) {
+    int r = a_fwd ? q : na - 1 - q;
+    x[m] = a->x[r], y[m] = a->y[r], m++;
+  }
+  if (c1 != c0) {
+    /* from the junction (a's far end) along z to its end at p1 */
+    double jx = x[m - 1], jy = y[m - 1], best = INFINITY;
+    int seg = 0;
+    for (int q = 0; q + 1 < nz; q++) {
+      double d = seg_dist(jx, jy, z->x[q], z->y[q], z->x[q + 1], z->y[q + 1]);
+      if (d < best) best = d, seg = q;
+    }
+    bool z_fwd = hypot(z->x[nz - 1] - p1[0], z->y[nz - 1] - p1[1]) <= tol;
+    if (z_fwd)
+      for (int q = seg + 1; q < nz; q++) x[m] = z->x[q], y[m] = z->y[q], m++;
+    else
+      for (int q = seg; q >= 0; q--) x[m] = z->x[q], y[m] = z->y[q], m++;
+  }
+  double area = lobe_area(x, y, m, p0, p1);
+  free(x);
+  return area;
+}
+
+/* Appends v to the grown array *a (n entries, capacity *cap). */
+static dx_status push_audit(double **a, size_t *n, size_t *cap, double v, dx_error *err) {
+  DX_CHECK(grow_bytes((void **)a, cap, *n + 1, sizeof **a, err));
+  (*a)[(*n)++] = v;
+  return DX_OK;
 }
 
 static void add_totals(totals *t, double m, double I, double x, double y, double vx, double vy,
@@ -175,23 +323,35 @@ dx_status dx_breakage_split(dx_breakage_state *s, dx_world *w, int32_t k, const 
   int na, nb;
   dx_split_result r = dx_split_polygon(w->v.lx + vb, w->v.ly + vb, n, p0, p1, DX_BREAK_MIN_FRACTION,
                                        ax, ay, &na, bx, by, &nb);
-  if (r == DX_SPLIT_OK && too_deep(w, k, ax, ay, na, bx, by, nb)) r = DX_SPLIT_OVERLAP;
   /* An absolute floor besides the relative one: no fragment smaller than
    * half of breakage.min_size.  Without it a sliver of a small particle
    * sets dt (it follows the lightest particle) and the run slows by orders
    * of magnitude; the paper gives no minimum, so it is a scene key. */
-  if (r == DX_SPLIT_OK && w->scene->breakage.min_size > 0 &&
-      (frag_diameter(ax, ay, na) < 0.5 * w->scene->breakage.min_size ||
-       frag_diameter(bx, by, nb) < 0.5 * w->scene->breakage.min_size))
-    r = DX_SPLIT_SLIVER;
-  if (r != DX_SPLIT_OK) {
+  bool below_min = r == DX_SPLIT_OK && w->scene->breakage.min_size > 0 &&
+                   (frag_diameter(ax, ay, na) < 0.5 * w->scene->breakage.min_size ||
+                    frag_diameter(bx, by, nb) < 0.5 * w->scene->breakage.min_size);
+  if (r != DX_SPLIT_OK || below_min) {
     /* refused: the particle keeps its through crack but is checked no
-     * more (its body would have a loose piece); counted once */
+     * more (its body would have a loose piece); counted once, by reason.
+     * The crack did run through, so the original counts as broken (Br %)
+     * as well as cracked, though the particle stays whole in the DEM. */
     s->ctr.refused++;
+    if (below_min) s->ctr.refused_min_size++;
+    else if (r == DX_SPLIT_SLIVER) s->ctr.refused_sliver++;
+    else if (r == DX_SPLIT_TOO_MANY_VERTS) s->ctr.refused_verts++;
+    else s->ctr.refused_degenerate++;
     p->flags[k] &= ~(uint32_t)DX_PF_BREAKABLE;
     p->flags[k] |= DX_PF_CRACKED;
+    if (s->root[k] >= 0) s->orig_broken[s->root[k]] = 1, s->orig_cracked[s->root[k]] = 1;
     return DX_OK;
   }
+  /* the parent's elastic energy with each neighbour, before anything moves
+   * (nb: one entry per neighbour of the parent and of the fragments) */
+  int nnb = 0;
+  DX_CHECK(grow_bytes(&s->nb_scratch, &s->nb_cap, (size_t)(w->inc_off[k + 1] - w->inc_off[k]),
+                      sizeof(nb_energy), err));
+  parent_energy(w, k, (nb_energy *)s->nb_scratch, &nnb);
+  const double parent_area = p->area[k];
   const dx_scene *sc = w->scene;
   const dx_material *mat = &sc->materials[p->material[k]];
   const double th = p->theta[k], cs = cos(th), sn = sin(th);
@@ -299,6 +459,9 @@ dx_status dx_breakage_split(dx_breakage_state *s, dx_world *w, int32_t k, const 
     if (added) p->flags[q] |= DX_PF_CRACKED;
     s->ctr.carried += added;
   }
+  /* the area between the chord and the crack path, over the parent's */
+  double path_frac = old ? path_area(old, p0, p1, ptol) : -1;
+  if (path_frac >= 0) path_frac /= parent_area;
   dx_xfem_body_destroy(old);
   if (st != DX_OK) {
     dx_error_prefix(err, "split of particle %d", pid);
@@ -325,6 +488,70 @@ dx_status dx_breakage_split(dx_breakage_state *s, dx_world *w, int32_t k, const 
     if (w->c.i[c] == k || w->c.j[c] == k) w->c.ft[c] = 0, w->c.age[c] = 0;
   DX_CHECK(dx_contacts_rebuild(w, err));
   dx_world_update_dt(w);
+
+  /* newborn contacts hold what exceeds the parent's energy, per neighbour;
+   * the audit compares the particle's contact energy before and after */
+  DX_CHECK(grow_bytes(&s->nb_scratch, &s->nb_cap,
+                      (size_t)nnb + (size_t)(w->inc_off[k + 1] - w->inc_off[k]) +
+                          (size_t)(w->inc_off[kb + 1] - w->inc_off[kb]),
+                      sizeof(nb_energy), err));
+  nb_energy *nbe = s->nb_scratch;
+  set_holds(w, frag, nbe, &nnb);
+  double e0 = 0, e1 = 0, e1raw = 0;
+  for (int q = 0; q < nnb; q++) e0 += nbe[q].ep, e1 += nbe[q].eh, e1raw += nbe[q].ef;
+  if (e0 > 0) {
+    DX_CHECK(push_audit(&s->audit_e, &s->naudit_e, &s->audit_e_cap, (e1 - e0) / e0, err));
+    size_t nraw = s->naudit_e - 1;
+    DX_CHECK(push_audit(&s->audit_e_raw, &nraw, &s->audit_e_raw_cap, (e1raw - e0) / e0, err));
+  }
+  if (path_frac >= 0)
+    DX_CHECK(push_audit(&s->audit_area, &s->naudit_area, &s->audit_area_cap, path_frac, err));
   *done = true;
+  return DX_OK;
+}
+
+/* ---- the audits ------------------------------------------------------------- */
+
+static int cmp_double(const void *a, const void *b) {
+  double x = *(const double *)a, y = *(const double *)b;
+  return (x > y) - (x < y);
+}
+
+/* Mean, nearest-rank q-quantile and maximum of v[0 .. n-1] (sorted in place). */
+static void summarize(double *v, size_t n, double q, double *mean, double *quant, double *max) {
+  *mean = *quant = *max = 0;
+  if (!n) return;
+  double sum = 0;
+  for (size_t k = 0; k < n; k++) sum += v[k];
+  qsort(v, n, sizeof *v, cmp_double);
+  size_t r = (size_t)ceil(q * (double)n);
+  *mean = sum / (double)n;
+  *quant = v[(r ? r : 1) - 1];
+  *max = v[n - 1];
+}
+
+dx_status dx_breakage_split_stats(const dx_breakage_state *s, dx_split_stats *out, dx_error *err) {
+  memset(out, 0, sizeof *out);
+  if (!s) return DX_OK;
+  size_t n = s->naudit_e > s->naudit_area ? s->naudit_e : s->naudit_area;
+  double *tmp = malloc((n + 1) * sizeof *tmp);
+  if (!tmp) return dx_error_set(err, DX_ERR_NOMEM, "breakage: out of memory (split audits)");
+  out->n_energy = s->naudit_e;
+  if (s->naudit_e) {
+    memcpy(tmp, s->audit_e, s->naudit_e * sizeof *tmp);
+    summarize(tmp, s->naudit_e, 0.99, &out->energy_mean, &out->energy_p99, &out->energy_max);
+    memcpy(tmp, s->audit_e_raw, s->naudit_e * sizeof *tmp);
+    summarize(tmp, s->naudit_e, 0.99, &out->energy_raw_mean, &out->energy_raw_p99,
+              &out->energy_raw_max);
+  }
+  out->n_area = s->naudit_area;
+  if (s->naudit_area) {
+    size_t above = 0;
+    for (size_t k = 0; k < s->naudit_area; k++) above += s->audit_area[k] > 0.01;
+    memcpy(tmp, s->audit_area, s->naudit_area * sizeof *tmp);
+    summarize(tmp, s->naudit_area, 0.95, &out->area_mean, &out->area_p95, &out->area_max);
+    out->area_share_above_1pct = (double)above / (double)s->naudit_area;
+  }
+  free(tmp);
   return DX_OK;
 }

@@ -29,6 +29,8 @@ dx_status dx_contacts_reserve(dx_world *w, size_t need, dx_error *err) {
   int viscous = 0;
   for (int m = 0; m < w->scene->nmaterials; m++) viscous |= w->scene->materials[m].viscous > 0;
   if (energy) GROW(c->l0, n, cap);
+  /* the held force of contacts born overlapping: only splits set it */
+  if (w->scene->breakage.enabled) GROW(c->hold, n, cap);
   /* The narrow phase writes area, normal, chord and centroid straight into
    * the contact arrays (the force kernel reads each slot before it writes
    * the same slot, and writes back the same values or, for the energy law,
@@ -181,9 +183,9 @@ dx_status dx_contacts_rebuild(dx_world *w, dx_error *err) {
   /* growing keeps the old contents, which the gathers below still read */
   dx_status st = dx_contacts_reserve(w, nn, err);
   if (st == DX_OK && nn > 0) { /* memcpy of 0 bytes from NULL is still undefined */
-    double *hist[] = {w->c.ft, w->c.nx, w->c.ny};
-    const int par = nn >= DX_OMP_MIN_ENGINE;
-    for (int f = 0; f < 3; f++) {
+    double *hist[] = {w->c.ft, w->c.nx, w->c.ny, w->c.hold};
+    const int par = nn >= DX_OMP_MIN_ENGINE, nhist = w->c.hold ? 4 : 3;
+    for (int f = 0; f < nhist; f++) {
 #pragma omp parallel for schedule(static, 4096) if (par)
       for (size_t k = 0; k < nn; k++) tmp[k] = src[k] >= 0 ? hist[f][src[k]] : 0.0;
       memcpy(hist[f], tmp, nn * sizeof(double));

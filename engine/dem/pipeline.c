@@ -74,7 +74,7 @@ dx_status dx_world_step_once(dx_world *w, dx_error *err) {
   if (dx_contacts_stale(w)) STAGE(w, "broad", DX_CHECK(dx_contacts_rebuild(w, err)));
   dx_polys polys = {w->v.wx, w->v.wy, w->p.vert_begin, w->p.vert_count};
   STAGE(w, "narrow", (ref ? dx_narrow_ref : dx_narrow_fast)(&polys, w->c.i, w->c.j, w->c.count, &w->ov));
-  dx_contact_params cp = {w->scene->law, w->dt, w->c_kn, w->c_ks, w->c_mu, w->c_cn};
+  dx_contact_params cp = dx_world_contact_params(w);
   STAGE(w, "forces", (ref ? dx_forces_ref : dx_forces_fast)(&w->p, &w->ov, &cp, &w->c));
   dx_incidence inc = {w->inc_off, w->inc_idx};
   STAGE(w, "reduce", (ref ? dx_reduce_ref : dx_reduce_fast)(&w->p, &w->c, &inc));

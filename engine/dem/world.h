@@ -81,6 +81,21 @@ dx_status dx_world_begin(const dx_scene *scene, dx_world **out, dx_error *err);
 /* After all particles are added: reference poses, skin, dt, broad phase,
  * first contact list, the initial-overlap check. */
 dx_status dx_world_finish(dx_world *w, dx_error *err);
+/* Steps of contact age over which a contact born overlapping (a fragment's
+ * contact with its parent's neighbours) releases the force it holds back
+ * (dx_contacts.hold, set by the split: engine/breakage/breakage_split.c;
+ * docs/breakage.md, "Newborn contacts").  About three periods 2 pi sqrt(m/k)
+ * of the lightest particle (dt is 0.2 sqrt(m/k) of it: 31 steps a period). */
+#define DX_HOLD_RELEASE_STEPS 100
+
+/* The force kernel's parameters for w's contacts now (the pipeline's and
+ * the fracture stage's force refresh use the same). */
+static inline dx_contact_params dx_world_contact_params(const dx_world *w) {
+  dx_contact_params cp = {w->scene->law, w->dt, w->c_kn, w->c_ks, w->c_mu, w->c_cn,
+                          DX_HOLD_RELEASE_STEPS};
+  return cp;
+}
+
 /* Recomputes dt from the lightest, stiffest particle. */
 void dx_world_update_dt(dx_world *w);
 /* One bare DEM step (transform, broad phase when stale, narrow phase, contact

@@ -27,6 +27,11 @@ static const char MAGIC[8] = {'D', 'X', 'C', 'H', 'K', 'P', 'T', '\0'};
 #define T_VERT TAG('V', 'E', 'R', 'T')
 #define T_CONT TAG('C', 'O', 'N', 'T')
 #define T_PROT TAG('P', 'R', 'O', 'T')
+/* the contacts' held force (dx_contacts.hold: contacts born overlapping by a
+ * split, docs/breakage.md), nc doubles in the order of CONT; written by
+ * breakage-on worlds only.  A file without it (breakage off, or written
+ * before holds existed) loads with nothing held */
+#define T_HOLD TAG('H', 'O', 'L', 'D')
 /* crack state (engine/breakage/breakage_save.c, versioned inside), only with breakage on */
 #define T_XFEM TAG('X', 'F', 'E', 'M')
 /* optional: what the simulation keeps beyond its parts (<fn>_0); a file
@@ -223,6 +228,14 @@ static dx_status serialize(const dx_sim *sim, dx_bytes_writer *b, uint32_t *nsec
   DX_BYTES_PUT_ARRAY(b, w->inc_off, np + 2);
   DX_BYTES_PUT_ARRAY(b, w->inc_idx, 2 * nc);
   sec_end(b, at);
+  if (c->hold) {
+    /* required: a build that ignored it would release every held force at
+     * once, the launch the hold exists to prevent */
+    at = sec_begin(b, T_HOLD, SEC_REQUIRED, nsec);
+    dx_bytes_put_u64(b, nc);
+    DX_BYTES_PUT_ARRAY(b, c->hold, nc);
+    sec_end(b, at);
+  }
 
   if (sim->protocol) {
     at = sec_begin(b, T_PROT, SEC_REQUIRED, nsec);
@@ -375,6 +388,7 @@ static dx_status realloc_d(double **a, size_t n, dx_error *err) {
 static dx_status apply(dx_sim *sim, const char *path, sec *secs, int ns, dx_error *err) {
   dx_world *w = sim->w;
   const sec *sw = NULL, *sp = NULL, *sv = NULL, *sc = NULL, *spr = NULL, *sx = NULL, *ss = NULL;
+  const sec *sh = NULL;
   for (int k = 0; k < ns; k++) {
     if (secs[k].tag == T_WRLD) sw = &secs[k];
     else if (secs[k].tag == T_PART) sp = &secs[k];
@@ -383,6 +397,7 @@ static dx_status apply(dx_sim *sim, const char *path, sec *secs, int ns, dx_erro
     else if (secs[k].tag == T_PROT) spr = &secs[k];
     else if (secs[k].tag == T_XFEM) sx = &secs[k];
     else if (secs[k].tag == T_SIMS) ss = &secs[k];
+    else if (secs[k].tag == T_HOLD) sh = &secs[k];
   }
   if (ss && ss->len != 8) return fail(err, path, "checkpoint %s: section %s has the wrong size", "SIMS");
   if (!sw || !sp || !sv || !sc)
@@ -418,6 +433,14 @@ static dx_status apply(dx_sim *sim, const char *path, sec *secs, int ns, dx_erro
   const int32_t *ioff = dx_bytes_take_array(&rc, np + 2, 4);
   const int32_t *iidx = dx_bytes_take_array(&rc, 2 * nc, 4);
   if (rc.short_read || dx_bytes_remaining(&rc)) return fail(err, path, "checkpoint %s: section %s has the wrong size", "CONT");
+  const double *chold = NULL;
+  if (sh) {
+    dx_bytes_reader rh = dx_bytes_reader_of(sh->data, sh->len);
+    uint64_t nh = dx_bytes_get_u64(&rh);
+    chold = dx_bytes_take_array(&rh, nh, sizeof(double));
+    if (rh.short_read || dx_bytes_remaining(&rh) || nh != nc)
+      return fail(err, path, "checkpoint %s: section %s has the wrong size", "HOLD");
+  }
   /* consistency: vertex ranges and contact indices inside the arrays */
   for (uint64_t k = 0; k < np; k++)
     if (pi[0][k] < 0 || pi[1][k] < 3 || pi[1][k] > DX_MAX_VERTS || (uint64_t)pi[0][k] + (uint64_t)pi[1][k] > nv)
@@ -502,6 +525,10 @@ static dx_status apply(dx_sim *sim, const char *path, sec *secs, int ns, dx_erro
                       c->l0, w->c_kn, w->c_ks, w->c_mu, w->c_cn};
     for (int k = 0; k < 13; k++)
       if (cdst[k]) memcpy(cdst[k], cd[k], nc * sizeof(double));
+    /* a breakage-off world has no holds (a breakage-on file's are dropped
+     * with its cracks); a file without them holds nothing */
+    if (c->hold && chold) memcpy(c->hold, chold, nc * sizeof(double));
+    else if (c->hold) memset(c->hold, 0, nc * sizeof(double));
   }
   memcpy(w->inc_off, ioff, (npv + 2) * 4);
   free(w->inc_idx);
@@ -592,7 +619,7 @@ dx_status dx_checkpoint_read(dx_sim *sim, const char *path, dx_error *err) {
       goto done;
     }
     bool known = tag == T_WRLD || tag == T_PART || tag == T_VERT || tag == T_CONT || tag == T_PROT ||
-                 tag == T_XFEM || tag == T_SIMS || tag == T_SCNJ;
+                 tag == T_HOLD || tag == T_XFEM || tag == T_SIMS || tag == T_SCNJ;
     if (!known && (flags & SEC_REQUIRED)) {
       char t4[5] = {(char)(tag & 255), (char)(tag >> 8 & 255), (char)(tag >> 16 & 255), (char)(tag >> 24), 0};
       st = dx_error_set(err, DX_ERR_CHECKPOINT, "checkpoint %s: required section '%s' unknown to this build",

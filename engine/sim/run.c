@@ -475,6 +475,32 @@ static dx_status run_json(driver *d, dx_run_summary *sum, dx_error *err) {
      * too); series.csv's n_fragments is those alive now */
     cJSON_AddNumberToObject(b, "fragments_created", (double)bc->fragments);
     cJSON_AddNumberToObject(b, "refused_splits", (double)bc->refused);
+    /* by reason; each refused particle counts as broken in Br % */
+    cJSON *rr = cJSON_AddObjectToObject(b, "refused_by_reason");
+    cJSON_AddNumberToObject(rr, "depth", (double)bc->refused_depth);
+    cJSON_AddNumberToObject(rr, "sliver", (double)bc->refused_sliver);
+    cJSON_AddNumberToObject(rr, "too_many_vertices", (double)bc->refused_verts);
+    cJSON_AddNumberToObject(rr, "degenerate_chord", (double)bc->refused_degenerate);
+    cJSON_AddNumberToObject(rr, "below_half_min_size", (double)bc->refused_min_size);
+    dx_split_stats ss;
+    if (dx_breakage_split_stats(d->sim->bk, &ss, NULL) == DX_OK) {
+      /* docs/breakage.md, "The split": the contact energy a split adds, as a
+       * fraction of the parent's, and the chord's distance from the crack */
+      cJSON *se = cJSON_AddObjectToObject(b, "split_energy");
+      cJSON_AddNumberToObject(se, "splits", (double)ss.n_energy);
+      cJSON_AddNumberToObject(se, "change_mean", ss.energy_mean);
+      cJSON_AddNumberToObject(se, "change_p99", ss.energy_p99);
+      cJSON_AddNumberToObject(se, "change_max", ss.energy_max);
+      cJSON_AddNumberToObject(se, "change_without_hold_mean", ss.energy_raw_mean);
+      cJSON_AddNumberToObject(se, "change_without_hold_p99", ss.energy_raw_p99);
+      cJSON_AddNumberToObject(se, "change_without_hold_max", ss.energy_raw_max);
+      cJSON *sa = cJSON_AddObjectToObject(b, "split_chord_area");
+      cJSON_AddNumberToObject(sa, "splits", (double)ss.n_area);
+      cJSON_AddNumberToObject(sa, "fraction_mean", ss.area_mean);
+      cJSON_AddNumberToObject(sa, "fraction_p95", ss.area_p95);
+      cJSON_AddNumberToObject(sa, "fraction_max", ss.area_max);
+      cJSON_AddNumberToObject(sa, "share_above_1pct", ss.area_share_above_1pct);
+    }
     cJSON_AddNumberToObject(b, "max_conservation_error", bc->max_conservation_error);
     double fs = 0;
     for (int k = 0; k < d->w->prof.n; k++)
