@@ -1420,3 +1420,62 @@ DX_TEST(split_injects_little_kinetic_energy) {
   DX_EXPECT(worst < 0.10);
   DX_EXPECT(worst <= worst_raw);
 }
+
+DX_TEST(checkpoint_keeps_holds_refusal_reasons_and_audits) {
+  /* the wall-pressed square of split_along_a_contact_holds_the_excess_energy,
+   * split along its load line (4 holding contacts, one audit), plus a
+   * refused sliver; 10 steps on, a checkpoint; a fresh world read from it
+   * has the same holds, reasons and audits, and continues to the same hash */
+  char path[128];
+  snprintf(path, sizeof path, "/tmp/dx-break-hold-%d.dxc", (int)getpid());
+  dx_scene *s = break_scene();
+  s->materials[0].kn = s->materials[0].ks = 2e7;
+  s->overlap_tol = 1;
+  s->breakage.interval = INT64_MAX / 2;
+  fx_rect(s, -0.05, -0.05, 0.05, 0.05);
+  fx_wall(s, -0.2, -0.2, -0.049, 0.2, 1);
+  fx_wall(s, 0.049, -0.2, 0.2, 0.2, 2);
+  fx_rect(s, 0.95, -0.05, 1.05, 0.05);
+  dx_world *w = fx_world(s);
+  dx_transform_ref(&w->p, &w->v);
+  dx_breakage_state *bk = fx_sim_of(w)->bk;
+  dx_error e = {0};
+  bool done = false;
+  DX_EXPECT(dx_breakage_split(bk, w, 0, (double[]){0.05, 0.01}, (double[]){-0.05, 0.01}, &done, &e) == DX_OK);
+  DX_EXPECT(done);
+  DX_EXPECT(dx_breakage_split(bk, w, 3, (double[]){0.0495, -0.05}, (double[]){0.0495, 0.05}, &done, &e) == DX_OK);
+  DX_EXPECT(!done);
+  fx_step(w, 10);
+  int held = 0;
+  for (size_t m = 0; m < w->c.count; m++) held += w->c.hold[m] > 0;
+  DX_EXPECT_INT(held, 4);
+  DX_EXPECT(dx_checkpoint_write(fx_sim_of(w), path, &e) == DX_OK);
+  dx_scene *s2 = break_scene();
+  s2->materials[0].kn = s2->materials[0].ks = 2e7;
+  s2->overlap_tol = 1;
+  s2->breakage.interval = INT64_MAX / 2;
+  fx_rect(s2, -0.05, -0.05, 0.05, 0.05);
+  fx_wall(s2, -0.2, -0.2, -0.049, 0.2, 1);
+  fx_wall(s2, 0.049, -0.2, 0.2, 0.2, 2);
+  fx_rect(s2, 0.95, -0.05, 1.05, 0.05);
+  dx_world *w2 = fx_world(s2);
+  DX_EXPECT_MSG(dx_checkpoint_read(fx_sim_of(w2), path, &e) == DX_OK, "%s", e.message);
+  DX_EXPECT_INT(w2->c.count, w->c.count);
+  for (size_t m = 0; m < w->c.count && m < w2->c.count; m++) DX_EXPECT(w2->c.hold[m] == w->c.hold[m]);
+  const dx_breakage_counters *c = dx_breakage_counters_get(fx_sim_of(w2)->bk);
+  DX_EXPECT_INT(c->refused, 1);
+  DX_EXPECT_INT(c->refused_sliver, 1);
+  dx_split_stats a, b;
+  DX_EXPECT(dx_breakage_split_stats(bk, &a, &e) == DX_OK);
+  DX_EXPECT(dx_breakage_split_stats(fx_sim_of(w2)->bk, &b, &e) == DX_OK);
+  DX_EXPECT_INT(b.n_energy, 1);
+  DX_EXPECT(b.energy_raw_mean == a.energy_raw_mean && b.energy_mean == a.energy_mean);
+  fx_step(w, DX_HOLD_RELEASE_STEPS);
+  fx_step(w2, DX_HOLD_RELEASE_STEPS);
+  DX_EXPECT(dx_world_hash(w) == dx_world_hash(w2));
+  unlink(path);
+  fx_destroy(w);
+  fx_destroy(w2);
+  fx_scene_free(s);
+  fx_scene_free(s2);
+}

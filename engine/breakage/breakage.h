@@ -113,6 +113,14 @@ typedef struct dx_split_stats {
 /* Zeros without breakage (s NULL).  Sorts copies (O(n log n)); not for every step. */
 dx_status dx_breakage_split_stats(const dx_breakage_state *s, dx_split_stats *out, dx_error *err);
 
+/* Refusals by reason and the per-split audits in checkpoints (section SPLT,
+ * optional, engine/sim/checkpoint.c): save appends them (nothing without
+ * breakage); load, after dx_breakage_load, puts them back (a file without
+ * the section leaves them zero). */
+void dx_breakage_split_save(const dx_breakage_state *s, dx_bytes_writer *b);
+dx_status dx_breakage_split_load(dx_breakage_state *s, const void *data, size_t len,
+                                 dx_error *err);
+
 /* The splits of the last fracture stage (the list is emptied when a stage
  * starts, so it never grows past one stage's breaks): *n of them, valid
  * until the next step.  NULL, 0 without breakage. */

@@ -555,3 +555,57 @@ dx_status dx_breakage_split_stats(const dx_breakage_state *s, dx_split_stats *ou
   free(tmp);
   return DX_OK;
 }
+
+/* ---- the split's own saved state ---------------------------------------------
+ * Checkpoint section SPLT (optional; engine/sim/checkpoint.c).  Layout (host
+ * byte order), version 1: u32 version, u32 reserved; 5 x i64 refusals by
+ * reason (sliver, min_size, verts, degenerate, depth); u64 n, then n f64 of
+ * the energy audit and n of the audit without holds; u64 m, m f64 of the
+ * chord-area audit.  A file without it (older, or written before any split)
+ * leaves them zero. */
+#define SPLIT_SAVE_VERSION 1u
+
+void dx_breakage_split_save(const dx_breakage_state *s, dx_bytes_writer *b) {
+  if (!s) return;
+  dx_bytes_put_u32(b, SPLIT_SAVE_VERSION);
+  dx_bytes_put_u32(b, 0);
+  const int64_t r[5] = {s->ctr.refused_sliver, s->ctr.refused_min_size, s->ctr.refused_verts,
+                        s->ctr.refused_degenerate, s->ctr.refused_depth};
+  for (int k = 0; k < 5; k++) dx_bytes_put_i64(b, r[k]);
+  dx_bytes_put_u64(b, s->naudit_e);
+  if (s->naudit_e) {
+    DX_BYTES_PUT_ARRAY(b, s->audit_e, s->naudit_e);
+    DX_BYTES_PUT_ARRAY(b, s->audit_e_raw, s->naudit_e);
+  }
+  dx_bytes_put_u64(b, s->naudit_area);
+  if (s->naudit_area) DX_BYTES_PUT_ARRAY(b, s->audit_area, s->naudit_area);
+}
+
+dx_status dx_breakage_split_load(dx_breakage_state *s, const void *data, size_t len,
+                                 dx_error *err) {
+  if (!s) return DX_OK;
+  dx_bytes_reader r = dx_bytes_reader_of(data, len);
+  uint32_t ver = dx_bytes_get_u32(&r);
+  (void)dx_bytes_get_u32(&r);
+  if (!r.short_read && ver != SPLIT_SAVE_VERSION)
+    return dx_error_set(err, DX_ERR_CHECKPOINT, "split audits: version %u, this build reads version %u",
+                        ver, SPLIT_SAVE_VERSION);
+  int64_t rv[5];
+  for (int k = 0; k < 5; k++) rv[k] = dx_bytes_get_i64(&r);
+  uint64_t n = dx_bytes_get_u64(&r);
+  const void *e = dx_bytes_take_array(&r, n, sizeof(double));
+  const void *eraw = dx_bytes_take_array(&r, n, sizeof(double));
+  uint64_t m = dx_bytes_get_u64(&r);
+  const void *area = dx_bytes_take_array(&r, m, sizeof(double));
+  if (r.short_read || dx_bytes_remaining(&r))
+    return dx_error_set(err, DX_ERR_CHECKPOINT, "split audits: section has the wrong size");
+  DX_CHECK(grow_bytes((void **)&s->audit_e, &s->audit_e_cap, (size_t)n, sizeof(double), err));
+  DX_CHECK(grow_bytes((void **)&s->audit_e_raw, &s->audit_e_raw_cap, (size_t)n, sizeof(double), err));
+  DX_CHECK(grow_bytes((void **)&s->audit_area, &s->audit_area_cap, (size_t)m, sizeof(double), err));
+  if (n) memcpy(s->audit_e, e, n * sizeof(double)), memcpy(s->audit_e_raw, eraw, n * sizeof(double));
+  if (m) memcpy(s->audit_area, area, m * sizeof(double));
+  s->naudit_e = (size_t)n, s->naudit_area = (size_t)m;
+  s->ctr.refused_sliver = rv[0], s->ctr.refused_min_size = rv[1], s->ctr.refused_verts = rv[2];
+  s->ctr.refused_degenerate = rv[3], s->ctr.refused_depth = rv[4];
+  return DX_OK;
+}

@@ -34,6 +34,9 @@ static const char MAGIC[8] = {'D', 'X', 'C', 'H', 'K', 'P', 'T', '\0'};
 #define T_HOLD TAG('H', 'O', 'L', 'D')
 /* crack state (engine/breakage/breakage_save.c, versioned inside), only with breakage on */
 #define T_XFEM TAG('X', 'F', 'E', 'M')
+/* optional: refusals by reason and per-split audits (breakage_split.c), only
+ * with breakage on; a file without them starts them at zero */
+#define T_SPLT TAG('S', 'P', 'L', 'T')
 /* optional: what the simulation keeps beyond its parts (<fn>_0); a file
  * without it (older builds) leaves the reader to recompute what it can */
 #define T_SIMS TAG('S', 'I', 'M', 'S')
@@ -249,6 +252,9 @@ static dx_status serialize(const dx_sim *sim, dx_bytes_writer *b, uint32_t *nsec
     at = sec_begin(b, T_XFEM, SEC_REQUIRED, nsec);
     dx_breakage_save(sim->bk, w, b);
     sec_end(b, at);
+    at = sec_begin(b, T_SPLT, 0, nsec);
+    dx_breakage_split_save(sim->bk, b);
+    sec_end(b, at);
   }
   at = sec_begin(b, T_SIMS, 0, nsec);
   dx_bytes_put_f64(b, sim->fn_mean0);
@@ -388,7 +394,7 @@ static dx_status realloc_d(double **a, size_t n, dx_error *err) {
 static dx_status apply(dx_sim *sim, const char *path, sec *secs, int ns, dx_error *err) {
   dx_world *w = sim->w;
   const sec *sw = NULL, *sp = NULL, *sv = NULL, *sc = NULL, *spr = NULL, *sx = NULL, *ss = NULL;
-  const sec *sh = NULL;
+  const sec *sh = NULL, *ssp = NULL;
   for (int k = 0; k < ns; k++) {
     if (secs[k].tag == T_WRLD) sw = &secs[k];
     else if (secs[k].tag == T_PART) sp = &secs[k];
@@ -398,6 +404,7 @@ static dx_status apply(dx_sim *sim, const char *path, sec *secs, int ns, dx_erro
     else if (secs[k].tag == T_XFEM) sx = &secs[k];
     else if (secs[k].tag == T_SIMS) ss = &secs[k];
     else if (secs[k].tag == T_HOLD) sh = &secs[k];
+    else if (secs[k].tag == T_SPLT) ssp = &secs[k];
   }
   if (ss && ss->len != 8) return fail(err, path, "checkpoint %s: section %s has the wrong size", "SIMS");
   if (!sw || !sp || !sv || !sc)
@@ -548,6 +555,8 @@ static dx_status apply(dx_sim *sim, const char *path, sec *secs, int ns, dx_erro
    * particles start intact, with no body slots */
   dx_status st = sx && sim->bk ? dx_breakage_load(sim->bk, w, sx->data, sx->len, err)
                               : dx_breakage_restart(&sim->bk, w, err);
+  if (st == DX_OK && sx && ssp && sim->bk)
+    st = dx_breakage_split_load(sim->bk, ssp->data, ssp->len, err);
   if (st != DX_OK) {
     dx_error_prefix(err, "checkpoint %s", path);
     return st;
@@ -619,7 +628,7 @@ dx_status dx_checkpoint_read(dx_sim *sim, const char *path, dx_error *err) {
       goto done;
     }
     bool known = tag == T_WRLD || tag == T_PART || tag == T_VERT || tag == T_CONT || tag == T_PROT ||
-                 tag == T_HOLD || tag == T_XFEM || tag == T_SIMS || tag == T_SCNJ;
+                 tag == T_HOLD || tag == T_SPLT || tag == T_XFEM || tag == T_SIMS || tag == T_SCNJ;
     if (!known && (flags & SEC_REQUIRED)) {
       char t4[5] = {(char)(tag & 255), (char)(tag >> 8 & 255), (char)(tag >> 16 & 255), (char)(tag >> 24), 0};
       st = dx_error_set(err, DX_ERR_CHECKPOINT, "checkpoint %s: required section '%s' unknown to this build",
