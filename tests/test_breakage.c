@@ -579,14 +579,18 @@ DX_TEST(hard_two_cracks_meeting) {
   DX_EXPECT_NEAR(p0[1], 0.01, 1e-12);
   DX_EXPECT_NEAR(p1[0], 0, 1e-12);
   DX_EXPECT_NEAR(p1[1], 0.05, 1e-12);
-  /* the stage splits along the chord (-0.05, 0.01)-(0, 0.05): a right
-   * triangle of legs 0.05 and 0.04 is cut off */
+  /* the path (-0.05, 0.01)-(0, 0.01)-(0, 0.05) cuts off the corner
+   * rectangle of 0.05 x 0.04 = 0.002 m^2; the entry-exit chord would cut
+   * the triangle of half that, putting 0.001 m^2 on the wrong side.  The
+   * stage cuts along the chord closest to the path: a piece nearer the
+   * rectangle's area (dx_split_best_chord; the value is checked in
+   * best_chord_puts_least_area_on_the_wrong_side) */
   w->p.vx[0] = 0.3, w->p.omega[0] = 2;
   totals t0 = totals_of(w);
   stage(w);
   DX_EXPECT_INT(w->p.count, 2);
   double small = fmin(w->p.area[0], w->p.area[1]);
-  DX_EXPECT_REL(small, 0.5 * 0.05 * 0.04, 1e-12);
+  DX_EXPECT(fabs(small - 0.002) < 0.5 * 0.001);
   DX_EXPECT_REL(w->p.area[0] + w->p.area[1], 0.01, 1e-12);
   totals t1 = totals_of(w);
   DX_EXPECT_REL(t1.m, t0.m, 1e-12);
@@ -1478,4 +1482,42 @@ DX_TEST(checkpoint_keeps_holds_refusal_reasons_and_audits) {
   fx_destroy(w2);
   fx_scene_free(s);
   fx_scene_free(s2);
+}
+
+DX_TEST(best_chord_puts_least_area_on_the_wrong_side) {
+  /* the unit square; an L-shaped path (0, 0.5)-(0.5, 0.5)-(0.5, 1) cuts off
+   * the corner square [0, 0.5] x [0.5, 1] (0.25) */
+  double px[4] = {0, 1, 1, 0}, py[4] = {0, 0, 1, 1};
+  double lx[3] = {0, 0.5, 0.5}, ly[3] = {0.5, 0.5, 1};
+  /* a straight path and its own chord: nothing on the wrong side */
+  double sx[2] = {0, 1}, sy[2] = {0.5, 0.5};
+  DX_EXPECT_NEAR(dx_split_misassigned(px, py, 4, sx, sy, 2, (double[]){0, 0.5}, (double[]){1, 0.5}), 0, 1e-15);
+  /* the L's entry-exit chord: the triangle of legs 0.5 between it and the L */
+  DX_EXPECT_REL(dx_split_misassigned(px, py, 4, lx, ly, 3, (double[]){0, 0.5}, (double[]){0.5, 1}),
+                0.125, 1e-12);
+  /* the midline y = 0.5: the other half of the top, 0.25 */
+  DX_EXPECT_REL(dx_split_misassigned(px, py, 4, lx, ly, 3, (double[]){0, 0.5}, (double[]){1, 0.5}),
+                0.25, 1e-12);
+  /* the chords y = x + b, 0 < b < 0.5, from (0, b) to (1 - b, 1): by hand
+   * the corner square's triangle below the line (b^2 / 2) and the two
+   * triangles above it outside the corner square (2 (0.5 - b)^2 / 2) are
+   * on the wrong side: b^2 / 2 + (0.5 - b)^2, least at b = 1/3: 1/12 */
+  for (int q = 1; q < 50; q++) {
+    double b = 0.5 * q / 50.0;
+    double f = dx_split_misassigned(px, py, 4, lx, ly, 3, (double[]){0, b}, (double[]){1 - b, 1});
+    DX_EXPECT_REL(f, 0.5 * b * b + (0.5 - b) * (0.5 - b), 1e-9);
+  }
+  double q0[2], q1[2];
+  double best = dx_split_best_chord(px, py, 4, lx, ly, 3, q0, q1);
+  printf("  L path: entry-exit chord 0.125, best chord %.6g (ends (%.4f, %.4f), (%.4f, %.4f))\n",
+         best, q0[0], q0[1], q1[0], q1[1]);
+  DX_EXPECT_REL(best, 1.0 / 12.0, 1e-6);
+  DX_EXPECT_REL(dx_split_misassigned(px, py, 4, lx, ly, 3, q0, q1), best, 1e-12);
+  DX_EXPECT_NEAR(q0[0], 0, 1e-5);
+  DX_EXPECT_NEAR(q0[1], 1.0 / 3.0, 1e-5);
+  DX_EXPECT_NEAR(q1[0], 2.0 / 3.0, 1e-5);
+  DX_EXPECT_NEAR(q1[1], 1, 1e-5);
+  /* a straight path: its own chord comes back */
+  DX_EXPECT_NEAR(dx_split_best_chord(px, py, 4, sx, sy, 2, q0, q1), 0, 1e-15);
+  DX_EXPECT(q0[0] == 0 && q0[1] == 0.5 && q1[0] == 1 && q1[1] == 0.5);
 }

@@ -47,7 +47,8 @@ void dx_breakage_destroy(dx_breakage_state *s) {
   free(s->orig_broken);
   free(s->jobs);
   free(s->events);
-  free(s->audit_e), free(s->audit_e_raw), free(s->audit_area), free(s->nb_scratch);
+  free(s->audit_e), free(s->audit_e_raw), free(s->audit_area), free(s->audit_area_straight);
+  free(s->nb_scratch);
   free(s);
 }
 

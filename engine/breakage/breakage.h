@@ -101,14 +101,17 @@ typedef struct dx_break_event {
  *    the parent's, E_after the fragments' right after the split with the
  *    held forces in place; e_raw the same without them (what the hold takes
  *    out).  Splits whose parent carried no elastic energy are not counted.
- *  - area: the area between the straight split chord and the crack path it
- *    follows, over the parent's area. */
+ *  - area: the area of the parent that the straight chord cut along and the
+ *    crack path put on different sides, over the parent's area (for the
+ *    entry-exit chord: the area between it and the path); `straight`: the
+ *    same for the entry-exit chord. */
 typedef struct dx_split_stats {
   size_t n_energy;
   double energy_mean, energy_p99, energy_max;          /* of e */
   double energy_raw_mean, energy_raw_p99, energy_raw_max; /* of e_raw */
   size_t n_area;
   double area_mean, area_p95, area_max, area_share_above_1pct; /* of the fraction; share in [0, 1] */
+  double straight_mean, straight_p95, straight_max, straight_share_above_1pct;
 } dx_split_stats;
 /* Zeros without breakage (s NULL).  Sorts copies (O(n log n)); not for every step. */
 dx_status dx_breakage_split_stats(const dx_breakage_state *s, dx_split_stats *out, dx_error *err);

@@ -44,9 +44,11 @@ struct dx_breakage_state {
   dx_break_event *events;
   size_t nevents, events_cap;
   /* per-split audits (dx_breakage_split_stats): energy change with and
-   * without the held forces, chord-to-crack area fraction */
-  double *audit_e, *audit_e_raw, *audit_area;
-  size_t naudit_e, audit_e_cap, audit_e_raw_cap, naudit_area, audit_area_cap;
+   * without the held forces, chord-to-crack area fraction for the chord
+   * cut along and for the entry-exit chord */
+  double *audit_e, *audit_e_raw, *audit_area, *audit_area_straight;
+  size_t naudit_e, audit_e_cap, audit_e_raw_cap, naudit_area, audit_area_cap,
+      audit_area_straight_cap;
   void *nb_scratch;        /* the split's per-neighbour energies (breakage_split.c) */
   size_t nb_cap;
 };

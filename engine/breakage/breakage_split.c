@@ -226,40 +226,15 @@ static void set_holds(dx_world *w, const int32_t frag[2], nb_energy *nb, int *n)
 
 /* ---- how far the chord is from the crack ------------------------------------ */
 
-/* Area (m^2) between the chord p0-p1 and the polyline (x, y, n) from p0 to
- * p1: in the chord's frame, the sum of the absolute areas of the lobes
- * between the polyline's crossings of the chord line. */
-static double lobe_area(const double *x, const double *y, int n, const double p0[2],
-                        const double p1[2]) {
-  double ex = p1[0] - p0[0], ey = p1[1] - p0[1], l = hypot(ex, ey);
-  if (!(l > 0) || n < 2) return 0;
-  ex /= l, ey /= l;
-  double total = 0, run = 0;
-  double pu = (x[0] - p0[0]) * ex + (y[0] - p0[1]) * ey, pv = (y[0] - p0[1]) * ex - (x[0] - p0[0]) * ey;
-  double su = pu;
-  for (int q = 1; q < n; q++) {
-    double cu = (x[q] - p0[0]) * ex + (y[q] - p0[1]) * ey;
-    double cv = (y[q] - p0[1]) * ex - (x[q] - p0[0]) * ey;
-    if ((pv > 0 && cv < 0) || (pv < 0 && cv > 0)) {
-      /* the lobe closes at the crossing; the next starts there */
-      double t = pv / (pv - cv), xu = pu + t * (cu - pu);
-      run += pu * 0.0 - xu * pv;
-      total += 0.5 * fabs(run);
-      run = 0, su = xu, pu = xu, pv = 0;
-    }
-    run += pu * cv - cu * pv;
-    pu = cu, pv = cv;
-  }
-  run += -su * pv; /* back to the lobe's start along the chord line */
-  return total + 0.5 * fabs(run);
-}
-
 /* The crack path the split follows in body b (the chord's ends are copies
  * of crack ends): one crack from p0 to p1, or a crack from p0 ending on a
  * second crack that reaches p1 (a junction: the path runs from the
- * junction along the second crack to p1).  Returns the area between it and
- * the chord p0-p1 (m^2), or -1 when no such path is found. */
-static double path_area(const dx_xfem_body *b, const double p0[2], const double p1[2], double tol) {
+ * junction along the second crack to p1).  *x (malloc'd, *y inside it,
+ * *m points, body frame) from p0 to p1; *m = 0 when no such path is found
+ * or memory runs out (the audit then skips the split). */
+static void crack_path(const dx_xfem_body *b, const double p0[2], const double p1[2], double tol,
+                       double **xo, double **yo, int *mo) {
+  *xo = *yo = NULL, *mo = 0;
   int c0 = -1, c1 = -1;
   for (int c = 0; c < b->ncrack; c++) {
     const dx_xfem_crack *ck = &b->cracks[c];
@@ -267,11 +242,11 @@ static double path_area(const dx_xfem_body *b, const double p0[2], const double 
     else if (c1 < 0 && crack_ends_at(ck, p1, tol)) c1 = c;
   }
   if (c0 >= 0 && c1 < 0 && crack_ends_at(&b->cracks[c0], p1, tol)) c1 = c0;
-  if (c0 < 0 || c1 < 0) return -1;
+  if (c0 < 0 || c1 < 0) return;
   const dx_xfem_crack *a = &b->cracks[c0], *z = &b->cracks[c1];
   int na = a->n, nz = z->n;
   double *x = malloc(2 * ((size_t)na + (size_t)nz + 1) * sizeof *x);
-  if (!x) return -1;
+  if (!x) return;
   double *y = x + na + nz + 1;
   int m = 0;
   bool a_fwd = hypot(a->x[0] - p0[0], a->y[0] - p0[1]) <= tol;
@@ -293,9 +268,25 @@ static double path_area(const dx_xfem_body *b, const double p0[2], const double 
     else
       for (int q = seg; q >= 0; q--) x[m] = z->x[q], y[m] = z->y[q], m++;
   }
-  double area = lobe_area(x, y, m, p0, p1);
-  free(x);
-  return area;
+  *xo = x, *yo = y, *mo = m;
+}
+
+/* The geometry of a split along q0-q1 and its refusal reason: r from
+ * dx_split_polygon, *below_min for a fragment below half of
+ * breakage.min_size (an absolute floor besides the relative one: without it
+ * a sliver of a small particle sets dt, which follows the lightest
+ * particle, and the run slows by orders of magnitude; the paper gives no
+ * minimum, so it is a scene key). */
+static dx_split_result try_split(const dx_world *w, int32_t k, const double q0[2],
+                                 const double q1[2], double *ax, double *ay, int *na, double *bx,
+                                 double *by, int *nb, bool *below_min) {
+  int32_t vb = w->p.vert_begin[k], n = w->p.vert_count[k];
+  dx_split_result r = dx_split_polygon(w->v.lx + vb, w->v.ly + vb, n, q0, q1,
+                                       DX_BREAK_MIN_FRACTION, ax, ay, na, bx, by, nb);
+  double ms = w->scene->breakage.min_size;
+  *below_min = r == DX_SPLIT_OK && ms > 0 &&
+               (frag_diameter(ax, ay, *na) < 0.5 * ms || frag_diameter(bx, by, *nb) < 0.5 * ms);
+  return r;
 }
 
 /* Appends v to the grown array *a (n entries, capacity *cap). */
@@ -321,15 +312,31 @@ dx_status dx_breakage_split(dx_breakage_state *s, dx_world *w, int32_t k, const 
   int32_t vb = p->vert_begin[k], n = p->vert_count[k];
   double ax[DX_MAX_VERTS], ay[DX_MAX_VERTS], bx[DX_MAX_VERTS], by[DX_MAX_VERTS];
   int na, nb;
-  dx_split_result r = dx_split_polygon(w->v.lx + vb, w->v.ly + vb, n, p0, p1, DX_BREAK_MIN_FRACTION,
-                                       ax, ay, &na, bx, by, &nb);
-  /* An absolute floor besides the relative one: no fragment smaller than
-   * half of breakage.min_size.  Without it a sliver of a small particle
-   * sets dt (it follows the lightest particle) and the run slows by orders
-   * of magnitude; the paper gives no minimum, so it is a scene key. */
-  bool below_min = r == DX_SPLIT_OK && w->scene->breakage.min_size > 0 &&
-                   (frag_diameter(ax, ay, na) < 0.5 * w->scene->breakage.min_size ||
-                    frag_diameter(bx, by, nb) < 0.5 * w->scene->breakage.min_size);
+  /* The chord: the straight cut closest to the crack path (least area put
+   * on the wrong side; the path's own ends are entry and exit, but XFEM
+   * paths kink: between them and the path lay 6 % of the parent's area on
+   * average in the small BE scene, docs/breakage.md), or the entry-exit
+   * chord when that cut is refused. */
+  double q0[2] = {p0[0], p0[1]}, q1[2] = {p1[0], p1[1]};
+  double a_straight = -1, a_used = -1;
+  {
+    const dx_xfem_body *pb = p->crack[k] >= 0 ? s->body[p->crack[k]] : NULL;
+    double *cx = NULL, *cy = NULL;
+    int cm = 0;
+    if (pb) crack_path(pb, p0, p1, 1e-9 * 2 * p->radius[k] + 1e-300, &cx, &cy, &cm);
+    if (cm >= 2) {
+      a_straight = dx_split_misassigned(w->v.lx + vb, w->v.ly + vb, n, cx, cy, cm, p0, p1);
+      a_used = dx_split_best_chord(w->v.lx + vb, w->v.ly + vb, n, cx, cy, cm, q0, q1);
+      if (!(a_used >= 0)) q0[0] = p0[0], q0[1] = p0[1], q1[0] = p1[0], q1[1] = p1[1], a_used = a_straight;
+    }
+    free(cx);
+  }
+  bool below_min;
+  dx_split_result r = try_split(w, k, q0, q1, ax, ay, &na, bx, by, &nb, &below_min);
+  if ((r != DX_SPLIT_OK || below_min) && (q0[0] != p0[0] || q0[1] != p0[1] || q1[0] != p1[0] || q1[1] != p1[1])) {
+    q0[0] = p0[0], q0[1] = p0[1], q1[0] = p1[0], q1[1] = p1[1], a_used = a_straight;
+    r = try_split(w, k, q0, q1, ax, ay, &na, bx, by, &nb, &below_min);
+  }
   if (r != DX_SPLIT_OK || below_min) {
     /* refused: the particle keeps its through crack but is checked no
      * more (its body would have a loose piece); counted once, by reason.
@@ -459,9 +466,6 @@ dx_status dx_breakage_split(dx_breakage_state *s, dx_world *w, int32_t k, const 
     if (added) p->flags[q] |= DX_PF_CRACKED;
     s->ctr.carried += added;
   }
-  /* the area between the chord and the crack path, over the parent's */
-  double path_frac = old ? path_area(old, p0, p1, ptol) : -1;
-  if (path_frac >= 0) path_frac /= parent_area;
   dx_xfem_body_destroy(old);
   if (st != DX_OK) {
     dx_error_prefix(err, "split of particle %d", pid);
@@ -473,7 +477,7 @@ dx_status dx_breakage_split(dx_breakage_state *s, dx_world *w, int32_t k, const 
   s->ctr.fragments += 2;
   DX_CHECK(grow_bytes((void **)&s->events, &s->events_cap, s->nevents + 1, sizeof *s->events, err));
   s->events[s->nevents++] = (dx_break_event){w->step, w->t, pid, {p->id[k], p->id[kb]}, x, y,
-                                             hypot(p1[0] - p0[0], p1[1] - p0[1])};
+                                             hypot(q1[0] - q0[0], q1[1] - q0[1])};
 
   /* bookkeeping audit: relative to the natural scales of each quantity */
   double vs = fabs(vx) + fabs(vy) + fabs(om) * p->radius[k] + 1e-300;
@@ -504,8 +508,14 @@ dx_status dx_breakage_split(dx_breakage_state *s, dx_world *w, int32_t k, const 
     size_t nraw = s->naudit_e - 1;
     DX_CHECK(push_audit(&s->audit_e_raw, &nraw, &s->audit_e_raw_cap, (e1raw - e0) / e0, err));
   }
-  if (path_frac >= 0)
-    DX_CHECK(push_audit(&s->audit_area, &s->naudit_area, &s->audit_area_cap, path_frac, err));
+  /* the area between the chord and the crack path, over the parent's: the
+   * chord cut along, and the entry-exit chord */
+  if (a_used >= 0 && a_straight >= 0) {
+    DX_CHECK(push_audit(&s->audit_area, &s->naudit_area, &s->audit_area_cap, a_used / parent_area, err));
+    size_t ns = s->naudit_area - 1;
+    DX_CHECK(push_audit(&s->audit_area_straight, &ns, &s->audit_area_straight_cap,
+                        a_straight / parent_area, err));
+  }
   *done = true;
   return DX_OK;
 }
@@ -551,6 +561,12 @@ dx_status dx_breakage_split_stats(const dx_breakage_state *s, dx_split_stats *ou
     memcpy(tmp, s->audit_area, s->naudit_area * sizeof *tmp);
     summarize(tmp, s->naudit_area, 0.95, &out->area_mean, &out->area_p95, &out->area_max);
     out->area_share_above_1pct = (double)above / (double)s->naudit_area;
+    above = 0;
+    for (size_t k = 0; k < s->naudit_area; k++) above += s->audit_area_straight[k] > 0.01;
+    memcpy(tmp, s->audit_area_straight, s->naudit_area * sizeof *tmp);
+    summarize(tmp, s->naudit_area, 0.95, &out->straight_mean, &out->straight_p95,
+              &out->straight_max);
+    out->straight_share_above_1pct = (double)above / (double)s->naudit_area;
   }
   free(tmp);
   return DX_OK;
@@ -561,7 +577,7 @@ dx_status dx_breakage_split_stats(const dx_breakage_state *s, dx_split_stats *ou
  * byte order), version 1: u32 version, u32 reserved; 5 x i64 refusals by
  * reason (sliver, min_size, verts, degenerate, depth); u64 n, then n f64 of
  * the energy audit and n of the audit without holds; u64 m, m f64 of the
- * chord-area audit.  A file without it (older, or written before any split)
+ * chord-area audit and m of the entry-exit chord's.  A file without it (older, or written before any split)
  * leaves them zero. */
 #define SPLIT_SAVE_VERSION 1u
 
@@ -578,7 +594,10 @@ void dx_breakage_split_save(const dx_breakage_state *s, dx_bytes_writer *b) {
     DX_BYTES_PUT_ARRAY(b, s->audit_e_raw, s->naudit_e);
   }
   dx_bytes_put_u64(b, s->naudit_area);
-  if (s->naudit_area) DX_BYTES_PUT_ARRAY(b, s->audit_area, s->naudit_area);
+  if (s->naudit_area) {
+    DX_BYTES_PUT_ARRAY(b, s->audit_area, s->naudit_area);
+    DX_BYTES_PUT_ARRAY(b, s->audit_area_straight, s->naudit_area);
+  }
 }
 
 dx_status dx_breakage_split_load(dx_breakage_state *s, const void *data, size_t len,
@@ -597,13 +616,16 @@ dx_status dx_breakage_split_load(dx_breakage_state *s, const void *data, size_t 
   const void *eraw = dx_bytes_take_array(&r, n, sizeof(double));
   uint64_t m = dx_bytes_get_u64(&r);
   const void *area = dx_bytes_take_array(&r, m, sizeof(double));
+  const void *straight = dx_bytes_take_array(&r, m, sizeof(double));
   if (r.short_read || dx_bytes_remaining(&r))
     return dx_error_set(err, DX_ERR_CHECKPOINT, "split audits: section has the wrong size");
   DX_CHECK(grow_bytes((void **)&s->audit_e, &s->audit_e_cap, (size_t)n, sizeof(double), err));
   DX_CHECK(grow_bytes((void **)&s->audit_e_raw, &s->audit_e_raw_cap, (size_t)n, sizeof(double), err));
   DX_CHECK(grow_bytes((void **)&s->audit_area, &s->audit_area_cap, (size_t)m, sizeof(double), err));
+  DX_CHECK(grow_bytes((void **)&s->audit_area_straight, &s->audit_area_straight_cap, (size_t)m,
+                      sizeof(double), err));
   if (n) memcpy(s->audit_e, e, n * sizeof(double)), memcpy(s->audit_e_raw, eraw, n * sizeof(double));
-  if (m) memcpy(s->audit_area, area, m * sizeof(double));
+  if (m) memcpy(s->audit_area, area, m * sizeof(double)), memcpy(s->audit_area_straight, straight, m * sizeof(double));
   s->naudit_e = (size_t)n, s->naudit_area = (size_t)m;
   s->ctr.refused_sliver = rv[0], s->ctr.refused_min_size = rv[1], s->ctr.refused_verts = rv[2];
   s->ctr.refused_degenerate = rv[3], s->ctr.refused_depth = rv[4];

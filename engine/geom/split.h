@@ -32,4 +32,20 @@ dx_split_result dx_split_polygon(const double *px, const double *py, int n, cons
                                  const double p1[2], double min_fraction, double *ax, double *ay,
                                  int *na, double *bx, double *by, int *nb);
 
+/* Area (m^2) of the convex ccw polygon P (px, py, n) that the straight
+ * chord q0 -> q1 and the polyline (x, y, m) put on different sides; the
+ * polyline runs from a boundary point to another through P (a crack path),
+ * the chord's ends lie on the boundary.  For the chord between the path's
+ * own ends it is the area between path and chord.  NAN for m < 2. */
+double dx_split_misassigned(const double *px, const double *py, int n, const double *x,
+                            const double *y, int m, const double q0[2], const double q1[2]);
+
+/* The straight chord (ends q0, q1 on P's boundary) that minimises
+ * dx_split_misassigned for the path (x, y, m): a scan of end positions
+ * within a quarter of the perimeter of the path's ends, refined by a
+ * pattern search; never worse than the path's own chord, which it returns
+ * for a straight path.  Returns the area (m^2). */
+double dx_split_best_chord(const double *px, const double *py, int n, const double *x,
+                           const double *y, int m, double q0[2], double q1[2]);
+
 #endif

@@ -500,6 +500,10 @@ static dx_status run_json(driver *d, dx_run_summary *sum, dx_error *err) {
       cJSON_AddNumberToObject(sa, "fraction_p95", ss.area_p95);
       cJSON_AddNumberToObject(sa, "fraction_max", ss.area_max);
       cJSON_AddNumberToObject(sa, "share_above_1pct", ss.area_share_above_1pct);
+      cJSON_AddNumberToObject(sa, "entry_exit_fraction_mean", ss.straight_mean);
+      cJSON_AddNumberToObject(sa, "entry_exit_fraction_p95", ss.straight_p95);
+      cJSON_AddNumberToObject(sa, "entry_exit_fraction_max", ss.straight_max);
+      cJSON_AddNumberToObject(sa, "entry_exit_share_above_1pct", ss.straight_share_above_1pct);
     }
     cJSON_AddNumberToObject(b, "max_conservation_error", bc->max_conservation_error);
     double fs = 0;
