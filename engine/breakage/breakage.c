@@ -382,7 +382,7 @@ dx_status dx_breakage_stage(dx_breakage_state *s, dx_world *w, dx_error *err) {
   bool broke = false, any = false;
   for (size_t q = 0; q < nj; q++) any |= jobs[q].through;
   /* the world vertices still hold the poses from before this step's
-   * integration: the overlap test of a split (too_deep) needs the current
+   * integration: the split's overlaps (parent and fragment energies, holds) need the current
    * ones (the next step's transform computes the same) */
   if (any) (w->use_ref ? dx_transform_ref : dx_transform_fast)(&w->p, &w->v);
   for (size_t q = 0; q < nj; q++) {
