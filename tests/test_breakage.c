@@ -1142,13 +1142,21 @@ DX_TEST(forces_of_the_break_step_are_those_of_the_new_contacts) {
   }
   DX_EXPECT(sum_fn > 0);
   DX_EXPECT(loaded[0] && loaded[1]);
-  /* the resultant on each fragment is the sum of its contact forces */
+  /* the resultant on each fragment is the sum of its contact forces and of
+   * the bond between the two fragments (the parent's internal force across
+   * the chord, whole at the split: equal and opposite) */
+  DX_EXPECT_INT(w->nbonds, 1);
   for (int f = 0; f < 2; f++) {
     int32_t k = f ? 3 : 0;
     double fy = 0;
     for (size_t q = 0; q < w->c.count; q++)
       if (w->c.i[q] == k) fy -= dx_contact_fy(&w->c, q);
       else if (w->c.j[q] == k) fy += dx_contact_fy(&w->c, q);
+    for (size_t q = 0; q < w->nbonds; q++) {
+      double r = (DX_HOLD_RELEASE_STEPS - w->bonds[q].age) / (double)DX_HOLD_RELEASE_STEPS;
+      if (w->bonds[q].b == k) fy += r * w->bonds[q].fy;
+      if (w->bonds[q].a == k) fy -= r * w->bonds[q].fy;
+    }
     DX_EXPECT_NEAR(w->p.fy[k], fy, 1e-9 * fabs(fy) + 1e-9);
   }
   fx_destroy(w);
@@ -1407,12 +1415,15 @@ DX_TEST(split_injects_little_kinetic_energy) {
       {4, {-0.05, 0.03}, {0.03, 0.05}},    /* a corner piece */
   };
   double worst = 0, worst_raw = 0;
+  double worst_long = 0;
   for (size_t q = 0; q < sizeof cut / sizeof cut[0]; q++) {
     double ep, eh = split_kinetic_excess(cut[q].k, cut[q].p0, cut[q].p1, 100, true, &ep);
     double er = split_kinetic_excess(cut[q].k, cut[q].p0, cut[q].p1, 100, false, &ep);
+    double el = split_kinetic_excess(cut[q].k, cut[q].p0, cut[q].p1, 3 * DX_HOLD_RELEASE_STEPS, true, &ep);
     printf("  cut %zu: parent contact energy %.4g J; kinetic excess over 100 steps %.3g %% with "
-           "the hold, %.3g %% without\n", q, ep, 100 * eh, 100 * er);
-    worst = fmax(worst, eh), worst_raw = fmax(worst_raw, er);
+           "the holds, %.3g %% without; over %d steps %.3g %%\n", q, ep, 100 * eh, 100 * er,
+           3 * DX_HOLD_RELEASE_STEPS, 100 * el);
+    worst = fmax(worst, eh), worst_raw = fmax(worst_raw, er), worst_long = fmax(worst_long, el);
   }
   /* Measured 3.1-7.9 % with the hold, 4.8-8.3 % without: the issue's 1 %
    * is not met.  With the hold never released (DX_HOLD_RELEASE_STEPS
@@ -1520,4 +1531,51 @@ DX_TEST(best_chord_puts_least_area_on_the_wrong_side) {
   /* a straight path: its own chord comes back */
   DX_EXPECT_NEAR(dx_split_best_chord(px, py, 4, sx, sy, 2, q0, q1), 0, 1e-15);
   DX_EXPECT(q0[0] == 0 && q0[1] == 0.5 && q1[0] == 1 && q1[1] == 0.5);
+}
+
+DX_TEST(bond_keeps_newborn_fragments_moving_as_the_rigid_parent) {
+  /* the settled block of split_kinetic_excess, damping off after settling:
+   * one step after the oblique split of the corner square, the two
+   * fragments still move as one rigid body (same spin, relative velocity of
+   * their centroids omega x (c_b - c_a)) with the bond; without it they
+   * separate at once */
+  double spin_gap[2], slip[2];
+  for (int v = 0; v < 2; v++) {
+    dx_scene *s = break_scene();
+    s->materials[0].kn = s->materials[0].ks = 2e7;
+    s->overlap_tol = 1;
+    s->breakage.interval = INT64_MAX / 2;
+    for (int i = 0; i < 3; i++)
+      for (int j = 0; j < 2; j++) fx_rect(s, 0.1 * i, 0.1 * j, 0.1 * i + 0.1, 0.1 * j + 0.1);
+    fx_wall(s, -0.2, -0.2, 1e-3, 0.4, 1);
+    fx_wall(s, 0.3 - 1e-3, -0.2, 0.5, 0.4, 2);
+    fx_wall(s, -0.2, -0.2, 0.5, 1e-3, 3);
+    fx_wall(s, -0.2, 0.2 - 1e-3, 0.5, 0.4, 4);
+    dx_world *w = fx_world(s);
+    fx_step(w, 2000);
+    w->alpha = 0;
+    dx_transform_ref(&w->p, &w->v);
+    bool done = false;
+    dx_error e = {0};
+    DX_EXPECT(dx_breakage_split(fx_sim_of(w)->bk, w, 0, (double[]){0.02, -0.05}, (double[]){-0.01, 0.05},
+                                &done, &e) == DX_OK);
+    DX_EXPECT(done);
+    DX_EXPECT_INT(w->nbonds, 1);
+    if (v == 1) w->nbonds = 0;
+    int32_t a = 0, b = (int32_t)w->p.count - 1;
+    double om0 = w->p.omega[a];
+    fx_step(w, 1);
+    const dx_particles *p = &w->p;
+    spin_gap[v] = fabs(p->omega[a] - p->omega[b]) + 1e-300;
+    double om = 0.5 * (p->omega[a] + p->omega[b]);
+    double rvx = p->vx[b] - p->vx[a] + om * (p->y[b] - p->y[a]);
+    double rvy = p->vy[b] - p->vy[a] - om * (p->x[b] - p->x[a]);
+    slip[v] = hypot(rvx, rvy);
+    printf("  %s: spin gap %.3g rad/s (spin %.3g), relative velocity %.3g m/s\n",
+           v ? "without the bond" : "with the bond", spin_gap[v], om0, slip[v]);
+    fx_destroy(w);
+    fx_scene_free(s);
+  }
+  DX_EXPECT(spin_gap[0] < 1e-3 * spin_gap[1]);
+  DX_EXPECT(slip[0] < 1e-3 * slip[1]);
 }

@@ -314,6 +314,7 @@ static dx_status refresh_forces(dx_breakage_state *s, dx_world *w, dx_error *err
   (ref ? dx_forces_ref : dx_forces_fast)(&w->p, &w->ov, &cp, &w->c);
   dx_incidence inc = {w->inc_off, w->inc_idx};
   (ref ? dx_reduce_ref : dx_reduce_fast)(&w->p, &w->c, &inc);
+  dx_world_bond_forces(w);
   if (w->has_gravity)
     for (size_t k = 0; k < w->p.count; k++)
       if (!(w->p.flags[k] & DX_PF_KINEMATIC)) {

@@ -122,20 +122,32 @@ typedef struct totals { double m, px, py, L; } totals;
 
 /* Overlap area A (m^2) and chord L (m) of the world-frame polygon (x, y, n)
  * with particle o at its current world vertices (narrow phase reference). */
+static double overlap_full(const dx_world *w, const double *x, const double *y, int n, int32_t o,
+                           double *L, double c[2], double nrm[2], double mid[2]);
 static double overlap_with(const dx_world *w, const double *x, const double *y, int n, int32_t o,
                            double *L) {
+  double c[2], nrm[2], mid[2];
+  return overlap_full(w, x, y, n, o, L, c, nrm, mid);
+}
+
+/* overlap_with, plus the overlap centroid c, the unit normal nrm from the
+ * polygon into o, and the chord midpoint mid (m) */
+static double overlap_full(const dx_world *w, const double *x, const double *y, int n, int32_t o,
+                           double *L, double c[2], double nrm[2], double mid[2]) {
   double fx[2 * DX_MAX_VERTS], fy[2 * DX_MAX_VERTS];
   int32_t ob = w->p.vert_begin[o], on = w->p.vert_count[o];
   for (int v = 0; v < n; v++) fx[v] = x[v], fy[v] = y[v];
   for (int v = 0; v < on; v++) fx[n + v] = w->v.wx[ob + v], fy[n + v] = w->v.wy[ob + v];
   int32_t beg[2] = {0, n}, cnt[2] = {n, on}, i0 = 0, j0 = 1;
   dx_polys polys = {fx, fy, beg, cnt};
-  double A = 0, ocx, ocy, onx, ony;
+  double A = 0, ax = 0, ay = 0, bx = 0, by = 0;
   *L = 0;
-  dx_overlap ov = {&A, &ocx, &ocy, NULL, NULL, NULL, NULL, L, &onx, &ony};
+  dx_overlap ov = {&A, &c[0], &c[1], &ax, &ay, &bx, &by, L, &nrm[0], &nrm[1]};
   dx_narrow_ref(&polys, &i0, &j0, 1, &ov);
+  mid[0] = 0.5 * (ax + bx), mid[1] = 0.5 * (ay + by);
   return A;
 }
+
 
 /* The elastic normal force (N) of contact m at overlap A, chord L: the
  * force kernel's law (kernels/forces_common.h) without damping and hold. */
@@ -166,12 +178,16 @@ static void world_poly(const dx_world *w, int32_t k, double *x, double *y) {
 /* Elastic energy sum fn^2 / (2 kn) (J per unit thickness) of one neighbour
  * o against the parent (ep) and against the two fragments (ef, and with
  * the holds set: eh). */
-typedef struct nb_energy { int32_t o; double ep, ef, eh; } nb_energy;
+typedef struct nb_energy {
+  int32_t o;
+  double ep, ef, eh;
+  double ftp, fsum; /* the parent's tangential force with o (N), the fragments' normal forces */
+} nb_energy;
 
 static nb_energy *nb_find(nb_energy *nb, int *n, int32_t o) {
   for (int q = 0; q < *n; q++)
     if (nb[q].o == o) return &nb[q];
-  nb[*n] = (nb_energy){o, 0, 0, 0};
+  nb[*n] = (nb_energy){o, 0, 0, 0, 0, 0};
   return &nb[(*n)++];
 }
 
@@ -186,7 +202,9 @@ static void parent_energy(const dx_world *w, int32_t k, nb_energy *nb, int *n) {
     int32_t m = w->inc_idx[q], o = w->c.i[m] == k ? w->c.j[m] : w->c.i[m];
     double L, A = overlap_with(w, x, y, w->p.vert_count[k], o, &L);
     double f = fmax(elastic_fn(w, (size_t)m, A, L) - held_now(w, (size_t)m), 0);
-    nb_find(nb, n, o)->ep += 0.5 * f * f / w->c_kn[m];
+    nb_energy *e = nb_find(nb, n, o);
+    e->ep += 0.5 * f * f / w->c_kn[m];
+    e->ftp = w->c.ft[m];
   }
 }
 
@@ -197,10 +215,15 @@ static void parent_energy(const dx_world *w, int32_t k, nb_energy *nb, int *n) {
  * energy (a fragment's overlap is the part of the parent's overlap on its
  * side of the chord, but A/L of a small piece can be far deeper than the
  * parent's: the energy that launched fragments).  The kernel releases the
- * hold over DX_HOLD_RELEASE_STEPS steps. */
+ * hold over DX_HOLD_RELEASE_STEPS steps.  The parent's tangential force
+ * with o is shared among the fragments' contacts with o in proportion to
+ * their normal forces (the pair order of a fragment's contact may differ
+ * from the parent's, but the scalar ft keeps the force on o: n and t turn
+ * over together), each capped by Coulomb: friction is not lost at the
+ * split. */
 static void set_holds(dx_world *w, const int32_t frag[2], nb_energy *nb, int *n) {
   double x[DX_MAX_VERTS], y[DX_MAX_VERTS];
-  for (int pass = 0; pass < 2; pass++)
+  for (int pass = 0; pass < 3; pass++)
     for (int f = 0; f < 2; f++) {
       int32_t k = frag[f];
       world_poly(w, k, x, y);
@@ -217,11 +240,72 @@ static void set_holds(dx_world *w, const int32_t frag[2], nb_energy *nb, int *n)
         }
         double sc = e->ef > e->ep ? sqrt(e->ep / e->ef) : 1.0;
         double h = sc < 1.0 ? (1.0 - sc) * fel : 0.0;
-        if (w->c.hold) w->c.hold[m] = h;
-        else h = 0;
-        e->eh += 0.5 * (fel - h) * (fel - h) / kn;
+        if (!w->c.hold) h = 0;
+        if (pass == 1) {
+          if (w->c.hold) w->c.hold[m] = h;
+          e->eh += 0.5 * (fel - h) * (fel - h) / kn;
+          e->fsum += fel - h;
+          continue;
+        }
+        double ft = e->fsum > 0 ? e->ftp * (fel - h) / e->fsum : 0.0, lim = w->c_mu[m] * (fel - h);
+        w->c.ft[m] = ft > lim ? lim : (ft < -lim ? -lim : ft);
       }
     }
+}
+
+/* ---- newborn fragments: the parent's internal force across the chord ------- */
+
+/* Contact force and torque about its centroid (N, N m) on fragment k at the
+ * current poses, as the force kernel will take it at age 0: the elastic
+ * force less the hold, the tangential force carried from the parent
+ * (set_holds), no damping; plus gravity. */
+static void fragment_load(const dx_world *w, int32_t k, double F[2], double *T) {
+  double x[DX_MAX_VERTS], y[DX_MAX_VERTS];
+  world_poly(w, k, x, y);
+  F[0] = F[1] = *T = 0;
+  for (int32_t q = w->inc_off[k]; q < w->inc_off[k + 1]; q++) {
+    int32_t m = w->inc_idx[q], o = w->c.i[m] == k ? w->c.j[m] : w->c.i[m];
+    double L, c[2], nrm[2], mid[2];
+    double A = overlap_full(w, x, y, w->p.vert_count[k], o, &L, c, nrm, mid);
+    double fel = elastic_fn(w, (size_t)m, A, L);
+    double h = w->c.hold && w->c.age[m] == 0 ? w->c.hold[m] : 0;
+    double fn = fel > h ? fel - h : 0;
+    if (!(fn > 0)) continue;
+    const double *pt = w->scene->law == DX_LAW_POLY ? c : mid;
+    /* nrm points from k into o; the pair's n from i to j, t = (-ny, nx),
+     * and (fn n + ft t) acts on j */
+    double sg = w->c.i[m] == k ? 1.0 : -1.0, nx = sg * nrm[0], ny = sg * nrm[1], ft = w->c.ft[m];
+    double fx = -sg * (fn * nx - ft * ny), fy = -sg * (fn * ny + ft * nx);
+    F[0] += fx, F[1] += fy;
+    *T += (pt[0] - w->p.x[k]) * fy - (pt[1] - w->p.y[k]) * fx;
+  }
+  if (w->has_gravity) F[0] += w->p.mass[k] * w->gravity[0], F[1] += w->p.mass[k] * w->gravity[1];
+}
+
+/* The bond that keeps the two fragments moving as the rigid parent would at
+ * birth: with the loads each fragment carries now, the parent (mass M,
+ * inertia Ip about its centroid C, spin om) accelerates by a = F / M, alpha
+ * = T / Ip; fragment a's centroid then accelerates by a + alpha x r - om^2 r
+ * (r = c_a - C), which takes the internal force F_int = m_a (that) - F_a
+ * and the couple I_a alpha - T_a - (X - c_a) x F_int at the chord midpoint
+ * X.  The bond carries minus those on b (so plus on a), released over
+ * DX_HOLD_RELEASE_STEPS: the parent's internal forces go as the newborn
+ * contacts' inherited forces come, instead of at once. */
+static dx_bond bond_of_split(const dx_world *w, const int32_t f[2], const double C[2], double M,
+                             double Ip, double om, const double X[2]) {
+  const dx_particles *p = &w->p;
+  double F[2][2], T[2];
+  for (int q = 0; q < 2; q++) fragment_load(w, f[q], F[q], &T[q]);
+  double Ft[2] = {F[0][0] + F[1][0], F[0][1] + F[1][1]}, Tt = 0;
+  for (int q = 0; q < 2; q++)
+    Tt += T[q] + (p->x[f[q]] - C[0]) * F[q][1] - (p->y[f[q]] - C[1]) * F[q][0];
+  double al = Tt / Ip, rx = p->x[f[0]] - C[0], ry = p->y[f[0]] - C[1];
+  double aax = Ft[0] / M - al * ry - om * om * rx, aay = Ft[1] / M + al * rx - om * om * ry;
+  double ma = p->mass[f[0]], Ia = p->inertia[f[0]];
+  double fix = ma * aax - F[0][0], fiy = ma * aay - F[0][1];
+  double Ma = Ia * al - T[0] - ((X[0] - p->x[f[0]]) * fiy - (X[1] - p->y[f[0]]) * fix);
+  dx_bond b = {f[0], f[1], 0, -fix, -fiy, -Ma, X[0], X[1]};
+  return b;
 }
 
 /* ---- how far the chord is from the crack ------------------------------------ */
@@ -487,7 +571,9 @@ dx_status dx_breakage_split(dx_breakage_state *s, dx_world *w, int32_t k, const 
                        fabs(after.L - before.L) / Ls));
   if (e > s->ctr.max_conservation_error) s->ctr.max_conservation_error = e;
 
-  /* the parent's tangential history is not the fragments': start afresh */
+  /* the parent's contacts are the fragments' new ones: ages start afresh
+   * (the holds release from the split), and so does the tangential history
+   * (set_holds shares the parent's among the fragments' contacts) */
   for (size_t c = 0; c < w->c.count; c++)
     if (w->c.i[c] == k || w->c.j[c] == k) w->c.ft[c] = 0, w->c.age[c] = 0;
   DX_CHECK(dx_contacts_rebuild(w, err));
@@ -501,6 +587,18 @@ dx_status dx_breakage_split(dx_breakage_state *s, dx_world *w, int32_t k, const 
                       sizeof(nb_energy), err));
   nb_energy *nbe = s->nb_scratch;
   set_holds(w, frag, nbe, &nnb);
+  /* the parent's internal force across the chord, released by a bond;
+   * a bond of the parent (it was a fragment itself) no longer applies */
+  {
+    size_t mb = 0;
+    for (size_t q = 0; q < w->nbonds; q++)
+      if (w->bonds[q].a != k && w->bonds[q].b != k) w->bonds[mb++] = w->bonds[q];
+    w->nbonds = mb;
+    double C[2] = {x, y}, X[2] = {x + cs * 0.5 * (ca[0] + cb[0]) - sn * 0.5 * (ca[1] + cb[1]),
+                                  y + sn * 0.5 * (ca[0] + cb[0]) + cs * 0.5 * (ca[1] + cb[1])};
+    dx_bond bd = bond_of_split(w, frag, C, M, I, om, X);
+    DX_CHECK(dx_world_add_bond(w, &bd, err));
+  }
   double e0 = 0, e1 = 0, e1raw = 0;
   for (int q = 0; q < nnb; q++) e0 += nbe[q].ep, e1 += nbe[q].eh, e1raw += nbe[q].ef;
   if (e0 > 0) {

@@ -3,6 +3,7 @@
  * is recorded in the world's profile.  The fracture stage and the protocol
  * run around this step, from the simulation (engine/sim/sim.c). */
 #include <math.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "engine/dem/contacts.h"
@@ -68,6 +69,43 @@ static dx_status check_finite(const dx_world *w, dx_error *err) {
   return DX_OK;
 }
 
+void dx_world_bond_forces(dx_world *w) {
+  dx_particles *p = &w->p;
+  const double n = DX_HOLD_RELEASE_STEPS;
+  for (size_t q = 0; q < w->nbonds; q++) {
+    const dx_bond *b = &w->bonds[q];
+    if (b->age >= DX_HOLD_RELEASE_STEPS) continue;
+    double r = (n - b->age) / n, fx = r * b->fx, fy = r * b->fy, m = r * b->m;
+    /* on b: (fx, fy) at (px, py) and the couple m; on a the opposite */
+    p->fx[b->b] += fx, p->fy[b->b] += fy;
+    p->torque[b->b] += (b->px - p->x[b->b]) * fy - (b->py - p->y[b->b]) * fx + m;
+    p->fx[b->a] -= fx, p->fy[b->a] -= fy;
+    p->torque[b->a] -= (b->px - p->x[b->a]) * fy - (b->py - p->y[b->a]) * fx + m;
+  }
+}
+
+dx_status dx_world_add_bond(dx_world *w, const dx_bond *b, dx_error *err) {
+  if (w->nbonds == w->bonds_cap) {
+    size_t c = w->bonds_cap ? 2 * w->bonds_cap : 16;
+    dx_bond *q = realloc(w->bonds, c * sizeof *q);
+    if (!q) return dx_error_set(err, DX_ERR_NOMEM, "out of memory (fragment bonds)");
+    w->bonds = q, w->bonds_cap = c;
+  }
+  w->bonds[w->nbonds++] = *b;
+  return DX_OK;
+}
+
+/* Ages the bonds and drops the spent ones (order kept: the forces are
+ * summed in bond order). */
+static void age_bonds(dx_world *w) {
+  size_t m = 0;
+  for (size_t q = 0; q < w->nbonds; q++) {
+    w->bonds[q].age++;
+    if (w->bonds[q].age < DX_HOLD_RELEASE_STEPS) w->bonds[m++] = w->bonds[q];
+  }
+  w->nbonds = m;
+}
+
 dx_status dx_world_step_once(dx_world *w, dx_error *err) {
   const int ref = w->use_ref;
   STAGE(w, "transform", ref ? dx_transform_ref(&w->p, &w->v) : dx_transform_fast(&w->p, &w->v));
@@ -78,6 +116,7 @@ dx_status dx_world_step_once(dx_world *w, dx_error *err) {
   STAGE(w, "forces", (ref ? dx_forces_ref : dx_forces_fast)(&w->p, &w->ov, &cp, &w->c));
   dx_incidence inc = {w->inc_off, w->inc_idx};
   STAGE(w, "reduce", (ref ? dx_reduce_ref : dx_reduce_fast)(&w->p, &w->c, &inc));
+  if (w->nbonds) STAGE(w, "bonds", dx_world_bond_forces(w));
   if (w->has_gravity) STAGE(w, "gravity", gravity(w));
   STAGE(w, "boundary", boundary(w));
   STAGE(w, "integrate", (ref ? dx_integrate_ref : dx_integrate_fast)(&w->p, w->dt, w->alpha));
@@ -85,6 +124,7 @@ dx_status dx_world_step_once(dx_world *w, dx_error *err) {
     w->groups[g].disp[0] += w->groups[g].vel[0] * w->dt;
     w->groups[g].disp[1] += w->groups[g].vel[1] * w->dt;
   }
+  if (w->nbonds) age_bonds(w);
   w->t += w->dt;
   w->step++;
   return DX_OK;

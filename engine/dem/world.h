@@ -29,6 +29,17 @@ typedef enum dx_stage {
   DX_STAGE_SERVO, DX_STAGE_FRACTURE, DX_STAGE_OUTPUT, DX_STAGE_COUNT
 } dx_stage;
 
+/* A bond between the two fragments of a split (breakage only): the force
+ * (N, per unit thickness) and moment (N m) the rigid parent carried across
+ * the chord, on fragment b at the world point (px, py) (a takes the
+ * opposite), released linearly over DX_HOLD_RELEASE_STEPS steps: at age a
+ * the bond acts with (N - a) / N of them (dx_world_bond_forces).  Equal and
+ * opposite, so momentum and angular momentum are unchanged by it. */
+typedef struct dx_bond {
+  int32_t a, b, age;
+  double fx, fy, m, px, py;
+} dx_bond;
+
 struct dx_world {
   const dx_scene *scene;   /* not owned */
   dx_particles p;
@@ -60,6 +71,10 @@ struct dx_world {
   dx_profile prof;
   /* initial poses for displacement/rotation fields */
   double *x_ref, *y_ref, *th_ref;
+  /* bonds between newborn fragments (engine/breakage/breakage_split.c); none
+   * without breakage */
+  dx_bond *bonds;
+  size_t nbonds, bonds_cap;
 };
 
 /* Reserves particle, vertex and contact storage (geometric growth). */
@@ -95,6 +110,13 @@ static inline dx_contact_params dx_world_contact_params(const dx_world *w) {
                           DX_HOLD_RELEASE_STEPS};
   return cp;
 }
+
+/* Adds each bond's force and moment at its age to the resultants of its two
+ * particles (after the contact reduction); the step then ages the bonds and
+ * drops the spent ones. */
+void dx_world_bond_forces(dx_world *w);
+/* Appends a bond of age 0 (the split); DX_ERR_NOMEM on failure. */
+dx_status dx_world_add_bond(dx_world *w, const dx_bond *b, dx_error *err);
 
 /* Recomputes dt from the lightest, stiffest particle. */
 void dx_world_update_dt(dx_world *w);

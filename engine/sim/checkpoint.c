@@ -32,6 +32,11 @@ static const char MAGIC[8] = {'D', 'X', 'C', 'H', 'K', 'P', 'T', '\0'};
  * breakage-on worlds only.  A file without it (breakage off, or written
  * before holds existed) loads with nothing held */
 #define T_HOLD TAG('H', 'O', 'L', 'D')
+/* the bonds between newborn fragments (dx_bond, engine/dem/world.h): u64 n,
+ * then n i32 a, b, age and n f64 fx, fy, m, px, py; written by breakage-on
+ * worlds only, required (a build without them would release the parent's
+ * internal forces at once) */
+#define T_BOND TAG('B', 'O', 'N', 'D')
 /* crack state (engine/breakage/breakage_save.c, versioned inside), only with breakage on */
 #define T_XFEM TAG('X', 'F', 'E', 'M')
 /* optional: refusals by reason and per-split audits (breakage_split.c), only
@@ -238,6 +243,16 @@ static dx_status serialize(const dx_sim *sim, dx_bytes_writer *b, uint32_t *nsec
     dx_bytes_put_u64(b, nc);
     DX_BYTES_PUT_ARRAY(b, c->hold, nc);
     sec_end(b, at);
+    at = sec_begin(b, T_BOND, SEC_REQUIRED, nsec);
+    dx_bytes_put_u64(b, w->nbonds);
+    for (size_t q = 0; q < w->nbonds; q++) {
+      const dx_bond *bd = &w->bonds[q];
+      dx_bytes_put_u32(b, (uint32_t)bd->a), dx_bytes_put_u32(b, (uint32_t)bd->b);
+      dx_bytes_put_u32(b, (uint32_t)bd->age);
+      dx_bytes_put_f64(b, bd->fx), dx_bytes_put_f64(b, bd->fy), dx_bytes_put_f64(b, bd->m);
+      dx_bytes_put_f64(b, bd->px), dx_bytes_put_f64(b, bd->py);
+    }
+    sec_end(b, at);
   }
 
   if (sim->protocol) {
@@ -394,7 +409,7 @@ static dx_status realloc_d(double **a, size_t n, dx_error *err) {
 static dx_status apply(dx_sim *sim, const char *path, sec *secs, int ns, dx_error *err) {
   dx_world *w = sim->w;
   const sec *sw = NULL, *sp = NULL, *sv = NULL, *sc = NULL, *spr = NULL, *sx = NULL, *ss = NULL;
-  const sec *sh = NULL, *ssp = NULL;
+  const sec *sh = NULL, *ssp = NULL, *sbd = NULL;
   for (int k = 0; k < ns; k++) {
     if (secs[k].tag == T_WRLD) sw = &secs[k];
     else if (secs[k].tag == T_PART) sp = &secs[k];
@@ -405,6 +420,7 @@ static dx_status apply(dx_sim *sim, const char *path, sec *secs, int ns, dx_erro
     else if (secs[k].tag == T_SIMS) ss = &secs[k];
     else if (secs[k].tag == T_HOLD) sh = &secs[k];
     else if (secs[k].tag == T_SPLT) ssp = &secs[k];
+    else if (secs[k].tag == T_BOND) sbd = &secs[k];
   }
   if (ss && ss->len != 8) return fail(err, path, "checkpoint %s: section %s has the wrong size", "SIMS");
   if (!sw || !sp || !sv || !sc)
@@ -447,6 +463,22 @@ static dx_status apply(dx_sim *sim, const char *path, sec *secs, int ns, dx_erro
     chold = dx_bytes_take_array(&rh, nh, sizeof(double));
     if (rh.short_read || dx_bytes_remaining(&rh) || nh != nc)
       return fail(err, path, "checkpoint %s: section %s has the wrong size", "HOLD");
+  }
+  /* bonds: parsed and checked here, copied with the contacts below */
+  uint64_t nbond = 0;
+  dx_bytes_reader rb = {0};
+  if (sbd) {
+    rb = dx_bytes_reader_of(sbd->data, sbd->len);
+    nbond = dx_bytes_get_u64(&rb);
+    if (nbond > sbd->len / 52 || sbd->len != 8 + 52 * nbond)
+      return fail(err, path, "checkpoint %s: section %s has the wrong size", "BOND");
+    dx_bytes_reader chk = rb;
+    for (uint64_t q = 0; q < nbond; q++) {
+      uint32_t a = dx_bytes_get_u32(&chk), b = dx_bytes_get_u32(&chk), age = dx_bytes_get_u32(&chk);
+      for (int f = 0; f < 5; f++) (void)dx_bytes_get_f64(&chk);
+      if ((uint64_t)a >= np || (uint64_t)b >= np || a == b || age > (uint32_t)INT32_MAX)
+        return fail(err, path, "checkpoint %s: %s", "a fragment bond names a particle that does not exist");
+    }
   }
   /* consistency: vertex ranges and contact indices inside the arrays */
   for (uint64_t k = 0; k < np; k++)
@@ -536,6 +568,17 @@ static dx_status apply(dx_sim *sim, const char *path, sec *secs, int ns, dx_erro
      * with its cracks); a file without them holds nothing */
     if (c->hold && chold) memcpy(c->hold, chold, nc * sizeof(double));
     else if (c->hold) memset(c->hold, 0, nc * sizeof(double));
+  }
+  /* bonds only into a breakage-on world (a breakage-off one drops them with
+   * the cracks) */
+  w->nbonds = 0;
+  for (uint64_t q = 0; c->hold && q < nbond; q++) {
+    dx_bond bd;
+    bd.a = (int32_t)dx_bytes_get_u32(&rb), bd.b = (int32_t)dx_bytes_get_u32(&rb);
+    bd.age = (int32_t)dx_bytes_get_u32(&rb);
+    bd.fx = dx_bytes_get_f64(&rb), bd.fy = dx_bytes_get_f64(&rb), bd.m = dx_bytes_get_f64(&rb);
+    bd.px = dx_bytes_get_f64(&rb), bd.py = dx_bytes_get_f64(&rb);
+    DX_CHECK(dx_world_add_bond(w, &bd, err));
   }
   memcpy(w->inc_off, ioff, (npv + 2) * 4);
   free(w->inc_idx);
@@ -628,7 +671,7 @@ dx_status dx_checkpoint_read(dx_sim *sim, const char *path, dx_error *err) {
       goto done;
     }
     bool known = tag == T_WRLD || tag == T_PART || tag == T_VERT || tag == T_CONT || tag == T_PROT ||
-                 tag == T_HOLD || tag == T_SPLT || tag == T_XFEM || tag == T_SIMS || tag == T_SCNJ;
+                 tag == T_HOLD || tag == T_BOND || tag == T_SPLT || tag == T_XFEM || tag == T_SIMS || tag == T_SCNJ;
     if (!known && (flags & SEC_REQUIRED)) {
       char t4[5] = {(char)(tag & 255), (char)(tag >> 8 & 255), (char)(tag >> 16 & 255), (char)(tag >> 24), 0};
       st = dx_error_set(err, DX_ERR_CHECKPOINT, "checkpoint %s: required section '%s' unknown to this build",
