@@ -1425,22 +1425,21 @@ DX_TEST(split_injects_little_kinetic_energy) {
            3 * DX_HOLD_RELEASE_STEPS, 100 * el);
     worst = fmax(worst, eh), worst_raw = fmax(worst_raw, er), worst_long = fmax(worst_long, el);
   }
-  /* Measured 3.1-7.9 % with the hold, 4.8-8.3 % without: the issue's 1 %
-   * is not met.  With the hold never released (DX_HOLD_RELEASE_STEPS
-   * 100000) the excess stays at 3.0-7.9 %: it is not the inherited overlap
-   * but the chord face, which carries the parent's internal force before the
-   * split and nothing at birth, so the confined fragments close onto each
-   * other (docs/breakage.md, "Newborn contacts").  Bounds: the hold never
-   * adds kinetic energy, and the excess stays below 10 %. */
-  DX_EXPECT(worst < 0.10);
+  /* Measured with the holds, the bond and the parent's friction carried:
+   * 0.61, 0.34, 0.86 % (the same over 300 steps: the peak comes early);
+   * without the holds 2.2, 1.2, 2.0 %.  Before the bond and the friction
+   * 4.6, 7.9, 3.1 % (docs/breakage.md, "The energy a split injects"). */
+  DX_EXPECT(worst < 0.01);
+  DX_EXPECT(worst_long < 0.01);
   DX_EXPECT(worst <= worst_raw);
 }
 
 DX_TEST(checkpoint_keeps_holds_refusal_reasons_and_audits) {
   /* the wall-pressed square of split_along_a_contact_holds_the_excess_energy,
-   * split along its load line (4 holding contacts, one audit), plus a
-   * refused sliver; 10 steps on, a checkpoint; a fresh world read from it
-   * has the same holds, reasons and audits, and continues to the same hash */
+   * split along its load line (4 holding contacts, a bond, one audit), plus
+   * a refused sliver; 10 steps on, a checkpoint; a fresh world read from it
+   * has the same holds, bond, reasons and audits, and continues to the same
+   * hash */
   char path[128];
   snprintf(path, sizeof path, "/tmp/dx-break-hold-%d.dxc", (int)getpid());
   dx_scene *s = break_scene();
@@ -1477,6 +1476,12 @@ DX_TEST(checkpoint_keeps_holds_refusal_reasons_and_audits) {
   DX_EXPECT_MSG(dx_checkpoint_read(fx_sim_of(w2), path, &e) == DX_OK, "%s", e.message);
   DX_EXPECT_INT(w2->c.count, w->c.count);
   for (size_t m = 0; m < w->c.count && m < w2->c.count; m++) DX_EXPECT(w2->c.hold[m] == w->c.hold[m]);
+  /* the fragments' bond, 10 steps into its release */
+  DX_EXPECT_INT(w->nbonds, 1);
+  DX_EXPECT_INT(w2->nbonds, 1);
+  if (w->nbonds == 1 && w2->nbonds == 1)
+    DX_EXPECT(w2->bonds[0].age == 10 && w2->bonds[0].fx == w->bonds[0].fx &&
+              w2->bonds[0].m == w->bonds[0].m && w2->bonds[0].b == w->bonds[0].b);
   const dx_breakage_counters *c = dx_breakage_counters_get(fx_sim_of(w2)->bk);
   DX_EXPECT_INT(c->refused, 1);
   DX_EXPECT_INT(c->refused_sliver, 1);
