@@ -1,10 +1,14 @@
 /* Breakage, job 3 of 4: the split (breakage.h, dx_breakage_split): a
- * particle whose crack runs through becomes two convex fragments, refused
- * (and counted by reason) when a fragment would be a sliver; newborn contacts
- * hold the force they inherit beyond the parent's energy (released over
- * DX_HOLD_RELEASE_STEPS); the
- * parent's other cracks are carried into the fragments, and mass, momentum
- * and angular momentum are audited across the split. */
+ * particle whose crack runs through becomes two convex fragments cut along
+ * the straight chord closest to the crack path, refused (and counted by
+ * reason) when a fragment would be a sliver, too small, too many-sided or
+ * the chord degenerate.  The fragments inherit the parent's state without
+ * a jump: newborn contacts hold the force beyond the parent's contact
+ * energy, share its friction, and a bond carries its internal force across
+ * the chord, all released over DX_HOLD_RELEASE_STEPS (docs/breakage.md,
+ * "Newborn contacts").  The parent's other cracks are carried into the
+ * fragments; mass, momentum and angular momentum, the contact energy and the
+ * chord's distance from the crack are audited for every split. */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -122,16 +126,8 @@ typedef struct totals { double m, px, py, L; } totals;
 
 /* Overlap area A (m^2) and chord L (m) of the world-frame polygon (x, y, n)
  * with particle o at its current world vertices (narrow phase reference). */
-static double overlap_full(const dx_world *w, const double *x, const double *y, int n, int32_t o,
-                           double *L, double c[2], double nrm[2], double mid[2]);
-static double overlap_with(const dx_world *w, const double *x, const double *y, int n, int32_t o,
-                           double *L) {
-  double c[2], nrm[2], mid[2];
-  return overlap_full(w, x, y, n, o, L, c, nrm, mid);
-}
-
-/* overlap_with, plus the overlap centroid c, the unit normal nrm from the
- * polygon into o, and the chord midpoint mid (m) */
+/* ... plus the overlap centroid c, the unit normal nrm from the polygon
+ * into o, and the chord midpoint mid (m). */
 static double overlap_full(const dx_world *w, const double *x, const double *y, int n, int32_t o,
                            double *L, double c[2], double nrm[2], double mid[2]) {
   double fx[2 * DX_MAX_VERTS], fy[2 * DX_MAX_VERTS];
@@ -146,6 +142,12 @@ static double overlap_full(const dx_world *w, const double *x, const double *y, 
   dx_narrow_ref(&polys, &i0, &j0, 1, &ov);
   mid[0] = 0.5 * (ax + bx), mid[1] = 0.5 * (ay + by);
   return A;
+}
+
+static double overlap_with(const dx_world *w, const double *x, const double *y, int n, int32_t o,
+                           double *L) {
+  double c[2], nrm[2], mid[2];
+  return overlap_full(w, x, y, n, o, L, c, nrm, mid);
 }
 
 
