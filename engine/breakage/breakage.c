@@ -47,6 +47,8 @@ void dx_breakage_destroy(dx_breakage_state *s) {
   free(s->orig_broken);
   free(s->jobs);
   free(s->events);
+  free(s->audit_e), free(s->audit_e_raw), free(s->audit_area), free(s->audit_area_straight);
+  free(s->nb_scratch);
   free(s);
 }
 
@@ -308,10 +310,11 @@ static dx_status refresh_forces(dx_breakage_state *s, dx_world *w, dx_error *err
   (ref ? dx_transform_ref : dx_transform_fast)(&w->p, &w->v);
   dx_polys polys = {w->v.wx, w->v.wy, w->p.vert_begin, w->p.vert_count};
   (ref ? dx_narrow_ref : dx_narrow_fast)(&polys, w->c.i, w->c.j, nc, &w->ov);
-  dx_contact_params cp = {w->scene->law, w->dt, w->c_kn, w->c_ks, w->c_mu, w->c_cn};
+  dx_contact_params cp = dx_world_contact_params(w);
   (ref ? dx_forces_ref : dx_forces_fast)(&w->p, &w->ov, &cp, &w->c);
   dx_incidence inc = {w->inc_off, w->inc_idx};
   (ref ? dx_reduce_ref : dx_reduce_fast)(&w->p, &w->c, &inc);
+  dx_world_bond_forces(w);
   if (w->has_gravity)
     for (size_t k = 0; k < w->p.count; k++)
       if (!(w->p.flags[k] & DX_PF_KINEMATIC)) {
@@ -380,7 +383,7 @@ dx_status dx_breakage_stage(dx_breakage_state *s, dx_world *w, dx_error *err) {
   bool broke = false, any = false;
   for (size_t q = 0; q < nj; q++) any |= jobs[q].through;
   /* the world vertices still hold the poses from before this step's
-   * integration: the overlap test of a split (too_deep) needs the current
+   * integration: the split's overlaps (parent and fragment energies, holds) need the current
    * ones (the next step's transform computes the same) */
   if (any) (w->use_ref ? dx_transform_ref : dx_transform_fast)(&w->p, &w->v);
   for (size_t q = 0; q < nj; q++) {

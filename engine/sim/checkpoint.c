@@ -27,8 +27,21 @@ static const char MAGIC[8] = {'D', 'X', 'C', 'H', 'K', 'P', 'T', '\0'};
 #define T_VERT TAG('V', 'E', 'R', 'T')
 #define T_CONT TAG('C', 'O', 'N', 'T')
 #define T_PROT TAG('P', 'R', 'O', 'T')
+/* the contacts' held force (dx_contacts.hold: contacts born overlapping by a
+ * split, docs/breakage.md), nc doubles in the order of CONT; written by
+ * breakage-on worlds only.  A file without it (breakage off, or written
+ * before holds existed) loads with nothing held */
+#define T_HOLD TAG('H', 'O', 'L', 'D')
+/* the bonds between newborn fragments (dx_bond, engine/dem/world.h): u64 n,
+ * then n i32 a, b, age and n f64 fx, fy, m, px, py; written by breakage-on
+ * worlds only, required (a build without them would release the parent's
+ * internal forces at once) */
+#define T_BOND TAG('B', 'O', 'N', 'D')
 /* crack state (engine/breakage/breakage_save.c, versioned inside), only with breakage on */
 #define T_XFEM TAG('X', 'F', 'E', 'M')
+/* optional: refusals by reason and per-split audits (breakage_split.c), only
+ * with breakage on; a file without them starts them at zero */
+#define T_SPLT TAG('S', 'P', 'L', 'T')
 /* optional: what the simulation keeps beyond its parts (<fn>_0); a file
  * without it (older builds) leaves the reader to recompute what it can */
 #define T_SIMS TAG('S', 'I', 'M', 'S')
@@ -231,6 +244,24 @@ static dx_status serialize(const dx_sim *sim, dx_bytes_writer *b, uint32_t *nsec
   DX_BYTES_PUT_ARRAY(b, w->inc_off, np + 2);
   DX_BYTES_PUT_ARRAY(b, w->inc_idx, 2 * nc);
   sec_end(b, at);
+  if (c->hold) {
+    /* required: a build that ignored it would release every held force at
+     * once, the launch the hold exists to prevent */
+    at = sec_begin(b, T_HOLD, SEC_REQUIRED, nsec);
+    dx_bytes_put_u64(b, nc);
+    DX_BYTES_PUT_ARRAY(b, c->hold, nc);
+    sec_end(b, at);
+    at = sec_begin(b, T_BOND, SEC_REQUIRED, nsec);
+    dx_bytes_put_u64(b, w->nbonds);
+    for (size_t q = 0; q < w->nbonds; q++) {
+      const dx_bond *bd = &w->bonds[q];
+      dx_bytes_put_u32(b, (uint32_t)bd->a), dx_bytes_put_u32(b, (uint32_t)bd->b);
+      dx_bytes_put_u32(b, (uint32_t)bd->age);
+      dx_bytes_put_f64(b, bd->fx), dx_bytes_put_f64(b, bd->fy), dx_bytes_put_f64(b, bd->m);
+      dx_bytes_put_f64(b, bd->px), dx_bytes_put_f64(b, bd->py);
+    }
+    sec_end(b, at);
+  }
 
   if (sim->protocol) {
     at = sec_begin(b, T_PROT, SEC_REQUIRED, nsec);
@@ -243,6 +274,9 @@ static dx_status serialize(const dx_sim *sim, dx_bytes_writer *b, uint32_t *nsec
      * drops it there) */
     at = sec_begin(b, T_XFEM, SEC_REQUIRED, nsec);
     dx_breakage_save(sim->bk, w, b);
+    sec_end(b, at);
+    at = sec_begin(b, T_SPLT, 0, nsec);
+    dx_breakage_split_save(sim->bk, b);
     sec_end(b, at);
   }
   at = sec_begin(b, T_SIMS, 0, nsec);
@@ -383,6 +417,7 @@ static dx_status realloc_d(double **a, size_t n, dx_error *err) {
 static dx_status apply(dx_sim *sim, const char *path, sec *secs, int ns, dx_error *err) {
   dx_world *w = sim->w;
   const sec *sw = NULL, *sp = NULL, *sv = NULL, *sc = NULL, *spr = NULL, *sx = NULL, *ss = NULL;
+  const sec *sh = NULL, *ssp = NULL, *sbd = NULL;
   for (int k = 0; k < ns; k++) {
     if (secs[k].tag == T_WRLD) sw = &secs[k];
     else if (secs[k].tag == T_PART) sp = &secs[k];
@@ -391,6 +426,9 @@ static dx_status apply(dx_sim *sim, const char *path, sec *secs, int ns, dx_erro
     else if (secs[k].tag == T_PROT) spr = &secs[k];
     else if (secs[k].tag == T_XFEM) sx = &secs[k];
     else if (secs[k].tag == T_SIMS) ss = &secs[k];
+    else if (secs[k].tag == T_HOLD) sh = &secs[k];
+    else if (secs[k].tag == T_SPLT) ssp = &secs[k];
+    else if (secs[k].tag == T_BOND) sbd = &secs[k];
   }
   if (ss && ss->len != 8) return fail(err, path, "checkpoint %s: section %s has the wrong size", "SIMS");
   if (!sw || !sp || !sv || !sc)
@@ -426,6 +464,30 @@ static dx_status apply(dx_sim *sim, const char *path, sec *secs, int ns, dx_erro
   const int32_t *ioff = dx_bytes_take_array(&rc, np + 2, 4);
   const int32_t *iidx = dx_bytes_take_array(&rc, 2 * nc, 4);
   if (rc.short_read || dx_bytes_remaining(&rc)) return fail(err, path, "checkpoint %s: section %s has the wrong size", "CONT");
+  const double *chold = NULL;
+  if (sh) {
+    dx_bytes_reader rh = dx_bytes_reader_of(sh->data, sh->len);
+    uint64_t nh = dx_bytes_get_u64(&rh);
+    chold = dx_bytes_take_array(&rh, nh, sizeof(double));
+    if (rh.short_read || dx_bytes_remaining(&rh) || nh != nc)
+      return fail(err, path, "checkpoint %s: section %s has the wrong size", "HOLD");
+  }
+  /* bonds: parsed and checked here, copied with the contacts below */
+  uint64_t nbond = 0;
+  dx_bytes_reader rb = {0};
+  if (sbd) {
+    rb = dx_bytes_reader_of(sbd->data, sbd->len);
+    nbond = dx_bytes_get_u64(&rb);
+    if (nbond > sbd->len / 52 || sbd->len != 8 + 52 * nbond)
+      return fail(err, path, "checkpoint %s: section %s has the wrong size", "BOND");
+    dx_bytes_reader chk = rb;
+    for (uint64_t q = 0; q < nbond; q++) {
+      uint32_t a = dx_bytes_get_u32(&chk), b = dx_bytes_get_u32(&chk), age = dx_bytes_get_u32(&chk);
+      for (int f = 0; f < 5; f++) (void)dx_bytes_get_f64(&chk);
+      if ((uint64_t)a >= np || (uint64_t)b >= np || a == b || age > (uint32_t)INT32_MAX)
+        return fail(err, path, "checkpoint %s: %s", "a fragment bond names a particle that does not exist");
+    }
+  }
   /* consistency: vertex ranges and contact indices inside the arrays */
   for (uint64_t k = 0; k < np; k++)
     if (pi[0][k] < 0 || pi[1][k] < 3 || pi[1][k] > DX_MAX_VERTS || (uint64_t)pi[0][k] + (uint64_t)pi[1][k] > nv)
@@ -514,6 +576,21 @@ static dx_status apply(dx_sim *sim, const char *path, sec *secs, int ns, dx_erro
                       c->l0, w->c_kn, w->c_ks, w->c_mu, w->c_cn};
     for (int k = 0; k < 13; k++)
       if (cdst[k]) memcpy(cdst[k], cd[k], nc * sizeof(double));
+    /* a breakage-off world has no holds (a breakage-on file's are dropped
+     * with its cracks); a file without them holds nothing */
+    if (c->hold && chold) memcpy(c->hold, chold, nc * sizeof(double));
+    else if (c->hold) memset(c->hold, 0, nc * sizeof(double));
+  }
+  /* bonds only into a breakage-on world (a breakage-off one drops them with
+   * the cracks) */
+  w->nbonds = 0;
+  for (uint64_t q = 0; c->hold && q < nbond; q++) {
+    dx_bond bd;
+    bd.a = (int32_t)dx_bytes_get_u32(&rb), bd.b = (int32_t)dx_bytes_get_u32(&rb);
+    bd.age = (int32_t)dx_bytes_get_u32(&rb);
+    bd.fx = dx_bytes_get_f64(&rb), bd.fy = dx_bytes_get_f64(&rb), bd.m = dx_bytes_get_f64(&rb);
+    bd.px = dx_bytes_get_f64(&rb), bd.py = dx_bytes_get_f64(&rb);
+    DX_CHECK(dx_world_add_bond(w, &bd, err));
   }
   memcpy(w->inc_off, ioff, (npv + 2) * 4);
   free(w->inc_idx);
@@ -533,6 +610,8 @@ static dx_status apply(dx_sim *sim, const char *path, sec *secs, int ns, dx_erro
    * particles start intact, with no body slots */
   dx_status st = sx && sim->bk ? dx_breakage_load(sim->bk, w, sx->data, sx->len, err)
                               : dx_breakage_restart(&sim->bk, w, err);
+  if (st == DX_OK && sx && ssp && sim->bk)
+    st = dx_breakage_split_load(sim->bk, ssp->data, ssp->len, err);
   if (st != DX_OK) {
     dx_error_prefix(err, "checkpoint %s", path);
     return st;
@@ -605,7 +684,7 @@ dx_status dx_checkpoint_read(dx_sim *sim, const char *path, dx_error *err) {
       goto done;
     }
     bool known = tag == T_WRLD || tag == T_PART || tag == T_VERT || tag == T_CONT || tag == T_PROT ||
-                 tag == T_XFEM || tag == T_SIMS || tag == T_SCNJ;
+                 tag == T_HOLD || tag == T_BOND || tag == T_SPLT || tag == T_XFEM || tag == T_SIMS || tag == T_SCNJ;
     if (!known && (flags & SEC_REQUIRED)) {
       char t4[5] = {(char)(tag & 255), (char)(tag >> 8 & 255), (char)(tag >> 16 & 255), (char)(tag >> 24), 0};
       st = dx_error_set(err, DX_ERR_CHECKPOINT, "checkpoint %s: required section '%s' unknown to this build",
