@@ -39,8 +39,17 @@ def boundary_peak(d):
     # s11 levels off: the first RLD where it reaches 95 % of its final plateau
     plateau = np.nanmean(s11[rld >= rld.max() - 0.02])
     k = int(np.argmax(s11 >= 0.95 * plateau)) if np.any(s11 >= 0.95 * plateau) else -1
-    return {'phib_peak': float(ps[i]), 'rld_phib_peak': float(rld[i]), 'phib_res': float(res),
-            'rld_s11_level': float(rld[k]) if k >= 0 else float('nan')}
+    out = {'phib_peak': float(ps[i]), 'rld_phib_peak': float(rld[i]), 'phib_res': float(res),
+           'rld_s11_level': float(rld[k]) if k >= 0 else float('nan'),
+           'phim_peak': float('nan'), 'rld_phim_peak': float('nan'), 'phim_res': float('nan')}
+    # phi of the middle band (series column phi_mid; absent from older runs)
+    if 'phi_mid' in s and np.any(np.isfinite(s['phi_mid'][sh])):
+        pm = s['phi_mid'][sh]
+        pms = st.smooth(rld, pm, 0.005)
+        j = int(np.nanargmax(pms))
+        out.update(phim_peak=float(pms[j]), rld_phim_peak=float(rld[j]),
+                   phim_res=float(np.nanmean(pm[rld >= rld.max() - 0.02])))
+    return out
 
 
 def main():
@@ -77,7 +86,8 @@ def main():
                 # an older build without --force: retry without it
                 subprocess.run([x for x in cmd if x != '--force'])
     keys = ['e0', 'contraction', 'dilation', 'phi_peak', 'rld_peak', 'phi_res', 'softening',
-            'phib_peak', 'rld_phib_peak', 'phib_res', 'rld_s11_level', 'inertial', 'steps']
+            'phib_peak', 'rld_phib_peak', 'phib_res', 'phim_peak', 'rld_phim_peak', 'phim_res',
+            'rld_s11_level', 'inertial', 'steps']
     lines = ['| case | seeds | ' + ' | '.join(keys) + ' |', '|' + '---|' * (len(keys) + 2)]
     import matplotlib
     matplotlib.use('Agg')
