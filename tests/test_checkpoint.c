@@ -286,6 +286,47 @@ DX_TEST(checkpoint_of_an_older_build_loads_when_its_scene_reads_the_same) {
   dx_scene_destroy(s);
 }
 
+/* A confined sample sheared under another dissipation: the loaded world
+ * takes the scene's local damping and viscous coefficients, not the file's
+ * (before, the file's alpha and contacts' c_cn were restored and the new
+ * damping silently ignored). */
+DX_TEST(confined_checkpoint_takes_the_scenes_damping) {
+  dx_scene *s = scene(NULL);
+  dx_world *a = world(s);
+  steps(a, -1);
+  char path[512];
+  snprintf(path, sizeof path, "%s", path_in_tmp("confined-damping.dxc"));
+  dx_error e = {0};
+  DX_EXPECT_MSG(dx_checkpoint_write(fx_sim_of(a), path, &e) == DX_OK, "write: %s", e.message);
+  double alpha0 = a->alpha;
+  fx_destroy(a);
+  dx_scene *s2 = scene("materials[0].damping=0.3");
+  dx_scene *s3 = scene("materials[0].viscous=0.1");
+  dx_world *b = world(s2), *c = world(s3);
+  DX_EXPECT_MSG(dx_checkpoint_read(fx_sim_of(b), path, &e) == DX_OK, "damping 0.3: %s", e.message);
+  DX_EXPECT_MSG(dx_checkpoint_read(fx_sim_of(c), path, &e) == DX_OK, "viscous 0.1: %s", e.message);
+  DX_EXPECT(alpha0 != 0.3);
+  DX_EXPECT(b->alpha == 0.3);
+  DX_EXPECT(c->alpha == alpha0);
+  /* every contact's 2 beta sqrt(m_eff kn), beta = 0.1 */
+  size_t bad = 0, n = 0;
+  DX_EXPECT(c->c_cn != NULL);
+  for (size_t k = 0; c->c_cn && k < c->c.count; k++) {
+    int32_t i = c->c.i[k], j = c->c.j[k];
+    int wi = (c->p.flags[i] & DX_PF_KINEMATIC) != 0, wj = (c->p.flags[j] & DX_PF_KINEMATIC) != 0;
+    double mi = c->p.mass[i], mj = c->p.mass[j];
+    double meff = wi ? mj : (wj ? mi : mi * mj / (mi + mj));
+    double want = 2 * 0.1 * sqrt(meff * c->c_kn[k]);
+    bad += fabs(c->c_cn[k] - want) > 1e-12 * want, n++;
+  }
+  DX_EXPECT_MSG(n > 0 && bad == 0, "%zu of %zu contacts with another viscous coefficient", bad, n);
+  fx_destroy(b);
+  fx_destroy(c);
+  dx_scene_destroy(s2);
+  dx_scene_destroy(s3);
+  dx_scene_destroy(s);
+}
+
 DX_TEST(checkpoint_write_is_atomic) {
   dx_scene *s = scene(NULL);
   dx_world *w = world(s);

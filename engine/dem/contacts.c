@@ -129,22 +129,48 @@ bool dx_contacts_stale(const dx_world *w) {
  * sqrt(m_eff kn).  The scene's kn and ks are per unit out-of-plane thickness
  * (docs/scene-format.md), as the world's masses and forces are: the
  * thickness never enters the dynamics. */
-static void pair_params(dx_world *w, size_t k) {
+/* 2 beta sqrt(m_eff kn) of contact k between materials a and b (a wall's
+ * side takes the particle's material: the caller's a, b). */
+static double viscous_coef(const dx_world *w, size_t k, const dx_material *a, const dx_material *b,
+                           double kn) {
+  int32_t i = w->c.i[k], j = w->c.j[k];
+  int wi = (w->p.flags[i] & DX_PF_KINEMATIC) != 0, wj = (w->p.flags[j] & DX_PF_KINEMATIC) != 0;
+  double beta = 0.5 * (a->viscous + b->viscous);
+  double mi = w->p.mass[i], mj = w->p.mass[j];
+  double meff = wi ? mj : (wj ? mi : mi * mj / (mi + mj));
+  return beta > 0 ? 2.0 * beta * sqrt(meff * kn) : 0.0;
+}
+
+/* The two materials of contact k: against a wall the particle's own
+ * material decides. */
+static void pair_materials(const dx_world *w, size_t k, const dx_material **a, const dx_material **b) {
   const dx_scene *s = w->scene;
   int32_t i = w->c.i[k], j = w->c.j[k];
-  const dx_material *a = &s->materials[w->p.material[i]], *b = &s->materials[w->p.material[j]];
+  *a = &s->materials[w->p.material[i]], *b = &s->materials[w->p.material[j]];
+  if (w->p.flags[i] & DX_PF_KINEMATIC) *a = *b;
+  if (w->p.flags[j] & DX_PF_KINEMATIC) *b = *a;
+}
+
+void dx_contacts_refresh_dissipation(dx_world *w) {
+  w->alpha = w->scene->nmaterials > 0 ? w->scene->materials[0].damping : 0.0;
+  if (!w->c_cn) return;
+  for (size_t k = 0; k < w->c.count; k++) {
+    const dx_material *a, *b;
+    pair_materials(w, k, &a, &b);
+    w->c_cn[k] = viscous_coef(w, k, a, b, w->c_kn[k]);
+  }
+}
+
+static void pair_params(dx_world *w, size_t k) {
+  int32_t i = w->c.i[k], j = w->c.j[k];
+  const dx_material *a, *b;
+  pair_materials(w, k, &a, &b);
   int wi = (w->p.flags[i] & DX_PF_KINEMATIC) != 0, wj = (w->p.flags[j] & DX_PF_KINEMATIC) != 0;
-  /* against a wall the particle's own material decides */
-  if (wi) a = b;
-  if (wj) b = a;
   double kn = 0.5 * (a->kn + b->kn), ks = 0.5 * (a->ks + b->ks);
   w->c_kn[k] = kn;
   w->c_ks[k] = ks;
   w->c_mu[k] = (wi || wj) ? (wi ? b->mu_wall : a->mu_wall) : fmin(a->mu, b->mu);
-  double beta = 0.5 * (a->viscous + b->viscous);
-  double mi = w->p.mass[i], mj = w->p.mass[j];
-  double meff = wi ? mj : (wj ? mi : mi * mj / (mi + mj));
-  if (w->c_cn) w->c_cn[k] = beta > 0 ? 2.0 * beta * sqrt(meff * kn) : 0.0;
+  if (w->c_cn) w->c_cn[k] = viscous_coef(w, k, a, b, kn);
   /* energy law reference length: the smaller bounding radius, fixed for the
    * pair's lifetime so W(A) is a true potential */
   double ri = wi ? INFINITY : w->p.radius[i], rj = wj ? INFINITY : w->p.radius[j];

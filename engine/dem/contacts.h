@@ -17,4 +17,10 @@ dx_status dx_contacts_reserve(dx_world *w, size_t need, dx_error *err);
  * than half the skin since the last rebuild. */
 bool dx_contacts_stale(const dx_world *w);
 
+/* The dissipation from the scene: the local damping (w->alpha, material
+ * 0's) and every contact's viscous coefficient.  For a state loaded from a
+ * file whose scene may differ there (a confined checkpoint sheared under
+ * another damping); the same values for a file of the same scene. */
+void dx_contacts_refresh_dissipation(dx_world *w);
+
 #endif

@@ -770,6 +770,9 @@ dx_status dx_checkpoint_read(dx_sim *sim, const char *path, dx_error *err) {
     cJSON_Delete(old);
   }
   st = apply(sim, path, secs, ns, err);
+  /* a confined sample may be sheared under another damping: the scene's
+   * dissipation, not the file's (the same values when the scenes agree) */
+  if (st == DX_OK) dx_contacts_refresh_dissipation(sim->w);
   if (st == DX_OK && sim->protocol && isfinite(old_sv) && old_sv != sim->scene->shear.sigma_v)
     dx_protocol_reconfine(sim->protocol, sim->w);
   if (st == DX_OK) dx_sim_rearm(sim);
