@@ -140,6 +140,8 @@ static inline dx_scene *fx_break_scene(bool breakage) {
   s->breakage.enabled = breakage;
   s->breakage.interval = 10;
   s->breakage.mesh_size = 0.1;
+  s->breakage.growth_length = 0.1; /* the scene default (fx_scene has no reader) */
+  s->breakage.flaw_length = 0;     /* 2 l of the rock */
   s->breakage.min_size = 0;
   s->threads = 1;
   return s;

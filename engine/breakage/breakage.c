@@ -25,6 +25,12 @@
 #include "engine/geom/polygon.h"
 
 #define MAX_TIPS (2 * DX_BREAK_MAX_CRACKS)
+/* A flaw is handed to the XFEM solution once it is this many elements long:
+ * a one-element crack's SIF is within ~15 % (docs/xfem.md, q radius), a
+ * two-element one is resolved by the enriched elements around each tip. */
+#define DX_BREAK_RESOLVE 2.0
+/* Hoek-Brown points tried for a flaw in one check (the best first). */
+#define DX_BREAK_FLAW_TRIES 4
 
 /* Size (m) of a polygon: twice its circumradius about the centroid (the
  * scale of the through-path tolerance). */
@@ -198,7 +204,7 @@ static bool clip_at_crossing(dx_xfem_body *b, int ci, int end) {
  * a disc squeezed by two walls the tip stops at K_I < 0 about 0.45 R from
  * the loaded face (test diametral_squeeze...). */
 static void run_out_near_loads(dx_xfem_body *b, double R) {
-  double lim = fmax(b->opt.h, 0.5 * R);
+  double lim = 0.5 * R;
   for (int c = 0; c < b->ncrack; c++)
     for (int end = 0; end < 2; end++) {
       dx_xfem_crack *k = &b->cracks[c];
@@ -226,6 +232,45 @@ static dx_status solve(dx_xfem_worker *wk, dx_xfem_body *b, dx_bk_job *j, dx_err
   return DX_OK;
 }
 
+/* Initiation (docs/breakage.md, step 5): a flaw of the rock's length opens
+ * at a point where Hoek-Brown is met, and its fate is decided by fracture
+ * mechanics.  The candidates are the points of largest Hoek-Brown ratio >= 1
+ * (at most DX_BREAK_FLAW_TRIES, a flaw length apart), farther than one
+ * element from the load points and the cracks: there the stress is that of
+ * the discretized load (a point load's element) or of the crack's own tip
+ * field, not the body's; the strip shrinks with h.  For each in turn:
+ *  - the flaw's K_eq < K_IC at its initial length: it does not run (an
+ *    intrinsic flaw of the rock, not a crack): the next candidate;
+ *  - it grows and arrests before it is two elements long: the particle is
+ *    cracked, but the flaw is too short for the mesh and is not added (a
+ *    later check decides again under the loads of then);
+ *  - it reaches two elements (or the boundary): it becomes a crack of the
+ *    body, and the XFEM growth below takes it on. */
+static dx_status initiate(dx_xfem_body *b, const dx_breakage *bs, dx_bk_job *j, dx_error *err) {
+  double h = b->opt.h;
+  double flaw = bs->flaw_length > 0 ? bs->flaw_length : 2 * dx_xfem_rock_length(&b->mat);
+  double resolve = fmax(DX_BREAK_RESOLVE * h, flaw);
+  dx_xfem_hb_point cand[DX_BREAK_FLAW_TRIES];
+  int nc = dx_xfem_hb_top(b, h, 1.0, flaw, cand, DX_BREAK_FLAW_TRIES);
+  for (int c = 0; c < nc; c++) {
+    dx_xfem_flaw f;
+    /* analytic steps of a quarter flaw: the arrest length to 2 mm at Table 3 */
+    DX_CHECK(dx_xfem_flaw_grow(b, &cand[c], flaw, 0.25 * flaw, resolve, 1.0, &f, err));
+    if (f.fate == DX_FLAW_ARREST && f.steps == 0) continue;
+    if (f.fate == DX_FLAW_ARREST) {
+      j->flawed = true;
+      return DX_OK;
+    }
+    /* a crack that cannot be placed (a thin fragment) is refused by the
+     * solver; the particle is then too thin to hold it at this mesh size */
+    dx_status st = dx_xfem_flaw_add(b, &f, err);
+    if (st == DX_OK) j->inits++;
+    else if (st != DX_ERR_GEOMETRY) return st;
+    return DX_OK;
+  }
+  return DX_OK;
+}
+
 static dx_status check_one(const dx_world *w, dx_xfem_body *b, dx_xfem_worker *wk, dx_bk_job *j,
                            dx_error *err) {
   int32_t k = j->k;
@@ -242,27 +287,11 @@ static dx_status check_one(const dx_world *w, dx_xfem_body *b, dx_xfem_worker *w
   }
   j->checked = true;
   DX_CHECK(solve(wk, b, j, err));
-  double h = b->opt.h, R = w->p.radius[k];
-  if (b->ncrack < DX_BREAK_MAX_CRACKS) {
-    dx_xfem_hb_point hp;
-    /* the elements under a load carry its discretized concentration:
-     * initiation is looked for beyond max(1.5 h, 0.4 R) of the load points
-     * and of existing cracks.  With the loads on the boundary a fine mesh
-     * no longer needs it (test boundary_contact_loads_give_the_brazilian_
-     * centre_stress: the worst point is the centre with or without it), but
-     * the assembly's coarse meshes do: with 0.5 h instead, the small BE
-     * scene cracks 67.5 % and breaks 51.5 % of its particles in 2 % RLD
-     * (33.0 % and 17.0 % with it; docs/breakage.md) */
-    DX_CHECK(dx_xfem_hb_worst(b, fmax(1.5 * h, 0.4 * R), &hp, err));
-    if (hp.elem >= 0 && hp.ratio >= 1) {
-      /* a one-element crack that cannot fit (a thin fragment: both ends
-       * outside) is refused by the solver; the particle is then too thin to
-       * hold a crack at this mesh size, and no crack starts */
-      dx_status st = dx_xfem_initiate(b, &hp, err);
-      if (st == DX_OK) j->inits++;
-      else if (st != DX_ERR_GEOMETRY) return st;
-    }
-  }
+  double h = b->opt.h, R = w->p.radius[k], d = eq_diameter(w->p.area[k]);
+  const dx_breakage *bs = &w->scene->breakage;
+  /* the growth increment is a fraction of the particle, not of the mesh */
+  b->opt.growth = bs->growth_length * d / h;
+  if (b->ncrack < DX_BREAK_MAX_CRACKS) DX_CHECK(initiate(b, bs, j, err));
   int max_steps = (int)ceil(4 * R / (b->opt.growth * h)) + 4;
   dx_xfem_tip tips[MAX_TIPS];
   for (int step = 0; step < max_steps && dx_xfem_tip_count(b) > 0; step++) {
@@ -370,7 +399,7 @@ dx_status dx_breakage_stage(dx_breakage_state *s, dx_world *w, dx_error *err) {
     s->ctr.junctions += j->junctions;
     if (j->nloads > s->ctr.max_loads) s->ctr.max_loads = j->nloads;
     const dx_xfem_body *b = s->body[p->crack[j->k]];
-    if (b->ncrack > 0) {
+    if (b->ncrack > 0 || j->flawed) {
       p->flags[j->k] |= DX_PF_CRACKED;
       s->orig_cracked[s->root[j->k]] = 1;
     }

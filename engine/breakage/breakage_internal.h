@@ -22,6 +22,7 @@ typedef struct dx_bk_job {
   dx_status st;
   dx_error err;
   bool screened, checked, through;
+  bool flawed;             /* a sub-element flaw grew and arrested (cracked, not stored) */
   double p0[2], p1[2];
   int nloads, solves, factors, inits, growths, junctions;
 } dx_bk_job;

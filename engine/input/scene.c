@@ -792,6 +792,10 @@ static const dx_scene_key xfem_keys[] = {
    .doc = "steps between fracture checks"},
   {NUM("mesh_size", dx_scene, breakage.mesh_size), .def = 0.25, IN(0, 1, true, false),
    .doc = "element size, fraction of the particle size"},
+  {NUM("flaw_length", dx_scene, breakage.flaw_length), .def = 0, GE0("m"),
+   .doc = "length of a flaw Hoek-Brown opens; 0 = 2 l, l = (K_IC m_i/sigma_ci)^2/pi"},
+  {NUM("growth_length", dx_scene, breakage.growth_length), .def = 0.1, IN(0, 1, true, false),
+   .doc = "crack growth increment, fraction of the particle size"},
 };
 static const dx_scene_table xfem_table = {"xfem", xfem_keys, ROWS(xfem_keys), NULL};
 

@@ -109,6 +109,8 @@ typedef struct dx_breakage {
   int64_t interval;     /* xfem.interval: steps between fracture checks */
   double mesh_size;     /* target element size, fraction of particle size */
   double min_size;      /* fragments smaller than this (m) are unbreakable */
+  double flaw_length;   /* xfem.flaw_length: initiated flaw, m; 0 = 2 l of the rock */
+  double growth_length; /* xfem.growth_length: crack increment, fraction of particle size */
 } dx_breakage;
 
 typedef struct dx_output {

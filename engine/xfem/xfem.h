@@ -373,8 +373,50 @@ dx_status dx_xfem_initiate(dx_xfem_body *b, const dx_xfem_hb_point *p, dx_error 
  * boundary runs to it and stops.  *grown = number of tips extended. */
 dx_status dx_xfem_grow(dx_xfem_body *b, const dx_xfem_tip *tips, int n, double scale,
                        int *grown, dx_error *err);
+/* Up to cap integration points of largest Hoek-Brown ratio, at least
+ * `min_ratio`, one per element and each farther than `apart` (m) from those
+ * before it, best first (the candidates for a flaw); exclusion as
+ * dx_xfem_hb_worst.  Returns the count. */
+int dx_xfem_hb_top(const dx_xfem_body *b, double exclude, double min_ratio, double apart,
+                   dx_xfem_hb_point *out, int cap);
+
 /* True if crack k runs from boundary to boundary; writes its end points. */
 bool dx_xfem_through(const dx_xfem_body *b, int k, double p0[2], double p1[2]);
+
+/* ---- the sub-element flaw (engine/xfem/xfem_flaw.c, docs/breakage.md) ----------- */
+/* The rock's characteristic length l = (1/pi) (K_IC / sigma_t)^2 (m), sigma_t
+ * the Hoek-Brown tensile cut-off sigma_ci/m_i: a centre crack of half length
+ * l is critical under sigma_t.  Table 3: 8.84 mm. */
+double dx_xfem_rock_length(const dx_xfem_material *m);
+
+enum { DX_FLAW_ARREST = 0,   /* no tip has K_eq >= K_IC (at once or after growing) */
+       DX_FLAW_RESOLVED = 1, /* grew to the resolve length: hand it to the XFEM */
+       DX_FLAW_EDGE = 2 };   /* a tip reached the boundary: hand it to the XFEM */
+
+typedef struct dx_xfem_flaw {
+  double cx, cy;        /* initiation point (m, body frame) */
+  double ux, uy;        /* unit vector along the flaw */
+  double s0, s1;        /* its ends: (cx, cy) + s (ux, uy), s0 < 0 < s1 (m) */
+  bool on[2];           /* end 0 / end 1 on the boundary */
+  double K_eq[2];       /* K_eq of the ends in the last evaluation, Pa m^0.5 */
+  double K_eq0;         /* the larger K_eq at the initial length */
+  int steps;            /* growth steps taken */
+  int fate;             /* DX_FLAW_* */
+} dx_xfem_flaw;
+
+/* A flaw of `length` (m) centred at p, normal to its largest tension, in the
+ * solved state times `scale`: tips with K_eq >= K_IC (weight-function SIFs
+ * of the uncracked stress on the flaw's line) grow by `step` (m) until
+ * arrest, a tip on the boundary, or the flaw is `resolve` (m) long. */
+dx_status dx_xfem_flaw_grow(const dx_xfem_body *b, const dx_xfem_hb_point *p, double length,
+                            double step, double resolve, double scale, dx_xfem_flaw *out,
+                            dx_error *err);
+/* The flaw as a crack of the body (an end on the boundary is no tip). */
+dx_status dx_xfem_flaw_add(dx_xfem_body *b, const dx_xfem_flaw *f, dx_error *err);
+/* The weight-function SIFs (K_I, K_II of ends 0 and 1) of the flaw's
+ * current extent in the solved state (tests). */
+void dx_xfem_flaw_sif_at(const dx_xfem_body *b, const dx_xfem_flaw *f, double K_I[2],
+                         double K_II[2]);
 
 /* ---- polygon helpers (engine/xfem/xfem_body.c) --------------------------------- */
 /* Signed distance to the polygon boundary (negative inside). */

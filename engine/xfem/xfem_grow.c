@@ -29,15 +29,15 @@ static bool excluded(const dx_xfem_body *b, double x, double y, double r) {
   return false;
 }
 
-dx_status dx_xfem_hb_worst(const dx_xfem_body *b, double exclude, dx_xfem_hb_point *out,
-                           dx_error *err) {
-  if (!b->solved) return dx_error_set(err, DX_ERR_INTERNAL, "xfem Hoek-Brown check before a solve");
-  out->elem = -1;
-  out->ratio = -1;
+/* Calls visit(ctx, e, point, ratio, stress) for every integration point not
+ * excluded (the Hoek-Brown ratio of the solved stress there). */
+typedef void (*hb_visit_fn)(void *ctx, int e, const dx_xfem_gp *p, double ratio,
+                            const double sig[3]);
+
+static void hb_scan(const dx_xfem_body *b, double exclude, hb_visit_fn visit, void *ctx) {
   const dx_xfem_mesh *m = b->mesh;
   double D[9];
   dx_xfem_elasticity(&b->mat, D);
-  double best_sig[3] = {0, 0, 0};
   for (int e = 0; e < m->ne; e++) {
     const int *t = m->tri + 3 * e;
     /* an unenriched element (the whole body of an uncracked particle) has
@@ -71,17 +71,90 @@ dx_status dx_xfem_hb_worst(const dx_xfem_body *b, double exclude, dx_xfem_hb_poi
       double mid = 0.5 * (sig[0] + sig[1]), R = sqrt(hd * hd + sig[2] * sig[2]);
       /* compression positive: s1 = -smin (largest compression), s3 = -smax */
       double r = dx_xfem_hb_ratio(-(mid - R), -(mid + R), b->mat.sigma_ci, b->mat.m_i);
-      if (r > out->ratio) {
-        *out = (dx_xfem_hb_point){e, p->x, p->y, r, 0};
-        memcpy(best_sig, sig, sizeof best_sig);
-      }
+      visit(ctx, e, p, r, sig);
     }
   }
+}
+
+typedef struct worst_ctx {
+  dx_xfem_hb_point *out;
+  double sig[3];
+} worst_ctx;
+
+static void visit_worst(void *ctx, int e, const dx_xfem_gp *p, double r, const double sig[3]) {
+  worst_ctx *c = ctx;
+  if (!(r > c->out->ratio)) return;
+  *c->out = (dx_xfem_hb_point){e, p->x, p->y, r, 0};
+  memcpy(c->sig, sig, sizeof c->sig);
+}
+
+dx_status dx_xfem_hb_worst(const dx_xfem_body *b, double exclude, dx_xfem_hb_point *out,
+                           dx_error *err) {
+  if (!b->solved) return dx_error_set(err, DX_ERR_INTERNAL, "xfem Hoek-Brown check before a solve");
+  out->elem = -1;
+  out->ratio = -1;
+  worst_ctx c = {out, {0, 0, 0}};
+  hb_scan(b, exclude, visit_worst, &c);
   if (out->elem >= 0) {
     double smax, smin;
-    dx_xfem_principal(best_sig, &smax, &smin, &out->tension_angle);
+    dx_xfem_principal(c.sig, &smax, &smin, &out->tension_angle);
   }
   return DX_OK;
+}
+
+/* The best point of each element at or above min_ratio (per element: its
+ * worst point), kept in an array over the elements. */
+typedef struct top_ctx {
+  double min_ratio;
+  dx_xfem_hb_point *best; /* per element, ratio -1 when none */
+  double (*sig)[3];
+} top_ctx;
+
+static void visit_top(void *ctx, int e, const dx_xfem_gp *p, double r, const double sig[3]) {
+  top_ctx *c = ctx;
+  if (!(r >= c->min_ratio) || !(r > c->best[e].ratio)) return;
+  c->best[e] = (dx_xfem_hb_point){e, p->x, p->y, r, 0};
+  memcpy(c->sig[e], sig, sizeof c->sig[e]);
+}
+
+int dx_xfem_hb_top(const dx_xfem_body *b, double exclude, double min_ratio, double apart,
+                   dx_xfem_hb_point *out, int cap) {
+  if (!b->solved || cap <= 0) return 0;
+  int ne = b->mesh->ne, n = 0;
+  dx_xfem_hb_point *best = malloc((size_t)ne * sizeof *best);
+  double(*sig)[3] = malloc((size_t)ne * sizeof *sig);
+  if (!best || !sig) {
+    /* out of memory: the single worst point still is a candidate */
+    free(best), free(sig);
+    dx_xfem_hb_point w;
+    if (dx_xfem_hb_worst(b, exclude, &w, NULL) == DX_OK && w.elem >= 0 && w.ratio >= min_ratio)
+      out[n++] = w;
+    return n;
+  }
+  for (int e = 0; e < ne; e++) best[e].ratio = -1;
+  top_ctx c = {min_ratio, best, sig};
+  hb_scan(b, exclude, visit_top, &c);
+  /* selection of the cap best, each apart from the ones taken (cap is a
+   * handful: repeated scans are cheaper than a sort of the elements) */
+  while (n < cap) {
+    int k = -1;
+    for (int e = 0; e < ne; e++) {
+      if (best[e].ratio < 0 || (k >= 0 && !(best[e].ratio > best[k].ratio))) continue;
+      bool near = false;
+      for (int i = 0; i < n && !near; i++)
+        near = hypot(best[e].x - out[i].x, best[e].y - out[i].y) < apart;
+      if (near) best[e].ratio = -1;
+      else k = e;
+    }
+    if (k < 0) break;
+    double smax, smin;
+    out[n] = best[k];
+    dx_xfem_principal(sig[k], &smax, &smin, &out[n].tension_angle);
+    n++;
+    best[k].ratio = -1;
+  }
+  free(best), free(sig);
+  return n;
 }
 
 dx_status dx_xfem_initiate(dx_xfem_body *b, const dx_xfem_hb_point *p, dx_error *err) {
