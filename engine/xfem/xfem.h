@@ -390,7 +390,8 @@ bool dx_xfem_through(const dx_xfem_body *b, int k, double p0[2], double p1[2]);
 double dx_xfem_rock_length(const dx_xfem_material *m);
 
 enum { DX_FLAW_ARREST = 0,   /* no tip has K_eq >= K_IC (at once or after growing) */
-       DX_FLAW_RESOLVED = 1, /* grew to the resolve length: hand it to the XFEM */
+       DX_FLAW_RESOLVED = 1, /* grew to the resolve length, or to the distance from its
+                                centre to the boundary: hand it to the XFEM */
        DX_FLAW_EDGE = 2 };   /* a tip reached the boundary: hand it to the XFEM */
 
 typedef struct dx_xfem_flaw {

@@ -39,14 +39,6 @@ double dx_xfem_rock_length(const dx_xfem_material *m) {
   return (m->K_IC / st) * (m->K_IC / st) / M_PI;
 }
 
-/* 16-point Gauss-Legendre nodes and weights on [-1, 1] (positive half). */
-static const double GL_X[8] = {0.0950125098376374, 0.2816035507792589, 0.4580167776572274,
-                               0.6178762444026438, 0.7554044083550030, 0.8656312023878318,
-                               0.9445750230732326, 0.9894009349916499};
-static const double GL_W[8] = {0.1894506104550685, 0.1826034150449236, 0.1691565193950025,
-                               0.1495959888165767, 0.1246289712555339, 0.0951585116824928,
-                               0.0622535239386479, 0.0271524594117541};
-
 /* The stress of the solved body sampled along the flaw's line (normal and
  * shear traction on it, Pa) at nsamp points from t_lo to t_hi (m from the
  * initiation point), linearly interpolated between them. */
@@ -66,16 +58,22 @@ static double lf_at(const line_field *f, const double *v, double s) {
 }
 
 static void flaw_sif(const line_field *f, double s0, double s1, double K_I[2], double K_II[2]) {
-  double c = 0.5 * (s0 + s1), a = 0.5 * (s1 - s0), q = sqrt(a / M_PI) * (M_PI / 2);
+  /* composite midpoint rule in phi, points at most half a sample apart
+   * along the line (a field peaked over a few samples, as beside a load,
+   * needs them: 16 Gauss points missed 17 % of K for the splitting pair
+   * of tests/test_xfem_flaw.c) */
+  double c = 0.5 * (s0 + s1), a = 0.5 * (s1 - s0);
+  int n = (int)ceil(2 * M_PI * a / f->dt);
+  n = n < 32 ? 32 : (n > 4096 ? 4096 : n);
+  double dphi = M_PI / n, q = sqrt(a / M_PI) * dphi;
   K_I[0] = K_I[1] = K_II[0] = K_II[1] = 0;
-  for (int g = 0; g < 16; g++) {
-    double x = g < 8 ? -GL_X[7 - g] : GL_X[g - 8], w = g < 8 ? GL_W[7 - g] : GL_W[g - 8];
-    double sp = sin(0.5 * M_PI * x), s = c + a * sp;
+  for (int g = 0; g < n; g++) {
+    double sp = sin(-0.5 * M_PI + (g + 0.5) * dphi), s = c + a * sp;
     double tn = lf_at(f, f->tn, s), ts = lf_at(f, f->ts, s);
-    K_I[1] += q * w * tn * (1 + sp);
-    K_I[0] += q * w * tn * (1 - sp);
-    K_II[1] += q * w * ts * (1 + sp);
-    K_II[0] += q * w * ts * (1 - sp);
+    K_I[1] += q * tn * (1 + sp);
+    K_I[0] += q * tn * (1 - sp);
+    K_II[1] += q * ts * (1 + sp);
+    K_II[0] += q * ts * (1 - sp);
   }
 }
 
@@ -145,11 +143,16 @@ dx_status dx_xfem_flaw_grow(const dx_xfem_body *b, const dx_xfem_hb_point *p, do
   if (on0) s0 = t_lo;
   if (on1) s1 = t_hi;
   const double kic = b->mat.K_IC;
+  /* the weight function has no free surface: it holds while the flaw is
+   * short against its distance to the boundary; a flaw as long as that
+   * distance is handed to the XFEM too */
+  double reach_free = -dx_xfem_poly_dist(b, p->x, p->y);
   /* growth: each tip with K_eq >= K_IC moves out by `step` along the line
    * (a sub-element flaw grows straight; its kinks are the XFEM's business
    * once it is resolved), until none does (arrest), a tip reaches the
    * boundary (edge crack: the weight function has no free surface), or it
-   * is `resolve` long */
+   * is `resolve` long or as long as the distance from its centre to the
+   * boundary */
   for (int it = 0;; it++) {
     double KI[2], KII[2], a, Keq[2];
     flaw_sif(&f, s0, s1, KI, KII);
@@ -165,7 +168,7 @@ dx_status dx_xfem_flaw_grow(const dx_xfem_body *b, const dx_xfem_hb_point *p, do
       out->fate = DX_FLAW_ARREST;
       break;
     }
-    if (s1 - s0 >= resolve) {
+    if (s1 - s0 >= resolve || s1 - s0 >= reach_free) {
       out->fate = DX_FLAW_RESOLVED;
       break;
     }
