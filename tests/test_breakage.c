@@ -1170,3 +1170,78 @@ DX_TEST(snapshot_after_splits_is_valid_vtk) {
   fx_destroy(w);
   fx_scene_free(s);
 }
+
+/* ---- convergence of the break load with the mesh (docs/breakage.md) ------
+ *
+ * The disc between platens (squeeze_scene) at xfem.mesh_size 0.2, 0.1, 0.05
+ * and 0.025 (h = 20, 10, 5, 2.5 mm against the rock's l = 8.8 mm): the top
+ * wall force when the disc first counts as cracked and when a through crack
+ * forms.  Independent
+ * expectation: the Brazilian closed form, sigma_t = 2F/(pi D t) at the
+ * centre with sigma_y = -3 sigma_t (point loads), broken when Hoek-Brown is
+ * met there (the 2 l flaw under that uniform tension runs: K = K_IC at
+ * sigma_t).  The walls press the 16-gon's flat edges (a loaded arc of
+ * 2 alpha = 22.5 deg): Hondros' centre stresses are sigma_x = (2F/(pi D t))
+ * (sin 2a - a)/a and sigma_y = -(2F/(pi D t)) (sin 2a + a)/a, 0.949 and
+ * -2.949 times the point-load values. */
+static double squeeze_break_force(double mesh, double *f_crack, int64_t *steps) {
+  dx_scene *s = squeeze_scene(0, 1);
+  s->breakage.mesh_size = mesh;
+  s->breakage.interval = 2; /* the load rises ~0.4 % between checks */
+  dx_world *w = fx_world(s);
+  const dx_breakage_counters *c = dx_breakage_counters_get(fx_sim_of(w)->bk);
+  double fb = NAN;
+  *f_crack = NAN;
+  int64_t n = 0;
+  /* a through crack whose split is refused (docs/breakage.md, "The split")
+   * broke the disc too: the load is that of the through crack */
+  while (n < 20000 && c->breaks + c->refused == 0) {
+    double f = fabs(w->groups[0].force[1]);
+    if (!fx_step(w, 2)) break;
+    n += 2;
+    /* the force the check saw: the one before the stage's step */
+    if (isnan(*f_crack) && (w->p.flags[0] & DX_PF_CRACKED)) *f_crack = f;
+    if (c->breaks + c->refused) fb = f;
+  }
+  *steps = n;
+  printf("  [mesh %.2f: %lld checks, %lld initiations, %lld growths, %lld breaks, %lld refused]\n", mesh,
+         (long long)c->checks, (long long)c->initiations, (long long)c->growths,
+         (long long)c->breaks, (long long)c->refused);
+  fx_destroy(w);
+  fx_scene_free(s);
+  return fb;
+}
+
+DX_TEST(squeezed_disc_break_load_converges_with_the_mesh) {
+  const double R = 0.05, D = 2 * R * cos(M_PI / 16), t = 1; /* across the loaded flats */
+  /* the Hoek-Brown tension at the Brazilian centre: ratio(3 s, -s) = 1 */
+  double lo = 0, hi = 30e6;
+  for (int i = 0; i < 200; i++) {
+    double m = 0.5 * (lo + hi);
+    *(dx_xfem_hb_ratio(3 * m, -m, 30e6, 25) < 1 ? &lo : &hi) = m;
+  }
+  double s_hb = lo, F_point = M_PI * D * t * s_hb / 2;
+  const double al = M_PI / 16, fx = (sin(2 * al) - al) / al, fy = (sin(2 * al) + al) / al;
+  lo = 0, hi = 30e6;
+  for (int i = 0; i < 200; i++) {
+    double m = 0.5 * (lo + hi);
+    *(dx_xfem_hb_ratio(fy * m, -fx * m, 30e6, 25) < 1 ? &lo : &hi) = m;
+  }
+  double F_hondros = M_PI * D * t * lo / 2;
+  const double mesh[4] = {0.2, 0.1, 0.05, 0.025};
+  double fb[4], fc[4];
+  for (int i = 0; i < 4; i++) {
+    int64_t n;
+    fb[i] = squeeze_break_force(mesh[i], &fc[i], &n);
+    printf("  mesh %.3f (h %.1f mm): cracked at F %.4g N, broke at %.4g N after %lld steps "
+           "(%.3f of Hondros' %.4g N; point loads %.4g N)\n",
+           mesh[i], 1e3 * mesh[i] * 2 * sqrt(16 * R * R * sin(M_PI / 8) / 2 / M_PI), fc[i],
+           fb[i], (long long)n, fb[i] / F_hondros, F_hondros, F_point);
+    DX_EXPECT(isfinite(fb[i]));
+    DX_EXPECT_REL(fb[i], F_hondros, 0.1);
+  }
+  DX_EXPECT_REL(fb[3], F_hondros, 0.06);
+  /* converging: the two finest within 5 %, and closer than the two coarsest */
+  DX_EXPECT_REL(fb[3], fb[2], 0.05);
+  DX_EXPECT(fabs(fb[3] - fb[2]) <= fabs(fb[1] - fb[0]) + 0.01 * fb[3]);
+}
