@@ -196,32 +196,40 @@ static bool clip_at_crossing(dx_xfem_body *b, int ci, int end) {
   return true;
 }
 
-/* A tip within max(h, R/2) of a loaded point is run straight to the
- * boundary: the compression under a contact arrests a LEFM tip, but the
- * particle is split (the Brazilian test's rule, engine/xfem/xfem_brazilian.c).
- * The loads lie on the boundary where a neighbour presses (not at the
- * overlap centroid inside), so the strip is measured from the surface: in
- * a disc squeezed by two walls the tip stops at K_I < 0 about 0.45 R from
- * the loaded face (test diametral_squeeze...). */
-static void run_out_near_loads(dx_xfem_body *b, double R) {
+/* A tip that is closed (K_I < 0) within R/2 of a load point is run
+ * straight to the boundary.  Such a tip sits in the compressed zone under a
+ * contact: LEFM has no opening mode there, so it can never advance, but the
+ * particle is split through that zone by the wedge the crack faces press
+ * into it (the Brazilian disc splits from platen to platen; the rule of
+ * engine/xfem/xfem_brazilian.c), which the linear model does not resolve.
+ * A tip that stops with K_I >= 0 (the driving force fell below K_IC: an
+ * arrest) stays where it is, however near a load.  R/2 is measured from
+ * the loads on the surface: in a disc squeezed by two walls the diametral
+ * crack's tips close about 0.45 R from the loaded faces (test
+ * diametral_squeeze...).  Returns the number of tips run out. */
+static int run_out_closed_tips(dx_xfem_body *b, const dx_xfem_tip *tips, int nt, double R) {
   double lim = 0.5 * R;
-  for (int c = 0; c < b->ncrack; c++)
-    for (int end = 0; end < 2; end++) {
-      dx_xfem_crack *k = &b->cracks[c];
-      if (!k->tip[end]) continue;
-      int a = end ? k->n - 1 : 0;
-      bool near = false;
-      for (int i = 0; i < b->npl && !near; i++)
-        near = hypot(k->x[a] - b->pl[i].x, k->y[a] - b->pl[i].y) < lim;
-      if (!near) continue;
-      dx_xfem_tipframe f = dx_xfem_tip_frame(b, c, end);
-      double te = dx_xfem_poly_exit(b, f.x, f.y, f.x + 4 * R * f.c, f.y + 4 * R * f.s);
-      if (te > 1) continue;
-      k->x[a] = f.x + te * 4 * R * f.c;
-      k->y[a] = f.y + te * 4 * R * f.s;
-      k->tip[end] = false;
-      b->enr_valid = false;
-    }
+  int n = 0;
+  for (int i = 0; i < nt; i++) {
+    if (!(tips[i].K_I < 0) || tips[i].K_eq >= b->mat.K_IC) continue;
+    int c = tips[i].crack, end = tips[i].end;
+    dx_xfem_crack *k = &b->cracks[c];
+    if (!k->tip[end]) continue;
+    int a = end ? k->n - 1 : 0;
+    bool near = false;
+    for (int q = 0; q < b->npl && !near; q++)
+      near = hypot(k->x[a] - b->pl[q].x, k->y[a] - b->pl[q].y) < lim;
+    if (!near) continue;
+    dx_xfem_tipframe f = dx_xfem_tip_frame(b, c, end);
+    double te = dx_xfem_poly_exit(b, f.x, f.y, f.x + 4 * R * f.c, f.y + 4 * R * f.s);
+    if (te > 1) continue;
+    k->x[a] = f.x + te * 4 * R * f.c;
+    k->y[a] = f.y + te * 4 * R * f.s;
+    k->tip[end] = false;
+    b->enr_valid = false;
+    n++;
+  }
+  return n;
 }
 
 static dx_status solve(dx_xfem_worker *wk, dx_xfem_body *b, dx_bk_job *j, dx_error *err) {
@@ -299,12 +307,13 @@ static dx_status check_one(const dx_world *w, dx_xfem_body *b, dx_xfem_worker *w
     int nt = dx_xfem_sif(b, tips, MAX_TIPS);
     int grown = 0;
     DX_CHECK(dx_xfem_grow(b, tips, nt, 1.0, &grown, err));
-    if (!grown) break;
+    /* tips that did not grow: closed ones near a load run out */
+    int ran = run_out_closed_tips(b, tips, nt, R);
+    if (!grown && !ran) break;
     j->growths += grown;
     for (int i = 0; i < nt; i++)
       if (tips[i].K_eq >= b->mat.K_IC && clip_at_crossing(b, tips[i].crack, tips[i].end))
         j->junctions++;
-    run_out_near_loads(b, R);
     if (dx_breakage_through_chord(b, j->p0, j->p1)) {
       j->through = true;
       break;
