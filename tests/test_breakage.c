@@ -1245,3 +1245,79 @@ DX_TEST(squeezed_disc_break_load_converges_with_the_mesh) {
   DX_EXPECT_REL(fb[3], fb[2], 0.05);
   DX_EXPECT(fabs(fb[3] - fb[2]) <= fabs(fb[1] - fb[0]) + 0.01 * fb[3]);
 }
+
+/* ---- a particle loaded at three contacts ---------------------------------
+ *
+ * An 18-gon disc (R = 5 cm) pressed by three walls closing on its centre at
+ * 1 cm/s on the flats at 90, 210 and 330 deg.  By Flamant's solution with the
+ * disc's correction (three point forces P: an isotropic tension 3P/(2 pi R t)
+ * plus the three radial fields -2P cos(theta)/(pi t r)) the centre is in
+ * isotropic compression -3P/(2 pi R t): a three-point-loaded particle has no
+ * Brazilian tension, and what it has lies beside the contacts.  The load of
+ * the first crack and of the break (if any) against the mesh. */
+static dx_scene *three_contact_scene(double mesh) {
+  dx_scene *s = break_scene();
+  const double R = 0.05, c = R * cos(M_PI / 18), hw = 0.03, th = 0.05;
+  s->breakage.mesh_size = mesh;
+  s->breakage.interval = 2;
+  fx_ngon(s, 18, R, 0, 0, 0); /* edges centred at 10 + 20 k deg */
+  for (int g = 0; g < 3; g++) {
+    double a = M_PI / 2 + g * 2 * M_PI / 3, ux = cos(a), uy = sin(a), tx = -uy, ty = ux;
+    dx_scene_body *b = &s->bodies[s->nbodies++];
+    memset(b, 0, sizeof *b);
+    b->nverts = 4;
+    double d0 = c + 1e-6, d1 = c + th, q[4][2] = {{d0, -hw}, {d1, -hw}, {d1, hw}, {d0, hw}};
+    for (int k = 0; k < 4; k++) {
+      b->vx[k] = q[k][0] * ux + q[k][1] * tx;
+      b->vy[k] = q[k][0] * uy + q[k][1] * ty;
+    }
+    /* counter-clockwise in the rotated frame: (radial, tangential) is a
+     * right-handed pair, so the order stays counter-clockwise */
+    b->kinematic = true;
+    b->group = (uint32_t)(g + 1);
+    b->motion = DX_MOTION_VELOCITY;
+    b->vel[0] = -0.01 * ux, b->vel[1] = -0.01 * uy;
+  }
+  return s;
+}
+
+static double group_force(const dx_world *w, uint32_t id) {
+  for (int g = 0; g < w->ngroups; g++)
+    if (w->groups[g].id == id) return hypot(w->groups[g].force[0], w->groups[g].force[1]);
+  return NAN;
+}
+
+DX_TEST(three_contact_particle_crack_load_converges_with_the_mesh) {
+  /* xfem.mesh_size 0.05 and 0.025 (h = 4.4 and 2.2 mm, below l = 8.8 mm);
+   * 0.1 (h 8.7 mm) breaks at 1.22e6 N, 26 % above (docs/breakage.md) */
+  const double mesh[2] = {0.05, 0.025};
+  double fc[2], fb[2];
+  for (int i = 0; i < 2; i++) {
+    dx_scene *s = three_contact_scene(mesh[i]);
+    s->breakage.interval = 4; /* the load rises ~0.2 % between checks */
+    dx_world *w = fx_world(s);
+    const dx_breakage_counters *c = dx_breakage_counters_get(fx_sim_of(w)->bk);
+    fc[i] = fb[i] = NAN;
+    int64_t n = 0;
+    while (n < 40000 && c->breaks + c->refused == 0) {
+      double f = group_force(w, 1);
+      if (!fx_step(w, 4)) break;
+      n += 4;
+      if (isnan(fc[i]) && (w->p.flags[0] & DX_PF_CRACKED)) fc[i] = f;
+      if (c->breaks + c->refused) fb[i] = f;
+    }
+    printf("  mesh %.3f: cracked at %.4g N, broke at %.4g N after %lld steps (%lld initiations, "
+           "%lld growths, %lld breaks, %lld refused)\n",
+           mesh[i], fc[i], fb[i], (long long)n, (long long)c->initiations, (long long)c->growths,
+           (long long)c->breaks, (long long)c->refused);
+    DX_EXPECT(isfinite(fb[i]));
+    fx_destroy(w);
+    fx_scene_free(s);
+  }
+  DX_EXPECT_REL(fb[1], fb[0], 0.1);
+  /* no Brazilian tension: the same disc split by two walls breaks at
+   * Hondros' 1.9e5 N (squeezed_disc...); three contacts take several times
+   * that (what tension there is lies beside the contacts, under compression
+   * across them) */
+  DX_EXPECT(fb[1] > 3 * 1.898e5);
+}

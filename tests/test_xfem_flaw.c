@@ -122,10 +122,15 @@ DX_TEST(flaw_of_the_rock_length_runs_at_the_tensile_strength) {
   DX_EXPECT_INT(f.fate, DX_FLAW_ARREST);
   DX_EXPECT_INT(f.steps, 0);
   DX_EXPECT_REL(f.K_eq0, 0.98 * m.K_IC, 1e-9);
-  /* a flaw at the boundary becomes an edge crack at once (the weight
-   * function has no free surface; the XFEM takes it) */
+  /* a flaw cut by the boundary (here to 1.2 l) is an edge crack at once,
+   * handed to the XFEM (the weight function has no free surface) when it
+   * runs by the edge-crack factor: 1.122 sigma sqrt(0.6 pi l) >= K_IC, i.e.
+   * sigma >= 1.151 sigma_t */
   dx_xfem_hb_point q = {0, 0.5 - 0.2 * l, 0, 1, M_PI / 2};
-  DX_EXPECT(dx_xfem_flaw_grow(b, &q, 2 * l, 0.5 * l, 2 * h, 1.02 * st, &f, &err) == DX_OK);
+  DX_EXPECT(dx_xfem_flaw_grow(b, &q, 2 * l, 0.5 * l, 2 * h, 1.13 * st, &f, &err) == DX_OK);
+  DX_EXPECT_INT(f.fate, DX_FLAW_ARREST);
+  DX_EXPECT_INT(f.steps, 0);
+  DX_EXPECT(dx_xfem_flaw_grow(b, &q, 2 * l, 0.5 * l, 2 * h, 1.17 * st, &f, &err) == DX_OK);
   DX_EXPECT_INT(f.fate, DX_FLAW_EDGE);
   DX_EXPECT(f.on[0] != f.on[1]);
   DX_EXPECT(dx_xfem_flaw_add(b, &f, &err) == DX_OK);

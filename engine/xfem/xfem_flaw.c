@@ -160,7 +160,10 @@ dx_status dx_xfem_flaw_grow(const dx_xfem_body *b, const dx_xfem_hb_point *p, do
     out->K_eq[0] = Keq[0], out->K_eq[1] = Keq[1];
     if (it == 0) out->K_eq0 = fmax(Keq[0], Keq[1]);
     if (on0 || on1) {
-      out->fate = DX_FLAW_EDGE;
+      /* a flaw cut by the boundary at once is an edge crack: it runs when
+       * the edge-crack factor 1.12 times its K reaches K_IC (the surface
+       * opens it more than the weight function, which has no surface) */
+      out->fate = it == 0 && fmax(Keq[0], Keq[1]) * 1.122 < kic ? DX_FLAW_ARREST : DX_FLAW_EDGE;
       break;
     }
     bool g0 = Keq[0] >= kic, g1 = Keq[1] >= kic;
