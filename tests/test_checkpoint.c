@@ -264,9 +264,20 @@ DX_TEST(checkpoint_round_trip_with_cracks) {
   dx_scene *s = squeeze(true);
   dx_world *a = world(s);
   const dx_breakage_counters *ca = dx_breakage_counters_get(fx_sim_of(a)->bk);
-  /* run until a particle has cracked, before any break */
-  while (a->step < 5000 && ca->breaks == 0 && cracked_unbroken(a) == 0)
-    if (!fx_step(a, 10)) break;
+  /* a crack of each disc before any break.  With the rock's flaw
+   * (docs/breakage.md, step 5) a squeezed disc's first crack runs through
+   * in its check (the Brazilian tension spans the disc), so no check leaves
+   * one behind: a closed crack is put in instead, 1 cm along x at each
+   * disc's centre (sigma_y < 0 there: K_I < 0, it never grows, and it
+   * moves the next flaw off the centre, so the continuation depends on it) */
+  fx_step(a, 100);
+  dx_error e0 = {0};
+  for (int32_t k = 0; k < 3; k++) {
+    dx_xfem_body *bd = dx_breakage_body(fx_sim_of(a)->bk, a, k, &e0);
+    double cx[2] = {-0.005, 0.005}, cy[2] = {0, 0};
+    DX_EXPECT(bd && dx_xfem_body_add_crack(bd, cx, cy, 2, &e0) == DX_OK);
+  }
+  fx_step(a, 10); /* the check flags them cracked */
   int ncr = cracked_unbroken(a);
   printf("  written at step %lld: %d cracked, %lld breaks, %lld initiations, %lld growths\n",
          (long long)a->step, ncr, (long long)ca->breaks, (long long)ca->initiations,
