@@ -29,6 +29,8 @@
  * a one-element crack's SIF is within ~15 % (docs/xfem.md, q radius), a
  * two-element one is resolved by the enriched elements around each tip. */
 #define DX_BREAK_RESOLVE 2.0
+/* Initiation is looked for this many elements away from the load points. */
+#define DX_BREAK_EXCLUDE_LOAD 1.0
 /* Hoek-Brown points tried for a flaw in one check (the best first). */
 #define DX_BREAK_FLAW_TRIES 4
 
@@ -259,7 +261,8 @@ static dx_status initiate(dx_xfem_body *b, const dx_breakage *bs, dx_bk_job *j, 
   double flaw = bs->flaw_length > 0 ? bs->flaw_length : 2 * dx_xfem_rock_length(&b->mat);
   double resolve = fmax(DX_BREAK_RESOLVE * h, flaw);
   dx_xfem_hb_point cand[DX_BREAK_FLAW_TRIES];
-  int nc = dx_xfem_hb_top(b, h, 1.0, flaw, cand, DX_BREAK_FLAW_TRIES);
+  int nc = dx_xfem_hb_top(b, DX_BREAK_EXCLUDE_LOAD * h, h, 1.0, flaw, cand,
+                          DX_BREAK_FLAW_TRIES);
   for (int c = 0; c < nc; c++) {
     dx_xfem_flaw f;
     /* analytic steps of a quarter flaw: the arrest length to 2 mm at Table 3 */

@@ -375,10 +375,11 @@ dx_status dx_xfem_grow(dx_xfem_body *b, const dx_xfem_tip *tips, int n, double s
                        int *grown, dx_error *err);
 /* Up to cap integration points of largest Hoek-Brown ratio, at least
  * `min_ratio`, one per element and each farther than `apart` (m) from those
- * before it, best first (the candidates for a flaw); exclusion as
- * dx_xfem_hb_worst.  Returns the count. */
-int dx_xfem_hb_top(const dx_xfem_body *b, double exclude, double min_ratio, double apart,
-                   dx_xfem_hb_point *out, int cap);
+ * before it, best first (the candidates for a flaw); points within ex_load
+ * (m) of a load point or traction, or within ex_crack of a crack, are
+ * skipped.  Returns the count. */
+int dx_xfem_hb_top(const dx_xfem_body *b, double ex_load, double ex_crack, double min_ratio,
+                   double apart, dx_xfem_hb_point *out, int cap);
 
 /* True if crack k runs from boundary to boundary; writes its end points. */
 bool dx_xfem_through(const dx_xfem_body *b, int k, double p0[2], double p1[2]);

@@ -15,16 +15,17 @@ static double seg_dist(double x, double y, double x0, double y0, double x1, doub
   return hypot(x - x0 - t * dx, y - y0 - t * dy);
 }
 
-static bool excluded(const dx_xfem_body *b, double x, double y, double r) {
-  if (r <= 0) return false;
-  for (int i = 0; i < b->npl; i++)
-    if (hypot(x - b->pl[i].x, y - b->pl[i].y) < r) return true;
-  for (int i = 0; i < b->ntr; i++)
-    if (seg_dist(x, y, b->tr[i].x0, b->tr[i].y0, b->tr[i].x1, b->tr[i].y1) < r) return true;
-  for (int c = 0; c < b->ncrack; c++)
+/* Within r_load of a load point or traction segment, or within r_crack of
+ * a crack (m; 0: no exclusion of that kind). */
+static bool excluded(const dx_xfem_body *b, double x, double y, double r_load, double r_crack) {
+  for (int i = 0; r_load > 0 && i < b->npl; i++)
+    if (hypot(x - b->pl[i].x, y - b->pl[i].y) < r_load) return true;
+  for (int i = 0; r_load > 0 && i < b->ntr; i++)
+    if (seg_dist(x, y, b->tr[i].x0, b->tr[i].y0, b->tr[i].x1, b->tr[i].y1) < r_load) return true;
+  for (int c = 0; r_crack > 0 && c < b->ncrack; c++)
     for (int s = 0; s + 1 < b->cracks[c].n; s++)
       if (seg_dist(x, y, b->cracks[c].x[s], b->cracks[c].y[s], b->cracks[c].x[s + 1],
-                   b->cracks[c].y[s + 1]) < r)
+                   b->cracks[c].y[s + 1]) < r_crack)
         return true;
   return false;
 }
@@ -34,7 +35,8 @@ static bool excluded(const dx_xfem_body *b, double x, double y, double r) {
 typedef void (*hb_visit_fn)(void *ctx, int e, const dx_xfem_gp *p, double ratio,
                             const double sig[3]);
 
-static void hb_scan(const dx_xfem_body *b, double exclude, hb_visit_fn visit, void *ctx) {
+static void hb_scan(const dx_xfem_body *b, double ex_load, double ex_crack, hb_visit_fn visit,
+                    void *ctx) {
   const dx_xfem_mesh *m = b->mesh;
   double D[9];
   dx_xfem_elasticity(&b->mat, D);
@@ -62,7 +64,7 @@ static void hb_scan(const dx_xfem_body *b, double exclude, hb_visit_fn visit, vo
     }
     for (int g = b->gp_ptr[e]; g < b->gp_ptr[e + 1]; g++) {
       const dx_xfem_gp *p = &b->gp[g];
-      if (excluded(b, p->x, p->y, exclude)) continue;
+      if (excluded(b, p->x, p->y, ex_load, ex_crack)) continue;
       double sig[3] = {sp[0], sp[1], sp[2]};
       if (!plain) dx_xfem_stress_at(b, e, p->x, p->y, sig);
       /* principal stresses without the angle (only the worst point needs it) */
@@ -94,7 +96,7 @@ dx_status dx_xfem_hb_worst(const dx_xfem_body *b, double exclude, dx_xfem_hb_poi
   out->elem = -1;
   out->ratio = -1;
   worst_ctx c = {out, {0, 0, 0}};
-  hb_scan(b, exclude, visit_worst, &c);
+  hb_scan(b, exclude, exclude, visit_worst, &c);
   if (out->elem >= 0) {
     double smax, smin;
     dx_xfem_principal(c.sig, &smax, &smin, &out->tension_angle);
@@ -117,8 +119,8 @@ static void visit_top(void *ctx, int e, const dx_xfem_gp *p, double r, const dou
   memcpy(c->sig[e], sig, sizeof c->sig[e]);
 }
 
-int dx_xfem_hb_top(const dx_xfem_body *b, double exclude, double min_ratio, double apart,
-                   dx_xfem_hb_point *out, int cap) {
+int dx_xfem_hb_top(const dx_xfem_body *b, double ex_load, double ex_crack, double min_ratio,
+                   double apart, dx_xfem_hb_point *out, int cap) {
   if (!b->solved || cap <= 0) return 0;
   int ne = b->mesh->ne, n = 0;
   dx_xfem_hb_point *best = malloc((size_t)ne * sizeof *best);
@@ -127,13 +129,14 @@ int dx_xfem_hb_top(const dx_xfem_body *b, double exclude, double min_ratio, doub
     /* out of memory: the single worst point still is a candidate */
     free(best), free(sig);
     dx_xfem_hb_point w;
-    if (dx_xfem_hb_worst(b, exclude, &w, NULL) == DX_OK && w.elem >= 0 && w.ratio >= min_ratio)
+    if (dx_xfem_hb_worst(b, fmax(ex_load, ex_crack), &w, NULL) == DX_OK && w.elem >= 0 &&
+        w.ratio >= min_ratio)
       out[n++] = w;
     return n;
   }
   for (int e = 0; e < ne; e++) best[e].ratio = -1;
   top_ctx c = {min_ratio, best, sig};
-  hb_scan(b, exclude, visit_top, &c);
+  hb_scan(b, ex_load, ex_crack, visit_top, &c);
   /* selection of the cap best, each apart from the ones taken (cap is a
    * handful: repeated scans are cheaper than a sort of the elements) */
   while (n < cap) {
