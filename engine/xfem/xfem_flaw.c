@@ -167,12 +167,15 @@ dx_status dx_xfem_flaw_grow(const dx_xfem_body *b, const dx_xfem_hb_point *p, do
       break;
     }
     bool g0 = Keq[0] >= kic, g1 = Keq[1] >= kic;
-    if (!g0 && !g1) {
-      out->fate = DX_FLAW_ARREST;
+    /* a flaw that grew to the resolve length is the XFEM's, arrested or
+     * not; one that starts that long (h below the flaw) only if it runs */
+    bool resolved = s1 - s0 >= resolve || s1 - s0 >= reach_free;
+    if (resolved && (it > 0 || g0 || g1)) {
+      out->fate = DX_FLAW_RESOLVED;
       break;
     }
-    if (s1 - s0 >= resolve || s1 - s0 >= reach_free) {
-      out->fate = DX_FLAW_RESOLVED;
+    if (!g0 && !g1) {
+      out->fate = DX_FLAW_ARREST;
       break;
     }
     out->steps++;
