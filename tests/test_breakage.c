@@ -1584,3 +1584,154 @@ DX_TEST(bond_keeps_newborn_fragments_moving_as_the_rigid_parent) {
   DX_EXPECT(spin_gap[0] < 1e-3 * spin_gap[1]);
   DX_EXPECT(slip[0] < 1e-3 * slip[1]);
 }
+
+/* ---- convergence of the break load with the mesh (docs/breakage.md) ------
+ *
+ * The disc between platens (squeeze_scene) at xfem.mesh_size 0.2, 0.1, 0.05
+ * and 0.025 (h = 20, 10, 5, 2.5 mm against the rock's l = 8.8 mm): the top
+ * wall force when the disc first counts as cracked and when a through crack
+ * forms.  Independent
+ * expectation: the Brazilian closed form, sigma_t = 2F/(pi D t) at the
+ * centre with sigma_y = -3 sigma_t (point loads), broken when Hoek-Brown is
+ * met there (the 2 l flaw under that uniform tension runs: K = K_IC at
+ * sigma_t).  The walls press the 16-gon's flat edges (a loaded arc of
+ * 2 alpha = 22.5 deg): Hondros' centre stresses are sigma_x = (2F/(pi D t))
+ * (sin 2a - a)/a and sigma_y = -(2F/(pi D t)) (sin 2a + a)/a, 0.949 and
+ * -2.949 times the point-load values. */
+static double squeeze_break_force(double mesh, double *f_crack, int64_t *steps) {
+  dx_scene *s = squeeze_scene(0, 1);
+  s->breakage.mesh_size = mesh;
+  s->breakage.interval = 2; /* the load rises ~0.4 % between checks */
+  dx_world *w = fx_world(s);
+  const dx_breakage_counters *c = dx_breakage_counters_get(fx_sim_of(w)->bk);
+  double fb = NAN;
+  *f_crack = NAN;
+  int64_t n = 0;
+  /* a through crack whose split is refused (docs/breakage.md, "The split")
+   * broke the disc too: the load is that of the through crack */
+  while (n < 20000 && c->breaks + c->refused == 0) {
+    double f = fabs(w->groups[0].force[1]);
+    if (!fx_step(w, 2)) break;
+    n += 2;
+    /* the force the check saw: the one before the stage's step */
+    if (isnan(*f_crack) && (w->p.flags[0] & DX_PF_CRACKED)) *f_crack = f;
+    if (c->breaks + c->refused) fb = f;
+  }
+  *steps = n;
+  printf("  [mesh %.2f: %lld checks, %lld initiations, %lld growths, %lld breaks, %lld refused]\n", mesh,
+         (long long)c->checks, (long long)c->initiations, (long long)c->growths,
+         (long long)c->breaks, (long long)c->refused);
+  fx_destroy(w);
+  fx_scene_free(s);
+  return fb;
+}
+
+DX_TEST(squeezed_disc_break_load_converges_with_the_mesh) {
+  const double R = 0.05, D = 2 * R * cos(M_PI / 16), t = 1; /* across the loaded flats */
+  /* the Hoek-Brown tension at the Brazilian centre: ratio(3 s, -s) = 1 */
+  double lo = 0, hi = 30e6;
+  for (int i = 0; i < 200; i++) {
+    double m = 0.5 * (lo + hi);
+    *(dx_xfem_hb_ratio(3 * m, -m, 30e6, 25) < 1 ? &lo : &hi) = m;
+  }
+  double s_hb = lo, F_point = M_PI * D * t * s_hb / 2;
+  const double al = M_PI / 16, fx = (sin(2 * al) - al) / al, fy = (sin(2 * al) + al) / al;
+  lo = 0, hi = 30e6;
+  for (int i = 0; i < 200; i++) {
+    double m = 0.5 * (lo + hi);
+    *(dx_xfem_hb_ratio(fy * m, -fx * m, 30e6, 25) < 1 ? &lo : &hi) = m;
+  }
+  double F_hondros = M_PI * D * t * lo / 2;
+  const double mesh[4] = {0.2, 0.1, 0.05, 0.025};
+  double fb[4], fc[4];
+  for (int i = 0; i < 4; i++) {
+    int64_t n;
+    fb[i] = squeeze_break_force(mesh[i], &fc[i], &n);
+    printf("  mesh %.3f (h %.1f mm): cracked at F %.4g N, broke at %.4g N after %lld steps "
+           "(%.3f of Hondros' %.4g N; point loads %.4g N)\n",
+           mesh[i], 1e3 * mesh[i] * 2 * sqrt(16 * R * R * sin(M_PI / 8) / 2 / M_PI), fc[i],
+           fb[i], (long long)n, fb[i] / F_hondros, F_hondros, F_point);
+    DX_EXPECT(isfinite(fb[i]));
+    DX_EXPECT_REL(fb[i], F_hondros, 0.1);
+  }
+  DX_EXPECT_REL(fb[3], F_hondros, 0.06);
+  /* converging: the two finest within 5 %, and closer than the two coarsest */
+  DX_EXPECT_REL(fb[3], fb[2], 0.05);
+  DX_EXPECT(fabs(fb[3] - fb[2]) <= fabs(fb[1] - fb[0]) + 0.01 * fb[3]);
+}
+
+/* ---- a particle loaded at three contacts ---------------------------------
+ *
+ * An 18-gon disc (R = 5 cm) pressed by three walls closing on its centre at
+ * 1 cm/s on the flats at 90, 210 and 330 deg.  By Flamant's solution with the
+ * disc's correction (three point forces P: an isotropic tension 3P/(2 pi R t)
+ * plus the three radial fields -2P cos(theta)/(pi t r)) the centre is in
+ * isotropic compression -3P/(2 pi R t): a three-point-loaded particle has no
+ * Brazilian tension, and what it has lies beside the contacts.  The load of
+ * the first crack and of the break (if any) against the mesh. */
+static dx_scene *three_contact_scene(double mesh) {
+  dx_scene *s = break_scene();
+  const double R = 0.05, c = R * cos(M_PI / 18), hw = 0.03, th = 0.05;
+  s->breakage.mesh_size = mesh;
+  s->breakage.interval = 2;
+  fx_ngon(s, 18, R, 0, 0, 0); /* edges centred at 10 + 20 k deg */
+  for (int g = 0; g < 3; g++) {
+    double a = M_PI / 2 + g * 2 * M_PI / 3, ux = cos(a), uy = sin(a), tx = -uy, ty = ux;
+    dx_scene_body *b = &s->bodies[s->nbodies++];
+    memset(b, 0, sizeof *b);
+    b->nverts = 4;
+    double d0 = c + 1e-6, d1 = c + th, q[4][2] = {{d0, -hw}, {d1, -hw}, {d1, hw}, {d0, hw}};
+    for (int k = 0; k < 4; k++) {
+      b->vx[k] = q[k][0] * ux + q[k][1] * tx;
+      b->vy[k] = q[k][0] * uy + q[k][1] * ty;
+    }
+    /* counter-clockwise in the rotated frame: (radial, tangential) is a
+     * right-handed pair, so the order stays counter-clockwise */
+    b->kinematic = true;
+    b->group = (uint32_t)(g + 1);
+    b->motion = DX_MOTION_VELOCITY;
+    b->vel[0] = -0.01 * ux, b->vel[1] = -0.01 * uy;
+  }
+  return s;
+}
+
+static double group_force(const dx_world *w, uint32_t id) {
+  for (int g = 0; g < w->ngroups; g++)
+    if (w->groups[g].id == id) return hypot(w->groups[g].force[0], w->groups[g].force[1]);
+  return NAN;
+}
+
+DX_TEST(three_contact_particle_crack_load_converges_with_the_mesh) {
+  /* xfem.mesh_size 0.05 and 0.025 (h = 4.4 and 2.2 mm, below l = 8.8 mm);
+   * 0.1 (h 8.7 mm) breaks at 1.22e6 N, 26 % above (docs/breakage.md) */
+  const double mesh[2] = {0.05, 0.025};
+  double fc[2], fb[2];
+  for (int i = 0; i < 2; i++) {
+    dx_scene *s = three_contact_scene(mesh[i]);
+    s->breakage.interval = 4; /* the load rises ~0.2 % between checks */
+    dx_world *w = fx_world(s);
+    const dx_breakage_counters *c = dx_breakage_counters_get(fx_sim_of(w)->bk);
+    fc[i] = fb[i] = NAN;
+    int64_t n = 0;
+    while (n < 40000 && c->breaks + c->refused == 0) {
+      double f = group_force(w, 1);
+      if (!fx_step(w, 4)) break;
+      n += 4;
+      if (isnan(fc[i]) && (w->p.flags[0] & DX_PF_CRACKED)) fc[i] = f;
+      if (c->breaks + c->refused) fb[i] = f;
+    }
+    printf("  mesh %.3f: cracked at %.4g N, broke at %.4g N after %lld steps (%lld initiations, "
+           "%lld growths, %lld breaks, %lld refused)\n",
+           mesh[i], fc[i], fb[i], (long long)n, (long long)c->initiations, (long long)c->growths,
+           (long long)c->breaks, (long long)c->refused);
+    DX_EXPECT(isfinite(fb[i]));
+    fx_destroy(w);
+    fx_scene_free(s);
+  }
+  DX_EXPECT_REL(fb[1], fb[0], 0.1);
+  /* no Brazilian tension: the same disc split by two walls breaks at
+   * Hondros' 1.9e5 N (squeezed_disc...); three contacts take several times
+   * that (what tension there is lies beside the contacts, under compression
+   * across them) */
+  DX_EXPECT(fb[1] > 3 * 1.898e5);
+}

@@ -25,6 +25,14 @@
 #include "engine/geom/polygon.h"
 
 #define MAX_TIPS (2 * DX_BREAK_MAX_CRACKS)
+/* A flaw is handed to the XFEM solution once it is this many elements long:
+ * a one-element crack's SIF is within ~15 % (docs/xfem.md, q radius), a
+ * two-element one is resolved by the enriched elements around each tip. */
+#define DX_BREAK_RESOLVE 2.0
+/* Initiation is looked for this many elements away from the load points. */
+#define DX_BREAK_EXCLUDE_LOAD 1.0
+/* Hoek-Brown points tried for a flaw in one check (the best first). */
+#define DX_BREAK_FLAW_TRIES 4
 
 /* Size (m) of a polygon: twice its circumradius about the centroid (the
  * scale of the through-path tolerance). */
@@ -192,32 +200,40 @@ static bool clip_at_crossing(dx_xfem_body *b, int ci, int end) {
   return true;
 }
 
-/* A tip within max(h, R/2) of a loaded point is run straight to the
- * boundary: the compression under a contact arrests a LEFM tip, but the
- * particle is split (the Brazilian test's rule, engine/xfem/xfem_brazilian.c).
- * The loads lie on the boundary where a neighbour presses (not at the
- * overlap centroid inside), so the strip is measured from the surface: in
- * a disc squeezed by two walls the tip stops at K_I < 0 about 0.45 R from
- * the loaded face (test diametral_squeeze...). */
-static void run_out_near_loads(dx_xfem_body *b, double R) {
-  double lim = fmax(b->opt.h, 0.5 * R);
-  for (int c = 0; c < b->ncrack; c++)
-    for (int end = 0; end < 2; end++) {
-      dx_xfem_crack *k = &b->cracks[c];
-      if (!k->tip[end]) continue;
-      int a = end ? k->n - 1 : 0;
-      bool near = false;
-      for (int i = 0; i < b->npl && !near; i++)
-        near = hypot(k->x[a] - b->pl[i].x, k->y[a] - b->pl[i].y) < lim;
-      if (!near) continue;
-      dx_xfem_tipframe f = dx_xfem_tip_frame(b, c, end);
-      double te = dx_xfem_poly_exit(b, f.x, f.y, f.x + 4 * R * f.c, f.y + 4 * R * f.s);
-      if (te > 1) continue;
-      k->x[a] = f.x + te * 4 * R * f.c;
-      k->y[a] = f.y + te * 4 * R * f.s;
-      k->tip[end] = false;
-      b->enr_valid = false;
-    }
+/* A tip that is closed (K_I < 0) within R/2 of a load point is run
+ * straight to the boundary.  Such a tip sits in the compressed zone under a
+ * contact: LEFM has no opening mode there, so it can never advance, but the
+ * particle is split through that zone by the wedge the crack faces press
+ * into it (the Brazilian disc splits from platen to platen; the rule of
+ * engine/xfem/xfem_brazilian.c), which the linear model does not resolve.
+ * A tip that stops with K_I >= 0 (the driving force fell below K_IC: an
+ * arrest) stays where it is, however near a load.  R/2 is measured from
+ * the loads on the surface: in a disc squeezed by two walls the diametral
+ * crack's tips close about 0.45 R from the loaded faces (test
+ * diametral_squeeze...).  Returns the number of tips run out. */
+static int run_out_closed_tips(dx_xfem_body *b, const dx_xfem_tip *tips, int nt, double R) {
+  double lim = 0.5 * R;
+  int n = 0;
+  for (int i = 0; i < nt; i++) {
+    if (!(tips[i].K_I < 0) || tips[i].K_eq >= b->mat.K_IC) continue;
+    int c = tips[i].crack, end = tips[i].end;
+    dx_xfem_crack *k = &b->cracks[c];
+    if (!k->tip[end]) continue;
+    int a = end ? k->n - 1 : 0;
+    bool near = false;
+    for (int q = 0; q < b->npl && !near; q++)
+      near = hypot(k->x[a] - b->pl[q].x, k->y[a] - b->pl[q].y) < lim;
+    if (!near) continue;
+    dx_xfem_tipframe f = dx_xfem_tip_frame(b, c, end);
+    double te = dx_xfem_poly_exit(b, f.x, f.y, f.x + 4 * R * f.c, f.y + 4 * R * f.s);
+    if (te > 1) continue;
+    k->x[a] = f.x + te * 4 * R * f.c;
+    k->y[a] = f.y + te * 4 * R * f.s;
+    k->tip[end] = false;
+    b->enr_valid = false;
+    n++;
+  }
+  return n;
 }
 
 static dx_status solve(dx_xfem_worker *wk, dx_xfem_body *b, dx_bk_job *j, dx_error *err) {
@@ -225,6 +241,46 @@ static dx_status solve(dx_xfem_worker *wk, dx_xfem_body *b, dx_bk_job *j, dx_err
   DX_CHECK(dx_xfem_solve(wk, b, err));
   j->solves++;
   j->factors += (int)(b->n_factor - nf);
+  return DX_OK;
+}
+
+/* Initiation (docs/breakage.md, step 5): a flaw of the rock's length opens
+ * at a point where Hoek-Brown is met, and its fate is decided by fracture
+ * mechanics.  The candidates are the points of largest Hoek-Brown ratio >= 1
+ * (at most DX_BREAK_FLAW_TRIES, a flaw length apart), farther than one
+ * element from the load points and the cracks: there the stress is that of
+ * the discretized load (a point load's element) or of the crack's own tip
+ * field, not the body's; the strip shrinks with h.  For each in turn:
+ *  - the flaw's K_eq < K_IC at its initial length: it does not run (an
+ *    intrinsic flaw of the rock, not a crack): the next candidate;
+ *  - it grows and arrests before it is two elements long: the particle is
+ *    cracked, but the flaw is too short for the mesh and is not added (a
+ *    later check decides again under the loads of then);
+ *  - it reaches two elements (or the boundary): it becomes a crack of the
+ *    body, and the XFEM growth below takes it on. */
+static dx_status initiate(dx_xfem_body *b, const dx_breakage *bs, dx_bk_job *j, dx_error *err) {
+  double h = b->opt.h;
+  double flaw = bs->flaw_length > 0 ? bs->flaw_length : 2 * dx_xfem_rock_length(&b->mat);
+  double resolve = fmax(DX_BREAK_RESOLVE * h, flaw);
+  dx_xfem_hb_point cand[DX_BREAK_FLAW_TRIES];
+  int nc = dx_xfem_hb_top(b, DX_BREAK_EXCLUDE_LOAD * h, h, 1.0, flaw, cand,
+                          DX_BREAK_FLAW_TRIES);
+  for (int c = 0; c < nc; c++) {
+    dx_xfem_flaw f;
+    /* analytic steps of a quarter flaw: the arrest length to 2 mm at Table 3 */
+    DX_CHECK(dx_xfem_flaw_grow(b, &cand[c], flaw, 0.25 * flaw, resolve, 1.0, &f, err));
+    if (f.fate == DX_FLAW_ARREST && f.steps == 0) continue;
+    if (f.fate == DX_FLAW_ARREST) {
+      j->flawed = true;
+      return DX_OK;
+    }
+    /* a crack that cannot be placed (a thin fragment) is refused by the
+     * solver; the particle is then too thin to hold it at this mesh size */
+    dx_status st = dx_xfem_flaw_add(b, &f, err);
+    if (st == DX_OK) j->inits++;
+    else if (st != DX_ERR_GEOMETRY) return st;
+    return DX_OK;
+  }
   return DX_OK;
 }
 
@@ -244,27 +300,11 @@ static dx_status check_one(const dx_world *w, dx_xfem_body *b, dx_xfem_worker *w
   }
   j->checked = true;
   DX_CHECK(solve(wk, b, j, err));
-  double h = b->opt.h, R = w->p.radius[k];
-  if (b->ncrack < DX_BREAK_MAX_CRACKS) {
-    dx_xfem_hb_point hp;
-    /* the elements under a load carry its discretized concentration:
-     * initiation is looked for beyond max(1.5 h, 0.4 R) of the load points
-     * and of existing cracks.  With the loads on the boundary a fine mesh
-     * no longer needs it (test boundary_contact_loads_give_the_brazilian_
-     * centre_stress: the worst point is the centre with or without it), but
-     * the assembly's coarse meshes do: with 0.5 h instead, the small BE
-     * scene cracks 67.5 % and breaks 51.5 % of its particles in 2 % RLD
-     * (33.0 % and 17.0 % with it; docs/breakage.md) */
-    DX_CHECK(dx_xfem_hb_worst(b, fmax(1.5 * h, 0.4 * R), &hp, err));
-    if (hp.elem >= 0 && hp.ratio >= 1) {
-      /* a one-element crack that cannot fit (a thin fragment: both ends
-       * outside) is refused by the solver; the particle is then too thin to
-       * hold a crack at this mesh size, and no crack starts */
-      dx_status st = dx_xfem_initiate(b, &hp, err);
-      if (st == DX_OK) j->inits++;
-      else if (st != DX_ERR_GEOMETRY) return st;
-    }
-  }
+  double h = b->opt.h, R = w->p.radius[k], d = eq_diameter(w->p.area[k]);
+  const dx_breakage *bs = &w->scene->breakage;
+  /* the growth increment is a fraction of the particle, not of the mesh */
+  b->opt.growth = bs->growth_length * d / h;
+  if (b->ncrack < DX_BREAK_MAX_CRACKS) DX_CHECK(initiate(b, bs, j, err));
   int max_steps = (int)ceil(4 * R / (b->opt.growth * h)) + 4;
   dx_xfem_tip tips[MAX_TIPS];
   for (int step = 0; step < max_steps && dx_xfem_tip_count(b) > 0; step++) {
@@ -272,12 +312,13 @@ static dx_status check_one(const dx_world *w, dx_xfem_body *b, dx_xfem_worker *w
     int nt = dx_xfem_sif(b, tips, MAX_TIPS);
     int grown = 0;
     DX_CHECK(dx_xfem_grow(b, tips, nt, 1.0, &grown, err));
-    if (!grown) break;
+    /* tips that did not grow: closed ones near a load run out */
+    int ran = run_out_closed_tips(b, tips, nt, R);
+    if (!grown && !ran) break;
     j->growths += grown;
     for (int i = 0; i < nt; i++)
       if (tips[i].K_eq >= b->mat.K_IC && clip_at_crossing(b, tips[i].crack, tips[i].end))
         j->junctions++;
-    run_out_near_loads(b, R);
     if (dx_breakage_through_chord(b, j->p0, j->p1)) {
       j->through = true;
       break;
@@ -373,7 +414,7 @@ dx_status dx_breakage_stage(dx_breakage_state *s, dx_world *w, dx_error *err) {
     s->ctr.junctions += j->junctions;
     if (j->nloads > s->ctr.max_loads) s->ctr.max_loads = j->nloads;
     const dx_xfem_body *b = s->body[p->crack[j->k]];
-    if (b->ncrack > 0) {
+    if (b->ncrack > 0 || j->flawed) {
       p->flags[j->k] |= DX_PF_CRACKED;
       s->orig_cracked[s->root[j->k]] = 1;
     }
