@@ -82,9 +82,12 @@ static inline dx_status grow_bytes(void **p, size_t *cap, size_t need, size_t el
 }
 
 /* The XFEM body of particle k from its local vertices: element size
- * xfem.mesh_size times the equivalent diameter; a free body (inertia
- * relief and three minimal constraints, kept across load cases so the
- * factor is reused). */
+ * xfem.mesh_size times the larger of the equivalent diameter and the
+ * bounding radius; a free body (inertia relief and three minimal
+ * constraints, kept across load cases so the factor is reused).  The
+ * bounding radius decides only for slender pieces (aspect above about 4):
+ * sized by its small area alone, a sliver 160 elements long got a fan mesh of
+ * 40 000 nodes, and a few of them made a fracture stage take minutes. */
 static inline dx_status make_body(const dx_world *w, int32_t k, dx_xfem_body **out,
                                   dx_error *err) {
   int32_t b = w->p.vert_begin[k], n = w->p.vert_count[k];
@@ -94,7 +97,7 @@ static inline dx_status make_body(const dx_world *w, int32_t k, dx_xfem_body **o
                         .thickness = 1.0, .plane_strain = false};
   dx_xfem_options o;
   dx_xfem_options_default(&o);
-  o.h = w->scene->breakage.mesh_size * eq_diameter(w->p.area[k]);
+  o.h = w->scene->breakage.mesh_size * fmax(eq_diameter(w->p.area[k]), w->p.radius[k]);
   dx_status st = dx_xfem_body_create(w->v.lx + b, w->v.ly + b, n, &m, &o, out, err);
   if (st != DX_OK) {
     dx_error_prefix(err, "particle %d: xfem body", w->p.id[k]);
