@@ -1434,14 +1434,10 @@ DX_TEST(split_injects_little_kinetic_energy) {
   DX_EXPECT(worst <= worst_raw);
 }
 
-DX_TEST(checkpoint_keeps_holds_refusal_reasons_and_audits) {
-  /* the wall-pressed square of split_along_a_contact_holds_the_excess_energy,
-   * split along its load line (4 holding contacts, a bond, one audit), plus
-   * a refused sliver; 10 steps on, a checkpoint; a fresh world read from it
-   * has the same holds, bond, reasons and audits, and continues to the same
-   * hash */
-  char path[128];
-  snprintf(path, sizeof path, "/tmp/dx-break-hold-%d.dxc", (int)getpid());
+/* The scene of the checkpoint test below, built twice (the writer's and
+ * the reader's): a square pressed between two walls, another one apart,
+ * soft contacts, no checks of its own. */
+static dx_scene *hold_scene(void) {
   dx_scene *s = break_scene();
   s->materials[0].kn = s->materials[0].ks = 2e7;
   s->overlap_tol = 1;
@@ -1450,6 +1446,18 @@ DX_TEST(checkpoint_keeps_holds_refusal_reasons_and_audits) {
   fx_wall(s, -0.2, -0.2, -0.049, 0.2, 1);
   fx_wall(s, 0.049, -0.2, 0.2, 0.2, 2);
   fx_rect(s, 0.95, -0.05, 1.05, 0.05);
+  return s;
+}
+
+DX_TEST(checkpoint_keeps_holds_refusal_reasons_and_audits) {
+  /* the wall-pressed square of split_along_a_contact_holds_the_excess_energy,
+   * split along its load line (4 holding contacts, a bond, one audit), plus
+   * a refused sliver; 10 steps on, a checkpoint; a fresh world read from it
+   * has the same holds, bond, reasons and audits, and continues to the same
+   * hash */
+  char path[128];
+  snprintf(path, sizeof path, "/tmp/dx-break-hold-%d.dxc", (int)getpid());
+  dx_scene *s = hold_scene();
   dx_world *w = fx_world(s);
   dx_transform_ref(&w->p, &w->v);
   dx_breakage_state *bk = fx_sim_of(w)->bk;
@@ -1464,14 +1472,7 @@ DX_TEST(checkpoint_keeps_holds_refusal_reasons_and_audits) {
   for (size_t m = 0; m < w->c.count; m++) held += w->c.hold[m] > 0;
   DX_EXPECT_INT(held, 4);
   DX_EXPECT(dx_checkpoint_write(fx_sim_of(w), path, &e) == DX_OK);
-  dx_scene *s2 = break_scene();
-  s2->materials[0].kn = s2->materials[0].ks = 2e7;
-  s2->overlap_tol = 1;
-  s2->breakage.interval = INT64_MAX / 2;
-  fx_rect(s2, -0.05, -0.05, 0.05, 0.05);
-  fx_wall(s2, -0.2, -0.2, -0.049, 0.2, 1);
-  fx_wall(s2, 0.049, -0.2, 0.2, 0.2, 2);
-  fx_rect(s2, 0.95, -0.05, 1.05, 0.05);
+  dx_scene *s2 = hold_scene();
   dx_world *w2 = fx_world(s2);
   DX_EXPECT_MSG(dx_checkpoint_read(fx_sim_of(w2), path, &e) == DX_OK, "%s", e.message);
   DX_EXPECT_INT(w2->c.count, w->c.count);

@@ -32,23 +32,18 @@ def boundary_peak(d):
     sh = s['phase'] == 4
     rld = s['rld'][sh]
     phib = np.degrees(np.arctan2(s['sb_shear'][sh], s['sb_vertical'][sh]))
-    ps = st.smooth(rld, phib, 0.005)
-    i = int(np.nanargmax(ps))
-    res = np.nanmean(phib[rld >= rld.max() - 0.02])
+    pb, rld_pb, res, _ = st.peak_and_residual(rld, phib)
     s11 = st.smooth(rld, s['s11'][sh], 0.005)
     # s11 levels off: the first RLD where it reaches 95 % of its final plateau
     plateau = np.nanmean(s11[rld >= rld.max() - 0.02])
     k = int(np.argmax(s11 >= 0.95 * plateau)) if np.any(s11 >= 0.95 * plateau) else -1
-    out = {'phib_peak': float(ps[i]), 'rld_phib_peak': float(rld[i]), 'phib_res': float(res),
+    out = {'phib_peak': pb, 'rld_phib_peak': rld_pb, 'phib_res': res,
            'rld_s11_level': float(rld[k]) if k >= 0 else float('nan'),
            'phim_peak': float('nan'), 'rld_phim_peak': float('nan'), 'phim_res': float('nan')}
     # phi of the middle band (series column phi_mid; absent from older runs)
     if 'phi_mid' in s and np.any(np.isfinite(s['phi_mid'][sh])):
-        pm = s['phi_mid'][sh]
-        pms = st.smooth(rld, pm, 0.005)
-        j = int(np.nanargmax(pms))
-        out.update(phim_peak=float(pms[j]), rld_phim_peak=float(rld[j]),
-                   phim_res=float(np.nanmean(pm[rld >= rld.max() - 0.02])))
+        pm, rld_pm, res_m, _ = st.peak_and_residual(rld, s['phi_mid'][sh])
+        out.update(phim_peak=pm, rld_phim_peak=rld_pm, phim_res=res_m)
     return out
 
 

@@ -47,22 +47,26 @@ def smooth(x, y, width):
     return out
 
 
+def peak_and_residual(rld, y):
+    """The peak of y smoothed over 0.5 % RLD, its RLD, the residual (mean of
+    the last 2 % RLD, unsmoothed) and the smoothed curve."""
+    ys = smooth(rld, y, 0.005)
+    i = int(np.nanargmax(ys))
+    return float(ys[i]), float(rld[i]), float(np.nanmean(y[rld >= rld.max() - 0.02])), ys
+
+
 def metrics(run_dir):
     s = read_series(os.path.join(run_dir, 'series.csv'))
     info = json.load(open(os.path.join(run_dir, 'run.json')))
     sh = s['phase'] == 4
     rld, phi, e = s['rld'][sh], s['phi_macro'][sh], s['void_ratio'][sh]
-    ps = smooth(rld, phi, 0.005)
-    ipk = int(np.nanargmax(ps))
-    end = rld.max()
-    res = np.nanmean(phi[rld >= end - 0.02])
+    peak, rld_peak, res, ps = peak_and_residual(rld, phi)
     e0 = e[0]
     return {
         'e0': e0, 'e_min': float(np.nanmin(e)), 'contraction': float(np.nanmin(e) - e0),
         'rld_e_min': float(rld[int(np.nanargmin(e))]),
         'dilation': float(np.nanmax(e) - np.nanmin(e)),
-        'phi_peak': float(ps[ipk]), 'rld_peak': float(rld[ipk]), 'phi_res': float(res),
-        'softening': float(ps[ipk] - res),
+        'phi_peak': peak, 'rld_peak': rld_peak, 'phi_res': res, 'softening': peak - res,
         'overlap_mean': float(np.nanmean(s['overlap_mean'][sh])),
         'overlap_max': float(np.nanmax(s['overlap_max'][sh])),
         'inertial': float(np.nanmean(s['inertial_number'][sh])),
