@@ -70,7 +70,19 @@ typedef struct dx_xfem_mesh {
   int *tri;             /* 3 node indices per element, counter-clockwise */
   double *area;         /* element areas, m^2 */
   int *n2e_ptr, *n2e;   /* elements around each node (CSR) */
+  /* point-location bins (dx_xfem_mesh_locate with tol DX_XFEM_LOCATE_TOL):
+   * gnx x gny cells over the padded bounding boxes, each listing in
+   * increasing order the elements whose padded box meets it; NULL: none
+   * (the scan over all elements decides) */
+  int gnx, gny;
+  double gx0, gy0, gx1, gy1;  /* the box of all padded element boxes, m */
+  double gsx, gsy;            /* cells per metre */
+  int *gptr, *gidx;
 } dx_xfem_mesh;
+
+/* The tolerance every locate of the engine uses (relative to an element's
+ * size), the one the bins are built for. */
+#define DX_XFEM_LOCATE_TOL 1e-6
 
 /* Fan from the centroid of a convex counter-clockwise polygon, each fan
  * triangle split regularly into m^2 triangles, m chosen so that no edge of

@@ -87,7 +87,7 @@ void dx_xfem_flaw_sif_at(const dx_xfem_body *b, const dx_xfem_flaw *fl, double K
   for (int i = 0; i < NS; i++) {
     double s = f.t_lo + i * f.dt, x = fl->cx + s * fl->ux, y = fl->cy + s * fl->uy;
     double bary[3], sig[3] = {0, 0, 0};
-    int e = dx_xfem_mesh_locate(b->mesh, x, y, 1e-6, bary);
+    int e = dx_xfem_mesh_locate(b->mesh, x, y, DX_XFEM_LOCATE_TOL, bary);
     if (e >= 0) dx_xfem_stress_at(b, e, x, y, sig);
     double tx = sig[0] * nx + sig[2] * ny, ty = sig[2] * nx + sig[1] * ny;
     tn[i] = tx * nx + ty * ny;
@@ -132,7 +132,7 @@ dx_status dx_xfem_flaw_grow(const dx_xfem_body *b, const dx_xfem_hb_point *p, do
     if (i == 0) s += 1e-6 * (t_hi - t_lo);
     if (i == n - 1) s -= 1e-6 * (t_hi - t_lo);
     double x = p->x + s * out->ux, y = p->y + s * out->uy, bary[3], sig[3] = {0, 0, 0};
-    int e = dx_xfem_mesh_locate(b->mesh, x, y, 1e-6, bary);
+    int e = dx_xfem_mesh_locate(b->mesh, x, y, DX_XFEM_LOCATE_TOL, bary);
     if (e >= 0) dx_xfem_stress_at(b, e, x, y, sig);
     double tx = sig[0] * nx + sig[2] * ny, ty = sig[2] * nx + sig[1] * ny;
     f.tn[i] = scale * (tx * nx + ty * ny);

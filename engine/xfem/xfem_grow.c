@@ -31,12 +31,17 @@ static bool excluded(const dx_xfem_body *b, double x, double y, double r_load, d
 }
 
 /* Calls visit(ctx, e, point, ratio, stress) for every integration point not
- * excluded (the Hoek-Brown ratio of the solved stress there). */
+ * excluded (the Hoek-Brown ratio of the solved stress there) that
+ * want(ctx, e, ratio) takes.  The ratio comes first and the exclusion test
+ * (distances to every load point and crack segment, the scan's dearest part)
+ * only for a point the visitor would take: the same points are visited as
+ * when every point is tested, at a fraction of the distances. */
 typedef void (*hb_visit_fn)(void *ctx, int e, const dx_xfem_gp *p, double ratio,
                             const double sig[3]);
+typedef bool (*hb_want_fn)(const void *ctx, int e, double ratio);
 
-static void hb_scan(const dx_xfem_body *b, double ex_load, double ex_crack, hb_visit_fn visit,
-                    void *ctx) {
+static void hb_scan(const dx_xfem_body *b, double ex_load, double ex_crack, hb_want_fn want,
+                    hb_visit_fn visit, void *ctx) {
   const dx_xfem_mesh *m = b->mesh;
   double D[9];
   dx_xfem_elasticity(&b->mat, D);
@@ -64,7 +69,8 @@ static void hb_scan(const dx_xfem_body *b, double ex_load, double ex_crack, hb_v
     }
     for (int g = b->gp_ptr[e]; g < b->gp_ptr[e + 1]; g++) {
       const dx_xfem_gp *p = &b->gp[g];
-      if (excluded(b, p->x, p->y, ex_load, ex_crack)) continue;
+      /* an enriched element's stress costs more than the exclusion test */
+      if (!plain && excluded(b, p->x, p->y, ex_load, ex_crack)) continue;
       double sig[3] = {sp[0], sp[1], sp[2]};
       if (!plain) dx_xfem_stress_at(b, e, p->x, p->y, sig);
       /* principal stresses without the angle (only the worst point needs it) */
@@ -73,6 +79,7 @@ static void hb_scan(const dx_xfem_body *b, double ex_load, double ex_crack, hb_v
       double mid = 0.5 * (sig[0] + sig[1]), R = sqrt(hd * hd + sig[2] * sig[2]);
       /* compression positive: s1 = -smin (largest compression), s3 = -smax */
       double r = dx_xfem_hb_ratio(-(mid - R), -(mid + R), b->mat.sigma_ci, b->mat.m_i);
+      if (!want(ctx, e, r) || (plain && excluded(b, p->x, p->y, ex_load, ex_crack))) continue;
       visit(ctx, e, p, r, sig);
     }
   }
@@ -83,9 +90,13 @@ typedef struct worst_ctx {
   double sig[3];
 } worst_ctx;
 
+static bool want_worst(const void *ctx, int e, double r) {
+  (void)e;
+  return r > ((const worst_ctx *)ctx)->out->ratio;
+}
+
 static void visit_worst(void *ctx, int e, const dx_xfem_gp *p, double r, const double sig[3]) {
   worst_ctx *c = ctx;
-  if (!(r > c->out->ratio)) return;
   *c->out = (dx_xfem_hb_point){e, p->x, p->y, r, 0};
   memcpy(c->sig, sig, sizeof c->sig);
 }
@@ -96,7 +107,7 @@ dx_status dx_xfem_hb_worst(const dx_xfem_body *b, double exclude, dx_xfem_hb_poi
   out->elem = -1;
   out->ratio = -1;
   worst_ctx c = {out, {0, 0, 0}};
-  hb_scan(b, exclude, exclude, visit_worst, &c);
+  hb_scan(b, exclude, exclude, want_worst, visit_worst, &c);
   if (out->elem >= 0) {
     double smax, smin;
     dx_xfem_principal(c.sig, &smax, &smin, &out->tension_angle);
@@ -112,9 +123,13 @@ typedef struct top_ctx {
   double (*sig)[3];
 } top_ctx;
 
+static bool want_top(const void *ctx, int e, double r) {
+  const top_ctx *c = ctx;
+  return r >= c->min_ratio && r > c->best[e].ratio;
+}
+
 static void visit_top(void *ctx, int e, const dx_xfem_gp *p, double r, const double sig[3]) {
   top_ctx *c = ctx;
-  if (!(r >= c->min_ratio) || !(r > c->best[e].ratio)) return;
   c->best[e] = (dx_xfem_hb_point){e, p->x, p->y, r, 0};
   memcpy(c->sig[e], sig, sizeof c->sig[e]);
 }
@@ -136,7 +151,7 @@ int dx_xfem_hb_top(const dx_xfem_body *b, double ex_load, double ex_crack, doubl
   }
   for (int e = 0; e < ne; e++) best[e].ratio = -1;
   top_ctx c = {min_ratio, best, sig};
-  hb_scan(b, ex_load, ex_crack, visit_top, &c);
+  hb_scan(b, ex_load, ex_crack, want_top, visit_top, &c);
   /* selection of the cap best, each apart from the ones taken (cap is a
    * handful: repeated scans are cheaper than a sort of the elements) */
   while (n < cap) {

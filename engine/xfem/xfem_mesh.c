@@ -1,6 +1,7 @@
 /* XFEM meshes: the centroid fan of a convex polygon, tensor-product grids,
  * point location. */
 #include <math.h>
+#include <stdbool.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -33,7 +34,101 @@ void dx_xfem_mesh_destroy(dx_xfem_mesh *m) {
   free(m->area);
   free(m->n2e_ptr);
   free(m->n2e);
+  free(m->gptr);
+  free(m->gidx);
   free(m);
+}
+
+/* ---- point-location bins ----------------------------------------------------
+ *
+ * dx_xfem_mesh_locate scans the elements in index order and keeps the first
+ * that holds the point (or the least outside one); every element whose
+ * padded bounding box misses the point is skipped by a box test.  The bins
+ * list, per cell, the elements whose padded box meets the cell, in index
+ * order, so scanning a cell's list visits exactly the elements that pass the
+ * box test, in the same order: the same answer, bit for bit, at a few
+ * elements per point instead of all (a load vector locates every contact
+ * point of a particle; a flaw samples its line at up to 512 points).  The
+ * cell of a coordinate is floor((x - x0) s), monotone in x, so a point
+ * inside an element's padded box falls in a cell between that box's first
+ * and last cell. */
+
+static void bbox_padded(const dx_xfem_mesh *m, int e, double tol, double b[4]) {
+  const int *t = m->tri + 3 * e;
+  double x0 = m->x[t[0]], y0 = m->y[t[0]], x1 = m->x[t[1]], y1 = m->y[t[1]];
+  double x2 = m->x[t[2]], y2 = m->y[t[2]];
+  /* plain comparisons: fmin/fmax are library calls at -O2 (NaN rules) and
+   * this is in every particle check's load vector */
+#define MIN3(a, b, c) ((a) < (b) ? ((a) < (c) ? (a) : (c)) : ((b) < (c) ? (b) : (c)))
+#define MAX3(a, b, c) ((a) > (b) ? ((a) > (c) ? (a) : (c)) : ((b) > (c) ? (b) : (c)))
+  double minx = MIN3(x0, x1, x2), maxx = MAX3(x0, x1, x2);
+  double miny = MIN3(y0, y1, y2), maxy = MAX3(y0, y1, y2);
+#undef MIN3
+#undef MAX3
+  double pad = tol * (maxx - minx + maxy - miny);
+  b[0] = minx - pad, b[1] = maxx + pad, b[2] = miny - pad, b[3] = maxy + pad;
+}
+
+static int cell_of(double v, double v0, double s, int n) {
+  double c = floor((v - v0) * s);
+  return c < 0 ? 0 : (c >= n ? n - 1 : (int)c);
+}
+
+static void index_free(dx_xfem_mesh *m) {
+  free(m->gptr);
+  free(m->gidx);
+  m->gptr = m->gidx = NULL;
+  m->gnx = m->gny = 0;
+}
+
+/* Builds the bins (out of memory: none, the full scan still answers). */
+static void index_build(dx_xfem_mesh *m) {
+  index_free(m);
+  if (m->ne < 16) return; /* a handful of elements: the scan is as fast */
+  double lo[2] = {INFINITY, INFINITY}, hi[2] = {-INFINITY, -INFINITY}, b[4];
+  for (int e = 0; e < m->ne; e++) {
+    bbox_padded(m, e, DX_XFEM_LOCATE_TOL, b);
+    lo[0] = fmin(lo[0], b[0]), hi[0] = fmax(hi[0], b[1]);
+    lo[1] = fmin(lo[1], b[2]), hi[1] = fmax(hi[1], b[3]);
+  }
+  double wx = hi[0] - lo[0], wy = hi[1] - lo[1];
+  if (!(wx > 0) || !(wy > 0)) return;
+  /* about one element per cell */
+  double cells = m->ne, r = wx / wy;
+  int nx = (int)ceil(sqrt(cells * r)), ny = (int)ceil(sqrt(cells / r));
+  nx = nx < 1 ? 1 : (nx > 1024 ? 1024 : nx);
+  ny = ny < 1 ? 1 : (ny > 1024 ? 1024 : ny);
+  m->gx0 = lo[0], m->gy0 = lo[1], m->gx1 = hi[0], m->gy1 = hi[1];
+  m->gsx = nx / wx, m->gsy = ny / wy;
+  m->gptr = calloc((size_t)nx * ny + 1, sizeof *m->gptr);
+  if (!m->gptr) return;
+  for (int pass = 0; pass < 2; pass++) {
+    for (int e = 0; e < m->ne; e++) {
+      bbox_padded(m, e, DX_XFEM_LOCATE_TOL, b);
+      int i0 = cell_of(b[0], m->gx0, m->gsx, nx), i1 = cell_of(b[1], m->gx0, m->gsx, nx);
+      int j0 = cell_of(b[2], m->gy0, m->gsy, ny), j1 = cell_of(b[3], m->gy0, m->gsy, ny);
+      for (int j = j0; j <= j1; j++)
+        for (int i = i0; i <= i1; i++) {
+          int c = j * nx + i;
+          if (pass == 0) m->gptr[c + 1]++;
+          else m->gidx[m->gptr[c]++] = e;
+        }
+    }
+    if (pass == 0) {
+      for (int c = 0; c < nx * ny; c++) m->gptr[c + 1] += m->gptr[c];
+      m->gidx = malloc(sizeof *m->gidx * (size_t)(m->gptr[nx * ny] > 0 ? m->gptr[nx * ny] : 1));
+      if (!m->gidx) {
+        free(m->gptr);
+        m->gptr = NULL;
+        return;
+      }
+    } else {
+      /* the fill advanced each start to the next cell's: shift back */
+      for (int c = nx * ny; c > 0; c--) m->gptr[c] = m->gptr[c - 1];
+      m->gptr[0] = 0;
+    }
+  }
+  m->gnx = nx, m->gny = ny;
 }
 
 /* Areas, orientation (made counter-clockwise) and node-to-element lists. */
@@ -63,6 +158,7 @@ static dx_status mesh_finish(dx_xfem_mesh *m, dx_error *err) {
       m->n2e[m->n2e_ptr[n] + fill[n]++] = e;
     }
   free(fill);
+  index_build(m);
   return DX_OK;
 }
 
@@ -244,6 +340,7 @@ void dx_xfem_mesh_transform(dx_xfem_mesh *m, double angle, double tx, double ty)
     m->x[i] = c * x - s * y + tx;
     m->y[i] = s * x + c * y + ty;
   }
+  index_build(m); /* the bins are in the old coordinates */
 }
 
 dx_status dx_xfem_mesh_copy(const dx_xfem_mesh *m, dx_xfem_mesh **out, dx_error *err) {
@@ -255,38 +352,45 @@ dx_status dx_xfem_mesh_copy(const dx_xfem_mesh *m, dx_xfem_mesh **out, dx_error 
   memcpy(M->area, m->area, sizeof(double) * (size_t)m->ne);
   memcpy(M->n2e_ptr, m->n2e_ptr, sizeof(int) * ((size_t)m->nn + 1));
   memcpy(M->n2e, m->n2e, sizeof(int) * 3 * (size_t)m->ne);
+  index_build(M);
   *out = M;
   return DX_OK;
+}
+
+/* The box and barycentric test of one element (the scan's body). */
+static inline bool locate_try(const dx_xfem_mesh *m, int e, double x, double y, double tol,
+                              double bary[3], int *best, double *best_min) {
+  double b[4];
+  bbox_padded(m, e, tol, b);
+  if (x < b[0] || x > b[1] || y < b[2] || y > b[3]) return false;
+  const int *t = m->tri + 3 * e;
+  double x0 = m->x[t[0]], y0 = m->y[t[0]], x1 = m->x[t[1]], y1 = m->y[t[1]];
+  double x2 = m->x[t[2]], y2 = m->y[t[2]];
+  double a2 = 2 * m->area[e];
+  double l0 = ((x1 - x) * (y2 - y) - (x2 - x) * (y1 - y)) / a2;
+  double l1 = ((x2 - x) * (y0 - y) - (x0 - x) * (y2 - y)) / a2;
+  double l2 = 1 - l0 - l1;
+  double mn = l0 < l1 ? (l0 < l2 ? l0 : l2) : (l1 < l2 ? l1 : l2);
+  if (mn > *best_min) {
+    *best_min = mn;
+    *best = e;
+    if (bary) { bary[0] = l0; bary[1] = l1; bary[2] = l2; }
+  }
+  return mn >= 0;
 }
 
 int dx_xfem_mesh_locate(const dx_xfem_mesh *m, double x, double y, double tol, double bary[3]) {
   int best = -1;
   double best_min = -INFINITY;
-  for (int e = 0; e < m->ne; e++) {
-    const int *t = m->tri + 3 * e;
-    double x0 = m->x[t[0]], y0 = m->y[t[0]], x1 = m->x[t[1]], y1 = m->y[t[1]];
-    double x2 = m->x[t[2]], y2 = m->y[t[2]];
-    /* plain comparisons: fmin/fmax are library calls at -O2 (NaN rules) and
-     * this scan is in every particle check's load vector */
-#define MIN3(a, b, c) ((a) < (b) ? ((a) < (c) ? (a) : (c)) : ((b) < (c) ? (b) : (c)))
-#define MAX3(a, b, c) ((a) > (b) ? ((a) > (c) ? (a) : (c)) : ((b) > (c) ? (b) : (c)))
-    double minx = MIN3(x0, x1, x2), maxx = MAX3(x0, x1, x2);
-    double miny = MIN3(y0, y1, y2), maxy = MAX3(y0, y1, y2);
-#undef MIN3
-#undef MAX3
-    double pad = tol * (maxx - minx + maxy - miny);
-    if (x < minx - pad || x > maxx + pad || y < miny - pad || y > maxy + pad) continue;
-    double a2 = 2 * m->area[e];
-    double l0 = ((x1 - x) * (y2 - y) - (x2 - x) * (y1 - y)) / a2;
-    double l1 = ((x2 - x) * (y0 - y) - (x0 - x) * (y2 - y)) / a2;
-    double l2 = 1 - l0 - l1;
-    double mn = l0 < l1 ? (l0 < l2 ? l0 : l2) : (l1 < l2 ? l1 : l2);
-    if (mn > best_min) {
-      best_min = mn;
-      best = e;
-      if (bary) { bary[0] = l0; bary[1] = l1; bary[2] = l2; }
-    }
-    if (mn >= 0) return e;
+  if (m->gptr && tol == DX_XFEM_LOCATE_TOL) {
+    /* outside the box of all padded element boxes every box test fails */
+    if (x < m->gx0 || x > m->gx1 || y < m->gy0 || y > m->gy1) return -1;
+    int c = cell_of(y, m->gy0, m->gsy, m->gny) * m->gnx + cell_of(x, m->gx0, m->gsx, m->gnx);
+    for (int q = m->gptr[c]; q < m->gptr[c + 1]; q++)
+      if (locate_try(m, m->gidx[q], x, y, tol, bary, &best, &best_min)) return m->gidx[q];
+    return best_min >= -tol ? best : -1;
   }
+  for (int e = 0; e < m->ne; e++)
+    if (locate_try(m, e, x, y, tol, bary, &best, &best_min)) return e;
   return best_min >= -tol ? best : -1;
 }

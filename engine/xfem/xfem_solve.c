@@ -51,7 +51,7 @@ void dx_xfem_worker_destroy(dx_xfem_worker *w) {
 /* Adds a point force at (x, y) to f through all shape functions there. */
 static void add_point(const dx_xfem_body *b, double x, double y, double fx, double fy, double *f) {
   double bary[3];
-  int e = dx_xfem_mesh_locate(b->mesh, x, y, 1e-6, bary);
+  int e = dx_xfem_mesh_locate(b->mesh, x, y, DX_XFEM_LOCATE_TOL, bary);
   if (e < 0) return;
   int dofs[DX_XFEM_MAXLOC];
   double N[DX_XFEM_MAXLOC], Nx[DX_XFEM_MAXLOC], Ny[DX_XFEM_MAXLOC];
