@@ -1599,9 +1599,11 @@ DX_TEST(bond_keeps_newborn_fragments_moving_as_the_rigid_parent) {
  * 2 alpha = 22.5 deg): Hondros' centre stresses are sigma_x = (2F/(pi D t))
  * (sin 2a - a)/a and sigma_y = -(2F/(pi D t)) (sin 2a + a)/a, 0.949 and
  * -2.949 times the point-load values. */
-static double squeeze_break_force(double mesh, double *f_crack, int64_t *steps) {
+static double squeeze_break_force_skip(double mesh, double skip, double *f_crack, int64_t *steps,
+                                       int64_t *skipped) {
   dx_scene *s = squeeze_scene(0, 1);
   s->breakage.mesh_size = mesh;
+  s->breakage.skip_tolerance = skip;
   s->breakage.interval = 2; /* the load rises ~0.4 % between checks */
   dx_world *w = fx_world(s);
   const dx_breakage_counters *c = dx_breakage_counters_get(fx_sim_of(w)->bk);
@@ -1619,12 +1621,41 @@ static double squeeze_break_force(double mesh, double *f_crack, int64_t *steps) 
     if (c->breaks + c->refused) fb = f;
   }
   *steps = n;
-  printf("  [mesh %.2f: %lld checks, %lld initiations, %lld growths, %lld breaks, %lld refused]\n", mesh,
-         (long long)c->checks, (long long)c->initiations, (long long)c->growths,
-         (long long)c->breaks, (long long)c->refused);
+  *skipped = c->skipped;
+  printf("  [mesh %.2f: %lld checks, %lld skipped, %lld initiations, %lld growths, %lld breaks, "
+         "%lld refused]\n", mesh, (long long)c->checks, (long long)c->skipped,
+         (long long)c->initiations, (long long)c->growths, (long long)c->breaks,
+         (long long)c->refused);
   fx_destroy(w);
   fx_scene_free(s);
   return fb;
+}
+
+/* Every check solved (xfem.skip_tolerance 0): the break load of the model
+ * itself, which the convergence below is about. */
+static double squeeze_break_force(double mesh, double *f_crack, int64_t *steps) {
+  int64_t sk;
+  return squeeze_break_force_skip(mesh, 0, f_crack, steps, &sk);
+}
+
+/* The skip (docs/breakage.md, step 3) under a load that grows nearly in
+ * proportion (the disc between closing platens): a check is skipped while
+ * the load vector stays within the tolerance of the last solved one, so the
+ * break is found at most that fraction later in load, plus the rise of one
+ * check interval (~0.4 %), and never earlier; and most checks are skipped. */
+DX_TEST(skip_defers_a_break_by_at_most_its_tolerance_in_load) {
+  const double tol = 0.05;
+  double fc0, fc1;
+  int64_t n0, n1, sk0, sk1;
+  double f0 = squeeze_break_force_skip(0.1, 0, &fc0, &n0, &sk0);
+  double f1 = squeeze_break_force_skip(0.1, tol, &fc1, &n1, &sk1);
+  printf("  break force %.6g N solved every check, %.6g N skipping within %.0f %% (%+.2f %%); "
+         "%lld checks skipped\n", f0, f1, 100 * tol, 100 * (f1 / f0 - 1), (long long)sk1);
+  DX_EXPECT(isfinite(f0) && isfinite(f1));
+  DX_EXPECT_INT(sk0, 0);
+  DX_EXPECT(sk1 > 0);
+  DX_EXPECT(f1 >= f0 * (1 - 1e-9));
+  DX_EXPECT(f1 <= f0 * (1 + tol + 0.005));
 }
 
 DX_TEST(squeezed_disc_break_load_converges_with_the_mesh) {

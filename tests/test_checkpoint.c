@@ -391,6 +391,9 @@ static int cracked_unbroken(const dx_world *w) {
 
 DX_TEST(checkpoint_round_trip_with_cracks) {
   dx_scene *s = squeeze(true);
+  /* the walls close steadily, a few % of load per check: a wide skip
+   * tolerance makes some checks skip on both sides of the checkpoint */
+  s->breakage.skip_tolerance = 0.2;
   dx_world *a = world(s);
   const dx_breakage_counters *ca = dx_breakage_counters_get(fx_sim_of(a)->bk);
   /* a crack of each disc before any break.  With the rock's flaw
@@ -444,6 +447,13 @@ DX_TEST(checkpoint_round_trip_with_cracks) {
   DX_EXPECT_INT(ca->initiations, cb->initiations);
   DX_EXPECT_INT(ca->growths, cb->growths);
   DX_EXPECT_INT(a->p.count, b->p.count);
+  /* the skip's memory came along: the same checks solved and skipped (a
+   * resumed run without it solves what the other skips) */
+  printf("  checks solved %lld / %lld, skipped %lld / %lld\n", (long long)ca->checks,
+         (long long)cb->checks, (long long)ca->skipped, (long long)cb->skipped);
+  DX_EXPECT(ca->skipped > 0);
+  DX_EXPECT_INT(ca->checks, cb->checks);
+  DX_EXPECT_INT(ca->skipped, cb->skipped);
   /* made to differ: the same file read, then the cracks dropped, runs
    * another course (the crack state is what made the continuation equal) */
   dx_world *c = world(s);

@@ -344,16 +344,37 @@ DX_TEST(factor_is_cached) {
   tip_pair(b, K0);
   DX_EXPECT_INT(b->n_factor, 1);
   DX_EXPECT_INT(b->n_analyze, 1);
-  /* a new load on the same body: no new factorization, same K for the same load */
+  /* the same loads again: the solution stands, no solve at all */
   dx_error err;
   tip_pair(b, K1);
+  for (int i = 0; i < 4; i++) DX_EXPECT(K1[i] == K0[i]);
+  DX_EXPECT_INT(b->n_solve, 1);
+  /* the same loads marked changed: a solve on the cached factor, same K */
+  b->solved = false;
+  tip_pair(b, K1);
   for (int i = 0; i < 4; i++) DX_EXPECT_NEAR(K1[i], K0[i], 1e-12 * fabs(K0[0]));
+  DX_EXPECT_INT(b->n_solve, 2);
+  /* a new load on the same body: no new factorization */
   for (int i = 0; i < b->npl; i++) { b->pl[i].fx *= 2; b->pl[i].fy *= 2; }
   b->solved = false;
   tip_pair(b, K1);
   for (int i = 0; i < 4; i++) DX_EXPECT_NEAR(K1[i], 2 * K0[i], 1e-9 * fabs(K0[0]));
   DX_EXPECT_INT(b->n_factor, 1);
   DX_EXPECT_INT(b->n_solve, 3);
+  /* the load vector is linear in the loads: doubled, it moved by exactly 1
+   * relative to the last solve's (a quarter of it back: 0.75) */
+  {
+    dx_xfem_worker *wk;
+    DX_EXPECT(dx_xfem_worker_create(&wk, &err) == DX_OK);
+    const double *f;
+    DX_EXPECT(dx_xfem_worker_loads(wk, b, &f, &err) == DX_OK);
+    DX_EXPECT_NEAR(dx_xfem_load_change(b, f), 0.0, 1e-15);
+    for (int i = 0; i < b->npl; i++) { b->pl[i].fx *= 0.25; b->pl[i].fy *= 0.25; }
+    DX_EXPECT(dx_xfem_worker_loads(wk, b, &f, &err) == DX_OK);
+    DX_EXPECT_NEAR(dx_xfem_load_change(b, f), 0.75, 1e-14);
+    for (int i = 0; i < b->npl; i++) { b->pl[i].fx *= 4; b->pl[i].fy *= 4; }
+    dx_xfem_worker_destroy(wk);
+  }
   /* a crack change invalidates the factor (and the pattern, so the analysis) */
   double cx[2] = {0.1, 0.15}, cy[2] = {-0.15, -0.1};
   DX_EXPECT(dx_xfem_body_add_crack(b, cx, cy, 2, &err) == DX_OK);

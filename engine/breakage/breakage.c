@@ -298,10 +298,27 @@ static dx_status check_one(const dx_world *w, dx_xfem_body *b, dx_xfem_worker *w
     j->screened = true;
     return DX_OK;
   }
-  j->checked = true;
-  DX_CHECK(solve(wk, b, j, err));
-  double h = b->opt.h, R = w->p.radius[k], d = eq_diameter(w->p.area[k]);
   const dx_breakage *bs = &w->scene->breakage;
+  /* the skip (docs/breakage.md, step 3): the solution is linear in the load
+   * vector, so a check whose vector is within skip_tolerance of the last
+   * solve's, when that solve changed nothing, would find the same stresses
+   * and SIFs to that fraction.  Under a growing proportional load a crack is
+   * then found at most skip_tolerance late in load. */
+  const double *f = NULL;
+  if (b->enr_valid && bs->skip_tolerance > 0) {
+    DX_CHECK(dx_xfem_worker_loads(wk, b, &f, err));
+    if (b->quiet && dx_xfem_load_change(b, f) <= bs->skip_tolerance) {
+      j->skipped = true;
+      return DX_OK;
+    }
+  }
+  b->quiet = false;
+  j->checked = true;
+  long nf = b->n_factor;
+  DX_CHECK(dx_xfem_solve_loads(wk, b, f, err));
+  j->solves++;
+  j->factors += (int)(b->n_factor - nf);
+  double h = b->opt.h, R = w->p.radius[k], d = eq_diameter(w->p.area[k]);
   /* the growth increment is a fraction of the particle, not of the mesh */
   b->opt.growth = bs->growth_length * d / h;
   if (b->ncrack < DX_BREAK_MAX_CRACKS) DX_CHECK(initiate(b, bs, j, err));
@@ -316,6 +333,7 @@ static dx_status check_one(const dx_world *w, dx_xfem_body *b, dx_xfem_worker *w
     int ran = run_out_closed_tips(b, tips, nt, R);
     if (!grown && !ran) break;
     j->growths += grown;
+    j->runouts += ran;
     for (int i = 0; i < nt; i++)
       if (tips[i].K_eq >= b->mat.K_IC && clip_at_crossing(b, tips[i].crack, tips[i].end))
         j->junctions++;
@@ -324,6 +342,9 @@ static dx_status check_one(const dx_world *w, dx_xfem_body *b, dx_xfem_worker *w
       break;
     }
   }
+  /* nothing changed in the body (no crack added, grown or run out): the
+   * next check under nearly the same loads may be skipped */
+  b->quiet = !j->inits && !j->growths && !j->runouts && !j->junctions && !j->through;
   return DX_OK;
 }
 
@@ -407,6 +428,7 @@ dx_status dx_breakage_stage(dx_breakage_state *s, dx_world *w, dx_error *err) {
     }
     s->ctr.checks += j->checked;
     s->ctr.screened += j->screened;
+    s->ctr.skipped += j->skipped;
     s->ctr.solves += j->solves;
     s->ctr.factorizations += j->factors;
     s->ctr.initiations += j->inits;

@@ -31,6 +31,8 @@ typedef struct dx_breakage_counters {
   int64_t n_original;   /* non-kinematic particles when breakage was attached */
   int64_t checks;       /* particles checked (solved at least once) */
   int64_t screened;     /* particles skipped by the screen (no loaded contact) */
+  int64_t skipped;      /* checks skipped: load vector within xfem.skip_tolerance of the
+                           last quiet solve's */
   int64_t solves;       /* XFEM solves */
   int64_t factorizations; /* numeric factorizations among them (the rest reuse the factor) */
   int64_t initiations;  /* cracks initiated (Hoek-Brown) */

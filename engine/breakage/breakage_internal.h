@@ -21,10 +21,10 @@ typedef struct dx_bk_job {
   int32_t k;
   dx_status st;
   dx_error err;
-  bool screened, checked, through;
+  bool screened, checked, through, skipped;
   bool flawed;             /* a sub-element flaw grew and arrested (cracked, not stored) */
   double p0[2], p1[2];
-  int nloads, solves, factors, inits, growths, junctions;
+  int nloads, solves, factors, inits, growths, junctions, runouts;
 } dx_bk_job;
 
 struct dx_breakage_state {

@@ -20,10 +20,22 @@
  *   u64 nrec, then per body with cracks: i32 particle, i32 slot, i32 ncrack,
  *   i32 reserved; per crack i32 n, u8 tip0, u8 tip1, u16 reserved,
  *   f64 x[n], f64 y[n] (body frame).
- * Intact bodies are not written: the stage makes them again on the next
- * check (a body is a function of its particle's polygon and its cracks). */
+ * Version 2 appends the skip's memory (docs/breakage.md, step 3):
+ *   i64 skipped; u64 nmemo, then per quiet body: i32 particle, i32 slot,
+ *   i32 n, i32 reserved, f64 f[n] (its last solve's load vector).
+ * Without it a resumed run would solve the checks the uninterrupted one
+ * skips and compare later ones against other vectors.
+ * Intact bodies are not written otherwise: the stage makes them again on the
+ * next check (a body is a function of its particle's polygon and its
+ * cracks).  Version 1 (no memory: the first checks solve) is still read. */
 
-#define BK_SAVE_VERSION 1u
+#define BK_SAVE_VERSION 2u
+#define BK_MAX_MEMO_DOFS 10000000 /* a sanity bound on a saved load vector */
+
+/* Does the body carry a skip memory worth saving? */
+static bool has_memo(const dx_xfem_body *bd) {
+  return bd && bd->quiet && bd->enr_valid && bd->f_n > 0 && bd->f_n == bd->ndof;
+}
 #define BK_MAX_CRACK_POINTS 10000 /* the placeholder below spans 2e-6 x this of the size */
 
 static void counters_io(dx_breakage_counters *c, int64_t v[14], double *worst, bool out) {
@@ -78,6 +90,18 @@ void dx_breakage_save(const dx_breakage_state *s, const dx_world *w, dx_bytes_wr
       DX_BYTES_PUT_ARRAY(b, ck->y, ck->n);
     }
   }
+  dx_bytes_put_i64(b, s->ctr.skipped);
+  uint64_t nmemo = 0;
+  for (size_t k = 0; k < p->count; k++)
+    nmemo += has_memo(p->crack[k] >= 0 ? s->body[p->crack[k]] : NULL);
+  dx_bytes_put_u64(b, nmemo);
+  for (size_t k = 0; k < p->count; k++) {
+    const dx_xfem_body *bd = p->crack[k] >= 0 ? s->body[p->crack[k]] : NULL;
+    if (!has_memo(bd)) continue;
+    int32_t rec[4] = {(int32_t)k, p->crack[k], bd->f_n, 0};
+    DX_BYTES_PUT_ARRAY(b, rec, 4);
+    DX_BYTES_PUT_ARRAY(b, bd->f, (size_t)bd->f_n);
+  }
 }
 
 /* One pass over a saved state: checks everything against the particle
@@ -89,9 +113,9 @@ static dx_status parse_state(const unsigned char *data, size_t len, size_t np,
   uint32_t ver[2];
   dx_bytes_get(&r, ver, sizeof ver);
   if (r.short_read) return dx_error_set(err, DX_ERR_CHECKPOINT, "crack state: truncated header");
-  if (ver[0] != BK_SAVE_VERSION)
+  if (ver[0] != 1u && ver[0] != BK_SAVE_VERSION)
     return dx_error_set(err, DX_ERR_CHECKPOINT,
-                        "crack state: version %u, this build reads version %u", ver[0],
+                        "crack state: version %u, this build reads versions 1 to %u", ver[0],
                         BK_SAVE_VERSION);
   int64_t ids[2], cv[14];
   dx_bytes_get(&r, ids, sizeof ids);
@@ -193,6 +217,42 @@ static dx_status parse_state(const unsigned char *data, size_t len, size_t np,
       ck->n = n;
       ck->tip[0] = t[0] != 0, ck->tip[1] = t[1] != 0;
       bd->enr_valid = false;
+    }
+  }
+  if (ver[0] >= 2) {
+    int64_t skipped = dx_bytes_get_i64(&r);
+    uint64_t nmemo = dx_bytes_get_u64(&r);
+    if (r.short_read || skipped < 0 || nmemo > np)
+      return dx_error_set(err, DX_ERR_CHECKPOINT, "crack state: bad skip memory header");
+    if (s) s->ctr.skipped = skipped;
+    for (uint64_t q = 0; q < nmemo; q++) {
+      int32_t rec[4];
+      dx_bytes_get(&r, rec, sizeof rec);
+      int32_t k = rec[0], slot = rec[1], n = rec[2];
+      if (r.short_read || k < 0 || (size_t)k >= np || slot < 0 || crack[k] != slot || n < 1 ||
+          n > BK_MAX_MEMO_DOFS)
+        return dx_error_set(err, DX_ERR_CHECKPOINT,
+                            "crack state: skip memory %llu (particle %d, slot %d, %d DOFs) does "
+                            "not match the particles", (unsigned long long)q, k, slot, n);
+      const double *f = dx_bytes_take_array(&r, (uint64_t)n, 8);
+      if (r.short_read)
+        return dx_error_set(err, DX_ERR_CHECKPOINT, "crack state: skip memory of particle %d truncated", k);
+      if (!s) continue;
+      /* the body as the stage would make it, its enrichment brought up to
+       * date so that its DOFs are those the vector was saved for */
+      if (!s->body[slot]) DX_CHECK(make_body(w, k, &s->body[slot], err));
+      dx_xfem_body *bd = s->body[slot];
+      double *fc = malloc((size_t)n * sizeof *fc); /* the reader's bytes may be unaligned */
+      if (!fc) return dx_error_set(err, DX_ERR_NOMEM, "crack state: out of memory");
+      memcpy(fc, f, (size_t)n * sizeof *fc);
+      dx_status st = dx_xfem_update_enrichment(bd, err);
+      if (st == DX_OK) st = dx_xfem_set_last_loads(bd, fc, n, err);
+      free(fc);
+      if (st != DX_OK) {
+        dx_error_prefix(err, "crack state: particle %d", w->p.id[k]);
+        return st;
+      }
+      bd->quiet = true;
     }
   }
   if (dx_bytes_remaining(&r) != 0)

@@ -798,6 +798,9 @@ static const dx_scene_key xfem_keys[] = {
    .doc = "length of a flaw Hoek-Brown opens; 0 = 2 l, l = (K_IC m_i/sigma_ci)^2/pi"},
   {NUM("growth_length", dx_scene, breakage.growth_length), .def = 0.1, IN(0, 1, true, false),
    .doc = "crack growth increment, fraction of the particle size"},
+  {NUM("skip_tolerance", dx_scene, breakage.skip_tolerance), .def = 0.01, IN(0, 1, false, true),
+   .doc = "skip a check whose load vector moved by at most this fraction since its last quiet "
+          "solve; 0 = check every time"},
 };
 static const dx_scene_table xfem_table = {"xfem", xfem_keys, ROWS(xfem_keys), NULL};
 

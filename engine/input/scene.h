@@ -112,6 +112,8 @@ typedef struct dx_breakage {
   double min_size;      /* fragments smaller than this (m) are unbreakable */
   double flaw_length;   /* xfem.flaw_length: initiated flaw, m; 0 = 2 l of the rock */
   double growth_length; /* xfem.growth_length: crack increment, fraction of particle size */
+  double skip_tolerance; /* xfem.skip_tolerance: a check whose load vector moved by at most
+                            this fraction since its quiet last solve is skipped; 0: never */
 } dx_breakage;
 
 typedef struct dx_output {

@@ -465,6 +465,7 @@ static dx_status run_json(driver *d, dx_run_summary *sum, dx_error *err) {
     cJSON_AddNumberToObject(b, "original_particles", (double)bc->n_original);
     cJSON_AddNumberToObject(b, "checks", (double)bc->checks);
     cJSON_AddNumberToObject(b, "screened", (double)bc->screened);
+    cJSON_AddNumberToObject(b, "skipped", (double)bc->skipped);
     cJSON_AddNumberToObject(b, "solves", (double)bc->solves);
     cJSON_AddNumberToObject(b, "factorizations", (double)bc->factorizations);
     cJSON_AddNumberToObject(b, "factorizations_reused", (double)(bc->solves - bc->factorizations));
@@ -510,7 +511,12 @@ static dx_status run_json(driver *d, dx_run_summary *sum, dx_error *err) {
     for (int k = 0; k < d->w->prof.n; k++)
       if (!strcmp(d->w->prof.name[k], "fracture")) fs = d->w->prof.seconds[k];
     cJSON_AddNumberToObject(b, "fracture_seconds", fs);
+    /* solved checks per second of the stage (skipped and screened ones are
+     * not in it), and the solves (a check with growth solves several times) */
     cJSON_AddNumberToObject(b, "checks_per_second", fs > 0 ? (double)bc->checks / fs : 0);
+    cJSON_AddNumberToObject(b, "solves_per_second", fs > 0 ? (double)bc->solves / fs : 0);
+    cJSON_AddNumberToObject(b, "decisions_per_second",
+                            fs > 0 ? (double)(bc->checks + bc->skipped + bc->screened) / fs : 0);
   }
   cJSON_AddNumberToObject(ctr, "snapshots", d->nsnap);
   double wall = dx_now() - d->t_start;

@@ -181,7 +181,11 @@ typedef struct dx_xfem_body {
   cholmod_sparse *K;
   cholmod_factor *L;
   double *u;                    /* displacement DOFs after a solve */
-  double *f;                    /* load vector */
+  double *f;                    /* load vector of the last solve, before inertia relief
+                                   (dx_xfem_load_change compares with it) */
+  int f_n;                      /* its length; 0: none for the current enrichment */
+  bool quiet;                   /* the caller's mark (engine/breakage): its last solved
+                                   check under f changed nothing (the skip may apply) */
   int uf_cap;                   /* capacity of u and f (DOFs) */
   bool solved;
 
@@ -239,6 +243,8 @@ typedef struct dx_xfem_worker {
   /* solve workspaces, reused from one body to the next (capacity grows to
    * the largest body): no allocation in a cached-factor check */
   cholmod_dense *B, *X, *Y, *E;
+  double *lv;                   /* a load vector (dx_xfem_worker_loads) */
+  int lv_cap;
 } dx_xfem_worker;
 
 dx_status dx_xfem_worker_create(dx_xfem_worker **out, dx_error *err);
@@ -326,6 +332,28 @@ dx_status dx_xfem_assemble(dx_xfem_worker *w, dx_xfem_body *b, dx_error *err);
 /* Solves for the current loads: enrichment, assembly, analysis and
  * factorization are redone only when out of date. */
 dx_status dx_xfem_solve(dx_xfem_worker *w, dx_xfem_body *b, dx_error *err);
+
+/* ---- load vectors and load changes (engine/xfem/xfem_solve.c) ---------------
+ * The solution is linear in the load vector f (the point loads and tractions
+ * through the shape functions, before inertia relief): equal vectors give
+ * equal stresses, and f scaled by s scales every stress and SIF by s.  So a
+ * caller can tell from the vectors alone how far a new load case is from the
+ * last solved one (the fracture stage's skip, docs/breakage.md). */
+/* *f: a worker-owned buffer of b->ndof doubles holding the load vector of
+ * the current loads, valid until the worker's next call (the enrichment must
+ * be up to date: b->enr_valid). */
+dx_status dx_xfem_worker_loads(dx_xfem_worker *w, const dx_xfem_body *b, const double **f,
+                               dx_error *err);
+/* |f - f_last| / |f_last| (Euclidean norms) against the load vector of the
+ * body's last solve; INFINITY when there is none for the current enrichment
+ * or it is zero. */
+double dx_xfem_load_change(const dx_xfem_body *b, const double *f);
+/* dx_xfem_solve with the load vector of the current loads given (from
+ * dx_xfem_worker_loads), so it is not computed twice; f NULL: computed. */
+dx_status dx_xfem_solve_loads(dx_xfem_worker *w, dx_xfem_body *b, const double *f, dx_error *err);
+/* Installs f (n doubles) as the load vector of the last solve (a checkpoint's
+ * saved one): n must equal b->ndof of the up-to-date enrichment. */
+dx_status dx_xfem_set_last_loads(dx_xfem_body *b, const double *f, int n, dx_error *err);
 /* Stress (sxx, syy, sxy; Pa, tension positive) and displacement at a point of element e. */
 void dx_xfem_stress_at(const dx_xfem_body *b, int e, double x, double y, double sig[3]);
 void dx_xfem_displacement_at(const dx_xfem_body *b, int e, double x, double y, double u[2]);

@@ -680,6 +680,7 @@ dx_status dx_xfem_update_enrichment(dx_xfem_body *b, dx_error *err) {
   b->factor_valid = false;
   b->bc_valid = false;
   b->solved = false;
+  b->f_n = 0; /* the last solve's load vector was of the old DOFs */
 done:
 #undef PUSH
   free(cut);

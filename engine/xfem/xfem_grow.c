@@ -18,8 +18,13 @@ static double seg_dist(double x, double y, double x0, double y0, double x1, doub
 /* Within r_load of a load point or traction segment, or within r_crack of
  * a crack (m; 0: no exclusion of that kind). */
 static bool excluded(const dx_xfem_body *b, double x, double y, double r_load, double r_crack) {
-  for (int i = 0; r_load > 0 && i < b->npl; i++)
-    if (hypot(x - b->pl[i].x, y - b->pl[i].y) < r_load) return true;
+  /* squared distances: no hypot per load point (stresses and lengths here
+   * are far from overflow) */
+  const double r2 = r_load * r_load;
+  for (int i = 0; r_load > 0 && i < b->npl; i++) {
+    double dx = x - b->pl[i].x, dy = y - b->pl[i].y;
+    if (dx * dx + dy * dy < r2) return true;
+  }
   for (int i = 0; r_load > 0 && i < b->ntr; i++)
     if (seg_dist(x, y, b->tr[i].x0, b->tr[i].y0, b->tr[i].x1, b->tr[i].y1) < r_load) return true;
   for (int c = 0; r_crack > 0 && c < b->ncrack; c++)

@@ -44,6 +44,7 @@ void dx_xfem_worker_destroy(dx_xfem_worker *w) {
   if (w->X) cholmod_free_dense(&w->X, &w->c);
   if (w->Y) cholmod_free_dense(&w->Y, &w->c);
   if (w->E) cholmod_free_dense(&w->E, &w->c);
+  free(w->lv);
   cholmod_finish(&w->c);
   free(w);
 }
@@ -195,26 +196,83 @@ static void schur_solve(dx_xfem_body *b, const double *r, double *u) {
   for (int a = 0; a < ne; a++) u[ns + a] = ue[a];
 }
 
+/* The load vector of the current loads into f (n = b->ndof entries). */
+static void load_vector(const dx_xfem_body *b, double *f) {
+  memset(f, 0, sizeof(double) * (size_t)b->ndof);
+  for (int i = 0; i < b->npl; i++) add_point(b, b->pl[i].x, b->pl[i].y, b->pl[i].fx, b->pl[i].fy, f);
+  for (int i = 0; i < b->ntr; i++) add_traction(b, &b->tr[i], f);
+}
+
+dx_status dx_xfem_worker_loads(dx_xfem_worker *w, const dx_xfem_body *b, const double **f,
+                               dx_error *err) {
+  *f = NULL;
+  if (!b->enr_valid)
+    return dx_error_set(err, DX_ERR_INTERNAL, "xfem load vector: the enrichment is out of date");
+  if (b->ndof > w->lv_cap) {
+    double *g = realloc(w->lv, sizeof(double) * (size_t)b->ndof);
+    if (!g) return dx_error_set(err, DX_ERR_NOMEM, "xfem load vector: out of memory (%d DOFs)", b->ndof);
+    w->lv = g;
+    w->lv_cap = b->ndof;
+  }
+  load_vector(b, w->lv);
+  *f = w->lv;
+  return DX_OK;
+}
+
+double dx_xfem_load_change(const dx_xfem_body *b, const double *f) {
+  if (!b->enr_valid || b->f_n != b->ndof || b->f_n <= 0) return INFINITY;
+  double d2 = 0, f2 = 0;
+  for (int i = 0; i < b->f_n; i++) {
+    double d = f[i] - b->f[i];
+    d2 += d * d;
+    f2 += b->f[i] * b->f[i];
+  }
+  return f2 > 0 ? sqrt(d2 / f2) : INFINITY;
+}
+
+static dx_status ensure_uf(dx_xfem_body *b, int n, dx_error *err) {
+  if (n <= b->uf_cap && b->u && b->f) return DX_OK;
+  double *gu = realloc(b->u, sizeof(double) * (size_t)n);
+  if (gu) b->u = gu;
+  double *gf = realloc(b->f, sizeof(double) * (size_t)n);
+  if (gf) b->f = gf;
+  if (!gu || !gf) return dx_error_set(err, DX_ERR_NOMEM, "xfem solve: out of memory");
+  b->uf_cap = n;
+  return DX_OK;
+}
+
+dx_status dx_xfem_set_last_loads(dx_xfem_body *b, const double *f, int n, dx_error *err) {
+  if (!b->enr_valid || n != b->ndof)
+    return dx_error_set(err, DX_ERR_CHECKPOINT,
+                        "xfem body: a saved load vector of %d DOFs for a body of %d", n,
+                        b->enr_valid ? b->ndof : -1);
+  DX_CHECK(ensure_uf(b, n, err));
+  memcpy(b->f, f, sizeof(double) * (size_t)n);
+  b->f_n = n;
+  return DX_OK;
+}
+
 dx_status dx_xfem_solve(dx_xfem_worker *w, dx_xfem_body *b, dx_error *err) {
+  return dx_xfem_solve_loads(w, b, NULL, err);
+}
+
+dx_status dx_xfem_solve_loads(dx_xfem_worker *w, dx_xfem_body *b, const double *fgiven,
+                              dx_error *err) {
   cholmod_common *c = &w->c;
   if (!b->enr_valid) b->factor_valid = false;
   if (!b->bc_valid) b->factor_valid = false;
+  /* solved, and neither the loads nor the crack changed since: u stands */
+  if (b->solved && b->factor_valid) return DX_OK;
   if (!b->factor_valid) DX_CHECK(dx_xfem_assemble(w, b, err));
   double t0 = now_s();
   int n = b->ndof;
-  if (n > b->uf_cap || !b->u || !b->f) {
-    double *gu = realloc(b->u, sizeof(double) * (size_t)n);
-    if (gu) b->u = gu;
-    double *gf = realloc(b->f, sizeof(double) * (size_t)n);
-    if (gf) b->f = gf;
-    if (!gu || !gf) return dx_error_set(err, DX_ERR_NOMEM, "xfem solve: out of memory");
-    b->uf_cap = n;
-  }
+  DX_CHECK(ensure_uf(b, n, err));
+  /* f keeps the load vector before relief (the last solve's, for
+   * dx_xfem_load_change); the relief goes to the right-hand side only */
   double *f = b->f;
-  memset(f, 0, sizeof(double) * (size_t)n);
-  for (int i = 0; i < b->npl; i++) add_point(b, b->pl[i].x, b->pl[i].y, b->pl[i].fx, b->pl[i].fy, f);
-  for (int i = 0; i < b->ntr; i++) add_traction(b, &b->tr[i], f);
-  if (b->relief) inertia_relief(b, f);
+  if (fgiven && fgiven != f) memcpy(f, fgiven, sizeof(double) * (size_t)n);
+  else if (!fgiven) load_vector(b, f);
+  b->f_n = n;
   if (!w->B || w->B->nzmax < (size_t)n) {
     if (w->B) cholmod_free_dense(&w->B, c);
     w->B = cholmod_allocate_dense((size_t)n, 1, (size_t)n + (size_t)n / 2, CHOLMOD_REAL, c);
@@ -225,6 +283,7 @@ dx_status dx_xfem_solve(dx_xfem_worker *w, dx_xfem_body *b, dx_error *err) {
   B->d = (size_t)n;
   double *bx = B->x;
   memcpy(bx, f, sizeof(double) * (size_t)n);
+  if (b->relief) inertia_relief(b, bx);
   for (int k = 0; k < b->ncpl; k++) bx[b->cpl_i[k]] -= b->cpl_v[k] * b->fix_val[b->cpl_j[k]];
   for (int d = 0; d < n; d++)
     if (b->dof_fix[d] >= 0) bx[d] = b->diag_scale * b->fix_val[b->dof_fix[d]];
