@@ -43,13 +43,15 @@ dx_xfem_tipframe dx_xfem_tip_frame(const dx_xfem_body *b, int crack, int end) {
  * polyline decides; at an interior vertex the mean of the two segment
  * normals (a pseudo-normal) keeps the sign continuous off the crack. */
 static double crack_side(const dx_xfem_crack *k, double x, double y) {
+  /* the closest segment by squared distance: only the order matters, and
+   * hypot was most of an enriched assembly's time */
   double best = INFINITY, bt = 0;
   int bs = 0;
   for (int s = 0; s + 1 < k->n; s++) {
     double ax = k->x[s], ay = k->y[s], dx = k->x[s + 1] - ax, dy = k->y[s + 1] - ay;
     double t = ((x - ax) * dx + (y - ay) * dy) / (dx * dx + dy * dy);
     t = t < 0 ? 0 : (t > 1 ? 1 : t);
-    double d = hypot(x - ax - t * dx, y - ay - t * dy);
+    double ex = x - ax - t * dx, ey = y - ay - t * dy, d = ex * ex + ey * ey;
     if (d < best) {
       best = d;
       bs = s;

@@ -59,6 +59,7 @@ void dx_xfem_sif_tip(const dx_xfem_body *b, int crack, int end, double r_q, doub
   int dofs[DX_XFEM_MAXLOC];
   double N[DX_XFEM_MAXLOC], Nx[DX_XFEM_MAXLOC], Ny[DX_XFEM_MAXLOC];
   double c = fr.c, s = fr.s;
+  dx_xfem_shape_elem sp;
   for (int e = 0; e < m->ne; e++) {
     const int *t = m->tri + 3 * e;
     double q[3];
@@ -76,10 +77,13 @@ void dx_xfem_sif_tip(const dx_xfem_body *b, int crack, int end, double r_q, doub
     double qy = (q[0] * (x2 - x1) + q[1] * (x0 - x2) + q[2] * (x1 - x0)) / a2;
     double q1 = c * qx + s * qy, q2 = -s * qx + c * qy;
     int nt = dx_xfem_partition(b, e, tris, tflag, 256);
+    /* the element's enrichment data once, not at every point (the same
+     * values as dx_xfem_shape's) */
+    dx_xfem_shape_prep(b, e, &sp);
     for (int i = 0; i < nt; i++) {
       int ng = dx_xfem_tri_rule(tris[i], tflag[i] ? b->opt.tip_order : 4, gp);
       for (int g = 0; g < ng; g++) {
-        int nf = dx_xfem_shape(b, e, gp[g].x, gp[g].y, dofs, N, Nx, Ny);
+        int nf = dx_xfem_shape_eval(b, &sp, gp[g].x, gp[g].y, dofs, N, Nx, Ny);
         double G[2][2] = {{0, 0}, {0, 0}};
         for (int k = 0; k < nf; k++) {
           double ux = b->u[dofs[k]], uy = b->u[dofs[k] + 1];
