@@ -369,6 +369,60 @@ DX_TEST(breakage_off_allocates_nothing_and_leaves_the_state_alone) {
   DX_EXPECT(h[0] == h[1]);
 }
 
+/* A tip stops where its increment crosses a crack: another one, or its own
+ * earlier path (a crack face is a free surface).  A hook whose last segment
+ * runs back across its first is cut at the crossing and has no tip there; the
+ * same hook stopping short, and the same path as two cracks, show the
+ * other two cases (nothing to cut; the other crack cut). */
+DX_TEST(a_tip_stops_on_its_own_crack_and_on_another) {
+  double x[4] = {-0.1, 0.1, 0.1, -0.1}, y[4] = {-0.1, -0.1, 0.1, 0.1};
+  dx_xfem_material m = {.E = 20e9, .nu = 0.2, .K_IC = 0.2e6, .sigma_ci = 30e6, .m_i = 25,
+                        .thickness = 1};
+  dx_xfem_options o;
+  dx_xfem_options_default(&o);
+  o.h = 0.04;
+  dx_error e = {0};
+  for (int variant = 0; variant < 4; variant++) {
+    dx_xfem_body *b = NULL;
+    DX_EXPECT(dx_xfem_body_create(x, y, 4, &m, &o, &b, &e) == DX_OK);
+    /* the hook: right, up, left, then down across its first segment at (0, 0)
+     * (variant 1 stops 1 cm above it; variant 2 has the tip at vertex 0, the
+     * path reversed; variant 3 has the first segment as a second crack) */
+    double hx[5] = {-0.05, 0.05, 0.05, 0.0, 0.0}, hy[5] = {0.0, 0.0, 0.03, 0.03, -0.02};
+    if (variant == 1) hy[4] = 0.01;
+    if (variant == 2)
+      for (int i = 0; i < 2; i++) {
+        double t = hx[i]; hx[i] = hx[4 - i]; hx[4 - i] = t;
+        t = hy[i]; hy[i] = hy[4 - i]; hy[4 - i] = t;
+      }
+    int ci = 0, end = variant == 2 ? 0 : 1;
+    if (variant == 3) {
+      DX_EXPECT(dx_xfem_body_add_crack(b, hx, hy, 2, &e) == DX_OK);
+      DX_EXPECT(dx_xfem_body_add_crack(b, hx + 1, hy + 1, 4, &e) == DX_OK);
+      ci = 1;
+    } else {
+      DX_EXPECT(dx_xfem_body_add_crack(b, hx, hy, 5, &e) == DX_OK);
+    }
+    dx_xfem_crack *k = &b->cracks[ci];
+    int a = end ? k->n - 1 : 0;
+    DX_EXPECT(k->tip[end]);
+    bool cut = dx_breakage_clip_at_crossing(b, ci, end);
+    printf("  variant %d: cut %d, tip end at (%.4f, %.4f), still a tip %d\n", variant, cut,
+           k->x[a], k->y[a], k->tip[end]);
+    if (variant == 1) {
+      DX_EXPECT(!cut);
+      DX_EXPECT(k->tip[end]);
+      DX_EXPECT_NEAR(k->y[a], 0.01, 1e-15);
+    } else {
+      DX_EXPECT(cut);
+      DX_EXPECT(!k->tip[end]);
+      DX_EXPECT_NEAR(k->x[a], 0.0, 1e-12);
+      DX_EXPECT_NEAR(k->y[a], 0.0, 1e-12);
+    }
+    dx_xfem_body_destroy(b);
+  }
+}
+
 DX_TEST(screen_skips_only_unloaded_particles) {
   /* an unloaded body has zero stress: the screen's skip is exact */
   double x[4] = {-0.05, 0.05, 0.05, -0.05}, y[4] = {-0.05, -0.05, 0.05, 0.05};

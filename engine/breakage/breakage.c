@@ -172,18 +172,25 @@ bool dx_breakage_through_chord(const dx_xfem_body *b, double p0[2], double p1[2]
 
 /* ---- one particle's check (runs in parallel): growth and run-out rules ---- */
 
-/* Where the last increment of crack `ci` at `end` crosses another crack,
- * the tip stops there (two cracks meeting). */
-static bool clip_at_crossing(dx_xfem_body *b, int ci, int end) {
+/* Where the last increment of crack `ci` at `end` crosses a crack, the tip
+ * stops there: two cracks meeting, or the crack meeting itself.  The crack's
+ * faces are free surfaces, so no tip runs across one.  Without the second
+ * case a tip under a mixed-mode load that turns at every increment curled
+ * round inside the particle, check after check: a crack of 5 000 vertices
+ * in a 30 cm fragment was found taking 92 % of a run's time. */
+bool dx_breakage_clip_at_crossing(dx_xfem_body *b, int ci, int end) {
   dx_xfem_crack *k = &b->cracks[ci];
   if (k->n < 2) return false;
   int a = end ? k->n - 1 : 0, a0 = end ? k->n - 2 : 1;
   double x0 = k->x[a0], y0 = k->y[a0], ux = k->x[a] - x0, uy = k->y[a] - y0;
+  /* the crack's own segments that can be crossed: not the new one and not
+   * the one sharing its start vertex */
+  int own_lo = end ? 0 : 2, own_hi = end ? k->n - 3 : k->n - 1; /* segments [lo, hi) */
   double best = 2;
   for (int c = 0; c < b->ncrack; c++) {
-    if (c == ci) continue;
     const dx_xfem_crack *o = &b->cracks[c];
     for (int s = 0; s + 1 < o->n; s++) {
+      if (c == ci && (s < own_lo || s >= own_hi)) continue;
       double vx = o->x[s + 1] - o->x[s], vy = o->y[s + 1] - o->y[s];
       double den = ux * vy - uy * vx;
       if (fabs(den) < 1e-300) continue;
@@ -335,7 +342,7 @@ static dx_status check_one(const dx_world *w, dx_xfem_body *b, dx_xfem_worker *w
     j->growths += grown;
     j->runouts += ran;
     for (int i = 0; i < nt; i++)
-      if (tips[i].K_eq >= b->mat.K_IC && clip_at_crossing(b, tips[i].crack, tips[i].end))
+      if (tips[i].K_eq >= b->mat.K_IC && dx_breakage_clip_at_crossing(b, tips[i].crack, tips[i].end))
         j->junctions++;
     if (dx_breakage_through_chord(b, j->p0, j->p1)) {
       j->through = true;

@@ -189,6 +189,11 @@ dx_status dx_breakage_load(dx_breakage_state *s, dx_world *w, const void *data, 
  * original, breakable by breakage.min_size, intact. */
 dx_status dx_breakage_restart(dx_breakage_state **s, dx_world *w, dx_error *err);
 
+/* Where the last increment of crack ci at end (0: vertex 0, 1: the last)
+ * crosses a crack of the body, another or its own earlier path, the tip is
+ * moved to the crossing and stops (no longer a tip).  True when it did. */
+bool dx_breakage_clip_at_crossing(dx_xfem_body *b, int ci, int end);
+
 /* Through path of a body's cracks: a crack from boundary to boundary, or a
  * crack from the boundary ending on another crack that reaches the
  * boundary (two cracks meeting).  Writes the chord ends (body frame). */
