@@ -369,11 +369,12 @@ DX_TEST(breakage_off_allocates_nothing_and_leaves_the_state_alone) {
   DX_EXPECT(h[0] == h[1]);
 }
 
-/* A tip stops where its increment crosses a crack: another one, or its own
- * earlier path (a crack face is a free surface).  A hook whose last segment
- * runs back across its first is cut at the crossing and has no tip there; the
- * same hook stopping short, and the same path as two cracks, show the
- * other two cases (nothing to cut; the other crack cut). */
+/* A tip stops where its increment crosses a crack (a crack face is a free
+ * surface): on another crack it ends at the crossing and is no tip; on its
+ * own earlier path it is held halfway to the crossing, still a tip, and may
+ * not grow (closing the loop would cut off an island).  A hook whose last
+ * segment runs back across its first (either end), the same hook stopping
+ * short (nothing to cut), the same path as two cracks (the other crack). */
 DX_TEST(a_tip_stops_on_its_own_crack_and_on_another) {
   double x[4] = {-0.1, 0.1, 0.1, -0.1}, y[4] = {-0.1, -0.1, 0.1, 0.1};
   dx_xfem_material m = {.E = 20e9, .nu = 0.2, .K_IC = 0.2e6, .sigma_ci = 30e6, .m_i = 25,
@@ -407,17 +408,29 @@ DX_TEST(a_tip_stops_on_its_own_crack_and_on_another) {
     int a = end ? k->n - 1 : 0;
     DX_EXPECT(k->tip[end]);
     bool cut = dx_breakage_clip_at_crossing(b, ci, end);
-    printf("  variant %d: cut %d, tip end at (%.4f, %.4f), still a tip %d\n", variant, cut,
-           k->x[a], k->y[a], k->tip[end]);
+    printf("  variant %d: cut %d, tip end at (%.4f, %.4f), still a tip %d, held %d\n", variant,
+           cut, k->x[a], k->y[a], k->tip[end], k->held[end]);
     if (variant == 1) {
       DX_EXPECT(!cut);
-      DX_EXPECT(k->tip[end]);
+      DX_EXPECT(k->tip[end] && !k->held[end]);
       DX_EXPECT_NEAR(k->y[a], 0.01, 1e-15);
-    } else {
+    } else if (variant == 3) {
       DX_EXPECT(cut);
-      DX_EXPECT(!k->tip[end]);
+      DX_EXPECT(!k->tip[end] && !k->held[end]);
       DX_EXPECT_NEAR(k->x[a], 0.0, 1e-12);
       DX_EXPECT_NEAR(k->y[a], 0.0, 1e-12);
+    } else {
+      DX_EXPECT(cut);
+      DX_EXPECT(k->tip[end] && k->held[end]);
+      DX_EXPECT_NEAR(k->x[a], 0.0, 1e-12);
+      DX_EXPECT_NEAR(k->y[a], 0.015, 1e-12);
+      /* held: a growth step with K_eq far above K_IC leaves it where it is */
+      dx_xfem_tip t = {.crack = ci, .end = end, .x = k->x[a], .y = k->y[a], .K_eq = 10 * m.K_IC,
+                       .angle = 0, .dir = -M_PI / 2};
+      int grown = -1, n0 = k->n;
+      DX_EXPECT(dx_xfem_grow(b, &t, 1, 1.0, &grown, &e) == DX_OK);
+      DX_EXPECT_INT(grown, 0);
+      DX_EXPECT_INT(k->n, n0);
     }
     dx_xfem_body_destroy(b);
   }

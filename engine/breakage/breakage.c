@@ -173,11 +173,15 @@ bool dx_breakage_through_chord(const dx_xfem_body *b, double p0[2], double p1[2]
 /* ---- one particle's check (runs in parallel): growth and run-out rules ---- */
 
 /* Where the last increment of crack `ci` at `end` crosses a crack, the tip
- * stops there: two cracks meeting, or the crack meeting itself.  The crack's
- * faces are free surfaces, so no tip runs across one.  Without the second
- * case a tip under a mixed-mode load that turns at every increment curled
- * round inside the particle, check after check: a crack of 5 000 vertices
- * in a 30 cm fragment was found taking 92 % of a run's time. */
+ * stops: on another crack it ends there (two cracks meeting, no longer a
+ * tip); on its own earlier path it is held halfway to the crossing, still a
+ * tip, never to grow again (held[]): ending on its own path would close a
+ * loop round an island that nothing holds (a singular stiffness; the chip it
+ * would free is not modelled).  The crack's faces are free surfaces, so no
+ * tip runs across one.  Without the second case a tip under a mixed-mode
+ * load that turns at every increment curled round inside the particle,
+ * check after check: a crack of 5 000 vertices in a 30 cm fragment was
+ * found taking 92 % of a run's time. */
 bool dx_breakage_clip_at_crossing(dx_xfem_body *b, int ci, int end) {
   dx_xfem_crack *k = &b->cracks[ci];
   if (k->n < 2) return false;
@@ -187,6 +191,7 @@ bool dx_breakage_clip_at_crossing(dx_xfem_body *b, int ci, int end) {
    * the one sharing its start vertex */
   int own_lo = end ? 0 : 2, own_hi = end ? k->n - 3 : k->n - 1; /* segments [lo, hi) */
   double best = 2;
+  bool own = false;
   for (int c = 0; c < b->ncrack; c++) {
     const dx_xfem_crack *o = &b->cracks[c];
     for (int s = 0; s + 1 < o->n; s++) {
@@ -196,13 +201,19 @@ bool dx_breakage_clip_at_crossing(dx_xfem_body *b, int ci, int end) {
       if (fabs(den) < 1e-300) continue;
       double wx = o->x[s] - x0, wy = o->y[s] - y0;
       double t = (wx * vy - wy * vx) / den, u = (wx * uy - wy * ux) / den;
-      if (t > 1e-9 && t <= 1 && u >= 0 && u <= 1 && t < best) best = t;
+      if (t > 1e-9 && t <= 1 && u >= 0 && u <= 1 && t < best) best = t, own = c == ci;
     }
   }
   if (best > 1) return false;
-  k->x[a] = x0 + best * ux;
-  k->y[a] = y0 + best * uy;
-  k->tip[end] = false;
+  if (own) {
+    k->x[a] = x0 + 0.5 * best * ux;
+    k->y[a] = y0 + 0.5 * best * uy;
+    k->held[end] = true;
+  } else {
+    k->x[a] = x0 + best * ux;
+    k->y[a] = y0 + best * uy;
+    k->tip[end] = false;
+  }
   b->enr_valid = false;
   return true;
 }

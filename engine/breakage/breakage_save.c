@@ -18,7 +18,8 @@
  *   u64 norig, u8 orig_cracked[norig], u8 orig_broken[norig];
  *   u64 nroot, i32 root[nroot]; u64 nbody (slots);
  *   u64 nrec, then per body with cracks: i32 particle, i32 slot, i32 ncrack,
- *   i32 reserved; per crack i32 n, u8 tip0, u8 tip1, u16 reserved,
+ *   i32 reserved; per crack i32 n, u8 tip0, u8 tip1, u8 held0, u8 held1 (version 1:
+ *   reserved, 0),
  *   f64 x[n], f64 y[n] (body frame).
  * Version 2 appends the skip's memory (docs/breakage.md, step 3):
  *   i64 skipped; u64 nmemo, then per quiet body: i32 particle, i32 slot,
@@ -83,7 +84,7 @@ void dx_breakage_save(const dx_breakage_state *s, const dx_world *w, dx_bytes_wr
     for (int q = 0; q < bd->ncrack; q++) {
       const dx_xfem_crack *ck = &bd->cracks[q];
       int32_t n = ck->n;
-      uint8_t t[4] = {ck->tip[0], ck->tip[1], 0, 0};
+      uint8_t t[4] = {ck->tip[0], ck->tip[1], ck->held[0], ck->held[1]};
       DX_BYTES_PUT_ARRAY(b, &n, 1);
       DX_BYTES_PUT_ARRAY(b, t, 4);
       DX_BYTES_PUT_ARRAY(b, ck->x, ck->n);
@@ -216,6 +217,7 @@ static dx_status parse_state(const unsigned char *data, size_t len, size_t np,
       memcpy(ck->y, ys, (size_t)n * 8);
       ck->n = n;
       ck->tip[0] = t[0] != 0, ck->tip[1] = t[1] != 0;
+      ck->held[0] = t[2] != 0, ck->held[1] = t[3] != 0; /* 0 in version 1 */
       bd->enr_valid = false;
     }
   }

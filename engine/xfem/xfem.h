@@ -114,6 +114,9 @@ typedef struct dx_xfem_crack {
   double *x, *y;        /* polyline vertices, m (body frame) */
   bool tip[2];          /* end 0 / end n-1 is a tip inside the body;
                            false: that end lies on the boundary */
+  bool held[2];         /* that tip met its own crack's path and may not grow (it is
+                           kept, just short of it: closing the loop would cut off an
+                           island, a part of the body with nothing holding it) */
 } dx_xfem_crack;
 /* Room for n vertices (DX_ERR_NOMEM leaves the crack as it was). */
 dx_status dx_xfem_crack_reserve(dx_xfem_crack *k, int n);

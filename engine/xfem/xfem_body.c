@@ -240,6 +240,7 @@ dx_status dx_xfem_body_add_crack(dx_xfem_body *b, const double *x, const double 
     crack_free(k);
     return dx_error_set(err, DX_ERR_NOMEM, "xfem crack: out of memory");
   }
+  k->held[0] = k->held[1] = false; /* the slot may be a cleared crack's */
   /* ends outside (or on) the boundary are clipped to it and are not tips */
   for (int end = 0; end < 2; end++) {
     int a = end ? n - 1 : 0, p = end ? n - 2 : 1;
@@ -295,6 +296,8 @@ dx_status dx_xfem_body_copy(const dx_xfem_body *b, dx_xfem_body **out, dx_error 
     st = crack_set(d, s->x, s->y, s->n);
     d->tip[0] = s->tip[0];
     d->tip[1] = s->tip[1];
+    d->held[0] = s->held[0];
+    d->held[1] = s->held[1];
     c->ncrack++;
   }
   for (int i = 0; i < b->npl && st == DX_OK; i++)

@@ -211,6 +211,7 @@ dx_status dx_xfem_grow(dx_xfem_body *b, const dx_xfem_tip *tips, int n, double s
   for (int i = 0; i < n; i++) {
     const dx_xfem_tip *t = &tips[i];
     if (!(t->K_eq * scale >= b->mat.K_IC)) continue;
+    if (b->cracks[t->crack].held[t->end]) continue;
     if (!isfinite(t->angle))
       return dx_error_set(err, DX_ERR_NUMERIC, "xfem grow: crack %d tip %d has no finite angle", t->crack, t->end);
     dx_xfem_crack *k = &b->cracks[t->crack];
