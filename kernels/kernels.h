@@ -62,6 +62,38 @@ void dx_narrow_ref(const dx_polys *polys, const int32_t *pi, const int32_t *pj,
 void dx_narrow_fast(const dx_polys *polys, const int32_t *pi, const int32_t *pj,
                     size_t n, dx_overlap *out);
 
+/* ---- 3b. narrow phase with a memory: persistent contacts are cheap ----
+ * key[k] is what the last step learned about pair k (16 bits, 0: nothing):
+ *   DX_NKEY_SEP_J(b)      edge line b of j had every vertex of i strictly
+ *                         outside (a separating axis: no overlap);
+ *   DX_NKEY_SEP_I(a)      the same with edge line a of i and j's vertices;
+ *   DX_NKEY_CROSS(pE, pX) two crossings: i enters j where its edge aE
+ *                         crosses j's edge bE (pE = 8 aE + bE) and leaves
+ *                         where edge aX crosses bX (pX = 8 aX + bX).
+ * The kernels check the key on this step's geometry before using it (the
+ * side values it rests on, computed as the full kernel computes them) and
+ * run the full kernel when the check fails, so the outputs are bitwise
+ * those of dx_narrow_fast on the same pairs whatever key holds (a stale,
+ * reset or garbage key costs time only); key[k] is then rewritten with what
+ * this step learned.  Only pairs of polygons of at most 8 vertices each are
+ * remembered (every generated particle); larger ones get key 0 and the full
+ * kernel.  dx_narrow_cached_ref is the scalar reference of the check, the
+ * reuse and the learning (kernels/narrow_cached_ref.c); both write the same
+ * keys. */
+typedef uint16_t dx_narrow_key;
+#define DX_NKEY_NONE 0
+#define DX_NKEY_SEP_J(b) ((dx_narrow_key)(0x1000u | (unsigned)(b)))
+#define DX_NKEY_SEP_I(a) ((dx_narrow_key)(0x2000u | (unsigned)(a)))
+#define DX_NKEY_CROSS(pE, pX) ((dx_narrow_key)(0x3000u | (unsigned)(pE) | (unsigned)(pX) << 6))
+#define DX_NKEY_KIND(key) ((unsigned)(key) >> 12)      /* 0 none, 1 sep j, 2 sep i, 3 cross */
+#define DX_NKEY_A(key) ((unsigned)(key) & 63u)         /* b, a or pE */
+#define DX_NKEY_B(key) (((unsigned)(key) >> 6) & 63u)  /* pX */
+
+/* Both return the number of pairs whose key passed its check (the hits). */
+size_t dx_narrow_cached_ref(const dx_polys *polys, const int32_t *pi, const int32_t *pj,
+                            size_t n, dx_narrow_key *key, dx_overlap *out);
+size_t dx_narrow_cached_fast(const dx_polys *polys, const int32_t *pi, const int32_t *pj,
+                             size_t n, dx_narrow_key *key, dx_overlap *out);
 /* ---- 4. contact forces ----------------------------------------------- */
 typedef enum dx_contact_law { DX_LAW_POLY = 0, DX_LAW_ENERGY = 1 } dx_contact_law;
 

@@ -7,6 +7,8 @@
 #ifndef DX_KERNELS_NARROW_COMMON_H
 #define DX_KERNELS_NARROW_COMMON_H
 
+#include <math.h>
+
 #include "kernels.h"
 
 /* Side of p relative to the directed line a -> a + e: > 0 left (inside). */
@@ -72,6 +74,90 @@ static inline int fan_area_centroid(const double *x, const double *y, int m, dou
   *cx = x0 + sx / (3 * a2);
   *cy = y0 + sy / (3 * a2);
   return 1;
+}
+
+/* ---- The two-crossing overlap of kernels/narrow_fast.c (its step 4),
+ * shared with the memory's reference (kernels/narrow_cached_ref.c) so that
+ * both compute it with the very same operations. */
+
+/* The point where i's edge p -> q crosses j's edge line a -> a + e, by the
+ * clip's formula t = s_p / (s_p - s_q) (local coordinates, m). */
+static inline void cross_point(double ax, double ay, double ex, double ey, double px, double py,
+                               double qx, double qy, double *x, double *y) {
+  const double sp = side_of(ax, ay, ex, ey, px, py);
+  const double sq = side_of(ax, ay, ex, ey, qx, qy);
+  const double t = sp / (sp - sq);
+  *x = px + t * (qx - px);
+  *y = py + t * (qy - py);
+}
+
+/* The lanes of an 8-lane sum added in the fast kernels' one fixed tree. */
+static inline double tree8(const double *l) {
+  return ((l[0] + l[4]) + (l[2] + l[6])) + ((l[1] + l[5]) + (l[3] + l[7]));
+}
+
+/* The end of the two-crossing case: r = the lane sums over the two runs of
+ * the fan from E (r[0] twice the area, m^2; r[1], r[2] the first moments
+ * times 6, m^3; r[3] an L1 bound of the overlap's perimeter, m), then the
+ * two pieces at X (i's vertex aX -> X and X -> j's vertex bX + 1, each
+ * times hi or hj, exactly 1 or 0 as its run is empty or not).  Writes pair
+ * k and returns 1, or returns 0 when the reference must decide (an area
+ * near its noise threshold, a zero chord). */
+static inline int finish_two_crossings(const double r[4], double Ex, double Ey, double Xx,
+                                       double Xy, double iax, double iay, double jbx, double jby,
+                                       double hi, double hj, double ox, double oy,
+                                       dx_overlap *out, size_t k) {
+  double a2, sx, sy;
+  {
+    const double ux = iax - Ex, uy = iay - Ey, wx = Xx - Ex, wy = Xy - Ey;
+    const double c = (ux * wy - wx * uy) * hi;
+    a2 = r[0] + c;
+    sx = r[1] + (ux + wx) * c;
+    sy = r[2] + (uy + wy) * c;
+  }
+  {
+    const double ux = Xx - Ex, uy = Xy - Ey, wx = jbx - Ex, wy = jby - Ey;
+    const double c = (ux * wy - wx * uy) * hj;
+    a2 += c;
+    sx += (ux + wx) * c;
+    sy += (uy + wy) * c;
+  }
+  /* The reference drops an overlap of area <= 1e-12 w h (w, h: its bounding
+   * box) as rounding noise.  w h <= ((w + h) / 2)^2 <= per^2 / 16, so above
+   * 1e-12 per^2 / 16 the reference keeps it too; at or below, the
+   * reference decides (a sliver 1e-12 of its length thin, or less). */
+  if (!(a2 > 0.125e-12 * (r[3] * r[3]))) return 0;
+  const double dx = Ex - Xx, dy = Ey - Xy;
+  const double L = sqrt(dx * dx + dy * dy);
+  if (!(L > 0)) return 0;
+  /* two divisions rather than four: the divider, not the adders, is the
+   * scarce unit here (with the two of t, and the square root) */
+  const double inv3a = 1 / (3 * a2), invL = 1 / L;
+  out->area[k] = 0.5 * a2;
+  out->cx[k] = Ex + sx * inv3a + ox;
+  out->cy[k] = Ey + sy * inv3a + oy;
+  if (out->ax) { /* optional: only the energy law uses the end points */
+    out->ax[k] = Xx + ox;
+    out->ay[k] = Xy + oy;
+    out->bx[k] = Ex + ox;
+    out->by[k] = Ey + oy;
+  }
+  out->chord[k] = L;
+  out->nx[k] = -dy * invL;
+  out->ny[k] = dx * invL;
+  return 1;
+}
+
+/* The runs of the two-crossing overlap as lane masks: Ri = i's vertices
+ * (aE, aX], Rj = j's vertices (bX, bE] (cyclic), no branch (which way a run
+ * wraps is a coin toss from pair to pair). */
+static inline void two_crossing_runs(int aE, int bE, int aX, int bX, int ni, int nj,
+                                     unsigned *Ri, unsigned *Rj) {
+  const unsigned fulli = (1u << ni) - 1u, fullj = (1u << nj) - 1u;
+  const unsigned di = ((2u << aX) - 1u) ^ ((2u << aE) - 1u);
+  const unsigned dj = ((2u << bE) - 1u) ^ ((2u << bX) - 1u);
+  *Ri = di ^ (fulli & (0u - (unsigned)(aX < aE)));
+  *Rj = dj ^ (fullj & (0u - (unsigned)(bE < bX)));
 }
 
 #endif

@@ -186,6 +186,10 @@ static inline uint64_t v8_side_bits_t(const double *qx, const double *qy, const 
 static inline int v8_any_le0(v8 a) {
   return _mm512_cmp_pd_mask(a, _mm512_setzero_pd(), _CMP_LE_OQ) != 0;
 }
+/* bit v: the sign bit of lane v */
+static inline unsigned v8_signs(v8 a) {
+  return (unsigned)_cvtmask8_u32(_mm512_movepi64_mask(_mm512_castpd_si512(a)));
+}
 /* r[q] = the lanes of the q-th vector added as ((0+4)+(2+6)) + ((1+5)+(3+7)) */
 static inline void v8_reduce4(v8 a, v8 b, v8 c, v8 d, double r[4]) {
   const v8 ab = _mm512_add_pd(_mm512_shuffle_f64x2(a, b, 0x44), _mm512_shuffle_f64x2(a, b, 0xEE));
@@ -296,6 +300,9 @@ static inline int v8_any_le0(v8 a) {
   return _mm256_movemask_pd(_mm256_or_pd(_mm256_cmp_pd(a.lo, z, _CMP_LE_OQ),
                                          _mm256_cmp_pd(a.hi, z, _CMP_LE_OQ))) != 0;
 }
+static inline unsigned v8_signs(v8 a) {
+  return (unsigned)(_mm256_movemask_pd(a.lo) | (_mm256_movemask_pd(a.hi) << 4));
+}
 static inline void v8_reduce4(v8 a, v8 b, v8 c, v8 d, double r[4]) {
   const __m256d A = _mm256_add_pd(a.lo, a.hi), B = _mm256_add_pd(b.lo, b.hi);
   const __m256d C = _mm256_add_pd(c.lo, c.hi), D = _mm256_add_pd(d.lo, d.hi);
@@ -390,8 +397,10 @@ static inline int v8_any_le0(v8 a) {
   for (int v = 0; v < 8; v++) r |= a.l[v] <= 0;
   return r;
 }
-static inline double tree8(const double *l) {
-  return ((l[0] + l[4]) + (l[2] + l[6])) + ((l[1] + l[5]) + (l[3] + l[7]));
+static inline unsigned v8_signs(v8 a) {
+  unsigned r = 0;
+  for (int v = 0; v < 8; v++) r |= (unsigned)(signbit(a.l[v]) != 0) << v;
+  return r;
 }
 static inline void v8_reduce4(v8 a, v8 b, v8 c, v8 d, double r[4]) {
   r[0] = tree8(a.l), r[1] = tree8(b.l), r[2] = tree8(c.l), r[3] = tree8(d.l);
@@ -403,40 +412,108 @@ static inline void v8_reduce4(v8 a, v8 b, v8 c, v8 d, double r[4]) {
  * the 8 lanes of a v8.  No loop here depends on the data: the side values
  * are two 8 x 8 bit matrices, the crossings come from word operations on
  * them, and the overlap area and centroid are masked lane sums, so that the
- * only data-dependent branches are the rare exits to the reference.
- * Returns as fast_pair. */
-static int fast_pair8(const dx_polys *polys, int32_t i, int32_t j, dx_overlap *out, size_t k) {
+ * only data-dependent branches are the rare exits to the reference.  The
+ * steps are functions of their own (load8, sides8, classify8, overlap8)
+ * because the memory (dx_narrow_cached_fast, below) enters between them. */
+typedef struct pair8 {
+  /* local frame at i's vertex 0, as the reference; lanes >= n repeat the
+   * last vertex, N* hold the next vertex, E* the edge vectors (m) */
+  v8 XI, YI, XJ, YJ, NXI, NYI, NXJ, NYJ, EXI, EYI, EXJ, EYJ;
+  double xi[8], yi[8], xj[8], yj[8], nxi[8], nyi[8], nxj[8], nyj[8], exi[8], eyi[8];
+  double ox, oy;
+  int ni, nj;
+} pair8;
+
+static inline void load8(const dx_polys *polys, int32_t i, int32_t j, pair8 *q) {
   const int32_t bi = polys->begin[i], ni = polys->count[i];
   const int32_t bj = polys->begin[j], nj = polys->count[j];
   const double ox = polys->x[bi], oy = polys->y[bi];
-  /* local frame at i's vertex 0, as the reference; lanes >= n repeat the
-   * last vertex, N* hold the next vertex, E* the edge vectors */
-  const v8 XI = v8_load_poly(polys->x + bi, ni, ox), YI = v8_load_poly(polys->y + bi, ni, oy);
-  const v8 XJ = v8_load_poly(polys->x + bj, nj, ox), YJ = v8_load_poly(polys->y + bj, nj, oy);
-  const v8 NXI = v8_load_next(polys->x + bi, ni, ox), NYI = v8_load_next(polys->y + bi, ni, oy);
-  const v8 NXJ = v8_load_next(polys->x + bj, nj, ox), NYJ = v8_load_next(polys->y + bj, nj, oy);
-  const v8 EXI = v8_sub(NXI, XI), EYI = v8_sub(NYI, YI);
-  const v8 EXJ = v8_sub(NXJ, XJ), EYJ = v8_sub(NYJ, YJ);
-  double xi[8], yi[8], xj[8], yj[8], nxi[8], nyi[8], nxj[8], nyj[8], exi[8], eyi[8];
-  v8_store(xi, XI), v8_store(yi, YI), v8_store(xj, XJ), v8_store(yj, YJ);
-  v8_store(nxi, NXI), v8_store(nyi, NYI), v8_store(nxj, NXJ), v8_store(nyj, NYJ);
-  v8_store(exi, EXI), v8_store(eyi, EYI);
+  q->ox = ox, q->oy = oy, q->ni = ni, q->nj = nj;
+  q->XI = v8_load_poly(polys->x + bi, ni, ox), q->YI = v8_load_poly(polys->y + bi, ni, oy);
+  q->XJ = v8_load_poly(polys->x + bj, nj, ox), q->YJ = v8_load_poly(polys->y + bj, nj, oy);
+  q->NXI = v8_load_next(polys->x + bi, ni, ox), q->NYI = v8_load_next(polys->y + bi, ni, oy);
+  q->NXJ = v8_load_next(polys->x + bj, nj, ox), q->NYJ = v8_load_next(polys->y + bj, nj, oy);
+  q->EXI = v8_sub(q->NXI, q->XI), q->EYI = v8_sub(q->NYI, q->YI);
+  q->EXJ = v8_sub(q->NXJ, q->XJ), q->EYJ = v8_sub(q->NYJ, q->YJ);
+  v8_store(q->xi, q->XI), v8_store(q->yi, q->YI), v8_store(q->xj, q->XJ), v8_store(q->yj, q->YJ);
+  v8_store(q->nxi, q->NXI), v8_store(q->nyi, q->NYI), v8_store(q->nxj, q->NXJ);
+  v8_store(q->nyj, q->NYJ);
+  v8_store(q->exi, q->EXI), v8_store(q->eyi, q->EYI);
   /* the side loops broadcast xi[v] etc. from these stores: without this the
    * compiler rebuilds each from the register with an index vector and a
    * lane permute, three instructions instead of one load */
   __asm__ volatile("" ::: "memory");
-  const unsigned fulli = (1u << ni) - 1u, fullj = (1u << nj) - 1u;
+}
 
-  /* Two 8 x 8 bit matrices, both with a byte per vertex (edge) of i:
-   *   A:  bit 8v + b = vertex v of i strictly outside edge line b of j,
-   *   BT: bit 8a + w = vertex w of j strictly outside edge line a of i.
-   * The side values are the reference's expression on the reference's local
-   * coordinates, so these are the signs the reference sees. */
+/* Two 8 x 8 bit matrices, both with a byte per vertex (edge) of i:
+ *   *A:  bit 8v + b = vertex v of i strictly outside edge line b of j,
+ *   *BT: bit 8a + w = vertex w of j strictly outside edge line a of i.
+ * The side values are the reference's expression on the reference's local
+ * coordinates, so these are the signs the reference sees.  Returns 1 when
+ * some side value is 0 or -0 (where a sign bit and "< 0" differ). */
+static inline int sides8(const pair8 *q, uint64_t *A, uint64_t *BT) {
   v8 zmin = v8_set1(INFINITY);
   const uint64_t ones = 0x0101010101010101ull;
-  const uint64_t ROWI = ~0ull >> (64 - 8 * ni); /* the valid bytes */
-  const uint64_t A = v8_side_bits(xi, yi, XJ, YJ, EXJ, EYJ, &zmin) & ROWI & (fullj * ones);
-  const uint64_t BT = v8_side_bits_t(xi, yi, exi, eyi, XJ, YJ, &zmin) & ROWI & (fullj * ones);
+  const uint64_t ROWI = ~0ull >> (64 - 8 * q->ni); /* the valid bytes */
+  const uint64_t cols = (uint64_t)((1u << q->nj) - 1u) * ones;
+  *A = v8_side_bits(q->xi, q->yi, q->XJ, q->YJ, q->EXJ, q->EYJ, &zmin) & ROWI & cols;
+  *BT = v8_side_bits_t(q->xi, q->yi, q->exi, q->eyi, q->XJ, q->YJ, &zmin) & ROWI & cols;
+  return v8_any_le0(zmin);
+}
+
+/* The two-crossing overlap: E on i's edge aE (crossing j's edge line bE),
+ * X on i's edge aX (line bX).  The overlap polygon is E, i's vertices
+ * aE+1 .. aX, X, j's vertices bX+1 .. bE.  Its area and centroid by the
+ * fan from E, term by term the reference's formula: the fan triangles on
+ * the edges that touch E are 0, which leaves the edges of i inside the run
+ * (both ends in it), the piece i_aX -> X, the piece X -> j_bX+1 and the
+ * edges of j inside its run.  Returns as fast_pair. */
+static inline int overlap8(const pair8 *q, int aE, int bE, int aX, int bX, dx_overlap *out,
+                           size_t k) {
+  double Ex, Ey, Xx, Xy;
+  cross_point(q->xj[bE], q->yj[bE], q->nxj[bE] - q->xj[bE], q->nyj[bE] - q->yj[bE], q->xi[aE],
+              q->yi[aE], q->nxi[aE], q->nyi[aE], &Ex, &Ey);
+  cross_point(q->xj[bX], q->yj[bX], q->nxj[bX] - q->xj[bX], q->nyj[bX] - q->yj[bX], q->xi[aX],
+              q->yi[aX], q->nxi[aX], q->nyi[aX], &Xx, &Xy);
+  unsigned Ri, Rj;
+  two_crossing_runs(aE, bE, aX, bX, q->ni, q->nj, &Ri, &Rj);
+  const unsigned EMi = Ri & ~(1u << aX), EMj = Rj & ~(1u << bE);
+  double r[4];
+  {
+    const v8 ex = v8_set1(Ex), ey = v8_set1(Ey);
+    const v8 uxi = v8_sub(q->XI, ex), uyi = v8_sub(q->YI, ey);
+    const v8 wxi = v8_sub(q->NXI, ex), wyi = v8_sub(q->NYI, ey);
+    const v8 uxj = v8_sub(q->XJ, ex), uyj = v8_sub(q->YJ, ey);
+    const v8 wxj = v8_sub(q->NXJ, ex), wyj = v8_sub(q->NYJ, ey);
+    const v8 ci = v8_keep(EMi, v8_sub(v8_mul(uxi, wyi), v8_mul(wxi, uyi)));
+    const v8 cj = v8_keep(EMj, v8_sub(v8_mul(uxj, wyj), v8_mul(wxj, uyj)));
+    const v8 a2 = v8_add(ci, cj);
+    const v8 sx = v8_add(v8_mul(v8_add(uxi, wxi), ci), v8_mul(v8_add(uxj, wxj), cj));
+    const v8 sy = v8_add(v8_mul(v8_add(uyi, wyi), ci), v8_mul(v8_add(uyj, wyj), cj));
+    /* L1 length of the edges that carry the overlap's boundary (i's aE ..
+     * aX, j's bX .. bE): an upper bound of its width + height */
+    const v8 per =
+        v8_add(v8_keep(Ri | (1u << aE), v8_add(v8_abs(q->EXI), v8_abs(q->EYI))),
+               v8_keep(Rj | (1u << bX), v8_add(v8_abs(q->EXJ), v8_abs(q->EYJ))));
+    v8_reduce4(a2, sx, sy, per, r);
+  }
+  /* the two pieces; each multiplied by 1 or 0 (exact) as its run is empty or
+   * not, so that no branch depends on it */
+  const double hi = (double)((Ri | (0u - Ri)) >> 31), hj = (double)((Rj | (0u - Rj)) >> 31);
+  return finish_two_crossings(r, Ex, Ey, Xx, Xy, q->xi[aX], q->yi[aX], q->nxj[bX], q->nyj[bX],
+                              hi, hj, q->ox, q->oy, out, k);
+}
+
+/* Steps 2-4 from the side matrices; *key gets what was learned (the
+ * separating line, the two crossings, or nothing when the reference
+ * decides).  Returns as fast_pair. */
+static inline int classify8(const pair8 *q, uint64_t A, uint64_t BT, int zero, dx_overlap *out,
+                            size_t k, dx_narrow_key *key) {
+  const uint64_t ones = 0x0101010101010101ull;
+  const int ni = q->ni, nj = q->nj;
+  const uint64_t ROWI = ~0ull >> (64 - 8 * ni);
+  const unsigned fullj = (1u << nj) - 1u;
+  *key = DX_NKEY_NONE;
   /* separating axis: a line of j with every vertex of i outside (a bit set
    * in every valid byte of A), or a line of i with every vertex of j
    * outside (a full byte of BT) */
@@ -444,11 +521,15 @@ static int fast_pair8(const dx_polys *polys, int32_t i, int32_t j, dx_overlap *o
   sa &= sa >> 32;
   sa &= sa >> 16;
   sa &= sa >> 8;
-  if ((sa & 0xff) | has_zero_byte((BT ^ (fullj * ones)) | ~ROWI)) {
+  const uint64_t nb = (BT ^ (fullj * ones)) | ~ROWI; /* a zero byte: a full byte of BT */
+  const uint64_t zb = (nb - ones) & ~nb & 0x8080808080808080ull; /* its lowest bit is exact */
+  if ((sa & 0xff) | zb) {
+    *key = (sa & 0xff) ? DX_NKEY_SEP_J(__builtin_ctzll(sa & 0xff))
+                       : DX_NKEY_SEP_I(__builtin_ctzll(zb) >> 3);
     write_zero(out, k);
     return 1;
   }
-  if (v8_any_le0(zmin)) return 0; /* touching, shared vertex or coincident edges */
+  if (zero) return 0; /* touching, shared vertex or coincident edges */
   /* byte a of CA: the lines of j that edge a (a -> a + 1) of i crosses (its
    * ends on opposite sides); of CB: the edges of j that cross line a of i */
   const uint64_t CA = A ^ (((A >> 8) | (A << (8 * (ni - 1)))) & ROWI);
@@ -469,98 +550,93 @@ static int fast_pair8(const dx_polys *polys, int32_t i, int32_t j, dx_overlap *o
   const uint64_t CE = C & A, CX = C & ~A; /* vertex a outside line b: i enters j */
   if (!CE || (CE & (CE - 1)) || !CX || (CX & (CX - 1))) return 0; /* not two crossings */
   const int pE = __builtin_ctzll(CE), pX = __builtin_ctzll(CX);
-  const int aE = pE >> 3, bE = pE & 7, aX = pX >> 3, bX = pX & 7;
-
-  /* the crossing points, on i's edges, by the reference's formula */
-  double Ex, Ey, Xx, Xy;
-  {
-    const double sp = side_of(xj[bE], yj[bE], nxj[bE] - xj[bE], nyj[bE] - yj[bE], xi[aE], yi[aE]);
-    const double sq = side_of(xj[bE], yj[bE], nxj[bE] - xj[bE], nyj[bE] - yj[bE], nxi[aE], nyi[aE]);
-    const double t = sp / (sp - sq);
-    Ex = xi[aE] + t * (nxi[aE] - xi[aE]);
-    Ey = yi[aE] + t * (nyi[aE] - yi[aE]);
-  }
-  {
-    const double sp = side_of(xj[bX], yj[bX], nxj[bX] - xj[bX], nyj[bX] - yj[bX], xi[aX], yi[aX]);
-    const double sq = side_of(xj[bX], yj[bX], nxj[bX] - xj[bX], nyj[bX] - yj[bX], nxi[aX], nyi[aX]);
-    const double t = sp / (sp - sq);
-    Xx = xi[aX] + t * (nxi[aX] - xi[aX]);
-    Xy = yi[aX] + t * (nyi[aX] - yi[aX]);
-  }
-
-  /* The overlap polygon is E, i's vertices aE+1 .. aX, X, j's vertices
-   * bX+1 .. bE.  Its area and centroid by the fan from E, term by term the
-   * reference's formula: the fan triangles on the edges that touch E are 0,
-   * which leaves the edges of i inside the run (both ends in it), the piece
-   * i_aX -> X, the piece X -> j_bX+1 and the edges of j inside its run.
-   * Ri, Rj: the runs (cyclic ranges (aE, aX] and (bX, bE]). */
-  const unsigned di = ((2u << aX) - 1u) ^ ((2u << aE) - 1u);
-  const unsigned dj = ((2u << bE) - 1u) ^ ((2u << bX) - 1u);
-  /* a run that wraps past vertex 0 is the complement (no branch: which way
-   * it goes is a coin toss from pair to pair) */
-  const unsigned Ri = di ^ (fulli & (0u - (unsigned)(aX < aE)));
-  const unsigned Rj = dj ^ (fullj & (0u - (unsigned)(bE < bX)));
-  const unsigned EMi = Ri & ~(1u << aX), EMj = Rj & ~(1u << bE);
-  double r[4];
-  {
-    const v8 ex = v8_set1(Ex), ey = v8_set1(Ey);
-    const v8 uxi = v8_sub(XI, ex), uyi = v8_sub(YI, ey);
-    const v8 wxi = v8_sub(NXI, ex), wyi = v8_sub(NYI, ey);
-    const v8 uxj = v8_sub(XJ, ex), uyj = v8_sub(YJ, ey);
-    const v8 wxj = v8_sub(NXJ, ex), wyj = v8_sub(NYJ, ey);
-    const v8 ci = v8_keep(EMi, v8_sub(v8_mul(uxi, wyi), v8_mul(wxi, uyi)));
-    const v8 cj = v8_keep(EMj, v8_sub(v8_mul(uxj, wyj), v8_mul(wxj, uyj)));
-    const v8 a2 = v8_add(ci, cj);
-    const v8 sx = v8_add(v8_mul(v8_add(uxi, wxi), ci), v8_mul(v8_add(uxj, wxj), cj));
-    const v8 sy = v8_add(v8_mul(v8_add(uyi, wyi), ci), v8_mul(v8_add(uyj, wyj), cj));
-    /* L1 length of the edges that carry the overlap's boundary (i's aE ..
-     * aX, j's bX .. bE): an upper bound of its width + height */
-    const v8 per = v8_add(v8_keep(Ri | (1u << aE), v8_add(v8_abs(EXI), v8_abs(EYI))),
-                          v8_keep(Rj | (1u << bX), v8_add(v8_abs(EXJ), v8_abs(EYJ))));
-    v8_reduce4(a2, sx, sy, per, r);
-  }
-  /* the two pieces; each multiplied by 1 or 0 (exact) as its run is empty or
-   * not, so that no branch depends on it */
-  const double hi = (double)((Ri | (0u - Ri)) >> 31), hj = (double)((Rj | (0u - Rj)) >> 31);
-  double a2, sx, sy;
-  {
-    const double ux = xi[aX] - Ex, uy = yi[aX] - Ey, wx = Xx - Ex, wy = Xy - Ey;
-    const double c = (ux * wy - wx * uy) * hi;
-    a2 = r[0] + c;
-    sx = r[1] + (ux + wx) * c;
-    sy = r[2] + (uy + wy) * c;
-  }
-  {
-    const double ux = Xx - Ex, uy = Xy - Ey, wx = nxj[bX] - Ex, wy = nyj[bX] - Ey;
-    const double c = (ux * wy - wx * uy) * hj;
-    a2 += c;
-    sx += (ux + wx) * c;
-    sy += (uy + wy) * c;
-  }
-  /* The reference drops an overlap of area <= 1e-12 w h (w, h: its bounding
-   * box) as rounding noise.  w h <= ((w + h) / 2)^2 <= per^2 / 16, so above
-   * 1e-12 per^2 / 16 the reference keeps it too; at or below, the
-   * reference decides (a sliver 1e-12 of its length thin, or less). */
-  if (!(a2 > 0.125e-12 * (r[3] * r[3]))) return 0;
-  const double dx = Ex - Xx, dy = Ey - Xy;
-  const double L = sqrt(dx * dx + dy * dy);
-  if (!(L > 0)) return 0;
-  /* two divisions rather than four: the divider, not the adders, is the
-   * scarce unit here (with the two of t, and the square root) */
-  const double inv3a = 1 / (3 * a2), invL = 1 / L;
-  out->area[k] = 0.5 * a2;
-  out->cx[k] = Ex + sx * inv3a + ox;
-  out->cy[k] = Ey + sy * inv3a + oy;
-  if (out->ax) { /* optional: only the energy law uses the end points */
-    out->ax[k] = Xx + ox;
-    out->ay[k] = Xy + oy;
-    out->bx[k] = Ex + ox;
-    out->by[k] = Ey + oy;
-  }
-  out->chord[k] = L;
-  out->nx[k] = -dy * invL;
-  out->ny[k] = dx * invL;
+  if (!overlap8(q, pE >> 3, pE & 7, pX >> 3, pX & 7, out, k)) return 0;
+  *key = DX_NKEY_CROSS(pE, pX);
   return 1;
+}
+
+/* The full kernel on one pair of at most 8 vertices each.  Returns as
+ * fast_pair; *key as classify8. */
+static int fast_pair8(const dx_polys *polys, int32_t i, int32_t j, dx_overlap *out, size_t k,
+                      dx_narrow_key *key) {
+  pair8 q;
+  load8(polys, i, j, &q);
+  uint64_t A, BT;
+  const int zero = sides8(&q, &A, &BT);
+  return classify8(&q, A, BT, zero, out, k, key);
+}
+
+/* The signs of the side values of the points (X, Y) (lanes, n of them)
+ * w.r.t. the line q + t e, as sides8 computes them, all set: the line
+ * separates (bit v: point v strictly outside). */
+static inline int row_separates(v8 X, v8 Y, int n, double qx, double qy, double ex, double ey) {
+  const v8 d = v8_sub(v8_mul(v8_set1(ex), v8_sub(Y, v8_set1(qy))),
+                      v8_mul(v8_set1(ey), v8_sub(X, v8_set1(qx))));
+  const unsigned full = (1u << n) - 1u;
+  return (v8_signs(d) & full) == full;
+}
+
+/* One pair with its key.  Returns 2 when the key passed its check (the
+ * pair is written), 1 when the full kernel wrote it, 0 when the reference
+ * must (*key is then 0). */
+static int cached_pair8(const dx_polys *polys, int32_t i, int32_t j, dx_overlap *out, size_t k,
+                        dx_narrow_key *key) {
+  const unsigned kind = DX_NKEY_KIND(*key), ka = DX_NKEY_A(*key);
+  const int32_t bi = polys->begin[i], ni = polys->count[i];
+  const int32_t bj = polys->begin[j], nj = polys->count[j];
+  if (kind == 1 && (int)ka < nj) {
+    /* edge line ka of j, and i's vertices, as load8 and sides8 compute them
+     * (one row of A): 8 side values instead of 2 x 64 */
+    const double ox = polys->x[bi], oy = polys->y[bi];
+    const int b1 = (int)ka + 1 == nj ? 0 : (int)ka + 1;
+    const double qx = polys->x[bj + ka] - ox, qy = polys->y[bj + ka] - oy;
+    const double ex = (polys->x[bj + b1] - ox) - qx, ey = (polys->y[bj + b1] - oy) - qy;
+    if (row_separates(v8_load_poly(polys->x + bi, ni, ox), v8_load_poly(polys->y + bi, ni, oy),
+                      ni, qx, qy, ex, ey)) {
+      write_zero(out, k);
+      return 2;
+    }
+  } else if (kind == 2 && (int)ka < ni) {
+    const double ox = polys->x[bi], oy = polys->y[bi];
+    const int a1 = (int)ka + 1 == ni ? 0 : (int)ka + 1;
+    const double qx = polys->x[bi + ka] - ox, qy = polys->y[bi + ka] - oy;
+    const double ex = (polys->x[bi + a1] - ox) - qx, ey = (polys->y[bi + a1] - oy) - qy;
+    if (row_separates(v8_load_poly(polys->x + bj, nj, ox), v8_load_poly(polys->y + bj, nj, oy),
+                      nj, qx, qy, ex, ey)) {
+      write_zero(out, k);
+      return 2;
+    }
+  } else if (kind == 3) {
+    /* The two crossings are this step's iff the full kernel would find
+     * exactly them: no separating line, no side value 0, and the crossing
+     * matrix C holding just these two bits with the entry at pE.  The side
+     * matrices are computed in full for that (a sign anywhere can change
+     * the answer), but the overlap no longer waits for the crossings to be
+     * extracted from them: it starts from the key, in parallel. */
+    pair8 q;
+    load8(polys, i, j, &q);
+    uint64_t A, BT;
+    const int zero = sides8(&q, &A, &BT);
+    const unsigned pE = ka, pX = DX_NKEY_B(*key);
+    const uint64_t ones = 0x0101010101010101ull;
+    const uint64_t ROWI = ~0ull >> (64 - 8 * ni);
+    const unsigned fullj = (1u << nj) - 1u;
+    uint64_t sa = A | ~ROWI;
+    sa &= sa >> 32;
+    sa &= sa >> 16;
+    sa &= sa >> 8;
+    const uint64_t CA = A ^ (((A >> 8) | (A << (8 * (ni - 1)))) & ROWI);
+    const uint64_t CB = BT ^ (((BT >> 1) & 0x7f7f7f7f7f7f7f7full) | ((BT & ones) << (nj - 1)));
+    const uint64_t want = (1ull << pE) | (1ull << pX);
+    const int ok = !(sa & 0xff) & !has_zero_byte((BT ^ (fullj * ones)) | ~ROWI) & !zero &
+                   ((CA & CB) == want) & (int)((A >> pE) & 1u) & (int)(~(A >> pX) & 1u);
+    if (ok && overlap8(&q, (int)pE >> 3, (int)pE & 7, (int)pX >> 3, (int)pX & 7, out, k))
+      return 2;
+    /* a failed check or a pair the reference decides: the full kernel, from
+     * the side matrices already computed */
+    return classify8(&q, A, BT, zero, out, k, key);
+  }
+  return fast_pair8(polys, i, j, out, k, key);
 }
 
 /* One pair.  Returns 1 when it was written, 0 when the reference must do it. */
@@ -712,14 +788,49 @@ void DX_FN(dx_narrow_fast)(const dx_polys *polys, const int32_t *pi, const int32
     size_t k0 = (size_t)c * CHUNK, k1 = k0 + CHUNK < n ? k0 + CHUNK : n;
     for (size_t k = k0; k < k1; k++) {
       int32_t i = pi[k], j = pj[k];
-      int done = polys->count[i] <= 8 && polys->count[j] <= 8 ? fast_pair8(polys, i, j, out, k)
-                                                               : fast_pair(polys, i, j, out, k);
+      dx_narrow_key unused;
+      int done = polys->count[i] <= 8 && polys->count[j] <= 8
+                     ? fast_pair8(polys, i, j, out, k, &unused)
+                     : fast_pair(polys, i, j, out, k);
       if (!done) ref_one(polys, pi, pj, k, out);
     }
   }
+}
+
+/* The same loop with the memory (kernels.h, stage 3b): same chunks, same
+ * threshold, each pair independent, so any thread count gives the same
+ * outputs and keys; the hit count is an integer sum. */
+size_t DX_FN(dx_narrow_cached_fast)(const dx_polys *polys, const int32_t *pi, const int32_t *pj,
+                                    size_t n, dx_narrow_key *key, dx_overlap *out);
+size_t DX_FN(dx_narrow_cached_fast)(const dx_polys *polys, const int32_t *pi, const int32_t *pj,
+                                    size_t n, dx_narrow_key *key, dx_overlap *out) {
+  const ptrdiff_t nchunk = (ptrdiff_t)((n + CHUNK - 1) / CHUNK);
+  size_t hits = 0;
+#pragma omp parallel for schedule(static) reduction(+ : hits) if (n >= OMP_MIN)
+  for (ptrdiff_t c = 0; c < nchunk; c++) {
+    size_t k0 = (size_t)c * CHUNK, k1 = k0 + CHUNK < n ? k0 + CHUNK : n;
+    for (size_t k = k0; k < k1; k++) {
+      int32_t i = pi[k], j = pj[k];
+      int done;
+      if (polys->count[i] <= 8 && polys->count[j] <= 8) {
+        done = cached_pair8(polys, i, j, out, k, &key[k]);
+        hits += done == 2;
+      } else {
+        key[k] = DX_NKEY_NONE;
+        done = fast_pair(polys, i, j, out, k);
+      }
+      if (!done) ref_one(polys, pi, pj, k, out);
+    }
+  }
+  return hits;
 }
 
 DX_DISPATCH(void, dx_narrow_fast,
             (const dx_polys *polys, const int32_t *pi, const int32_t *pj, size_t n,
              dx_overlap *out),
             (polys, pi, pj, n, out))
+
+DX_DISPATCH(size_t, dx_narrow_cached_fast,
+            (const dx_polys *polys, const int32_t *pi, const int32_t *pj, size_t n,
+             dx_narrow_key *key, dx_overlap *out),
+            (polys, pi, pj, n, key, out))

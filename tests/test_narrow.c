@@ -774,3 +774,245 @@ DX_TEST(normal_is_minus_area_gradient) {
   printf("  %d pairs with dA/dx_j = -L n to 1e-4, %d with more crossings (sign only)\n", tested,
          multi_n);
 }
+
+/* ---- (6) the memory: dx_narrow_cached_* against the full kernel -------- */
+/* Moves every polygon of (x, y) by a random rigid motion: a rotation by up
+ * to rot rad about its vertex centroid and a translation by up to shift
+ * times its size (the largest centroid-vertex distance), as a DEM step
+ * moves a particle. */
+static void move_polys(double *x, double *y, const int32_t *begin, const int32_t *count,
+                       size_t npoly, double rot, double shift) {
+  for (size_t p = 0; p < npoly; p++) {
+    const int32_t b = begin[p], n = count[p];
+    double cx = 0, cy = 0, r = 0;
+    for (int v = 0; v < n; v++) cx += x[b + v] / n, cy += y[b + v] / n;
+    for (int v = 0; v < n; v++) r = fmax(r, hypot(x[b + v] - cx, y[b + v] - cy));
+    const double th = rot * (2 * urand() - 1), c = cos(th), s = sin(th);
+    const double dx = shift * r * (2 * urand() - 1), dy = shift * r * (2 * urand() - 1);
+    for (int v = 0; v < n; v++) {
+      const double ux = x[b + v] - cx, uy = y[b + v] - cy;
+      x[b + v] = cx + dx + c * ux - s * uy;
+      y[b + v] = cy + dy + s * ux + c * uy;
+    }
+  }
+}
+
+/* A set of pairs stepped with the memory: the full kernel's outputs (full),
+ * the cached fast kernel's at each SIMD level and the reference's, each
+ * with its own keys. */
+typedef struct stepper {
+  size_t n, npoly;
+  double *x, *y;
+  const int32_t *begin, *count, *pi, *pj;
+  ovbuf full, cached;
+  dx_narrow_key *kref, *kfast[DX_SIMD_AVX512 + 1];
+} stepper;
+
+static void stepper_init(stepper *s, size_t n, size_t npoly, size_t nv, const double *x,
+                         const double *y, const int32_t *begin, const int32_t *count,
+                         const int32_t *pi, const int32_t *pj) {
+  s->n = n, s->npoly = npoly;
+  s->x = malloc(nv * sizeof(double)), s->y = malloc(nv * sizeof(double));
+  memcpy(s->x, x, nv * sizeof(double)), memcpy(s->y, y, nv * sizeof(double));
+  s->begin = begin, s->count = count, s->pi = pi, s->pj = pj;
+  ovbuf_init(&s->full, n);
+  ovbuf_init(&s->cached, n);
+  s->kref = calloc(n, sizeof(dx_narrow_key));
+  for (int l = 0; l <= DX_SIMD_AVX512; l++) s->kfast[l] = calloc(n, sizeof(dx_narrow_key));
+}
+
+static void stepper_free(stepper *s) {
+  free(s->x), free(s->y), free(s->kref);
+  for (int l = 0; l <= DX_SIMD_AVX512; l++) free(s->kfast[l]);
+  dx_overlap_buf_free(&s->full.o);
+  dx_overlap_buf_free(&s->cached.o);
+}
+
+/* One step on the current coordinates: every cached run bitwise equal to
+ * the full kernel, every SIMD level's keys equal to the reference's.
+ * Returns the reference's hits; *bad counts the runs that differed. */
+static size_t stepper_check(stepper *s, int threads, const char *what, int step, int *bad) {
+  dx_polys p = {s->x, s->y, s->begin, s->count};
+  const size_t bytes = 10 * s->n * sizeof(double);
+  omp_set_num_threads(threads);
+  dx_narrow_fast(&p, s->pi, s->pj, s->n, &s->full.o);
+  memset(s->cached.o.area, 0xff, bytes); /* NaN: an unwritten slot shows */
+  const size_t hits = dx_narrow_cached_ref(&p, s->pi, s->pj, s->n, s->kref, &s->cached.o);
+  if (memcmp(s->full.o.area, s->cached.o.area, bytes)) {
+    ++*bad;
+    dx_test_fail(__FILE__, __LINE__, "%s step %d: the reference with memory differs", what, step);
+  }
+  dx_simd_level saved = dx_simd_get();
+  for (int lvl = DX_SIMD_NONE; lvl <= (int)dx_simd_best(); lvl++) {
+    DX_EXPECT(dx_simd_set((dx_simd_level)lvl, NULL) == DX_OK);
+    memset(s->cached.o.area, 0xff, bytes);
+    const size_t h = dx_narrow_cached_fast(&p, s->pi, s->pj, s->n, s->kfast[lvl], &s->cached.o);
+    if (memcmp(s->full.o.area, s->cached.o.area, bytes) || h != hits ||
+        memcmp(s->kfast[lvl], s->kref, s->n * sizeof(dx_narrow_key))) {
+      ++*bad;
+      dx_test_fail(__FILE__, __LINE__,
+                   "%s step %d, simd %s, %d threads: cached outputs, hits (%zu vs %zu) or keys "
+                   "differ from the full kernel's and the reference's",
+                   what, step, dx_simd_name((dx_simd_level)lvl), threads, h, hits);
+    }
+  }
+  dx_simd_set(saved, NULL);
+  return hits;
+}
+
+/* Every pair of the shared file, 6 steps of small rigid motions (1e-3 rad,
+ * 1e-3 of the size: a DEM step moves a particle far less), 1 and 2
+ * threads: bitwise the full kernel, and most keys hit. */
+DX_TEST(cached_equals_full_on_shared_pairs_small_motions) {
+  dx_pairs_file *pf = load_50k();
+  if (!pf) return;
+  const size_t npoly = 2 * pf->count;
+  const size_t nv = (size_t)(pf->begin[npoly - 1] + pf->nverts[npoly - 1]);
+  rng_state = 4242;
+  for (int threads = 1; threads <= 2; threads++) {
+    stepper s;
+    stepper_init(&s, pf->count, npoly, nv, pf->x, pf->y, pf->begin, pf->nverts, pf->pi, pf->pj);
+    int bad = 0;
+    size_t hits = 0, total = 0;
+    for (int step = 0; step < 6 && bad < 3; step++) {
+      size_t h = stepper_check(&s, threads, "pairs-50k", step, &bad);
+      if (step == 0) DX_EXPECT_INT(h, 0); /* nothing learned yet */
+      else hits += h, total += s.n;
+      move_polys(s.x, s.y, s.begin, s.count, npoly, 1e-3, 1e-3);
+    }
+    DX_EXPECT_INT(bad, 0);
+    printf("  %d thread(s): 5 warm steps of %zu pairs, %.1f %% hits\n", threads, s.n,
+           100.0 * (double)hits / (double)total);
+    DX_EXPECT(hits > total * 8 / 10);
+    stepper_free(&s);
+  }
+  omp_set_num_threads(2);
+  dx_pairs_file_destroy(pf);
+}
+
+/* The random pairs (up to 32 vertices: no memory there; 1e4 m from the
+ * origin; deep overlaps to near misses) under small motions, then a large
+ * one that changes the crossing edges of most pairs: the checks must fail
+ * there (far fewer hits, keys rewritten) and the bits still match; then
+ * garbage keys, which only cost the full kernel. */
+DX_TEST(cached_stale_and_garbage_keys_fall_back) {
+  rand_pairs rp;
+  make_random_pairs(&rp, 20000);
+  size_t nv = (size_t)(rp.begin[2 * rp.n - 1] + rp.count[2 * rp.n - 1]);
+  stepper s;
+  stepper_init(&s, rp.n, 2 * rp.n, nv, rp.x, rp.y, rp.begin, rp.count, rp.pi, rp.pj);
+  int bad = 0;
+  size_t warm = 0, small = 0; /* pairs with a memory: both polygons of <= 8 vertices */
+  for (size_t k = 0; k < rp.n; k++) small += rp.count[rp.pi[k]] <= 8 && rp.count[rp.pj[k]] <= 8;
+  for (int step = 0; step < 4; step++) {
+    size_t h = stepper_check(&s, 2, "random", step, &bad);
+    if (step > 0) warm += h;
+    move_polys(s.x, s.y, s.begin, s.count, s.npoly, 1e-4, 1e-4);
+  }
+  /* most hit under small motions; containments (a small polygon inside a
+   * large one) are the reference's and have no memory */
+  DX_EXPECT(warm > 3 * small * 2 / 3);
+  /* the keys before a large motion: crossing edges and separating lines */
+  dx_narrow_key *before = malloc(rp.n * sizeof(dx_narrow_key));
+  memcpy(before, s.kref, rp.n * sizeof(dx_narrow_key));
+  move_polys(s.x, s.y, s.begin, s.count, s.npoly, 0.8, 0.5);
+  const size_t h = stepper_check(&s, 2, "random, large motion", 4, &bad);
+  size_t changed = 0, cross = 0;
+  for (size_t k = 0; k < rp.n; k++) {
+    changed += before[k] != s.kref[k];
+    cross += DX_NKEY_KIND(before[k]) == 3;
+  }
+  printf("  %zu of %zu pairs with a memory; 3 warm steps: %.1f %% hits; large motion: %zu hits, "
+         "%zu keys rewritten (%zu were crossings)\n",
+         small, rp.n, 100.0 * (double)warm / (double)(3 * small), h, changed, cross);
+  /* a stale key that were used unchecked would give other bits on each of
+   * these pairs: the check turned them down and the outputs still match */
+  DX_EXPECT(changed > small / 2);
+  DX_EXPECT(h < small / 2);
+  /* garbage: every 16-bit value pattern the kernels may meet */
+  for (size_t k = 0; k < rp.n; k++) {
+    s.kref[k] = (dx_narrow_key)(urand() * 65536);
+    for (int l = 0; l <= DX_SIMD_AVX512; l++) s.kfast[l][k] = s.kref[k];
+  }
+  stepper_check(&s, 2, "random, garbage keys", 5, &bad);
+  /* keys of the right kind with indices past the vertex counts */
+  for (size_t k = 0; k < rp.n; k++) {
+    const unsigned kind = 1 + (unsigned)(urand() * 3);
+    s.kref[k] = kind == 3 ? DX_NKEY_CROSS(63, 62) : (dx_narrow_key)(kind << 12 | 31);
+    for (int l = 0; l <= DX_SIMD_AVX512; l++) s.kfast[l][k] = s.kref[k];
+  }
+  stepper_check(&s, 2, "random, keys out of range", 6, &bad);
+  DX_EXPECT_INT(bad, 0);
+  free(before);
+  stepper_free(&s);
+  free_random_pairs(&rp);
+  omp_set_num_threads(2);
+}
+
+/* The check itself can fail: a key taken from a pair before a large motion
+ * and used unchecked (the reference's overlap from those crossings, written
+ * here as a deliberately broken check that always passes) gives other bits
+ * than the full kernel on the moved pair; the real check refuses it. */
+DX_TEST(cached_unchecked_stale_key_would_differ) {
+  pset s = {0};
+  const int i = add_ngon(&s, 6, 1.0, 0, 0, 0.1);
+  const int j = add_ngon(&s, 5, 0.8, 1.3, 0.2, 0.3);
+  dx_polys p = view(&s);
+  int32_t pi = i, pj = j;
+  ovbuf a, b;
+  ovbuf_init(&a, 1);
+  ovbuf_init(&b, 1);
+  dx_narrow_key key = 0;
+  dx_narrow_cached_fast(&p, &pi, &pj, 1, &key, &a.o);
+  DX_EXPECT_INT(DX_NKEY_KIND(key), 3);
+  const dx_narrow_key learned = key;
+  /* turn j by 0.6 rad about its centre and move it up 0.5 m: other edges
+   * cross */
+  for (int v = 0; v < s.count[j]; v++) {
+    double ux = s.x[s.begin[j] + v] - 1.3, uy = s.y[s.begin[j] + v] - 0.2;
+    s.x[s.begin[j] + v] = 1.3 + cos(0.6) * ux - sin(0.6) * uy;
+    s.y[s.begin[j] + v] = 0.7 + sin(0.6) * ux + cos(0.6) * uy;
+  }
+  dx_narrow_fast(&p, &pi, &pj, 1, &a.o);
+  DX_EXPECT(a.o.area[0] > 0);
+  /* the broken check: accept the stale key whatever the geometry.  With
+   * the crossing edges changed the overlap it builds is another polygon. */
+  dx_narrow_key fresh = 0;
+  dx_narrow_cached_ref(&p, &pi, &pj, 1, &fresh, &b.o);
+  DX_EXPECT(fresh != learned); /* the crossings did change */
+  const int pE = DX_NKEY_A(learned), pX = DX_NKEY_B(learned);
+  double Ex, Ey, Xx, Xy; /* the stale crossing points, on the stale edges */
+  {
+    const int aE = pE >> 3, bE = pE & 7, aX = pX >> 3, bX = pX & 7;
+    const double *X = s.x, *Y = s.y;
+    const int bi = s.begin[i], bj = s.begin[j], ni = s.count[i], nj = s.count[j];
+    double t, sp, sq, ex, ey;
+    ex = X[bj + (bE + 1) % nj] - X[bj + bE], ey = Y[bj + (bE + 1) % nj] - Y[bj + bE];
+    sp = ex * (Y[bi + aE] - Y[bj + bE]) - ey * (X[bi + aE] - X[bj + bE]);
+    sq = ex * (Y[bi + (aE + 1) % ni] - Y[bj + bE]) - ey * (X[bi + (aE + 1) % ni] - X[bj + bE]);
+    t = sp / (sp - sq);
+    Ex = X[bi + aE] + t * (X[bi + (aE + 1) % ni] - X[bi + aE]);
+    Ey = Y[bi + aE] + t * (Y[bi + (aE + 1) % ni] - Y[bi + aE]);
+    ex = X[bj + (bX + 1) % nj] - X[bj + bX], ey = Y[bj + (bX + 1) % nj] - Y[bj + bX];
+    sp = ex * (Y[bi + aX] - Y[bj + bX]) - ey * (X[bi + aX] - X[bj + bX]);
+    sq = ex * (Y[bi + (aX + 1) % ni] - Y[bj + bX]) - ey * (X[bi + (aX + 1) % ni] - X[bj + bX]);
+    t = sp / (sp - sq);
+    Xx = X[bi + aX] + t * (X[bi + (aX + 1) % ni] - X[bi + aX]);
+    Xy = Y[bi + aX] + t * (Y[bi + (aX + 1) % ni] - Y[bi + aX]);
+  }
+  /* the stale chord (E - X) is not the true one */
+  const double stale_chord = hypot(Ex - Xx, Ey - Xy);
+  DX_EXPECT_MSG(fabs(stale_chord - a.o.chord[0]) > 1e-3, "stale chord %.17g, true %.17g",
+                stale_chord, a.o.chord[0]);
+  /* and the real check refused the stale key: the cached kernels match */
+  key = learned;
+  size_t hits = dx_narrow_cached_fast(&p, &pi, &pj, 1, &key, &b.o);
+  DX_EXPECT_INT(hits, 0);
+  DX_EXPECT(!memcmp(a.o.area, b.o.area, 10 * sizeof(double)));
+  DX_EXPECT(key == fresh);
+  /* a one-ulp change of one output is seen by the comparison used above */
+  b.o.nx[0] = nextafter(b.o.nx[0], INFINITY);
+  DX_EXPECT(memcmp(a.o.area, b.o.area, 10 * sizeof(double)) != 0);
+  dx_overlap_buf_free(&a.o);
+  dx_overlap_buf_free(&b.o);
+}
