@@ -66,6 +66,9 @@ typedef struct dx_contacts {
                              overlapping, released linearly over the force kernel's
                              `release` steps of age (kernels/forces_common.h); NULL in a
                              world that never holds (breakage off): the law is untouched */
+  uint16_t *nkey;         /* what the narrow phase learned last step (a dx_narrow_key,
+                             kernels/kernels.h, stage 3b); NULL with contact.cache false.
+                             A hint only: any value gives the same results */
 } dx_contacts;
 
 /* The total force on j (N) of contact k, i receiving the opposite: normal

@@ -2,6 +2,7 @@
  * every SIMD level: every kernel's per-item arithmetic is fixed, sums run in
  * a fixed order (CSR incidence), and the broad phase output is sorted. */
 #include <omp.h>
+#include <stdbool.h>
 #include <stdio.h>
 
 #include "engine/dem/world.h"
@@ -29,8 +30,12 @@ static dx_scene *assembly(void) {
   return s;
 }
 
-static uint64_t run_hash(int threads, dx_simd_level level, int steps, uint64_t *mid) {
+/* With cache, contact.cache's memory of persisting contacts; *hit_rate (if
+ * not NULL) gets the fraction of candidate pairs whose memory hit. */
+static uint64_t run_hash_cache(int threads, dx_simd_level level, int steps, uint64_t *mid,
+                               bool cache, double *hit_rate) {
   dx_scene *s = assembly();
+  s->contact_cache = cache;
   dx_error e = {0};
   dx_simd_set(level, NULL);
   omp_set_num_threads(threads);
@@ -44,11 +49,36 @@ static uint64_t run_hash(int threads, dx_simd_level level, int steps, uint64_t *
   *mid = dx_world_hash(w);
   dx_world_step(w, steps - steps / 2, &e);
   uint64_t h = dx_world_hash(w);
+  if (hit_rate) *hit_rate = w->narrow_pairs ? (double)w->narrow_hits / (double)w->narrow_pairs : 0;
+  DX_EXPECT(cache ? w->c.nkey != NULL : w->c.nkey == NULL);
   size_t nc = dx_world_contact_count(w);
   DX_EXPECT_MSG(nc > 400, "only %zu contacts: the case does not exercise contacts", nc);
   fx_destroy(w);
   fx_scene_free(s);
   return h;
+}
+
+static uint64_t run_hash(int threads, dx_simd_level level, int steps, uint64_t *mid) {
+  return run_hash_cache(threads, level, steps, mid, true, NULL);
+}
+
+/* The narrow phase's memory changes no bit: the same hashes, halfway and
+ * at the end, with contact.cache on and off, on 1 and 2 threads, and the
+ * memory did hit (else the comparison would show nothing). */
+DX_TEST(same_hash_with_contact_cache_on_and_off) {
+  for (int t = 1; t <= 2; t++) {
+    uint64_t m_on, m_off;
+    double hits = 0;
+    uint64_t on = run_hash_cache(t, DX_SIMD_AUTO, 4000, &m_on, true, &hits);
+    uint64_t off = run_hash_cache(t, DX_SIMD_AUTO, 4000, &m_off, false, NULL);
+    DX_EXPECT_MSG(on == off && m_on == m_off,
+                  "%d threads: cache on %016llx (mid %016llx), off %016llx (mid %016llx)", t,
+                  (unsigned long long)on, (unsigned long long)m_on, (unsigned long long)off,
+                  (unsigned long long)m_off);
+    DX_EXPECT_MSG(hits > 0.5, "%d threads: only %.1f %% of the pairs hit", t, 100 * hits);
+    printf("  %d thread(s): %.1f %% of the candidate pairs hit the memory\n", t, 100 * hits);
+  }
+  dx_simd_set(DX_SIMD_AUTO, NULL);
 }
 
 DX_TEST(same_hash_for_threads_and_simd_levels) {

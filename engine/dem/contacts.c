@@ -31,6 +31,8 @@ dx_status dx_contacts_reserve(dx_world *w, size_t need, dx_error *err) {
   if (energy) GROW(c->l0, n, cap);
   /* the held force of contacts born overlapping: only splits set it */
   if (w->scene->breakage.enabled) GROW(c->hold, n, cap);
+  /* the narrow phase's memory: 2 bytes a candidate */
+  if (w->scene->contact_cache) GROW(c->nkey, n, cap);
   /* The narrow phase writes area, normal, chord and centroid straight into
    * the contact arrays (the force kernel reads each slot before it writes
    * the same slot, and writes back the same values or, for the energy law,
@@ -219,6 +221,15 @@ dx_status dx_contacts_rebuild(dx_world *w, dx_error *err) {
     /* ages through the same scratch (int32 fits a double exactly) */
     for (size_t k = 0; k < nn; k++) tmp[k] = src[k] >= 0 ? (double)w->c.age[src[k]] : 0.0;
     for (size_t k = 0; k < nn; k++) w->c.age[k] = (int32_t)tmp[k];
+    /* The narrow phase's memory of a pair that persists (matched by (i, j)),
+     * 0 for a new one.  A particle index may now hold another polygon (a
+     * split renumbers nothing, but a fragment takes its parent's index):
+     * harmless, the kernel checks every key on the step's geometry before
+     * it uses it and a key that fails costs the full kernel only. */
+    if (w->c.nkey) {
+      for (size_t k = 0; k < nn; k++) tmp[k] = src[k] >= 0 ? (double)w->c.nkey[src[k]] : 0.0;
+      for (size_t k = 0; k < nn; k++) w->c.nkey[k] = (uint16_t)tmp[k];
+    }
     w->c.count = nn;
     memcpy(w->c.i, w->cand.i, nn * sizeof(int32_t));
     memcpy(w->c.j, w->cand.j, nn * sizeof(int32_t));

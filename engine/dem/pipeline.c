@@ -111,7 +111,14 @@ dx_status dx_world_step_once(dx_world *w, dx_error *err) {
   STAGE(w, "transform", ref ? dx_transform_ref(&w->p, &w->v) : dx_transform_fast(&w->p, &w->v));
   if (dx_contacts_stale(w)) STAGE(w, "broad", DX_CHECK(dx_contacts_rebuild(w, err)));
   dx_polys polys = {w->v.wx, w->v.wy, w->p.vert_begin, w->p.vert_count};
-  STAGE(w, "narrow", (ref ? dx_narrow_ref : dx_narrow_fast)(&polys, w->c.i, w->c.j, w->c.count, &w->ov));
+  /* with contact.cache the fast narrow phase starts from what it learned
+   * last step (bitwise the same outputs: kernels/kernels.h, stage 3b); the
+   * reference kernels run as they are */
+  if (ref || !w->c.nkey)
+    STAGE(w, "narrow", (ref ? dx_narrow_ref : dx_narrow_fast)(&polys, w->c.i, w->c.j, w->c.count, &w->ov));
+  else
+    STAGE(w, "narrow", w->narrow_hits += dx_narrow_cached_fast(&polys, w->c.i, w->c.j, w->c.count, w->c.nkey, &w->ov));
+  w->narrow_pairs += w->c.count;
   dx_contact_params cp = dx_world_contact_params(w);
   STAGE(w, "forces", (ref ? dx_forces_ref : dx_forces_fast)(&w->p, &w->ov, &cp, &w->c));
   dx_incidence inc = {w->inc_off, w->inc_idx};

@@ -354,7 +354,7 @@ void dx_world_destroy(dx_world *w) {
                     p->vert_begin, p->vert_count, p->material, p->flags, p->id, p->parent,
                     p->crack, p->group, w->v.lx, w->v.ly, w->v.wx, w->v.wy, w->c.i, w->c.j, w->c.nx,
                     w->c.ny, w->c.px, w->c.py, w->c.area, w->c.chord, w->c.fn, w->c.ft,
-                    w->c.l0, w->c.slip, w->c.age, w->c.hold, w->ov.ax, w->ov.ay,
+                    w->c.l0, w->c.slip, w->c.age, w->c.hold, w->c.nkey, w->ov.ax, w->ov.ay,
                     w->ov.bx, w->ov.by, w->c_kn, w->c_ks, w->c_mu, w->c_cn, w->inc_off, w->inc_idx,
                     w->bx0, w->by0, w->bth0, w->bminx, w->bminy, w->bmaxx, w->bmaxy, w->bskip,
                     w->x_ref, w->y_ref, w->th_ref, w->bonds};

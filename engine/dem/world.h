@@ -58,6 +58,9 @@ struct dx_world {
   uint8_t *bskip;
   double skin;             /* m */
   int64_t broad_builds;
+  /* narrow phase: candidate pairs run, and of those the ones whose memory
+   * (contact.cache) passed its check; counters for benchmarks */
+  int64_t narrow_pairs, narrow_hits;
   /* walls */
   int ngroups;
   dx_wall_group groups[16];

@@ -667,6 +667,9 @@ static const dx_scene_key contact_keys[] = {
   {ENUM("law", dx_scene, law, laws), .def = 0, .doc = "normal force law"},
   {NUM("skin", dx_scene, skin), .def = 0, GE0("m"),
    .doc = "broad-phase box inflation; 0 = 0.1 x mean radius"},
+  {BOOL("cache", dx_scene, contact_cache), .def = true,
+   .doc = "narrow phase remembers each contact's crossing edges or separating line; "
+          "results bitwise the same, faster"},
 };
 static const dx_scene_table contact_table = {"contact", contact_keys, ROWS(contact_keys), NULL};
 

@@ -141,6 +141,8 @@ struct dx_scene {
   double skin;            /* broad phase box inflation, m (0 = 0.1 * mean radius) */
   double thickness;       /* out-of-plane, m (1) */
   dx_contact_law law;     /* "poly" (default) | "energy" */
+  bool contact_cache;     /* contact.cache: the narrow phase's memory of persisting
+                             contacts (true); results are bitwise the same either way */
   double overlap_tol;     /* initial overlap allowed, fraction of area (1e-3) */
   bool resolve_overlaps;  /* push initial overlaps apart instead of failing */
   int64_t steps;          /* steps to run when no protocol (0) */

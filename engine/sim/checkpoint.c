@@ -80,8 +80,8 @@ static uint64_t fnv64(uint64_t h, const void *data, size_t n) {
  * state); NULL when out of memory. */
 /* Which keys may differ depends on the state the file holds (its class,
  * kept in the header's reserved0 word; 0 in files from before classes):
- * 0, any state: breakage, xfem, output, threads, name, time.steps and
- *    time.duration;
+ * 0, any state: breakage, xfem, output, threads, name, contact.cache,
+ *    time.steps and time.duration;
  * 1, the start of shearing (the confined checkpoint): also
  *    shear_box.sigma_v (the protocol re-confines the sample to it),
  *    shear_box.rld_end, shear_box.rld_rate and every material's damping and
@@ -106,6 +106,9 @@ static cJSON *hashed_copy(const cJSON *root, uint32_t cls) {
     }
   static const char *const drop[] = {"breakage", "xfem", "output", "threads", "name"};
   for (size_t k = 0; k < sizeof drop / sizeof drop[0]; k++) cJSON_DeleteItemFromObjectCaseSensitive(c, drop[k]);
+  /* contact.cache changes the speed, never a bit of the state */
+  cJSON *ct = cJSON_GetObjectItemCaseSensitive(c, "contact");
+  if (ct) cJSON_DeleteItemFromObjectCaseSensitive(ct, "cache");
   cJSON *t = cJSON_GetObjectItemCaseSensitive(c, "time");
   if (t) {
     cJSON_DeleteItemFromObjectCaseSensitive(t, "steps");
@@ -580,6 +583,9 @@ static dx_status apply(dx_sim *sim, const char *path, sec *secs, int ns, dx_erro
      * with its cracks); a file without them holds nothing */
     if (c->hold && chold) memcpy(c->hold, chold, nc * sizeof(double));
     else if (c->hold) memset(c->hold, 0, nc * sizeof(double));
+    /* the narrow phase's memory is not saved: it starts empty, which costs
+     * the resumed run's first step the full kernel and changes no bit */
+    if (c->nkey) memset(c->nkey, 0, nc * sizeof *c->nkey);
   }
   /* bonds only into a breakage-on world (a breakage-off one drops them with
    * the cracks) */
