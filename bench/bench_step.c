@@ -1,7 +1,11 @@
 /* dexfem bench step [--n N] [--threads LIST] [--steps S] [--reps R] [--ref]
+ *                   [--cache on|off|both]
  * A generated dense random assembly settling under gravity in a box: the
  * full time step, particle-steps per second, the share of each stage, the
- * broad-phase rebuild frequency and the bytes per particle.  CSV on stdout. */
+ * broad-phase rebuild frequency and the bytes per particle.  CSV on stdout.
+ * --cache: contact.cache, the narrow phase's memory (default on); both
+ * runs each thread count without and with it, back to back, and reports the
+ * paired ratio and the memory's hit rate. */
 #include <math.h>
 #include <omp.h>
 #include <stdio.h>
@@ -46,6 +50,7 @@ static double world_bytes(const dx_world *w) {
                       w->c_cn};
   for (size_t k = 0; k < sizeof cd / sizeof cd[0]; k++) b += cd[k] ? 8.0 * (double)c->capacity : 0;
   b += (4 + 4 + 1 + 4) * (double)c->capacity;     /* i, j, slip, age */
+  b += c->nkey ? 2.0 * (double)c->capacity : 0;   /* the narrow phase's memory */
   b += 4.0 * 2 * (double)c->count + 4.0 * (double)p->count; /* incidence */
   b += (7 * 8.0 + 1) * (double)p->count;          /* boxes, rebuild poses, skip flags */
   b += 3 * 8.0 * (double)p->count;                /* reference poses */
@@ -106,6 +111,7 @@ static dx_scene *make_scene(long n, uint64_t seed) {
 int dx_bench_step(int argc, char **argv) {
   long n = 10000;
   int steps = 200, reps = 3, ref = 0, nthreads = 2, threads[8] = {1, 2}, warmup = 50;
+  int caches[2] = {1, 0}, ncache = 1; /* contact.cache per configuration */
   for (int k = 0; k < argc; k++) {
     if (!strcmp(argv[k], "--n") && k + 1 < argc) n = atol(argv[++k]);
     else if (!strcmp(argv[k], "--steps") && k + 1 < argc) steps = atoi(argv[++k]);
@@ -113,8 +119,13 @@ int dx_bench_step(int argc, char **argv) {
     else if (!strcmp(argv[k], "--threads") && k + 1 < argc) nthreads = dx_bench_parse_int_list(argv[++k], threads, 8);
     else if (!strcmp(argv[k], "--warmup") && k + 1 < argc) warmup = atoi(argv[++k]);
     else if (!strcmp(argv[k], "--ref")) ref = 1;
+    else if (!strcmp(argv[k], "--cache") && k + 1 < argc && !strcmp(argv[k + 1], "on")) k++;
+    else if (!strcmp(argv[k], "--cache") && k + 1 < argc && !strcmp(argv[k + 1], "off"))
+      caches[0] = 0, k++;
+    else if (!strcmp(argv[k], "--cache") && k + 1 < argc && !strcmp(argv[k + 1], "both"))
+      caches[0] = 0, caches[1] = 1, ncache = 2, k++;
     else {
-      fprintf(stderr, "usage: dexfem bench step [--n N] [--threads 1,2] [--steps S] [--warmup W] [--reps R] [--ref]\n");
+      fprintf(stderr, "usage: dexfem bench step [--n N] [--threads 1,2] [--steps S] [--warmup W] [--reps R] [--ref] [--cache on|off|both]\n");
       return 2;
     }
   }
@@ -124,7 +135,8 @@ int dx_bench_step(int argc, char **argv) {
   }
   printf("n,threads,kernels,steps,particle_steps_per_s_median,particle_steps_per_s_min,"
          "speedup_vs_first_paired_median,contacts,broad_rebuilds_per_step,"
-         "bytes_per_particle_arrays,bytes_per_particle_rss,bytes_per_particle_peak,stage_shares\n");
+         "bytes_per_particle_arrays,bytes_per_particle_rss,bytes_per_particle_peak,cache,"
+         "narrow_hit_rate,speedup_vs_cache_off_paired_median,stage_shares\n");
   /* One result per thread count.  The repetitions interleave the thread
    * counts (rep 1: 1, 2 threads; rep 2: 1, 2 ...), so a slow spell of a
    * shared machine hits every configuration, and the speedup is the median
@@ -134,18 +146,22 @@ int dx_bench_step(int argc, char **argv) {
     double rate[MAXR];
     char shares[512];
     size_t contacts;
-    double rebuilds, bpp, bpp_rss, bpp_peak;
-  } *res = calloc((size_t)nthreads, sizeof *res);
+    double rebuilds, bpp, bpp_rss, bpp_peak, hits;
+  } *res = calloc(2 * (size_t)MAXT, sizeof *res);
   if (!res) return 1;
   int nr = reps > MAXR ? MAXR : reps;
   if (nthreads > MAXT) nthreads = MAXT;
+  /* configuration q: thread count threads[q / ncache], cache caches[q % ncache] */
+  const int nconf = nthreads * ncache;
   for (int r = 0; r < nr; r++) {
-    for (int t = 0; t < nthreads; t++) {
-      struct result *o = &res[t];
+    for (int q = 0; q < nconf; q++) {
+      const int t = q / ncache;
+      struct result *o = &res[q];
       omp_set_num_threads(threads[t]);
       long rss0 = rss_kib();
       dx_scene *s = make_scene(n, 1);
       s->threads = threads[t];
+      s->contact_cache = caches[q % ncache];
       dx_world *w = NULL;
       dx_error e = {0};
       if (dx_world_create(s, &w, &e) != DX_OK) {
@@ -174,6 +190,7 @@ int dx_bench_step(int argc, char **argv) {
       dx_world_step(w, warmup, &e);
       memset(&w->prof, 0, sizeof w->prof);
       int64_t b0 = w->broad_builds;
+      w->narrow_pairs = w->narrow_hits = 0;
       double t0 = dx_bench_now();
       if (dx_world_step(w, steps, &e) != DX_OK) {
         fprintf(stderr, "bench step: %s\n", e.message);
@@ -182,6 +199,7 @@ int dx_bench_step(int argc, char **argv) {
       double el = dx_bench_now() - t0;
       o->rate[r] = (double)n * steps / el;
       o->contacts = dx_world_contact_count(w);
+      o->hits = w->narrow_pairs ? (double)w->narrow_hits / (double)w->narrow_pairs : 0;
       o->rebuilds = (double)(w->broad_builds - b0) / steps;
       o->bpp = world_bytes(w) / (double)n;
       o->bpp_rss = (double)(rss_kib() - rss0) * 1024.0 / (double)n;
@@ -201,20 +219,31 @@ int dx_bench_step(int argc, char **argv) {
     }
   }
   /* the pairing first: dx_bench_median sorts its argument */
-  double ratio[MAXT][MAXR];
-  for (int t = 0; t < nthreads; t++)
-    for (int r = 0; r < nr; r++) ratio[t][r] = res[t].rate[r] / res[0].rate[r];
-  for (int t = 0; t < nthreads; t++) {
-    struct result *o = &res[t];
+  /* speedup vs the first configuration with the same cache setting (the
+   * first thread count), and vs the same thread count without the cache */
+  double ratio[2 * MAXT][MAXR], vs_off[2 * MAXT][MAXR];
+  for (int q = 0; q < nconf; q++)
+    for (int r = 0; r < nr; r++) {
+      ratio[q][r] = res[q].rate[r] / res[q % ncache].rate[r];
+      vs_off[q][r] = res[q].rate[r] / res[q - q % ncache].rate[r];
+    }
+  for (int q = 0; q < nconf; q++) {
+    const int t = q / ncache, cache = caches[q % ncache];
+    struct result *o = &res[q];
     double med = dx_bench_median(o->rate, nr), mn = dx_bench_min(o->rate, nr);
-    double sp = dx_bench_median(ratio[t], nr);
-    printf("%ld,%d,%s,%d,%.6g,%.6g,%.3f,%zu,%.4f,%.0f,%.0f,%.0f,%s\n", n, threads[t],
+    double sp = dx_bench_median(ratio[q], nr), so = dx_bench_median(vs_off[q], nr);
+    printf("%ld,%d,%s,%d,%.6g,%.6g,%.3f,%zu,%.4f,%.0f,%.0f,%.0f,%s,%.4f,%.3f,%s\n", n, threads[t],
            ref ? "ref" : "fast", steps, med, mn, sp, o->contacts, o->rebuilds, o->bpp, o->bpp_rss,
-           o->bpp_peak, o->shares);
-    fprintf(stderr, "bench step: n %ld, %d thread(s): %.3g particle-steps/s (median of %d)\n", n,
-            threads[t], med, nr);
+           o->bpp_peak, cache ? "on" : "off", o->hits, ncache == 2 ? so : 1.0, o->shares);
+    fprintf(stderr,
+            "bench step: n %ld, %d thread(s), cache %s: %.3g particle-steps/s (median of %d)", n,
+            threads[t], cache ? "on" : "off", med, nr);
+    if (cache) fprintf(stderr, ", %.1f %% narrow-phase hits", 100 * o->hits);
+    fputc('\n', stderr);
     if (t > 0) fprintf(stderr, "  speedup vs %d thread(s): %.2fx (median of paired ratios)\n",
                        threads[0], sp);
+    if (ncache == 2 && cache)
+      fprintf(stderr, "  speedup vs cache off: %.2fx (median of paired ratios)\n", so);
   }
   free(res);
   return 0;
