@@ -468,40 +468,59 @@ static inline int sides8(const pair8 *q, uint64_t *A, uint64_t *BT) {
  * the edges that touch E are 0, which leaves the edges of i inside the run
  * (both ends in it), the piece i_aX -> X, the piece X -> j_bX+1 and the
  * edges of j inside its run.  Returns as fast_pair. */
-static inline int overlap8(const pair8 *q, int aE, int bE, int aX, int bX, dx_overlap *out,
-                           size_t k) {
-  double Ex, Ey, Xx, Xy;
-  cross_point(q->xj[bE], q->yj[bE], q->nxj[bE] - q->xj[bE], q->nyj[bE] - q->yj[bE], q->xi[aE],
-              q->yi[aE], q->nxi[aE], q->nyi[aE], &Ex, &Ey);
-  cross_point(q->xj[bX], q->yj[bX], q->nxj[bX] - q->xj[bX], q->nyj[bX] - q->yj[bX], q->xi[aX],
-              q->yi[aX], q->nxi[aX], q->nyi[aX], &Xx, &Xy);
+/* In three stages (the crossing points, the lane sums, the end) so that
+ * the memory's loop can interleave two pairs (cached_cross2). */
+typedef struct ov8 {
+  double Ex, Ey, Xx, Xy, r[4];
   unsigned Ri, Rj;
-  two_crossing_runs(aE, bE, aX, bX, q->ni, q->nj, &Ri, &Rj);
-  const unsigned EMi = Ri & ~(1u << aX), EMj = Rj & ~(1u << bE);
-  double r[4];
-  {
-    const v8 ex = v8_set1(Ex), ey = v8_set1(Ey);
-    const v8 uxi = v8_sub(q->XI, ex), uyi = v8_sub(q->YI, ey);
-    const v8 wxi = v8_sub(q->NXI, ex), wyi = v8_sub(q->NYI, ey);
-    const v8 uxj = v8_sub(q->XJ, ex), uyj = v8_sub(q->YJ, ey);
-    const v8 wxj = v8_sub(q->NXJ, ex), wyj = v8_sub(q->NYJ, ey);
-    const v8 ci = v8_keep(EMi, v8_sub(v8_mul(uxi, wyi), v8_mul(wxi, uyi)));
-    const v8 cj = v8_keep(EMj, v8_sub(v8_mul(uxj, wyj), v8_mul(wxj, uyj)));
-    const v8 a2 = v8_add(ci, cj);
-    const v8 sx = v8_add(v8_mul(v8_add(uxi, wxi), ci), v8_mul(v8_add(uxj, wxj), cj));
-    const v8 sy = v8_add(v8_mul(v8_add(uyi, wyi), ci), v8_mul(v8_add(uyj, wyj), cj));
-    /* L1 length of the edges that carry the overlap's boundary (i's aE ..
-     * aX, j's bX .. bE): an upper bound of its width + height */
-    const v8 per =
-        v8_add(v8_keep(Ri | (1u << aE), v8_add(v8_abs(q->EXI), v8_abs(q->EYI))),
-               v8_keep(Rj | (1u << bX), v8_add(v8_abs(q->EXJ), v8_abs(q->EYJ))));
-    v8_reduce4(a2, sx, sy, per, r);
-  }
+  int aE, bE, aX, bX;
+} ov8;
+
+static inline void ov8_points(const pair8 *q, int aE, int bE, int aX, int bX, ov8 *s) {
+  s->aE = aE, s->bE = bE, s->aX = aX, s->bX = bX;
+  cross_point(q->xj[bE], q->yj[bE], q->nxj[bE] - q->xj[bE], q->nyj[bE] - q->yj[bE], q->xi[aE],
+              q->yi[aE], q->nxi[aE], q->nyi[aE], &s->Ex, &s->Ey);
+  cross_point(q->xj[bX], q->yj[bX], q->nxj[bX] - q->xj[bX], q->nyj[bX] - q->yj[bX], q->xi[aX],
+              q->yi[aX], q->nxi[aX], q->nyi[aX], &s->Xx, &s->Xy);
+  two_crossing_runs(aE, bE, aX, bX, q->ni, q->nj, &s->Ri, &s->Rj);
+}
+
+static inline void ov8_sums(const pair8 *q, ov8 *s) {
+  const unsigned Ri = s->Ri, Rj = s->Rj;
+  const unsigned EMi = Ri & ~(1u << s->aX), EMj = Rj & ~(1u << s->bE);
+  const v8 ex = v8_set1(s->Ex), ey = v8_set1(s->Ey);
+  const v8 uxi = v8_sub(q->XI, ex), uyi = v8_sub(q->YI, ey);
+  const v8 wxi = v8_sub(q->NXI, ex), wyi = v8_sub(q->NYI, ey);
+  const v8 uxj = v8_sub(q->XJ, ex), uyj = v8_sub(q->YJ, ey);
+  const v8 wxj = v8_sub(q->NXJ, ex), wyj = v8_sub(q->NYJ, ey);
+  const v8 ci = v8_keep(EMi, v8_sub(v8_mul(uxi, wyi), v8_mul(wxi, uyi)));
+  const v8 cj = v8_keep(EMj, v8_sub(v8_mul(uxj, wyj), v8_mul(wxj, uyj)));
+  const v8 a2 = v8_add(ci, cj);
+  const v8 sx = v8_add(v8_mul(v8_add(uxi, wxi), ci), v8_mul(v8_add(uxj, wxj), cj));
+  const v8 sy = v8_add(v8_mul(v8_add(uyi, wyi), ci), v8_mul(v8_add(uyj, wyj), cj));
+  /* L1 length of the edges that carry the overlap's boundary (i's aE ..
+   * aX, j's bX .. bE): an upper bound of its width + height */
+  const v8 per =
+      v8_add(v8_keep(Ri | (1u << s->aE), v8_add(v8_abs(q->EXI), v8_abs(q->EYI))),
+             v8_keep(Rj | (1u << s->bX), v8_add(v8_abs(q->EXJ), v8_abs(q->EYJ))));
+  v8_reduce4(a2, sx, sy, per, s->r);
+}
+
+static inline int ov8_finish(const pair8 *q, const ov8 *s, dx_overlap *out, size_t k) {
   /* the two pieces; each multiplied by 1 or 0 (exact) as its run is empty or
    * not, so that no branch depends on it */
+  const unsigned Ri = s->Ri, Rj = s->Rj;
   const double hi = (double)((Ri | (0u - Ri)) >> 31), hj = (double)((Rj | (0u - Rj)) >> 31);
-  return finish_two_crossings(r, Ex, Ey, Xx, Xy, q->xi[aX], q->yi[aX], q->nxj[bX], q->nyj[bX],
-                              hi, hj, q->ox, q->oy, out, k);
+  return finish_two_crossings(s->r, s->Ex, s->Ey, s->Xx, s->Xy, q->xi[s->aX], q->yi[s->aX],
+                              q->nxj[s->bX], q->nyj[s->bX], hi, hj, q->ox, q->oy, out, k);
+}
+
+static inline int overlap8(const pair8 *q, int aE, int bE, int aX, int bX, dx_overlap *out,
+                           size_t k) {
+  ov8 s;
+  ov8_points(q, aE, bE, aX, bX, &s);
+  ov8_sums(q, &s);
+  return ov8_finish(q, &s, out, k);
 }
 
 /* Steps 2-4 from the side matrices; *key gets what was learned (the
@@ -576,6 +595,28 @@ static inline int row_separates(v8 X, v8 Y, int n, double qx, double qy, double 
   return (v8_signs(d) & full) == full;
 }
 
+/* A crossing key holds iff the full kernel's decision on these side
+ * matrices lands on its two crossings: no separating line, no side value
+ * 0, and the crossing matrix C holding just these two bits with the entry
+ * (vertex aE outside line bE) at pE. */
+static inline int cross_key_holds(const pair8 *q, uint64_t A, uint64_t BT, int zero,
+                                  dx_narrow_key key) {
+  const unsigned pE = DX_NKEY_A(key), pX = DX_NKEY_B(key);
+  const int ni = q->ni, nj = q->nj;
+  const uint64_t ones = 0x0101010101010101ull;
+  const uint64_t ROWI = ~0ull >> (64 - 8 * ni);
+  const unsigned fullj = (1u << nj) - 1u;
+  uint64_t sa = A | ~ROWI;
+  sa &= sa >> 32;
+  sa &= sa >> 16;
+  sa &= sa >> 8;
+  const uint64_t CA = A ^ (((A >> 8) | (A << (8 * (ni - 1)))) & ROWI);
+  const uint64_t CB = BT ^ (((BT >> 1) & 0x7f7f7f7f7f7f7f7full) | ((BT & ones) << (nj - 1)));
+  const uint64_t want = (1ull << pE) | (1ull << pX);
+  return !(sa & 0xff) & !has_zero_byte((BT ^ (fullj * ones)) | ~ROWI) & !zero &
+         ((CA & CB) == want) & (int)((A >> pE) & 1u) & (int)(~(A >> pX) & 1u);
+}
+
 /* One pair with its key.  Returns 2 when the key passed its check (the
  * pair is written), 1 when the full kernel wrote it, 0 when the reference
  * must (*key is then 0). */
@@ -608,29 +649,17 @@ static int cached_pair8(const dx_polys *polys, int32_t i, int32_t j, dx_overlap 
     }
   } else if (kind == 3) {
     /* The two crossings are this step's iff the full kernel would find
-     * exactly them: no separating line, no side value 0, and the crossing
-     * matrix C holding just these two bits with the entry at pE.  The side
-     * matrices are computed in full for that (a sign anywhere can change
-     * the answer), but the overlap no longer waits for the crossings to be
-     * extracted from them: it starts from the key, in parallel. */
+     * exactly them (cross_key_holds).  The side matrices are computed in
+     * full for that (a sign anywhere can change the answer), but the
+     * overlap no longer waits for the crossings to be extracted from them:
+     * it starts from the key, in parallel. */
     pair8 q;
     load8(polys, i, j, &q);
     uint64_t A, BT;
     const int zero = sides8(&q, &A, &BT);
     const unsigned pE = ka, pX = DX_NKEY_B(*key);
-    const uint64_t ones = 0x0101010101010101ull;
-    const uint64_t ROWI = ~0ull >> (64 - 8 * ni);
-    const unsigned fullj = (1u << nj) - 1u;
-    uint64_t sa = A | ~ROWI;
-    sa &= sa >> 32;
-    sa &= sa >> 16;
-    sa &= sa >> 8;
-    const uint64_t CA = A ^ (((A >> 8) | (A << (8 * (ni - 1)))) & ROWI);
-    const uint64_t CB = BT ^ (((BT >> 1) & 0x7f7f7f7f7f7f7f7full) | ((BT & ones) << (nj - 1)));
-    const uint64_t want = (1ull << pE) | (1ull << pX);
-    const int ok = !(sa & 0xff) & !has_zero_byte((BT ^ (fullj * ones)) | ~ROWI) & !zero &
-                   ((CA & CB) == want) & (int)((A >> pE) & 1u) & (int)(~(A >> pX) & 1u);
-    if (ok && overlap8(&q, (int)pE >> 3, (int)pE & 7, (int)pX >> 3, (int)pX & 7, out, k))
+    if (cross_key_holds(&q, A, BT, zero, *key) &&
+        overlap8(&q, (int)pE >> 3, (int)pE & 7, (int)pX >> 3, (int)pX & 7, out, k))
       return 2;
     /* a failed check or a pair the reference decides: the full kernel, from
      * the side matrices already computed */
@@ -797,6 +826,52 @@ void DX_FN(dx_narrow_fast)(const dx_polys *polys, const int32_t *pi, const int32
   }
 }
 
+/* Two consecutive pairs, both with crossing keys, written stage by stage
+ * across the two (loads, side matrices, crossing points, lane sums, ends)
+ * so that the core runs the chains of both at once: one pair's chain of
+ * dependent operations (loads, two divisions, the lane sums, a square root
+ * and two more divisions) is longer than the out-of-order window can hide.
+ * Each pair's arithmetic is cached_pair8's.  Returns the hits (0 to 2);
+ * *done0, *done1 as fast_pair's return. */
+static inline int cached_cross2(const dx_polys *polys, int32_t i0, int32_t j0, int32_t i1,
+                                int32_t j1, dx_overlap *out, size_t k, dx_narrow_key *key,
+                                int *done0, int *done1) {
+  pair8 q0, q1;
+  load8(polys, i0, j0, &q0);
+  load8(polys, i1, j1, &q1);
+  uint64_t A0, BT0, A1, BT1;
+  const int z0 = sides8(&q0, &A0, &BT0), z1 = sides8(&q1, &A1, &BT1);
+  const int h0 = cross_key_holds(&q0, A0, BT0, z0, key[0]);
+  const int h1 = cross_key_holds(&q1, A1, BT1, z1, key[1]);
+  if (h0 & h1) {
+    ov8 s0, s1;
+    const unsigned e0 = DX_NKEY_A(key[0]), x0 = DX_NKEY_B(key[0]);
+    const unsigned e1 = DX_NKEY_A(key[1]), x1 = DX_NKEY_B(key[1]);
+    ov8_points(&q0, (int)e0 >> 3, (int)e0 & 7, (int)x0 >> 3, (int)x0 & 7, &s0);
+    ov8_points(&q1, (int)e1 >> 3, (int)e1 & 7, (int)x1 >> 3, (int)x1 & 7, &s1);
+    ov8_sums(&q0, &s0);
+    ov8_sums(&q1, &s1);
+    const int f0 = ov8_finish(&q0, &s0, out, k), f1 = ov8_finish(&q1, &s1, out, k + 1);
+    *done0 = f0 ? 1 : classify8(&q0, A0, BT0, z0, out, k, &key[0]);
+    *done1 = f1 ? 1 : classify8(&q1, A1, BT1, z1, out, k + 1, &key[1]);
+    return f0 + f1;
+  }
+  /* one check or both failed (rare): each on its own */
+  int hits = 0;
+  if (h0) {
+    const unsigned e = DX_NKEY_A(key[0]), x = DX_NKEY_B(key[0]);
+    hits += *done0 = overlap8(&q0, (int)e >> 3, (int)e & 7, (int)x >> 3, (int)x & 7, out, k);
+  }
+  if (!hits) *done0 = classify8(&q0, A0, BT0, z0, out, k, &key[0]);
+  int hit1 = 0;
+  if (h1) {
+    const unsigned e = DX_NKEY_A(key[1]), x = DX_NKEY_B(key[1]);
+    hit1 = *done1 = overlap8(&q1, (int)e >> 3, (int)e & 7, (int)x >> 3, (int)x & 7, out, k + 1);
+  }
+  if (!hit1) *done1 = classify8(&q1, A1, BT1, z1, out, k + 1, &key[1]);
+  return hits + hit1;
+}
+
 /* The same loop with the memory (kernels.h, stage 3b): same chunks, same
  * threshold, each pair independent, so any thread count gives the same
  * outputs and keys; the hit count is an integer sum. */
@@ -812,6 +887,17 @@ size_t DX_FN(dx_narrow_cached_fast)(const dx_polys *polys, const int32_t *pi, co
     for (size_t k = k0; k < k1; k++) {
       int32_t i = pi[k], j = pj[k];
       int done;
+      if (k + 1 < k1 && DX_NKEY_KIND(key[k]) == 3 && DX_NKEY_KIND(key[k + 1]) == 3 &&
+          polys->count[i] <= 8 && polys->count[j] <= 8 && polys->count[pi[k + 1]] <= 8 &&
+          polys->count[pj[k + 1]] <= 8) {
+        int done1;
+        hits += (size_t)cached_cross2(polys, i, j, pi[k + 1], pj[k + 1], out, k, key + k, &done,
+                                      &done1);
+        if (!done) ref_one(polys, pi, pj, k, out);
+        k++;
+        if (!done1) ref_one(polys, pi, pj, k, out);
+        continue;
+      }
       if (polys->count[i] <= 8 && polys->count[j] <= 8) {
         done = cached_pair8(polys, i, j, out, k, &key[k]);
         hits += done == 2;
