@@ -121,6 +121,21 @@ void dx_forces_ref(const dx_particles *p, const dx_overlap *ov,
 void dx_forces_fast(const dx_particles *p, const dx_overlap *ov,
                     const dx_contact_params *cp, dx_contacts *c);
 
+/* ---- 3+4. one pass over each contact: narrow phase and law fused ------
+ * The narrow phase with its memory (stage 3b, key not NULL) and the contact
+ * law (stage 4) on the contacts c->i, c->j: each contact's overlap is
+ * computed and read by the law in the same pass (the fast version chunk by
+ * chunk, while the chunk's overlaps are in the core's cache), instead of a
+ * sweep over every contact writing the overlaps out and a second sweep
+ * reading them back.  Every output keeps its place: the overlap in ov (the
+ * world's ov aliases the contact arrays: area, normal, chord, centroid),
+ * the forces, slip and age in c, the memory in key; bitwise those of
+ * dx_narrow_cached_fast followed by dx_forces_fast.  Returns the hits. */
+size_t dx_contact_pass_ref(const dx_polys *polys, const dx_particles *p, dx_narrow_key *key,
+                           dx_overlap *ov, const dx_contact_params *cp, dx_contacts *c);
+size_t dx_contact_pass_fast(const dx_polys *polys, const dx_particles *p, dx_narrow_key *key,
+                            dx_overlap *ov, const dx_contact_params *cp, dx_contacts *c);
+
 /* ---- 5. force reduction ---------------------------------------------- */
 /* CSR incidence: contacts of particle k are cidx[off[k] .. off[k+1]-1],
  * in increasing order, so the sum order is fixed whatever the threads. */

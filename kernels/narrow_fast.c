@@ -63,6 +63,7 @@
 #include <math.h>
 #include <stddef.h>
 
+#include "contact_range.h"
 #include "dispatch.h"
 #include "kernels.h"
 #include "narrow_common.h"
@@ -872,6 +873,38 @@ static inline int cached_cross2(const dx_polys *polys, int32_t i0, int32_t j0, i
   return hits + hit1;
 }
 
+/* Pairs k0 .. k1 - 1 with the memory: the body of dx_narrow_cached_fast's
+ * chunks, and of the fused contact pass's (kernels/contact_fast.c).
+ * Returns the hits. */
+size_t DX_FN(dx_narrow_cached_range)(const dx_polys *polys, const int32_t *pi, const int32_t *pj,
+                                     size_t k0, size_t k1, dx_narrow_key *key, dx_overlap *out) {
+  size_t hits = 0;
+  for (size_t k = k0; k < k1; k++) {
+    int32_t i = pi[k], j = pj[k];
+    int done;
+    if (k + 1 < k1 && DX_NKEY_KIND(key[k]) == 3 && DX_NKEY_KIND(key[k + 1]) == 3 &&
+        polys->count[i] <= 8 && polys->count[j] <= 8 && polys->count[pi[k + 1]] <= 8 &&
+        polys->count[pj[k + 1]] <= 8) {
+      int done1;
+      hits += (size_t)cached_cross2(polys, i, j, pi[k + 1], pj[k + 1], out, k, key + k, &done,
+                                    &done1);
+      if (!done) ref_one(polys, pi, pj, k, out);
+      k++;
+      if (!done1) ref_one(polys, pi, pj, k, out);
+      continue;
+    }
+    if (polys->count[i] <= 8 && polys->count[j] <= 8) {
+      done = cached_pair8(polys, i, j, out, k, &key[k]);
+      hits += done == 2;
+    } else {
+      key[k] = DX_NKEY_NONE;
+      done = fast_pair(polys, i, j, out, k);
+    }
+    if (!done) ref_one(polys, pi, pj, k, out);
+  }
+  return hits;
+}
+
 /* The same loop with the memory (kernels.h, stage 3b): same chunks, same
  * threshold, each pair independent, so any thread count gives the same
  * outputs and keys; the hit count is an integer sum. */
@@ -884,29 +917,7 @@ size_t DX_FN(dx_narrow_cached_fast)(const dx_polys *polys, const int32_t *pi, co
 #pragma omp parallel for schedule(static) reduction(+ : hits) if (n >= OMP_MIN)
   for (ptrdiff_t c = 0; c < nchunk; c++) {
     size_t k0 = (size_t)c * CHUNK, k1 = k0 + CHUNK < n ? k0 + CHUNK : n;
-    for (size_t k = k0; k < k1; k++) {
-      int32_t i = pi[k], j = pj[k];
-      int done;
-      if (k + 1 < k1 && DX_NKEY_KIND(key[k]) == 3 && DX_NKEY_KIND(key[k + 1]) == 3 &&
-          polys->count[i] <= 8 && polys->count[j] <= 8 && polys->count[pi[k + 1]] <= 8 &&
-          polys->count[pj[k + 1]] <= 8) {
-        int done1;
-        hits += (size_t)cached_cross2(polys, i, j, pi[k + 1], pj[k + 1], out, k, key + k, &done,
-                                      &done1);
-        if (!done) ref_one(polys, pi, pj, k, out);
-        k++;
-        if (!done1) ref_one(polys, pi, pj, k, out);
-        continue;
-      }
-      if (polys->count[i] <= 8 && polys->count[j] <= 8) {
-        done = cached_pair8(polys, i, j, out, k, &key[k]);
-        hits += done == 2;
-      } else {
-        key[k] = DX_NKEY_NONE;
-        done = fast_pair(polys, i, j, out, k);
-      }
-      if (!done) ref_one(polys, pi, pj, k, out);
-    }
+    hits += DX_FN(dx_narrow_cached_range)(polys, pi, pj, k0, k1, key, out);
   }
   return hits;
 }

@@ -30,10 +30,12 @@ static dx_scene *assembly(void) {
   return s;
 }
 
-/* With cache, contact.cache's memory of persisting contacts; *hit_rate (if
- * not NULL) gets the fraction of candidate pairs whose memory hit. */
+/* With cache, contact.cache's memory of persisting contacts (with
+ * two_pass, the narrow phase and the law as two stages rather than one pass
+ * over each contact); *hit_rate (if not NULL) gets the fraction of
+ * candidate pairs whose memory hit. */
 static uint64_t run_hash_cache(int threads, dx_simd_level level, int steps, uint64_t *mid,
-                               bool cache, double *hit_rate) {
+                               bool cache, bool two_pass, double *hit_rate) {
   dx_scene *s = assembly();
   s->contact_cache = cache;
   dx_error e = {0};
@@ -45,6 +47,7 @@ static uint64_t run_hash_cache(int threads, dx_simd_level level, int steps, uint
     fx_scene_free(s);
     return 0;
   }
+  w->two_pass = two_pass;
   dx_world_step(w, steps / 2, &e);
   *mid = dx_world_hash(w);
   dx_world_step(w, steps - steps / 2, &e);
@@ -59,22 +62,25 @@ static uint64_t run_hash_cache(int threads, dx_simd_level level, int steps, uint
 }
 
 static uint64_t run_hash(int threads, dx_simd_level level, int steps, uint64_t *mid) {
-  return run_hash_cache(threads, level, steps, mid, true, NULL);
+  return run_hash_cache(threads, level, steps, mid, true, false, NULL);
 }
 
-/* The narrow phase's memory changes no bit: the same hashes, halfway and
- * at the end, with contact.cache on and off, on 1 and 2 threads, and the
- * memory did hit (else the comparison would show nothing). */
+/* The narrow phase's memory changes no bit, nor does running it in one
+ * pass with the law: the same hashes, halfway and at the end, with
+ * contact.cache on (one pass, and two stages) and off, on 1 and 2 threads,
+ * and the memory did hit (else the comparison would show nothing). */
 DX_TEST(same_hash_with_contact_cache_on_and_off) {
   for (int t = 1; t <= 2; t++) {
-    uint64_t m_on, m_off;
+    uint64_t m_on, m_off, m_two;
     double hits = 0;
-    uint64_t on = run_hash_cache(t, DX_SIMD_AUTO, 4000, &m_on, true, &hits);
-    uint64_t off = run_hash_cache(t, DX_SIMD_AUTO, 4000, &m_off, false, NULL);
-    DX_EXPECT_MSG(on == off && m_on == m_off,
-                  "%d threads: cache on %016llx (mid %016llx), off %016llx (mid %016llx)", t,
-                  (unsigned long long)on, (unsigned long long)m_on, (unsigned long long)off,
-                  (unsigned long long)m_off);
+    uint64_t on = run_hash_cache(t, DX_SIMD_AUTO, 4000, &m_on, true, false, &hits);
+    uint64_t two = run_hash_cache(t, DX_SIMD_AUTO, 4000, &m_two, true, true, NULL);
+    uint64_t off = run_hash_cache(t, DX_SIMD_AUTO, 4000, &m_off, false, false, NULL);
+    DX_EXPECT_MSG(on == off && m_on == m_off && two == off && m_two == m_off,
+                  "%d threads: cache on %016llx (mid %016llx), on in two stages %016llx (mid "
+                  "%016llx), off %016llx (mid %016llx)",
+                  t, (unsigned long long)on, (unsigned long long)m_on, (unsigned long long)two,
+                  (unsigned long long)m_two, (unsigned long long)off, (unsigned long long)m_off);
     DX_EXPECT_MSG(hits > 0.5, "%d threads: only %.1f %% of the pairs hit", t, 100 * hits);
     printf("  %d thread(s): %.1f %% of the candidate pairs hit the memory\n", t, 100 * hits);
   }

@@ -1016,3 +1016,140 @@ DX_TEST(cached_unchecked_stale_key_would_differ) {
   dx_overlap_buf_free(&a.o);
   dx_overlap_buf_free(&b.o);
 }
+
+/* ---- (7) one pass over each contact: dx_contact_pass_* ----------------- */
+/* The shared pairs as contacts (i = 2k, j = 2k + 1) of particles at their
+ * vertex centroids with random velocities and tangential histories, in the
+ * world's layout (the overlap written into the contact arrays; the energy
+ * law's chord ends apart).  One world per way of running the step. */
+typedef struct cworld {
+  dx_particles p;
+  dx_contacts c;
+  dx_overlap ov;
+  dx_narrow_key *key;
+  double *kn, *ks, *mu, *cn;
+} cworld;
+
+static void cworld_init(cworld *w, const dx_pairs_file *pf, const double *x, const double *y) {
+  const size_t n = pf->count, np = 2 * n;
+  memset(w, 0, sizeof *w);
+  dx_particles *p = &w->p;
+  p->count = p->capacity = np;
+  p->x = calloc(np, 8), p->y = calloc(np, 8), p->vx = calloc(np, 8), p->vy = calloc(np, 8);
+  p->omega = calloc(np, 8);
+  uint64_t saved = rng_state;
+  rng_state = 99;
+  for (size_t q = 0; q < np; q++) {
+    const int32_t b = pf->begin[q], m = pf->nverts[q];
+    for (int v = 0; v < m; v++) p->x[q] += x[b + v] / m, p->y[q] += y[b + v] / m;
+    p->vx[q] = urand() - 0.5, p->vy[q] = urand() - 0.5, p->omega[q] = 2 * urand() - 1;
+  }
+  dx_contacts *c = &w->c;
+  c->count = c->capacity = n;
+  double **cd[] = {&c->nx, &c->ny, &c->px, &c->py, &c->area, &c->chord, &c->fn, &c->ft, &c->l0,
+                   &w->kn, &w->ks, &w->mu, &w->cn, &w->ov.ax, &w->ov.ay, &w->ov.bx, &w->ov.by};
+  for (size_t q = 0; q < sizeof cd / sizeof cd[0]; q++) *cd[q] = calloc(n, 8);
+  c->i = calloc(n, 4), c->j = calloc(n, 4), c->slip = calloc(n, 1), c->age = calloc(n, 4);
+  w->key = calloc(n, sizeof *w->key);
+  for (size_t k = 0; k < n; k++) {
+    c->i[k] = pf->pi[k], c->j[k] = pf->pj[k];
+    c->ft[k] = 50 * (urand() - 0.5), c->age[k] = (int32_t)(k % 7), c->l0[k] = 0.01;
+    w->kn[k] = 2e7, w->ks[k] = 1e7, w->mu[k] = 0.5, w->cn[k] = k % 3 ? 0 : 1e3;
+  }
+  rng_state = saved;
+  w->ov.area = c->area, w->ov.nx = c->nx, w->ov.ny = c->ny, w->ov.chord = c->chord;
+  w->ov.cx = c->px, w->ov.cy = c->py;
+}
+
+static void cworld_free(cworld *w) {
+  void *a[] = {w->p.x, w->p.y, w->p.vx, w->p.vy, w->p.omega, w->c.nx, w->c.ny, w->c.px,
+               w->c.py, w->c.area, w->c.chord, w->c.fn, w->c.ft, w->c.l0, w->kn, w->ks, w->mu,
+               w->cn, w->ov.ax, w->ov.ay, w->ov.bx, w->ov.by, w->c.i, w->c.j, w->c.slip,
+               w->c.age, w->key};
+  for (size_t q = 0; q < sizeof a / sizeof a[0]; q++) free(a[q]);
+}
+
+/* Every output of a against b, bitwise; the number of arrays that differ. */
+static int cworld_diff(const cworld *a, const cworld *b, int energy) {
+  const size_t n = a->c.count;
+  const double *da[] = {a->c.nx, a->c.ny, a->c.px, a->c.py, a->c.area, a->c.chord, a->c.fn,
+                        a->c.ft, a->ov.ax, a->ov.ay, a->ov.bx, a->ov.by};
+  const double *db[] = {b->c.nx, b->c.ny, b->c.px, b->c.py, b->c.area, b->c.chord, b->c.fn,
+                        b->c.ft, b->ov.ax, b->ov.ay, b->ov.bx, b->ov.by};
+  int bad = 0;
+  for (int q = 0; q < (energy ? 12 : 8); q++) bad += memcmp(da[q], db[q], n * 8) != 0;
+  bad += memcmp(a->c.slip, b->c.slip, n) != 0;
+  bad += memcmp(a->c.age, b->c.age, n * 4) != 0;
+  bad += memcmp(a->key, b->key, n * sizeof *a->key) != 0;
+  return bad;
+}
+
+/* Four steps of small motions on every shared pair, both laws, every SIMD
+ * level, 1 and 2 threads: the fused pass (fast and reference) gives the
+ * bits of the two passes it replaces (dx_narrow_cached_fast, then
+ * dx_forces_fast), keys included; and the comparison sees a change of one
+ * velocity. */
+DX_TEST(contact_pass_equals_narrow_then_forces) {
+  dx_pairs_file *pf = load_50k();
+  if (!pf) return;
+  const size_t npoly = 2 * pf->count;
+  const size_t nv = (size_t)(pf->begin[npoly - 1] + pf->nverts[npoly - 1]);
+  dx_simd_level saved = dx_simd_get();
+  int runs = 0;
+  for (int law = 0; law < 2; law++)
+    for (int lvl = DX_SIMD_NONE; lvl <= (int)dx_simd_best(); lvl++)
+      for (int threads = 1; threads <= 2; threads++) {
+        DX_EXPECT(dx_simd_set((dx_simd_level)lvl, NULL) == DX_OK);
+        omp_set_num_threads(threads);
+        double *x = malloc(nv * 8), *y = malloc(nv * 8);
+        memcpy(x, pf->x, nv * 8), memcpy(y, pf->y, nv * 8);
+        dx_polys polys = {x, y, pf->begin, pf->nverts};
+        cworld two, fused, ref;
+        cworld_init(&two, pf, x, y), cworld_init(&fused, pf, x, y), cworld_init(&ref, pf, x, y);
+        cworld *all[3] = {&two, &fused, &ref};
+        for (int q = 0; q < 3 && !law; q++) { /* the poly law's world has no chord ends */
+          free(all[q]->ov.ax), free(all[q]->ov.ay), free(all[q]->ov.bx), free(all[q]->ov.by);
+          all[q]->ov.ax = all[q]->ov.ay = all[q]->ov.bx = all[q]->ov.by = NULL;
+        }
+        rng_state = 31337;
+        for (int step = 0; step < 4; step++) {
+          dx_contact_params cp[3];
+          for (int q = 0; q < 3; q++)
+            cp[q] = (dx_contact_params){(dx_contact_law)law, 1e-4, all[q]->kn, all[q]->ks,
+                                        all[q]->mu, all[q]->cn, 100};
+          dx_narrow_cached_fast(&polys, two.c.i, two.c.j, two.c.count, two.key, &two.ov);
+          dx_forces_fast(&two.p, &two.ov, &cp[0], &two.c);
+          const size_t hf = dx_contact_pass_fast(&polys, &fused.p, fused.key, &fused.ov, &cp[1],
+                                                 &fused.c);
+          const size_t hr = dx_contact_pass_ref(&polys, &ref.p, ref.key, &ref.ov, &cp[2], &ref.c);
+          const int bf = cworld_diff(&two, &fused, law), br = cworld_diff(&two, &ref, law);
+          DX_EXPECT_MSG(bf == 0 && br == 0 && hf == hr,
+                        "law %d, simd %s, %d threads, step %d: %d (fast) and %d (reference) "
+                        "output arrays differ from the two passes'; hits %zu and %zu",
+                        law, dx_simd_name((dx_simd_level)lvl), threads, step, bf, br, hf, hr);
+          if (step > 0) DX_EXPECT(hf > pf->count * 9 / 10);
+          move_polys(x, y, pf->begin, pf->nverts, npoly, 1e-4, 1e-4);
+        }
+        runs++;
+        /* the comparison can fail: one velocity 1e-3 m/s off (an ulp of it
+         * would be lost in the tangential spring's rounding) */
+        if (lvl == (int)dx_simd_best() && threads == 2) {
+          size_t k = 0;
+          while (k < pf->count && !(fused.c.area[k] > 0)) k++;
+          fused.p.vx[fused.c.j[k]] += 1e-3;
+          dx_contact_params c1 = {(dx_contact_law)law, 1e-4, fused.kn, fused.ks, fused.mu,
+                                  fused.cn, 100};
+          dx_contact_params c0 = {(dx_contact_law)law, 1e-4, two.kn, two.ks, two.mu, two.cn, 100};
+          dx_narrow_cached_fast(&polys, two.c.i, two.c.j, two.c.count, two.key, &two.ov);
+          dx_forces_fast(&two.p, &two.ov, &c0, &two.c);
+          dx_contact_pass_fast(&polys, &fused.p, fused.key, &fused.ov, &c1, &fused.c);
+          DX_EXPECT(cworld_diff(&two, &fused, law) > 0);
+        }
+        for (int q = 0; q < 3; q++) cworld_free(all[q]);
+        free(x), free(y);
+      }
+  printf("  %d law x SIMD x thread configurations, 4 steps each, bitwise\n", runs);
+  dx_simd_set(saved, NULL);
+  omp_set_num_threads(2);
+  dx_pairs_file_destroy(pf);
+}

@@ -111,16 +111,21 @@ dx_status dx_world_step_once(dx_world *w, dx_error *err) {
   STAGE(w, "transform", ref ? dx_transform_ref(&w->p, &w->v) : dx_transform_fast(&w->p, &w->v));
   if (dx_contacts_stale(w)) STAGE(w, "broad", DX_CHECK(dx_contacts_rebuild(w, err)));
   dx_polys polys = {w->v.wx, w->v.wy, w->p.vert_begin, w->p.vert_count};
-  /* with contact.cache the fast narrow phase starts from what it learned
-   * last step (bitwise the same outputs: kernels/kernels.h, stage 3b); the
-   * reference kernels run as they are */
-  if (ref || !w->c.nkey)
-    STAGE(w, "narrow", (ref ? dx_narrow_ref : dx_narrow_fast)(&polys, w->c.i, w->c.j, w->c.count, &w->ov));
-  else
-    STAGE(w, "narrow", w->narrow_hits += dx_narrow_cached_fast(&polys, w->c.i, w->c.j, w->c.count, w->c.nkey, &w->ov));
-  w->narrow_pairs += w->c.count;
   dx_contact_params cp = dx_world_contact_params(w);
-  STAGE(w, "forces", (ref ? dx_forces_ref : dx_forces_fast)(&w->p, &w->ov, &cp, &w->c));
+  /* With contact.cache the fast narrow phase starts from what it learned
+   * last step, and by default runs in one pass with the law (the stage
+   * "contact"; bitwise the same outputs as the two stages: kernels/kernels.h,
+   * stages 3b and 3+4).  The reference kernels run as they are. */
+  if (!ref && w->c.nkey && !w->two_pass) {
+    STAGE(w, "contact", w->narrow_hits += dx_contact_pass_fast(&polys, &w->p, w->c.nkey, &w->ov, &cp, &w->c));
+  } else {
+    if (ref || !w->c.nkey)
+      STAGE(w, "narrow", (ref ? dx_narrow_ref : dx_narrow_fast)(&polys, w->c.i, w->c.j, w->c.count, &w->ov));
+    else
+      STAGE(w, "narrow", w->narrow_hits += dx_narrow_cached_fast(&polys, w->c.i, w->c.j, w->c.count, w->c.nkey, &w->ov));
+    STAGE(w, "forces", (ref ? dx_forces_ref : dx_forces_fast)(&w->p, &w->ov, &cp, &w->c));
+  }
+  w->narrow_pairs += w->c.count;
   dx_incidence inc = {w->inc_off, w->inc_idx};
   STAGE(w, "reduce", (ref ? dx_reduce_ref : dx_reduce_fast)(&w->p, &w->c, &inc));
   if (w->nbonds) STAGE(w, "bonds", dx_world_bond_forces(w));

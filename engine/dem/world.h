@@ -70,6 +70,9 @@ struct dx_world {
   int64_t step;
   double gravity[2];
   bool use_ref;            /* run the reference kernels (tests, benchmarks) */
+  bool two_pass;           /* with contact.cache, the narrow phase and the law as two stages
+                              rather than one pass over each contact (tests, benchmarks;
+                              the same bits either way) */
   bool has_gravity;
   dx_profile prof;
   /* initial poses for displacement/rotation fields */
