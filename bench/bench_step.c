@@ -1,11 +1,13 @@
 /* dexfem bench step [--n N] [--threads LIST] [--steps S] [--reps R] [--ref]
- *                   [--cache on|off|both]
+ *                   [--cache on|off|two|both|all]
  * A generated dense random assembly settling under gravity in a box: the
  * full time step, particle-steps per second, the share of each stage, the
  * broad-phase rebuild frequency and the bytes per particle.  CSV on stdout.
- * --cache: contact.cache, the narrow phase's memory (default on); both
- * runs each thread count without and with it, back to back, and reports the
- * paired ratio and the memory's hit rate. */
+ * --cache: contact.cache, the narrow phase's memory: on (the default: with
+ * the narrow phase and the law in one pass), two (on, the two as separate
+ * stages), off; both = off and on, all = off, two and on, each thread count
+ * run in each mode back to back, with the paired ratio to off and the
+ * memory's hit rate. */
 #include <math.h>
 #include <omp.h>
 #include <stdio.h>
@@ -111,7 +113,9 @@ static dx_scene *make_scene(long n, uint64_t seed) {
 int dx_bench_step(int argc, char **argv) {
   long n = 10000;
   int steps = 200, reps = 3, ref = 0, nthreads = 2, threads[8] = {1, 2}, warmup = 50;
-  int caches[2] = {1, 0}, ncache = 1; /* contact.cache per configuration */
+  /* mode per configuration: 0 cache off, 1 on in two stages, 2 on in one pass */
+  int caches[3] = {2, 0, 0}, ncache = 1;
+  static const char *const mode_name[3] = {"off", "two", "on"};
   for (int k = 0; k < argc; k++) {
     if (!strcmp(argv[k], "--n") && k + 1 < argc) n = atol(argv[++k]);
     else if (!strcmp(argv[k], "--steps") && k + 1 < argc) steps = atoi(argv[++k]);
@@ -122,10 +126,14 @@ int dx_bench_step(int argc, char **argv) {
     else if (!strcmp(argv[k], "--cache") && k + 1 < argc && !strcmp(argv[k + 1], "on")) k++;
     else if (!strcmp(argv[k], "--cache") && k + 1 < argc && !strcmp(argv[k + 1], "off"))
       caches[0] = 0, k++;
+    else if (!strcmp(argv[k], "--cache") && k + 1 < argc && !strcmp(argv[k + 1], "two"))
+      caches[0] = 1, k++;
     else if (!strcmp(argv[k], "--cache") && k + 1 < argc && !strcmp(argv[k + 1], "both"))
-      caches[0] = 0, caches[1] = 1, ncache = 2, k++;
+      caches[0] = 0, caches[1] = 2, ncache = 2, k++;
+    else if (!strcmp(argv[k], "--cache") && k + 1 < argc && !strcmp(argv[k + 1], "all"))
+      caches[0] = 0, caches[1] = 1, caches[2] = 2, ncache = 3, k++;
     else {
-      fprintf(stderr, "usage: dexfem bench step [--n N] [--threads 1,2] [--steps S] [--warmup W] [--reps R] [--ref] [--cache on|off|both]\n");
+      fprintf(stderr, "usage: dexfem bench step [--n N] [--threads 1,2] [--steps S] [--warmup W] [--reps R] [--ref] [--cache on|off|two|both|all]\n");
       return 2;
     }
   }
@@ -147,7 +155,7 @@ int dx_bench_step(int argc, char **argv) {
     char shares[512];
     size_t contacts;
     double rebuilds, bpp, bpp_rss, bpp_peak, hits;
-  } *res = calloc(2 * (size_t)MAXT, sizeof *res);
+  } *res = calloc(3 * (size_t)MAXT, sizeof *res);
   if (!res) return 1;
   int nr = reps > MAXR ? MAXR : reps;
   if (nthreads > MAXT) nthreads = MAXT;
@@ -161,7 +169,7 @@ int dx_bench_step(int argc, char **argv) {
       long rss0 = rss_kib();
       dx_scene *s = make_scene(n, 1);
       s->threads = threads[t];
-      s->contact_cache = caches[q % ncache];
+      s->contact_cache = caches[q % ncache] > 0;
       dx_world *w = NULL;
       dx_error e = {0};
       if (dx_world_create(s, &w, &e) != DX_OK) {
@@ -169,6 +177,7 @@ int dx_bench_step(int argc, char **argv) {
         return 1;
       }
       w->use_ref = ref;
+      w->two_pass = caches[q % ncache] == 1;
       /* the explicit body list is input (600 bytes a body), not world
        * state: the world copied what it needs */
       free(s->bodies);
@@ -221,7 +230,7 @@ int dx_bench_step(int argc, char **argv) {
   /* the pairing first: dx_bench_median sorts its argument */
   /* speedup vs the first configuration with the same cache setting (the
    * first thread count), and vs the same thread count without the cache */
-  double ratio[2 * MAXT][MAXR], vs_off[2 * MAXT][MAXR];
+  double ratio[3 * MAXT][MAXR], vs_off[3 * MAXT][MAXR];
   for (int q = 0; q < nconf; q++)
     for (int r = 0; r < nr; r++) {
       ratio[q][r] = res[q].rate[r] / res[q % ncache].rate[r];
@@ -229,20 +238,21 @@ int dx_bench_step(int argc, char **argv) {
     }
   for (int q = 0; q < nconf; q++) {
     const int t = q / ncache, cache = caches[q % ncache];
+    const char *mode = mode_name[cache];
     struct result *o = &res[q];
     double med = dx_bench_median(o->rate, nr), mn = dx_bench_min(o->rate, nr);
     double sp = dx_bench_median(ratio[q], nr), so = dx_bench_median(vs_off[q], nr);
     printf("%ld,%d,%s,%d,%.6g,%.6g,%.3f,%zu,%.4f,%.0f,%.0f,%.0f,%s,%.4f,%.3f,%s\n", n, threads[t],
            ref ? "ref" : "fast", steps, med, mn, sp, o->contacts, o->rebuilds, o->bpp, o->bpp_rss,
-           o->bpp_peak, cache ? "on" : "off", o->hits, ncache == 2 ? so : 1.0, o->shares);
+           o->bpp_peak, mode, o->hits, ncache > 1 ? so : 1.0, o->shares);
     fprintf(stderr,
             "bench step: n %ld, %d thread(s), cache %s: %.3g particle-steps/s (median of %d)", n,
-            threads[t], cache ? "on" : "off", med, nr);
+            threads[t], mode, med, nr);
     if (cache) fprintf(stderr, ", %.1f %% narrow-phase hits", 100 * o->hits);
     fputc('\n', stderr);
     if (t > 0) fprintf(stderr, "  speedup vs %d thread(s): %.2fx (median of paired ratios)\n",
                        threads[0], sp);
-    if (ncache == 2 && cache)
+    if (ncache > 1 && cache)
       fprintf(stderr, "  speedup vs cache off: %.2fx (median of paired ratios)\n", so);
   }
   free(res);
