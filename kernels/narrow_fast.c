@@ -71,6 +71,10 @@
 
 /* padded vertex arrays: room for a whole last vector */
 #define PAD_CAP (DX_MAX_VERTS + 8)
+/* the per-pair steps: inlined into each loop whatever their number of
+ * callers (the full kernel's loop was one function before the memory
+ * split it into steps) */
+#define ALWAYS_INLINE static inline __attribute__((always_inline))
 /* pairs per OpenMP work item */
 #define CHUNK 128
 /* fewer pairs than this run on the calling thread only (~0.4 ms of work at
@@ -425,7 +429,7 @@ typedef struct pair8 {
   int ni, nj;
 } pair8;
 
-static inline void load8(const dx_polys *polys, int32_t i, int32_t j, pair8 *q) {
+ALWAYS_INLINE void load8(const dx_polys *polys, int32_t i, int32_t j, pair8 *q) {
   const int32_t bi = polys->begin[i], ni = polys->count[i];
   const int32_t bj = polys->begin[j], nj = polys->count[j];
   const double ox = polys->x[bi], oy = polys->y[bi];
@@ -452,7 +456,7 @@ static inline void load8(const dx_polys *polys, int32_t i, int32_t j, pair8 *q) 
  * The side values are the reference's expression on the reference's local
  * coordinates, so these are the signs the reference sees.  Returns 1 when
  * some side value is 0 or -0 (where a sign bit and "< 0" differ). */
-static inline int sides8(const pair8 *q, uint64_t *A, uint64_t *BT) {
+ALWAYS_INLINE int sides8(const pair8 *q, uint64_t *A, uint64_t *BT) {
   v8 zmin = v8_set1(INFINITY);
   const uint64_t ones = 0x0101010101010101ull;
   const uint64_t ROWI = ~0ull >> (64 - 8 * q->ni); /* the valid bytes */
@@ -477,7 +481,7 @@ typedef struct ov8 {
   int aE, bE, aX, bX;
 } ov8;
 
-static inline void ov8_points(const pair8 *q, int aE, int bE, int aX, int bX, ov8 *s) {
+ALWAYS_INLINE void ov8_points(const pair8 *q, int aE, int bE, int aX, int bX, ov8 *s) {
   s->aE = aE, s->bE = bE, s->aX = aX, s->bX = bX;
   cross_point(q->xj[bE], q->yj[bE], q->nxj[bE] - q->xj[bE], q->nyj[bE] - q->yj[bE], q->xi[aE],
               q->yi[aE], q->nxi[aE], q->nyi[aE], &s->Ex, &s->Ey);
@@ -486,7 +490,7 @@ static inline void ov8_points(const pair8 *q, int aE, int bE, int aX, int bX, ov
   two_crossing_runs(aE, bE, aX, bX, q->ni, q->nj, &s->Ri, &s->Rj);
 }
 
-static inline void ov8_sums(const pair8 *q, ov8 *s) {
+ALWAYS_INLINE void ov8_sums(const pair8 *q, ov8 *s) {
   const unsigned Ri = s->Ri, Rj = s->Rj;
   const unsigned EMi = Ri & ~(1u << s->aX), EMj = Rj & ~(1u << s->bE);
   const v8 ex = v8_set1(s->Ex), ey = v8_set1(s->Ey);
@@ -507,7 +511,7 @@ static inline void ov8_sums(const pair8 *q, ov8 *s) {
   v8_reduce4(a2, sx, sy, per, s->r);
 }
 
-static inline int ov8_finish(const pair8 *q, const ov8 *s, dx_overlap *out, size_t k) {
+ALWAYS_INLINE int ov8_finish(const pair8 *q, const ov8 *s, dx_overlap *out, size_t k) {
   /* the two pieces; each multiplied by 1 or 0 (exact) as its run is empty or
    * not, so that no branch depends on it */
   const unsigned Ri = s->Ri, Rj = s->Rj;
@@ -516,7 +520,7 @@ static inline int ov8_finish(const pair8 *q, const ov8 *s, dx_overlap *out, size
                               q->nxj[s->bX], q->nyj[s->bX], hi, hj, q->ox, q->oy, out, k);
 }
 
-static inline int overlap8(const pair8 *q, int aE, int bE, int aX, int bX, dx_overlap *out,
+ALWAYS_INLINE int overlap8(const pair8 *q, int aE, int bE, int aX, int bX, dx_overlap *out,
                            size_t k) {
   ov8 s;
   ov8_points(q, aE, bE, aX, bX, &s);
@@ -527,7 +531,7 @@ static inline int overlap8(const pair8 *q, int aE, int bE, int aX, int bX, dx_ov
 /* Steps 2-4 from the side matrices; *key gets what was learned (the
  * separating line, the two crossings, or nothing when the reference
  * decides).  Returns as fast_pair. */
-static inline int classify8(const pair8 *q, uint64_t A, uint64_t BT, int zero, dx_overlap *out,
+ALWAYS_INLINE int classify8(const pair8 *q, uint64_t A, uint64_t BT, int zero, dx_overlap *out,
                             size_t k, dx_narrow_key *key) {
   const uint64_t ones = 0x0101010101010101ull;
   const int ni = q->ni, nj = q->nj;
@@ -577,13 +581,21 @@ static inline int classify8(const pair8 *q, uint64_t A, uint64_t BT, int zero, d
 
 /* The full kernel on one pair of at most 8 vertices each.  Returns as
  * fast_pair; *key as classify8. */
-static int fast_pair8(const dx_polys *polys, int32_t i, int32_t j, dx_overlap *out, size_t k,
+ALWAYS_INLINE int fast_pair8(const dx_polys *polys, int32_t i, int32_t j, dx_overlap *out, size_t k,
                       dx_narrow_key *key) {
   pair8 q;
   load8(polys, i, j, &q);
   uint64_t A, BT;
   const int zero = sides8(&q, &A, &BT);
   return classify8(&q, A, BT, zero, out, k, key);
+}
+
+/* The full kernel where a memory failed its check (rare): out of line, so
+ * that the memory's loops stay small. */
+static __attribute__((noinline)) int classify8_slow(const pair8 *q, uint64_t A, uint64_t BT,
+                                                     int zero, dx_overlap *out, size_t k,
+                                                     dx_narrow_key *key) {
+  return classify8(q, A, BT, zero, out, k, key);
 }
 
 /* The signs of the side values of the points (X, Y) (lanes, n of them)
@@ -664,8 +676,11 @@ static int cached_pair8(const dx_polys *polys, int32_t i, int32_t j, dx_overlap 
       return 2;
     /* a failed check or a pair the reference decides: the full kernel, from
      * the side matrices already computed */
-    return classify8(&q, A, BT, zero, out, k, key);
+    return classify8_slow(&q, A, BT, zero, out, k, key);
   }
+  /* no key (a new pair, or one the reference decided last step) or a
+   * separating line that no longer separates: the full kernel, inline (on
+   * cold pairs this is every pair) */
   return fast_pair8(polys, i, j, out, k, key);
 }
 
@@ -853,8 +868,8 @@ static inline int cached_cross2(const dx_polys *polys, int32_t i0, int32_t j0, i
     ov8_sums(&q0, &s0);
     ov8_sums(&q1, &s1);
     const int f0 = ov8_finish(&q0, &s0, out, k), f1 = ov8_finish(&q1, &s1, out, k + 1);
-    *done0 = f0 ? 1 : classify8(&q0, A0, BT0, z0, out, k, &key[0]);
-    *done1 = f1 ? 1 : classify8(&q1, A1, BT1, z1, out, k + 1, &key[1]);
+    *done0 = f0 ? 1 : classify8_slow(&q0, A0, BT0, z0, out, k, &key[0]);
+    *done1 = f1 ? 1 : classify8_slow(&q1, A1, BT1, z1, out, k + 1, &key[1]);
     return f0 + f1;
   }
   /* one check or both failed (rare): each on its own */
@@ -863,13 +878,13 @@ static inline int cached_cross2(const dx_polys *polys, int32_t i0, int32_t j0, i
     const unsigned e = DX_NKEY_A(key[0]), x = DX_NKEY_B(key[0]);
     hits += *done0 = overlap8(&q0, (int)e >> 3, (int)e & 7, (int)x >> 3, (int)x & 7, out, k);
   }
-  if (!hits) *done0 = classify8(&q0, A0, BT0, z0, out, k, &key[0]);
+  if (!hits) *done0 = classify8_slow(&q0, A0, BT0, z0, out, k, &key[0]);
   int hit1 = 0;
   if (h1) {
     const unsigned e = DX_NKEY_A(key[1]), x = DX_NKEY_B(key[1]);
     hit1 = *done1 = overlap8(&q1, (int)e >> 3, (int)e & 7, (int)x >> 3, (int)x & 7, out, k + 1);
   }
-  if (!hit1) *done1 = classify8(&q1, A1, BT1, z1, out, k + 1, &key[1]);
+  if (!hit1) *done1 = classify8_slow(&q1, A1, BT1, z1, out, k + 1, &key[1]);
   return hits + hit1;
 }
 
