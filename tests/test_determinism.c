@@ -4,6 +4,7 @@
 #include <omp.h>
 #include <stdbool.h>
 #include <stdio.h>
+#include <string.h>
 
 #include "engine/dem/world.h"
 #include "fixtures.h"
@@ -106,4 +107,48 @@ DX_TEST(hash_sees_a_different_state) {
   uint64_t b = run_hash(2, DX_SIMD_AUTO, 3998, &m2);
   DX_EXPECT(a != b);
   DX_EXPECT(m1 != a);
+}
+
+/* The small shear scene (scenes/direct-shear-small.json: generated sample,
+ * walls, servos, the protocol's phases) through its first 20 000 steps
+ * (compaction: walls moving, contacts forming and breaking, rebuilds),
+ * contact.cache true and false, 1 and 2 threads: one state hash. */
+static uint64_t shear_hash(int threads, const char *cache) {
+  const char *ov[] = {cache};
+  dx_scene *s = NULL;
+  dx_error e = {0};
+  omp_set_num_threads(threads);
+  if (dx_scene_load("scenes/direct-shear-small.json", ov, 1, &s, &e) != DX_OK) {
+    dx_test_fail(__FILE__, __LINE__, "scene: %s", e.message);
+    return 0;
+  }
+  dx_world *w = NULL;
+  if (fx_sim_create(s, &w, &e) != DX_OK) {
+    dx_test_fail(__FILE__, __LINE__, "%s", e.message);
+    dx_scene_destroy(s);
+    return 0;
+  }
+  DX_EXPECT(strcmp(cache, "contact.cache=true") ? w->c.nkey == NULL : w->c.nkey != NULL);
+  dx_proto_info in;
+  for (int k = 0; k < 20000; k++)
+    if (dx_sim_step_once(fx_sim_of(w), &in, &e) != DX_OK) {
+      dx_test_fail(__FILE__, __LINE__, "step %d: %s", k, e.message);
+      break;
+    }
+  uint64_t h = dx_world_hash(w);
+  DX_EXPECT(w->broad_builds > 1);
+  fx_destroy(w);
+  dx_scene_destroy(s);
+  return h;
+}
+
+DX_TEST(shear_scene_same_hash_with_contact_cache_on_and_off) {
+  const uint64_t h0 = shear_hash(1, "contact.cache=false");
+  for (int t = 1; t <= 2; t++) {
+    const uint64_t on = shear_hash(t, "contact.cache=true");
+    const uint64_t off = t == 1 ? h0 : shear_hash(t, "contact.cache=false");
+    DX_EXPECT_MSG(on == h0 && off == h0, "%d threads: cache on %016llx, off %016llx, expected %016llx",
+                  t, (unsigned long long)on, (unsigned long long)off, (unsigned long long)h0);
+  }
+  omp_set_num_threads(2);
 }
