@@ -222,10 +222,10 @@ dx_status dx_contacts_rebuild(dx_world *w, dx_error *err) {
     for (size_t k = 0; k < nn; k++) tmp[k] = src[k] >= 0 ? (double)w->c.age[src[k]] : 0.0;
     for (size_t k = 0; k < nn; k++) w->c.age[k] = (int32_t)tmp[k];
     /* The narrow phase's memory of a pair that persists (matched by (i, j)),
-     * 0 for a new one.  A particle index may now hold another polygon (a
-     * split renumbers nothing, but a fragment takes its parent's index):
-     * harmless, the kernel checks every key on the step's geometry before
-     * it uses it and a key that fails costs the full kernel only. */
+     * 0 for a new one.  After a split the pair (i, j) may join other
+     * polygons than the key was learned on: harmless, the kernel checks
+     * every key on the step's geometry before it uses it, and a key that
+     * fails costs the full kernel only. */
     if (w->c.nkey) {
       for (size_t k = 0; k < nn; k++) tmp[k] = src[k] >= 0 ? (double)w->c.nkey[src[k]] : 0.0;
       for (size_t k = 0; k < nn; k++) w->c.nkey[k] = (uint16_t)tmp[k];
