@@ -53,6 +53,17 @@
  * same results (tests/test_narrow.c checks it).  Coordinates are assumed
  * finite.
  *
+ * The memory (dx_narrow_cached_fast, kernels.h stage 3b) runs the same
+ * steps of fast_pair8, entered from a key: a separating key checks its one
+ * row of side values and writes zeros; a crossing key computes both side
+ * matrices, checks that the decision of step 3 lands on its two crossings
+ * (cross_key_holds) and runs step 4 from the key, without waiting for the
+ * crossings to be extracted; two consecutive crossing-key pairs run stage
+ * by stage across the pair (cached_cross2).  A key that fails continues
+ * into the full kernel from what was computed.  So the memory's outputs are
+ * the full kernel's bits by construction, and its reference
+ * (kernels/narrow_cached_ref.c) says the same with plain loops.
+ *
  * OpenMP: static schedule over fixed chunks of pairs, and only from OMP_MIN
  * pairs on: the step pipeline calls this on every candidate every step, and
  * on a small world (tens to a few thousand pairs, a few us of work) waking
