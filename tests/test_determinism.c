@@ -2,7 +2,9 @@
  * every SIMD level: every kernel's per-item arithmetic is fixed, sums run in
  * a fixed order (CSR incidence), and the broad phase output is sorted. */
 #include <omp.h>
+#include <stdbool.h>
 #include <stdio.h>
+#include <string.h>
 
 #include "engine/dem/world.h"
 #include "fixtures.h"
@@ -29,8 +31,14 @@ static dx_scene *assembly(void) {
   return s;
 }
 
-static uint64_t run_hash(int threads, dx_simd_level level, int steps, uint64_t *mid) {
+/* With cache, contact.cache's memory of persisting contacts (with
+ * two_pass, the narrow phase and the law as two stages rather than one pass
+ * over each contact); *hit_rate (if not NULL) gets the fraction of
+ * candidate pairs whose memory hit. */
+static uint64_t run_hash_cache(int threads, dx_simd_level level, int steps, uint64_t *mid,
+                               bool cache, bool two_pass, double *hit_rate) {
   dx_scene *s = assembly();
+  s->contact_cache = cache;
   dx_error e = {0};
   dx_simd_set(level, NULL);
   omp_set_num_threads(threads);
@@ -40,15 +48,44 @@ static uint64_t run_hash(int threads, dx_simd_level level, int steps, uint64_t *
     fx_scene_free(s);
     return 0;
   }
+  w->two_pass = two_pass;
   dx_world_step(w, steps / 2, &e);
   *mid = dx_world_hash(w);
   dx_world_step(w, steps - steps / 2, &e);
   uint64_t h = dx_world_hash(w);
+  if (hit_rate) *hit_rate = w->narrow_pairs ? (double)w->narrow_hits / (double)w->narrow_pairs : 0;
+  DX_EXPECT(cache ? w->c.nkey != NULL : w->c.nkey == NULL);
   size_t nc = dx_world_contact_count(w);
   DX_EXPECT_MSG(nc > 400, "only %zu contacts: the case does not exercise contacts", nc);
   fx_destroy(w);
   fx_scene_free(s);
   return h;
+}
+
+static uint64_t run_hash(int threads, dx_simd_level level, int steps, uint64_t *mid) {
+  return run_hash_cache(threads, level, steps, mid, true, false, NULL);
+}
+
+/* The narrow phase's memory changes no bit, nor does running it in one
+ * pass with the law: the same hashes, halfway and at the end, with
+ * contact.cache on (one pass, and two stages) and off, on 1 and 2 threads,
+ * and the memory did hit (else the comparison would show nothing). */
+DX_TEST(same_hash_with_contact_cache_on_and_off) {
+  for (int t = 1; t <= 2; t++) {
+    uint64_t m_on, m_off, m_two;
+    double hits = 0;
+    uint64_t on = run_hash_cache(t, DX_SIMD_AUTO, 4000, &m_on, true, false, &hits);
+    uint64_t two = run_hash_cache(t, DX_SIMD_AUTO, 4000, &m_two, true, true, NULL);
+    uint64_t off = run_hash_cache(t, DX_SIMD_AUTO, 4000, &m_off, false, false, NULL);
+    DX_EXPECT_MSG(on == off && m_on == m_off && two == off && m_two == m_off,
+                  "%d threads: cache on %016llx (mid %016llx), on in two stages %016llx (mid "
+                  "%016llx), off %016llx (mid %016llx)",
+                  t, (unsigned long long)on, (unsigned long long)m_on, (unsigned long long)two,
+                  (unsigned long long)m_two, (unsigned long long)off, (unsigned long long)m_off);
+    DX_EXPECT_MSG(hits > 0.5, "%d threads: only %.1f %% of the pairs hit", t, 100 * hits);
+    printf("  %d thread(s): %.1f %% of the candidate pairs hit the memory\n", t, 100 * hits);
+  }
+  dx_simd_set(DX_SIMD_AUTO, NULL);
 }
 
 DX_TEST(same_hash_for_threads_and_simd_levels) {
@@ -70,4 +107,48 @@ DX_TEST(hash_sees_a_different_state) {
   uint64_t b = run_hash(2, DX_SIMD_AUTO, 3998, &m2);
   DX_EXPECT(a != b);
   DX_EXPECT(m1 != a);
+}
+
+/* The small shear scene (scenes/direct-shear-small.json: generated sample,
+ * walls, servos, the protocol's phases) through its first 20 000 steps
+ * (compaction: walls moving, contacts forming and breaking, rebuilds),
+ * contact.cache true and false, 1 and 2 threads: one state hash. */
+static uint64_t shear_hash(int threads, const char *cache) {
+  const char *ov[] = {cache};
+  dx_scene *s = NULL;
+  dx_error e = {0};
+  omp_set_num_threads(threads);
+  if (dx_scene_load("scenes/direct-shear-small.json", ov, 1, &s, &e) != DX_OK) {
+    dx_test_fail(__FILE__, __LINE__, "scene: %s", e.message);
+    return 0;
+  }
+  dx_world *w = NULL;
+  if (fx_sim_create(s, &w, &e) != DX_OK) {
+    dx_test_fail(__FILE__, __LINE__, "%s", e.message);
+    dx_scene_destroy(s);
+    return 0;
+  }
+  DX_EXPECT(strcmp(cache, "contact.cache=true") ? w->c.nkey == NULL : w->c.nkey != NULL);
+  dx_proto_info in;
+  for (int k = 0; k < 20000; k++)
+    if (dx_sim_step_once(fx_sim_of(w), &in, &e) != DX_OK) {
+      dx_test_fail(__FILE__, __LINE__, "step %d: %s", k, e.message);
+      break;
+    }
+  uint64_t h = dx_world_hash(w);
+  DX_EXPECT(w->broad_builds > 1);
+  fx_destroy(w);
+  dx_scene_destroy(s);
+  return h;
+}
+
+DX_TEST(shear_scene_same_hash_with_contact_cache_on_and_off) {
+  const uint64_t h0 = shear_hash(1, "contact.cache=false");
+  for (int t = 1; t <= 2; t++) {
+    const uint64_t on = shear_hash(t, "contact.cache=true");
+    const uint64_t off = t == 1 ? h0 : shear_hash(t, "contact.cache=false");
+    DX_EXPECT_MSG(on == h0 && off == h0, "%d threads: cache on %016llx, off %016llx, expected %016llx",
+                  t, (unsigned long long)on, (unsigned long long)off, (unsigned long long)h0);
+  }
+  omp_set_num_threads(2);
 }

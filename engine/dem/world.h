@@ -58,6 +58,9 @@ struct dx_world {
   uint8_t *bskip;
   double skin;             /* m */
   int64_t broad_builds;
+  /* narrow phase: candidate pairs run, and of those the ones whose memory
+   * (contact.cache) passed its check; counters for benchmarks */
+  int64_t narrow_pairs, narrow_hits;
   /* walls */
   int ngroups;
   dx_wall_group groups[16];
@@ -67,6 +70,9 @@ struct dx_world {
   int64_t step;
   double gravity[2];
   bool use_ref;            /* run the reference kernels (tests, benchmarks) */
+  bool two_pass;           /* with contact.cache, the narrow phase and the law as two stages
+                              rather than one pass over each contact (tests, benchmarks;
+                              the same bits either way) */
   bool has_gravity;
   dx_profile prof;
   /* initial poses for displacement/rotation fields */
