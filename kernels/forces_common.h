@@ -54,9 +54,12 @@ static inline void force_one(const dx_particles *p, const dx_overlap *ov,
     return;
   }
   double nx = ov->nx[k], ny = ov->ny[k], L = ov->chord[k];
+  int32_t i = c->i[k], j = c->j[k];
   double fel, px, py; /* elastic normal force (N), application point (m) */
   if (cp->law == DX_LAW_POLY) {
-    fel = cp->kn[k] * A / L; /* A/L: the mean depth (m) */
+    /* A/L: the mean depth (m), capped at the smaller bounding radius */
+    double ri = p->radius[i], rj = p->radius[j];
+    fel = dx_poly_fn(cp->kn[k], A, L, ri < rj ? ri : rj);
     px = ov->cx[k];
     py = ov->cy[k];
   } else {
@@ -65,7 +68,6 @@ static inline void force_one(const dx_particles *p, const dx_overlap *ov,
     py = 0.5 * (ov->ay[k] + ov->by[k]);
   }
   if (c->hold && c->hold[k] > 0.0) fel = force_held(c, k, fel, cp->release);
-  int32_t i = c->i[k], j = c->j[k];
   /* velocity of each body at the contact point: v + omega x r (m/s) */
   double vix = p->vx[i] - p->omega[i] * (py - p->y[i]);
   double viy = p->vy[i] + p->omega[i] * (px - p->x[i]);

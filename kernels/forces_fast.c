@@ -40,8 +40,12 @@ void DX_FN(dx_forces_range)(const dx_particles *p, const dx_overlap *ov,
     }
     dx_wd nx = dx_load(ov->nx + k), ny = dx_load(ov->ny + k), L = dx_load(ov->chord + k);
     dx_wd kn = dx_load(cp->kn + k), fel, px, py;
+    const int32_t *ii = c->i + k, *jj = c->j + k;
     if (poly) {
-      fel = dx_div(dx_mul(kn, A), L);
+      /* dx_poly_fn: the mean depth capped at the smaller bounding radius */
+      dx_wd dmax = dx_min(dx_gather(p->radius, ii), dx_gather(p->radius, jj));
+      dx_wm deep = dx_gt(A, dx_mul(L, dmax));
+      fel = dx_select(deep, dx_mul(kn, dmax), dx_div(dx_mul(kn, A), L));
       px = dx_load(ov->cx + k);
       py = dx_load(ov->cy + k);
     } else {
@@ -50,7 +54,6 @@ void DX_FN(dx_forces_range)(const dx_particles *p, const dx_overlap *ov,
       px = dx_mul(half, dx_add(dx_load(ov->ax + k), dx_load(ov->bx + k)));
       py = dx_mul(half, dx_add(dx_load(ov->ay + k), dx_load(ov->by + k)));
     }
-    const int32_t *ii = c->i + k, *jj = c->j + k;
     dx_wd oi = dx_gather(p->omega, ii), oj = dx_gather(p->omega, jj);
     dx_wd vix = dx_sub(dx_gather(p->vx, ii), dx_mul(oi, dx_sub(py, dx_gather(p->y, ii))));
     dx_wd viy = dx_add(dx_gather(p->vy, ii), dx_mul(oi, dx_sub(px, dx_gather(p->x, ii))));

@@ -1,7 +1,8 @@
 /* Reference contact law, one contact at a time.
  *
  * Normal force (N, >= 0, pushes j along n):
- *   poly:   fn = kn A / L            at the overlap centroid (A/L is the mean depth)
+ *   poly:   fn = kn A / L            at the overlap centroid (A/L is the mean depth,
+ *                                    capped at the smaller bounding radius: dx_poly_fn)
  *   energy: fn = kn A L / l0^2       at the chord midpoint; the potential
  *           W(A) = kn A^2 / (2 l0^2) and dA/dx_j = -L n make it conservative
  * plus optional viscous damping -cn vn (vn = relative normal velocity,

@@ -97,6 +97,18 @@ size_t dx_narrow_cached_fast(const dx_polys *polys, const int32_t *pi, const int
 /* ---- 4. contact forces ----------------------------------------------- */
 typedef enum dx_contact_law { DX_LAW_POLY = 0, DX_LAW_ENERGY = 1 } dx_contact_law;
 
+/* The poly law's elastic normal force (N): kn A / L, the mean depth A/L
+ * capped at dmax, the smaller bounding radius of the two particles (m).
+ * Without the cap the force is unbounded as a particle sinks whole into a
+ * neighbour (A its whole area, the chord L where it pokes out -> 0): a
+ * 9 cm fragment inside a 1 m particle at Table 3's stiffness read 3.2e8 N
+ * from a 0.4 mm chord and left the box at 4 700 m/s.  Depths below the cap
+ * (every contact of a sound packing: at K_N / (sigma_v t) = 10 the deepest
+ * are 41 % of a size) give kn A / L to the bit, as before the cap. */
+static inline double dx_poly_fn(double kn, double A, double L, double dmax) {
+  return A > L * dmax ? kn * dmax : kn * A / L;
+}
+
 /* Per-contact parameters resolved from the two materials (engine does it). */
 typedef struct dx_contact_params {
   dx_contact_law law;

@@ -56,6 +56,7 @@ static void fill(fixture *f) {
     p->torque[k] = sym(1e3);
     p->mass[k] = 100 + 900 * urand();
     p->inertia[k] = p->mass[k] * 0.1;
+    p->radius[k] = 0.05 + 0.5 * urand(); /* m: the poly law's depth cap */
     int kin = k % 50 == 0;
     p->inv_mass[k] = kin ? 0 : 1 / p->mass[k];
     p->inv_inertia[k] = kin ? 0 : 1 / p->inertia[k];
@@ -88,8 +89,10 @@ static void fill(fixture *f) {
      * 13 so some vectors have one holding lane among lanes that hold
      * nothing; some hold more than the whole force (fn clamps at 0) */
     c->hold[k] = k % 13 == 0 ? (k % 2 ? 4e3 : 40.0) * urand() : 0.0;
-    /* a quarter of the candidates do not overlap */
-    o->area[k] = k % 4 == 0 ? 0.0 : 1e-4 * urand();
+    /* a quarter of the candidates do not overlap; one in 7 of the others is
+     * a particle sunk whole into its neighbour (A/L far above the bounding
+     * radii: the poly law's depth cap, dx_poly_fn) */
+    o->area[k] = k % 4 == 0 ? 0.0 : (k % 7 == 3 ? 0.5 : 1e-4) * urand();
     double a = sym(3.2);
     o->nx[k] = cos(a), o->ny[k] = sin(a);
     o->chord[k] = 0.01 + 0.2 * urand();
@@ -261,6 +264,16 @@ DX_TEST(forces_obey_the_laws) {
   cp.law = DX_LAW_ENERGY;
   dx_forces_ref(&F.p, &F.ov, &cp, &F.c);
   DX_EXPECT_REL(F.c.fn[0], 2e7 * 1e-4 * 0.2 / (0.4 * 0.4), 1e-15);
+  /* a particle sunk whole: A/L = 50 m, capped at the smaller bounding radius */
+  F.p.radius[1] = 0.3, F.p.radius[2] = 0.05;
+  F.ov.area[0] = 1e-2, F.ov.chord[0] = 2e-4;
+  cp.law = DX_LAW_POLY;
+  dx_forces_ref(&F.p, &F.ov, &cp, &F.c);
+  DX_EXPECT_REL(F.c.fn[0], 2e7 * 0.05, 1e-15);
+  dx_forces_fast(&F.p, &F.ov, &cp, &F.c);
+  DX_EXPECT_REL(F.c.fn[0], 2e7 * 0.05, 1e-15);
+  F.ov.area[0] = 1e-4, F.ov.chord[0] = 0.2;
+  cp.law = DX_LAW_ENERGY;
   /* tangential slip: j moves along t = (0, 1) at 1 m/s for dt: ft = -ks dt,
    * capped at mu fn */
   F.p.vy[2] = 1.0;

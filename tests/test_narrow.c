@@ -1036,13 +1036,16 @@ static void cworld_init(cworld *w, const dx_pairs_file *pf, const double *x, con
   dx_particles *p = &w->p;
   p->count = p->capacity = np;
   p->x = calloc(np, 8), p->y = calloc(np, 8), p->vx = calloc(np, 8), p->vy = calloc(np, 8);
-  p->omega = calloc(np, 8);
+  p->omega = calloc(np, 8), p->radius = calloc(np, 8);
   uint64_t saved = rng_state;
   rng_state = 99;
   for (size_t q = 0; q < np; q++) {
     const int32_t b = pf->begin[q], m = pf->nverts[q];
     for (int v = 0; v < m; v++) p->x[q] += x[b + v] / m, p->y[q] += y[b + v] / m;
     p->vx[q] = urand() - 0.5, p->vy[q] = urand() - 0.5, p->omega[q] = 2 * urand() - 1;
+    /* the bounding radius (the poly law's depth cap) */
+    for (int v = 0; v < m; v++)
+      p->radius[q] = fmax(p->radius[q], hypot(x[b + v] - p->x[q], y[b + v] - p->y[q]));
   }
   dx_contacts *c = &w->c;
   c->count = c->capacity = n;
@@ -1062,7 +1065,7 @@ static void cworld_init(cworld *w, const dx_pairs_file *pf, const double *x, con
 }
 
 static void cworld_free(cworld *w) {
-  void *a[] = {w->p.x, w->p.y, w->p.vx, w->p.vy, w->p.omega, w->c.nx, w->c.ny, w->c.px,
+  void *a[] = {w->p.x, w->p.y, w->p.vx, w->p.vy, w->p.omega, w->p.radius, w->c.nx, w->c.ny, w->c.px,
                w->c.py, w->c.area, w->c.chord, w->c.fn, w->c.ft, w->c.l0, w->kn, w->ks, w->mu,
                w->cn, w->ov.ax, w->ov.ay, w->ov.bx, w->ov.by, w->c.i, w->c.j, w->c.slip,
                w->c.age, w->key};

@@ -155,7 +155,10 @@ static double overlap_with(const dx_world *w, const double *x, const double *y, 
  * force kernel's law (kernels/forces_common.h) without damping and hold. */
 static double elastic_fn(const dx_world *w, size_t m, double A, double L) {
   if (!(A > 0) || !(L > 0)) return 0;
-  if (w->scene->law == DX_LAW_POLY) return w->c_kn[m] * A / L;
+  if (w->scene->law == DX_LAW_POLY) {
+    double ri = w->p.radius[w->c.i[m]], rj = w->p.radius[w->c.j[m]];
+    return dx_poly_fn(w->c_kn[m], A, L, ri < rj ? ri : rj);
+  }
   return w->c_kn[m] * A * L / (w->c.l0[m] * w->c.l0[m]);
 }
 

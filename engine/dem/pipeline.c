@@ -59,12 +59,31 @@ static dx_status check_finite(const dx_world *w, dx_error *err) {
   for (size_t k = 0; k < p->count; k++) {
     if (p->flags[k] & DX_PF_KINEMATIC) continue;
     double step_len = hypot(p->vx[k], p->vy[k]) * w->dt;
-    if (step_len > p->radius[k])
+    if (!(step_len > p->radius[k])) continue;
+    /* what pushed it: its contact of largest normal force, as the force
+     * kernel left it (a newborn contact's hold, an overlap with a short
+     * chord under the poly law's K A / L, ...) */
+    const dx_contacts *c = &w->c;
+    int32_t best = -1;
+    for (int32_t q = w->inc_off ? w->inc_off[k] : 0; w->inc_off && q < w->inc_off[k + 1]; q++) {
+      int32_t m = w->inc_idx[q];
+      if (best < 0 || c->fn[m] > c->fn[best]) best = m;
+    }
+    if (best < 0)
       return dx_error_set(err, DX_ERR_NUMERIC,
                           "particle %d moved %.3g m in one step at step %lld, more than its size "
-                          "(%.3g m): the state is unstable, non-finite soon (dt %g s too large for "
-                          "the stiffness?)",
-                          p->id[k], step_len, (long long)w->step, p->radius[k], w->dt);
+                          "(%.3g m; area %.3g m^2): the state is unstable, non-finite soon (dt %g "
+                          "s too large for the stiffness?); it has no contact",
+                          p->id[k], step_len, (long long)w->step, p->radius[k], p->area[k], w->dt);
+    int32_t o = c->i[best] == (int32_t)k ? c->j[best] : c->i[best];
+    return dx_error_set(err, DX_ERR_NUMERIC,
+                        "particle %d moved %.3g m in one step at step %lld, more than its size "
+                        "(%.3g m; area %.3g m^2): the state is unstable, non-finite soon (dt %g s "
+                        "too large for the stiffness?); its largest contact force: %.3g N with "
+                        "particle %d (overlap %.3g m^2, chord %.3g m, age %d steps, held %.3g N)",
+                        p->id[k], step_len, (long long)w->step, p->radius[k], p->area[k], w->dt,
+                        c->fn[best], p->id[o], c->area[best], c->chord[best], c->age[best],
+                        c->hold ? c->hold[best] : 0.0);
   }
   return DX_OK;
 }
