@@ -8,7 +8,9 @@
  * The points: checkpoint-write (a checkpoint's bytes are in its .tmp file,
  * before the rename), fracture (inside the fracture stage, before its
  * splits), series-row (a series row written, before the flush), atomic-write
- * (run.json, snapshots/index.csv and other whole files, before the rename).
+ * (run.json, snapshots/index.csv and other whole files, before the rename),
+ * xfem-check (an error point: a particle's fracture check fails as a singular
+ * body does; the stage stops checking that particle and the run goes on).
  * One process-wide setting, read once; a test hook, never used otherwise. */
 #ifndef DX_BASE_FAULT_H
 #define DX_BASE_FAULT_H

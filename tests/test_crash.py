@@ -175,6 +175,33 @@ def test_kills_in_the_fracture_stage(tmp):
     return kills
 
 
+def test_a_failed_fracture_check_stops_that_particle_not_the_run(tmp):
+    """A particle's XFEM check that fails as a singular body does (its cracks
+    cut a part off) is dropped: the particle is no longer checked, run.json
+    counts it in failed_checks, and the run goes on to its end."""
+    base = ['scenes/direct-shear-small-be.json', '--set', 'shear_box.rld_end=0.004',
+            '--set', 'breakage.enabled=false']
+    bd = os.path.join(tmp, 'bd')
+    r = run(base + ['--out', bd])
+    expect(r.returncode == 0, r.stderr)
+    be = ['scenes/direct-shear-small-be.json', '--set', 'shear_box.rld_end=0.004', '--from',
+          os.path.join(bd, 'checkpoint-confined.dxc')]
+    ref, out = os.path.join(tmp, 'be-ref'), os.path.join(tmp, 'be-failed')
+    r = run(be + ['--out', ref])
+    expect(r.returncode == 0, r.stderr)
+    # the 300th check and every later one fail
+    r = run(be + ['--out', out], fault='fail:xfem-check:300')
+    expect(r.returncode == 0, f'exit {r.returncode}: {r.stderr}')
+    a = json.load(open(os.path.join(ref, 'run.json')))['breakage']
+    b = json.load(open(os.path.join(out, 'run.json')))['breakage']
+    done = lambda x: x['checks'] + x['skipped'] + x['screened']
+    print(f"  reference: {done(a)} checks, failed {a['failed_checks']}; injected: {done(b)} checks, "
+          f"failed {b['failed_checks']}")
+    expect(a['failed_checks'] == 0, 'failures in the reference run')
+    expect(b['failed_checks'] >= 1, 'no failed check counted')
+    expect(done(b) < done(a), 'the failed particles were checked again')
+
+
 def test_failed_writes_name_the_file_and_keep_the_last_checkpoint(tmp):
     ref = os.path.join(tmp, 'ref2')
     expect(run(FREE + ['--out', ref]).returncode == 0, 'reference run')

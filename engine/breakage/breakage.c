@@ -19,6 +19,7 @@
 #include <string.h>
 
 #include "base/error.h"
+#include "base/fault.h"
 #include "engine/breakage/breakage.h"
 #include "engine/breakage/breakage_internal.h"
 #include "engine/dem/contacts.h"
@@ -305,6 +306,9 @@ static dx_status initiate(dx_xfem_body *b, const dx_breakage *bs, dx_bk_job *j, 
 static dx_status check_one(const dx_world *w, dx_xfem_body *b, dx_xfem_worker *wk, dx_bk_job *j,
                            dx_error *err) {
   int32_t k = j->k;
+  /* the crash tests' error point: a singular body (the stage's way out) */
+  if (dx_fault_fails("xfem-check"))
+    return dx_error_set(err, DX_ERR_NUMERIC, "xfem: injected failure (DX_FAULT xfem-check)");
   if (dx_breakage_through_chord(b, j->p0, j->p1)) {
     j->through = true;
     return DX_OK;
@@ -438,6 +442,23 @@ dx_status dx_breakage_stage(dx_breakage_state *s, dx_world *w, dx_error *err) {
   /* serially, in particle order */
   for (size_t q = 0; q < nj; q++) {
     dx_bk_job *j = &jobs[q];
+    if (j->st == DX_ERR_NUMERIC && p->crack[j->k] >= 0) {
+      /* the cracked body's stiffness is singular (its cracks cut a part
+       * off, an island or a sliver the enrichment cannot hold): the piece
+       * would have to come off, which a two-fragment split cannot do.  The
+       * particle keeps what it has counted (cracked) and is no longer
+       * checked; the run goes on, and run.json counts it (failed_checks).
+       * Other numerical failures of one particle's XFEM check (a tip
+       * without a finite kink angle) take the same way out */
+      dx_xfem_body_destroy(s->body[p->crack[j->k]]);
+      s->body[p->crack[j->k]] = NULL;
+      p->flags[j->k] &= ~(uint32_t)DX_PF_BREAKABLE;
+      p->flags[j->k] |= DX_PF_CRACKED;
+      s->orig_cracked[s->root[j->k]] = 1;
+      j->through = false;
+      s->ctr.failed++;
+      continue;
+    }
     if (j->st != DX_OK) {
       if (err) *err = j->err;
       dx_error_prefix(err, "fracture check of particle %d at step %lld", p->id[j->k],

@@ -33,6 +33,8 @@ typedef struct dx_breakage_counters {
   int64_t screened;     /* particles skipped by the screen (no loaded contact) */
   int64_t skipped;      /* checks skipped: load vector within xfem.skip_tolerance of the
                            last quiet solve's */
+  int64_t failed;       /* particles whose body's stiffness turned singular (a part cut off
+                           by its cracks): no longer checked, the run goes on */
   int64_t solves;       /* XFEM solves */
   int64_t factorizations; /* numeric factorizations among them (the rest reuse the factor) */
   int64_t initiations;  /* cracks initiated (Hoek-Brown) */

@@ -22,7 +22,7 @@
  *   reserved, 0),
  *   f64 x[n], f64 y[n] (body frame).
  * Version 2 appends the skip's memory (docs/breakage.md, step 3):
- *   i64 skipped; u64 nmemo, then per quiet body: i32 particle, i32 slot,
+ *   i64 skipped, i64 failed; u64 nmemo, then per quiet body: i32 particle, i32 slot,
  *   i32 n, i32 reserved, f64 f[n] (its last solve's load vector).
  * Without it a resumed run would solve the checks the uninterrupted one
  * skips and compare later ones against other vectors.
@@ -92,6 +92,7 @@ void dx_breakage_save(const dx_breakage_state *s, const dx_world *w, dx_bytes_wr
     }
   }
   dx_bytes_put_i64(b, s->ctr.skipped);
+  dx_bytes_put_i64(b, s->ctr.failed);
   uint64_t nmemo = 0;
   for (size_t k = 0; k < p->count; k++)
     nmemo += has_memo(p->crack[k] >= 0 ? s->body[p->crack[k]] : NULL);
@@ -222,11 +223,11 @@ static dx_status parse_state(const unsigned char *data, size_t len, size_t np,
     }
   }
   if (ver[0] >= 2) {
-    int64_t skipped = dx_bytes_get_i64(&r);
+    int64_t skipped = dx_bytes_get_i64(&r), failed = dx_bytes_get_i64(&r);
     uint64_t nmemo = dx_bytes_get_u64(&r);
-    if (r.short_read || skipped < 0 || nmemo > np)
+    if (r.short_read || skipped < 0 || failed < 0 || nmemo > np)
       return dx_error_set(err, DX_ERR_CHECKPOINT, "crack state: bad skip memory header");
-    if (s) s->ctr.skipped = skipped;
+    if (s) s->ctr.skipped = skipped, s->ctr.failed = failed;
     for (uint64_t q = 0; q < nmemo; q++) {
       int32_t rec[4];
       dx_bytes_get(&r, rec, sizeof rec);

@@ -466,6 +466,7 @@ static dx_status run_json(driver *d, dx_run_summary *sum, dx_error *err) {
     cJSON_AddNumberToObject(b, "checks", (double)bc->checks);
     cJSON_AddNumberToObject(b, "screened", (double)bc->screened);
     cJSON_AddNumberToObject(b, "skipped", (double)bc->skipped);
+    cJSON_AddNumberToObject(b, "failed_checks", (double)bc->failed);
     cJSON_AddNumberToObject(b, "solves", (double)bc->solves);
     cJSON_AddNumberToObject(b, "factorizations", (double)bc->factorizations);
     cJSON_AddNumberToObject(b, "factorizations_reused", (double)(bc->solves - bc->factorizations));
