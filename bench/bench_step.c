@@ -1,5 +1,5 @@
 /* dexfem bench step [--n N] [--threads LIST] [--steps S] [--reps R] [--ref]
- *                   [--cache on|off|two|both|all]
+ *                   [--cache on|off|two|both|all] [--scene lattice|pyramid]
  * A generated dense random assembly settling under gravity in a box: the
  * full time step, particle-steps per second, the share of each stage, the
  * broad-phase rebuild frequency and the bytes per particle.  CSV on stdout.
@@ -7,7 +7,11 @@
  * the narrow phase and the law in one pass), two (on, the two as separate
  * stages), off; both = off and on, all = off, two and on, each thread count
  * run in each mode back to back, with the paired ratio to off and the
- * memory's hit rate. */
+ * memory's hit rate.
+ * --scene pyramid: instead of the lattice, the scene a Box2D user knows (its
+ * "large pyramid" benchmark): rows of 1 m boxes under gravity on a static
+ * ground, the smallest pyramid of at least N boxes (docs/benchmarks.md,
+ * "Against Box2D"; scenes/examples/pyramid-20.json is the 20-row one). */
 #include <math.h>
 #include <omp.h>
 #include <stdio.h>
@@ -110,12 +114,52 @@ static dx_scene *make_scene(long n, uint64_t seed) {
   return s;
 }
 
+/* A pyramid of `rows` rows of 1 m x 1 m boxes (row k from the bottom has
+ * rows - k boxes) on a static ground box, gravity -9.81 m/s^2: the layout of
+ * Box2D's large-pyramid benchmark, with gaps so that no two boxes touch at
+ * t = 0 (1 cm between the boxes of a row, 1 mm between rows: the pyramid
+ * settles by a fall of at most 1 mm a row).  The same positions as
+ * tools/box2d_compare.py writes for both engines. */
+static dx_scene *make_pyramid(long rows) {
+  dx_scene *s = calloc(1, sizeof *s);
+  s->nmaterials = 1;
+  dx_material *m = &s->materials[0];
+  strcpy(m->name, "rock");
+  m->density = 2500, m->kn = 2e7, m->ks = 2e7, m->mu = 0.6, m->mu_wall = 0.6, m->damping = 0.7;
+  m->young = 20e9, m->poisson = 0.2, m->sigma_ci = 30e6, m->m_i = 25, m->k_ic = 0.2e6;
+  s->dt_safety = 0.1, s->thickness = 1, s->law = DX_LAW_POLY, s->overlap_tol = 1e-3;
+  s->gravity[1] = -9.81;
+  const long n = rows * (rows + 1) / 2;
+  s->bodies = calloc((size_t)n + 1, sizeof *s->bodies);
+  const double pitch = 1.01, lift = 1.001; /* m, centre to centre */
+  for (long k = 0; k < rows; k++)
+    for (long q = 0; q < rows - k; q++) {
+      dx_scene_body *b = &s->bodies[s->nbodies++];
+      double cx = pitch * ((double)q + 0.5 * (double)k), cy = 0.5005 + lift * (double)k;
+      double xs[4] = {cx - 0.5, cx + 0.5, cx + 0.5, cx - 0.5};
+      double ys[4] = {cy - 0.5, cy - 0.5, cy + 0.5, cy + 0.5};
+      b->nverts = 4;
+      memcpy(b->vx, xs, sizeof xs);
+      memcpy(b->vy, ys, sizeof ys);
+    }
+  dx_scene_body *g = &s->bodies[s->nbodies++];
+  double x1 = pitch * (double)rows + 2;
+  double gx[4] = {-2, x1, x1, -2}, gy[4] = {-1, -1, 0, 0};
+  g->nverts = 4;
+  memcpy(g->vx, gx, sizeof gx);
+  memcpy(g->vy, gy, sizeof gy);
+  g->kinematic = true;
+  g->group = 1;
+  return s;
+}
+
 int dx_bench_step(int argc, char **argv) {
   long n = 10000;
   int steps = 200, reps = 3, ref = 0, nthreads = 2, threads[8] = {1, 2}, warmup = 50;
   /* mode per configuration: 0 cache off, 1 on in two stages, 2 on in one pass */
   int caches[3] = {2, 0, 0}, ncache = 1;
   static const char *const mode_name[3] = {"off", "two", "on"};
+  int pyramid = 0;
   for (int k = 0; k < argc; k++) {
     if (!strcmp(argv[k], "--n") && k + 1 < argc) n = atol(argv[++k]);
     else if (!strcmp(argv[k], "--steps") && k + 1 < argc) steps = atoi(argv[++k]);
@@ -123,6 +167,9 @@ int dx_bench_step(int argc, char **argv) {
     else if (!strcmp(argv[k], "--threads") && k + 1 < argc) nthreads = dx_bench_parse_int_list(argv[++k], threads, 8);
     else if (!strcmp(argv[k], "--warmup") && k + 1 < argc) warmup = atoi(argv[++k]);
     else if (!strcmp(argv[k], "--ref")) ref = 1;
+    else if (!strcmp(argv[k], "--scene") && k + 1 < argc && !strcmp(argv[k + 1], "lattice")) k++;
+    else if (!strcmp(argv[k], "--scene") && k + 1 < argc && !strcmp(argv[k + 1], "pyramid"))
+      pyramid = 1, k++;
     else if (!strcmp(argv[k], "--cache") && k + 1 < argc && !strcmp(argv[k + 1], "on")) k++;
     else if (!strcmp(argv[k], "--cache") && k + 1 < argc && !strcmp(argv[k + 1], "off"))
       caches[0] = 0, k++;
@@ -133,13 +180,18 @@ int dx_bench_step(int argc, char **argv) {
     else if (!strcmp(argv[k], "--cache") && k + 1 < argc && !strcmp(argv[k + 1], "all"))
       caches[0] = 0, caches[1] = 1, caches[2] = 2, ncache = 3, k++;
     else {
-      fprintf(stderr, "usage: dexfem bench step [--n N] [--threads 1,2] [--steps S] [--warmup W] [--reps R] [--ref] [--cache on|off|two|both|all]\n");
+      fprintf(stderr, "usage: dexfem bench step [--n N] [--threads 1,2] [--steps S] [--warmup W] [--reps R] [--ref] [--cache on|off|two|both|all] [--scene lattice|pyramid]\n");
       return 2;
     }
   }
   if (n < 1 || steps < 1 || reps < 1 || nthreads < 1) {
     fprintf(stderr, "bench step: --n, --steps, --reps and --threads must be positive\n");
     return 2;
+  }
+  long rows = 0;
+  if (pyramid) { /* the smallest pyramid of at least n boxes */
+    while (rows * (rows + 1) / 2 < n) rows++;
+    n = rows * (rows + 1) / 2;
   }
   printf("n,threads,kernels,steps,particle_steps_per_s_median,particle_steps_per_s_min,"
          "speedup_vs_first_paired_median,contacts,broad_rebuilds_per_step,"
@@ -167,7 +219,7 @@ int dx_bench_step(int argc, char **argv) {
       struct result *o = &res[q];
       omp_set_num_threads(threads[t]);
       long rss0 = rss_kib();
-      dx_scene *s = make_scene(n, 1);
+      dx_scene *s = pyramid ? make_pyramid(rows) : make_scene(n, 1);
       s->threads = threads[t];
       s->contact_cache = caches[q % ncache] > 0;
       dx_world *w = NULL;

@@ -10,6 +10,7 @@ void dx_cmd_bench_usage(FILE *f) {
   fprintf(f, "usage: dexfem bench contact|step|fracture|broad [options]\n"
              "  dexfem bench contact --pairs FILE [--reps N] [--threads 1,2]\n"
              "  dexfem bench step [--n N] [--threads 1,2] [--steps S] [--warmup W] [--reps R] [--ref]\n"
+             "                    [--cache on|off|two|both|all] [--scene lattice|pyramid]\n"
              "  dexfem bench fracture [--threads LIST] [--reps N] [--n PARTICLES] [--h FRAC]\n"
              "                        [--accuracy-csv FILE] [--only particle,batch,refactor,accuracy]\n"
              "                        [--malloc-keep]\n"

@@ -1,0 +1,266 @@
+#!/usr/bin/python3
+"""The accuracy-cost table of the DEM step (issue #14 item 4; docs/benchmarks.md,
+"Accuracy and cost of the DEM step").
+
+Two measures of the error, both against the same law's smallest time step:
+
+- energy: a free cloud of 36 frictionless, undamped polygons with no gravity
+  and no walls, thrown together so that they collide, rebound and fly apart
+  (a closed system: no external work).  Total energy is kinetic while no
+  contact is open, so the series' kinetic_energy on the rows with
+  n_contacts = 0 is the total energy there; the drift is
+  max |KE / KE(t=0) - 1| over those rows (every collision's error adds in).
+  The energy law should conserve it to O(dt^2); the poly law has no
+  potential (docs/physics.md) and is shown for comparison.
+- shear: phi (phi_macro) and e (void_ratio) along a BD direct shear test
+  (scenes/direct-shear-small.json by default), smoothed over 0.5 % RLD and
+  interpolated onto the reference run's RLD, max |dphi| (degrees) and max
+  |de| along RLD against the run with the smallest dt_safety, same law and
+  seed; mean and largest over the seeds.
+
+Cost: run.json counters.wall_s and steps (one thread).  The skin is
+contact.skin (m; 0 = automatic, 0.1 x mean radius): its rows use the
+default dt_safety 0.2 of the shear scenes and are compared with the same
+reference.
+
+usage: tools/study_step.py [--exe build/dexfem] [--out results/study-step]
+                           [--dt 0.05,0.1,0.2,0.3] [--laws poly,energy]
+                           [--seeds 1,2,3] [--skins 0.005,0.05] [--skin-dt 0.2]
+                           [--scene scenes/direct-shear-small.json]
+                           [--rld-end 0.12] [--threads 1] [--figure F]
+Runs already finished in OUT (run.json present) are not run again."""
+import argparse
+import csv
+import json
+import math
+import os
+import random
+import subprocess
+import sys
+
+import numpy as np
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def read_series(path):
+    with open(path) as f:
+        rows = list(csv.DictReader(f))
+    return {k: np.array([float(r[k]) if r[k] not in ('', 'nan') else math.nan for r in rows])
+            for k in rows[0]}
+
+
+def smooth(x, y, width):
+    """Mean of y over a window of `width` in x centred on each point."""
+    out = np.empty_like(y)
+    for i, xi in enumerate(x):
+        out[i] = np.nanmean(y[np.abs(x - xi) <= 0.5 * width])
+    return out
+
+
+def cloud_scene(seed):
+    """36 polygons (4 to 7 sides, circumradius 0.27 m) on a 0.7 m lattice,
+    velocities towards the centre (0.8 1/s x distance) plus a random
+    +-0.5 m/s, spins +-1 rad/s: 1 to 3 s of collisions, then free flight."""
+    rnd = random.Random(seed)
+    parts, n = [], 6
+    c = 0.7 * (n - 1) / 2
+    for i in range(n):
+        for j in range(n):
+            k = 4 + (i + j) % 4
+            x, y = 0.7 * i, 0.7 * j
+            a0 = rnd.uniform(0, 2 * math.pi)
+            v = [[round(x + 0.27 * math.cos(a0 + 2 * math.pi * q / k), 12),
+                  round(y + 0.27 * math.sin(a0 + 2 * math.pi * q / k), 12)] for q in range(k)]
+            parts.append({'vertices': v,
+                          'velocity': [0.8 * (c - x) + rnd.uniform(-0.5, 0.5),
+                                       0.8 * (c - y) + rnd.uniform(-0.5, 0.5)],
+                          'omega': rnd.uniform(-1, 1)})
+    return {'name': 'energy-cloud', 'gravity': [0, 0], 'time': {'duration': 6.0},
+            'materials': [{'name': 'rock', 'density': 2500, 'kn': 2e7, 'ks': 2e7, 'mu': 0,
+                           'mu_wall': 0, 'damping': 0, 'viscous': 0}],
+            'particles': parts, 'output': {'interval': 20}}
+
+
+def run(a, scene, d, sets):
+    if os.path.exists(os.path.join(d, 'run.json')):
+        return
+    cmd = [a.exe, 'run', scene, '--out', d, '--no-figures', '--quiet', '--threads', a.threads]
+    for s in sets:
+        cmd += ['--set', s]
+    if os.path.isdir(d):
+        cmd += ['--force']
+    print('study:', ' '.join(os.path.relpath(c, ROOT) if c.startswith(ROOT) else c for c in cmd),
+          file=sys.stderr, flush=True)
+    r = subprocess.run(cmd)
+    if r.returncode != 0:
+        print(f'study: run {d} failed ({r.returncode})', file=sys.stderr)
+
+
+def counters(d):
+    c = json.load(open(os.path.join(d, 'run.json')))['counters']
+    return c['wall_s'], c['steps']
+
+
+def energy_drift(d):
+    s = read_series(os.path.join(d, 'series.csv'))
+    free = s['n_contacts'] == 0
+    ke0 = s['kinetic_energy'][0]
+    # after the last contact: the net error of every collision
+    last = np.nonzero(~free)[0]
+    ke_end = s['kinetic_energy'][-1]
+    return (float(np.max(np.abs(s['kinetic_energy'][free] / ke0 - 1))),
+            float(ke_end / ke0 - 1), int(last[-1]) < len(free) - 1 if len(last) else True)
+
+
+def shear_curves(d):
+    s = read_series(os.path.join(d, 'series.csv'))
+    sh = s['phase'] == 4
+    rld = s['rld'][sh]
+    return rld, smooth(rld, s['phi_macro'][sh], 0.005), smooth(rld, s['void_ratio'][sh], 0.005)
+
+
+def shear_error(d, ref):
+    r0, p0, e0 = shear_curves(ref)
+    r1, p1, e1 = shear_curves(d)
+    m = (r0 >= r1.min()) & (r0 <= r1.max())
+    return (float(np.max(np.abs(np.interp(r0[m], r1, p1) - p0[m]))),
+            float(np.max(np.abs(np.interp(r0[m], r1, e1) - e0[m]))))
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument('--exe', default=os.path.join(ROOT, 'build', 'dexfem'))
+    ap.add_argument('--out', default='results/study-step')
+    ap.add_argument('--dt', default='0.05,0.1,0.2,0.3')
+    ap.add_argument('--laws', default='poly,energy')
+    ap.add_argument('--seeds', default='1,2,3')
+    ap.add_argument('--skins', default='0.005,0.05', help='contact.skin values (m) besides 0 = automatic')
+    ap.add_argument('--skin-dt', default='0.2')
+    ap.add_argument('--scene', default='scenes/direct-shear-small.json')
+    ap.add_argument('--rld-end', default='0.12')
+    ap.add_argument('--threads', default='1')
+    ap.add_argument('--figure', default=None, help='the figure (default OUT/study-step.png)')
+    a = ap.parse_args()
+    a.exe = os.path.abspath(a.exe)
+    dts = [float(x) for x in a.dt.split(',')]
+    laws = a.laws.split(',')
+    seeds = [int(x) for x in a.seeds.split(',')]
+    skins = [float(x) for x in a.skins.split(',')] if a.skins else []
+    skin_dt = float(a.skin_dt)
+    dref = min(dts)
+    os.makedirs(a.out, exist_ok=True)
+    scene = a.scene if os.path.isabs(a.scene) else os.path.join(ROOT, a.scene)
+
+    # energy: the cloud, one scene per seed
+    for sd in seeds:
+        cs = os.path.join(a.out, f'cloud-s{sd}.json')
+        json.dump(cloud_scene(sd), open(cs, 'w'), indent=1)
+        for law in laws:
+            for dt in dts:
+                run(a, cs, os.path.join(a.out, 'energy', f'{law}-dt{dt:g}-s{sd}'),
+                    [f'contact.law={law}', f'time.dt_safety={dt:g}'])
+    # shear: seed-major, so a study cut short has every setting of one seed
+    confs = [(law, dt, 0.0) for law in laws for dt in dts] + \
+            [(law, skin_dt, sk) for law in laws for sk in skins]
+    for sd in seeds:
+        for law, dt, sk in confs:
+            run(a, scene, shear_dir(a, law, dt, sk, sd),
+                [f'contact.law={law}', f'time.dt_safety={dt:g}', f'contact.skin={sk:g}',
+                 f'seed={sd}', 'breakage.enabled=false', f'shear_box.rld_end={a.rld_end}'])
+    table(a, laws, dts, skins, skin_dt, seeds, dref, confs)
+
+
+def shear_dir(a, law, dt, sk, sd):
+    return os.path.join(a.out, 'shear', f'{law}-dt{dt:g}-skin{sk:g}-s{sd}')
+
+
+def table(a, laws, dts, skins, skin_dt, seeds, dref, confs):
+    rows = []
+    for law, dt, sk in confs:
+        ed, wall_e, steps_e, dphi, de, wall, steps = [], [], [], [], [], [], []
+        for sd in seeds:
+            d = os.path.join(a.out, 'energy', f'{law}-dt{dt:g}-s{sd}')
+            if sk == 0 and os.path.exists(os.path.join(d, 'run.json')):
+                ed.append(energy_drift(d)[0])
+                w, n = counters(d)
+                wall_e.append(w), steps_e.append(n)
+            d = shear_dir(a, law, dt, sk, sd)
+            # a skin's row against the automatic skin at the same dt (the
+            # skin changes when the broad phase rebuilds, not the physics)
+            ref = shear_dir(a, law, dref if sk == 0 else skin_dt, 0.0, sd)
+            if os.path.exists(os.path.join(d, 'run.json')) and os.path.exists(os.path.join(ref, 'run.json')):
+                p, e = shear_error(d, ref)
+                dphi.append(p), de.append(e)
+                w, n = counters(d)
+                wall.append(w), steps.append(n)
+        rows.append(dict(law=law, dt=dt, skin=sk, drift=ed, wall_e=wall_e, steps_e=steps_e,
+                         dphi=dphi, de=de, wall=wall, steps=steps))
+
+    def mm(v, f):
+        return f'{f(np.mean(v))} (max {f(np.max(v))})' if v else 'n/a'
+
+    print(f'| law | dt_safety | skin (m) | energy drift, cloud | cloud steps | cloud wall (s) | '
+          f'max \\|Δφ\\| (°) | max \\|Δe\\| | shear steps | shear wall (s) | wall / wall(dt {skin_dt:g}) |')
+    print('|---|---|---|---|---|---|---|---|---|---|---|')
+    base = {r['law']: np.mean(r['wall']) for r in rows if r['dt'] == skin_dt and r['skin'] == 0 and r['wall']}
+    for r in rows:
+        sk = 'auto' if r['skin'] == 0 else f'{r["skin"]:g}'
+        print(f'| {r["law"]} | {r["dt"]:g} | {sk} | '
+              f'{mm(r["drift"], lambda x: f"{x:.2e}") if r["skin"] == 0 else "—"} | '
+              f'{np.mean(r["steps_e"]):.0f} | {np.mean(r["wall_e"]):.2f} | '
+              f'{mm(r["dphi"], lambda x: f"{x:.3f}")} | {mm(r["de"], lambda x: f"{x:.4f}")} | '
+              f'{np.mean(r["steps"]):.0f} | {np.mean(r["wall"]):.1f} | '
+              f'{np.mean(r["wall"]) / base[r["law"]]:.2f} |'
+              if r['steps'] and r['steps_e'] else
+              f'| {r["law"]} | {r["dt"]:g} | {sk} | — | — | — | '
+              f'{mm(r["dphi"], lambda x: f"{x:.3f}")} | {mm(r["de"], lambda x: f"{x:.4f}")} | '
+              f'{np.mean(r["steps"]) if r["steps"] else math.nan:.0f} | '
+              f'{np.mean(r["wall"]) if r["wall"] else math.nan:.1f} | '
+              f'{np.mean(r["wall"]) / base.get(r["law"], math.nan) if r["wall"] else math.nan:.2f} |')
+    json.dump(rows, open(os.path.join(a.out, 'study-step.json'), 'w'), indent=1)
+    figure(a, rows, laws, seeds, dref)
+
+
+def figure(a, rows, laws, seeds, dref):
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(1, 3, figsize=(14, 4.2))
+    for law, mk in zip(laws, 'os'):
+        rr = [r for r in rows if r['law'] == law and r['skin'] == 0 and r['dt'] != dref and r['wall']]
+        if rr and all(r['drift'] for r in rr) and law == 'energy':
+            ax[0].loglog([np.mean(r['steps_e']) for r in rr], [np.mean(r['drift']) for r in rr],
+                         mk + '-', label=law)
+            for r in rr:
+                ax[0].annotate(f'{r["dt"]:g}', (np.mean(r['steps_e']), np.mean(r['drift'])),
+                               textcoords='offset points', xytext=(4, 4), fontsize=8)
+        for k, key, lab in ((1, 'dphi', 'max |Δφ| (°)'), (2, 'de', 'max |Δe|')):
+            ax[k].plot([np.mean(r['wall']) for r in rr], [np.mean(r[key]) for r in rr], mk + '-', label=law)
+            for r in rr:
+                ax[k].annotate(f'{r["dt"]:g}', (np.mean(r['wall']), np.mean(r[key])),
+                               textcoords='offset points', xytext=(4, 4), fontsize=8)
+            ax[k].set_ylabel(lab)
+            ax[k].set_xlabel('shear test wall time, 1 thread (s)')
+        rs = [r for r in rows if r['law'] == law and r['skin'] != 0 and r['wall']]
+        for r in rs:
+            for k, key in ((1, 'dphi'), (2, 'de')):
+                ax[k].plot(np.mean(r['wall']), np.mean(r[key]), 'x', color='k')
+                ax[k].annotate(f'skin {r["skin"]:g}', (np.mean(r['wall']), np.mean(r[key])),
+                               textcoords='offset points', xytext=(4, -10), fontsize=7)
+    ax[0].set_xlabel('steps (cloud, 6 s)')
+    ax[0].set_ylabel('energy drift, max |E/E0 - 1|')
+    ax[0].set_title('energy law, free frictionless cloud')
+    ax[1].set_title(f'φ vs dt_safety {dref:g}, mean of {len(seeds)} seeds')
+    ax[2].set_title(f'e vs dt_safety {dref:g}, mean of {len(seeds)} seeds')
+    for x in ax:
+        x.grid(alpha=0.3)
+        x.legend()
+    fig.tight_layout()
+    out = a.figure or os.path.join(a.out, 'study-step.png')
+    fig.savefig(out, dpi=110)
+    print(f'study: figure {out}', file=sys.stderr)
+
+
+if __name__ == '__main__':
+    main()
