@@ -140,6 +140,8 @@ def main():
     ap.add_argument('--scene', default='scenes/direct-shear-small.json')
     ap.add_argument('--rld-end', default='0.12')
     ap.add_argument('--threads', default='1')
+    ap.add_argument('--timing-reps', type=int, default=3,
+                    help='interleaved timing repetitions of the first seed (0: none)')
     ap.add_argument('--figure', default=None, help='the figure (default OUT/study-step.png)')
     a = ap.parse_args()
     a.exe = os.path.abspath(a.exe)
@@ -151,6 +153,7 @@ def main():
     dref = min(dts)
     os.makedirs(a.out, exist_ok=True)
     scene = a.scene if os.path.isabs(a.scene) else os.path.join(ROOT, a.scene)
+    a.scene_path = scene
 
     # energy: the cloud, one scene per seed
     for sd in seeds:
@@ -168,20 +171,53 @@ def main():
             run(a, scene, shear_dir(a, law, dt, sk, sd),
                 [f'contact.law={law}', f'time.dt_safety={dt:g}', f'contact.skin={sk:g}',
                  f'seed={sd}', 'breakage.enabled=false', f'shear_box.rld_end={a.rld_end}'])
-    table(a, laws, dts, skins, skin_dt, seeds, dref, confs)
+    timing = timing_runs(a, confs, seeds[0], skin_dt) if a.timing_reps > 0 else {}
+    table(a, laws, dts, skins, skin_dt, seeds, dref, confs, timing)
+
+
+def timing_runs(a, confs, sd, skin_dt):
+    """The cost, measured as the issue asks on a shared machine: every
+    configuration of one seed run again --timing-reps times, the repetitions
+    interleaved (rep 1: every configuration, rep 2: ...), so a slow spell
+    hits all of them; per configuration the median over the repetitions of
+    its wall time over that repetition's run of the same law at dt_safety
+    skin_dt with the automatic skin."""
+    walls = {c: [] for c in confs}
+    for k in range(a.timing_reps):
+        for law, dt, sk in confs:
+            d = os.path.join(a.out, 'timing', f'{law}-dt{dt:g}-skin{sk:g}-s{sd}-r{k}')
+            run(a, a.scene_path, d, [f'contact.law={law}', f'time.dt_safety={dt:g}', f'contact.skin={sk:g}',
+                                     f'seed={sd}', 'breakage.enabled=false',
+                                     f'shear_box.rld_end={a.rld_end}'])
+            walls[(law, dt, sk)].append(counters(d)[0])
+    out = {}
+    for law, dt, sk in confs:
+        base = walls[(law, skin_dt, 0.0)]
+        out[(law, dt, sk)] = (float(np.median(walls[(law, dt, sk)])),
+                              float(np.median([w / b for w, b in zip(walls[(law, dt, sk)], base)])))
+    return out
 
 
 def shear_dir(a, law, dt, sk, sd):
     return os.path.join(a.out, 'shear', f'{law}-dt{dt:g}-skin{sk:g}-s{sd}')
 
 
-def table(a, laws, dts, skins, skin_dt, seeds, dref, confs):
+def mean_curve(dirs, grid):
+    """The seed-mean smoothed phi and e of the runs in dirs on an RLD grid."""
+    cs = [shear_curves(d) for d in dirs]
+    return (np.mean([np.interp(grid, r, p) for r, p, e in cs], axis=0),
+            np.mean([np.interp(grid, r, e) for r, p, e in cs], axis=0))
+
+
+def table(a, laws, dts, skins, skin_dt, seeds, dref, confs, timing=None):
+    done = lambda d: os.path.exists(os.path.join(d, 'run.json'))
+    grid = np.linspace(0, float(a.rld_end), int(round(float(a.rld_end) / 0.001)) + 1)
     rows = []
     for law, dt, sk in confs:
-        ed, wall_e, steps_e, dphi, de, wall, steps = [], [], [], [], [], [], []
+        ed, wall_e, steps_e, dphi, de, wall, steps, e0, peak, hashes = [], [], [], [], [], [], [], [], [], []
         for sd in seeds:
             d = os.path.join(a.out, 'energy', f'{law}-dt{dt:g}-s{sd}')
-            if sk == 0 and os.path.exists(os.path.join(d, 'run.json')):
+            if sk == 0 and done(d):
                 ed.append(energy_drift(d)[0])
                 w, n = counters(d)
                 wall_e.append(w), steps_e.append(n)
@@ -189,73 +225,111 @@ def table(a, laws, dts, skins, skin_dt, seeds, dref, confs):
             # a skin's row against the automatic skin at the same dt (the
             # skin changes when the broad phase rebuilds, not the physics)
             ref = shear_dir(a, law, dref if sk == 0 else skin_dt, 0.0, sd)
-            if os.path.exists(os.path.join(d, 'run.json')) and os.path.exists(os.path.join(ref, 'run.json')):
+            if done(d) and done(ref):
                 p, e = shear_error(d, ref)
                 dphi.append(p), de.append(e)
                 w, n = counters(d)
                 wall.append(w), steps.append(n)
+                r, ps, es = shear_curves(d)
+                e0.append(float(es[0])), peak.append(float(np.nanmax(ps)))
+                # the skin's rows: is the series the reference's, byte for byte?
+                # (the state hash covers the candidate list, which the skin sets)
+                hashes.append(open(os.path.join(d, 'series.csv'), 'rb').read() ==
+                              open(os.path.join(ref, 'series.csv'), 'rb').read())
+        # the seed-mean curves against the reference's seed-mean curves
+        ds = [shear_dir(a, law, dt, sk, sd) for sd in seeds]
+        rs = [shear_dir(a, law, dref if sk == 0 else skin_dt, 0.0, sd) for sd in seeds]
+        if all(map(done, ds + rs)):
+            p1, e1 = mean_curve(ds, grid)
+            p0, e0m = mean_curve(rs, grid)
+            mphi, me = float(np.max(np.abs(p1 - p0))), float(np.max(np.abs(e1 - e0m)))
+        else:
+            mphi = me = math.nan
         rows.append(dict(law=law, dt=dt, skin=sk, drift=ed, wall_e=wall_e, steps_e=steps_e,
-                         dphi=dphi, de=de, wall=wall, steps=steps))
+                         dphi=dphi, de=de, wall=wall, steps=steps, e0=e0, peak=peak,
+                         mean_dphi=mphi, mean_de=me, same_hash=bool(hashes) and all(hashes)))
+    # the yardstick: how far apart two seeds are at the reference dt
+    floor = {}
+    for law in laws:
+        ds = [shear_dir(a, law, dref, 0.0, sd) for sd in seeds]
+        pairs = [(x, y) for i, x in enumerate(ds) for y in ds[i + 1:] if done(x) and done(y)]
+        if pairs:
+            ee = [shear_error(x, y) for x, y in pairs]
+            floor[law] = (float(np.mean([p for p, e in ee])), float(np.mean([e for p, e in ee])))
 
     def mm(v, f):
         return f'{f(np.mean(v))} (max {f(np.max(v))})' if v else 'n/a'
 
+    def nz(v, f):
+        return f(np.mean(v)) if v else 'n/a'
+
     print(f'| law | dt_safety | skin (m) | energy drift, cloud | cloud steps | cloud wall (s) | '
-          f'max \\|Δφ\\| (°) | max \\|Δe\\| | shear steps | shear wall (s) | wall / wall(dt {skin_dt:g}) |')
-    print('|---|---|---|---|---|---|---|---|---|---|---|')
+          f'max \\|Δφ\\| (°), per seed | max \\|Δe\\|, per seed | \\|Δφ\\| (°) of the seed mean | '
+          f'\\|Δe\\| of the seed mean | e0 | peak φ (°) | shear steps | shear wall (s) | '
+          f'wall / wall(dt {skin_dt:g}) | seed {seeds[0]} wall, median (s) | '
+          f'paired ratio to dt {skin_dt:g}, auto skin |')
+    print('|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|')
+    tm = timing or {}
     base = {r['law']: np.mean(r['wall']) for r in rows if r['dt'] == skin_dt and r['skin'] == 0 and r['wall']}
     for r in rows:
         sk = 'auto' if r['skin'] == 0 else f'{r["skin"]:g}'
+        same = ' (series.csv identical)' if r['skin'] != 0 and r['same_hash'] else ''
         print(f'| {r["law"]} | {r["dt"]:g} | {sk} | '
-              f'{mm(r["drift"], lambda x: f"{x:.2e}") if r["skin"] == 0 else "—"} | '
-              f'{np.mean(r["steps_e"]):.0f} | {np.mean(r["wall_e"]):.2f} | '
-              f'{mm(r["dphi"], lambda x: f"{x:.3f}")} | {mm(r["de"], lambda x: f"{x:.4f}")} | '
-              f'{np.mean(r["steps"]):.0f} | {np.mean(r["wall"]):.1f} | '
-              f'{np.mean(r["wall"]) / base[r["law"]]:.2f} |'
-              if r['steps'] and r['steps_e'] else
-              f'| {r["law"]} | {r["dt"]:g} | {sk} | — | — | — | '
-              f'{mm(r["dphi"], lambda x: f"{x:.3f}")} | {mm(r["de"], lambda x: f"{x:.4f}")} | '
-              f'{np.mean(r["steps"]) if r["steps"] else math.nan:.0f} | '
-              f'{np.mean(r["wall"]) if r["wall"] else math.nan:.1f} | '
-              f'{np.mean(r["wall"]) / base.get(r["law"], math.nan) if r["wall"] else math.nan:.2f} |')
-    json.dump(rows, open(os.path.join(a.out, 'study-step.json'), 'w'), indent=1)
-    figure(a, rows, laws, seeds, dref)
+              f'{mm(r["drift"], lambda x: f"{x:.1e}") if r["drift"] else "—"} | '
+              f'{nz(r["steps_e"], lambda x: f"{x:.0f}") if r["drift"] else "—"} | '
+              f'{nz(r["wall_e"], lambda x: f"{x:.2f}") if r["drift"] else "—"} | '
+              f'{mm(r["dphi"], lambda x: f"{x:.2f}")}{same} | {mm(r["de"], lambda x: f"{x:.4f}")} | '
+              f'{r["mean_dphi"]:.2f} | {r["mean_de"]:.4f} | {nz(r["e0"], lambda x: f"{x:.4f}")} | '
+              f'{nz(r["peak"], lambda x: f"{x:.1f}")} | {nz(r["steps"], lambda x: f"{x:.0f}")} | '
+              f'{nz(r["wall"], lambda x: f"{x:.1f}")} | '
+              f'{np.mean(r["wall"]) / base[r["law"]] if r["wall"] and r["law"] in base else math.nan:.2f} | '
+              f'{tm.get((r["law"], r["dt"], r["skin"]), (math.nan,))[0]:.2f} | '
+              f'{tm.get((r["law"], r["dt"], r["skin"]), (0, math.nan))[1]:.2f} |')
+        r['timing'] = tm.get((r['law'], r['dt'], r['skin']))
+    for law, (p, e) in floor.items():
+        print(f'\nseed-to-seed at dt_safety {dref:g}, {law}: max |Δφ| {p:.2f}°, max |Δe| {e:.4f} '
+              f'(mean over the pairs of seeds)')
+    json.dump({'rows': rows, 'seed_to_seed': floor}, open(os.path.join(a.out, 'study-step.json'), 'w'),
+              indent=1)
+    figure(a, rows, laws, seeds, dref, floor)
 
 
-def figure(a, rows, laws, seeds, dref):
+def figure(a, rows, laws, seeds, dref, floor):
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
     fig, ax = plt.subplots(1, 3, figsize=(14, 4.2))
-    for law, mk in zip(laws, 'os'):
+
+    def cost(r):  # the interleaved median where measured, else the seeds' mean
+        return r['timing'][0] if r.get('timing') else np.mean(r['wall'])
+
+    for law, mk, col in zip(laws, 'os', ('C0', 'C1')):
+        rr = [r for r in rows if r['law'] == law and r['skin'] == 0 and r['drift']]
+        ax[0].loglog([r['dt'] for r in rr], [np.mean(r['drift']) for r in rr], mk + '-', color=col,
+                     label=f'{law} (mean of {len(seeds)} seeds)')
         rr = [r for r in rows if r['law'] == law and r['skin'] == 0 and r['dt'] != dref and r['wall']]
-        if rr and all(r['drift'] for r in rr) and law == 'energy':
-            ax[0].loglog([np.mean(r['steps_e']) for r in rr], [np.mean(r['drift']) for r in rr],
-                         mk + '-', label=law)
+        for k, key, lab in ((1, 'dphi', 'max |Δφ| along RLD (°)'), (2, 'de', 'max |Δe| along RLD')):
+            ax[k].plot([cost(r) for r in rr], [np.mean(r[key]) for r in rr], mk + '-', color=col,
+                       label=f'{law}, vs dt_safety {dref:g}')
             for r in rr:
-                ax[0].annotate(f'{r["dt"]:g}', (np.mean(r['steps_e']), np.mean(r['drift'])),
+                ax[k].annotate(f'{r["dt"]:g}', (cost(r), np.mean(r[key])),
                                textcoords='offset points', xytext=(4, 4), fontsize=8)
-        for k, key, lab in ((1, 'dphi', 'max |Δφ| (°)'), (2, 'de', 'max |Δe|')):
-            ax[k].plot([np.mean(r['wall']) for r in rr], [np.mean(r[key]) for r in rr], mk + '-', label=law)
-            for r in rr:
-                ax[k].annotate(f'{r["dt"]:g}', (np.mean(r['wall']), np.mean(r[key])),
-                               textcoords='offset points', xytext=(4, 4), fontsize=8)
+            if law in floor:
+                ax[k].axhline(floor[law][k - 1], ls=':', color=col, label=f'{law}: seed to seed at {dref:g}')
             ax[k].set_ylabel(lab)
-            ax[k].set_xlabel('shear test wall time, 1 thread (s)')
+            ax[k].set_xlabel('shear test wall time, seed 1, 1 thread (s)')
         rs = [r for r in rows if r['law'] == law and r['skin'] != 0 and r['wall']]
-        for r in rs:
-            for k, key in ((1, 'dphi'), (2, 'de')):
-                ax[k].plot(np.mean(r['wall']), np.mean(r[key]), 'x', color='k')
-                ax[k].annotate(f'skin {r["skin"]:g}', (np.mean(r['wall']), np.mean(r[key])),
-                               textcoords='offset points', xytext=(4, -10), fontsize=7)
-    ax[0].set_xlabel('steps (cloud, 6 s)')
-    ax[0].set_ylabel('energy drift, max |E/E0 - 1|')
-    ax[0].set_title('energy law, free frictionless cloud')
-    ax[1].set_title(f'φ vs dt_safety {dref:g}, mean of {len(seeds)} seeds')
-    ax[2].set_title(f'e vs dt_safety {dref:g}, mean of {len(seeds)} seeds')
+        for k, key in ((1, 'dphi'), (2, 'de')):
+            ax[k].plot([cost(r) for r in rs], [np.mean(r[key]) for r in rs], 'x', color=col,
+                       label=f'{law}, skins ' + ', '.join(f"{r['skin']:g}" for r in rs) + ' m vs auto')
+    ax[0].set_xlabel('time.dt_safety')
+    ax[0].set_ylabel('max |E/E0 - 1| while no contact is open')
+    ax[0].set_title('energy drift, free frictionless cloud')
+    ax[1].set_title(f'φ, direct-shear-small, {len(seeds)} seeds')
+    ax[2].set_title(f'e, direct-shear-small, {len(seeds)} seeds')
     for x in ax:
         x.grid(alpha=0.3)
-        x.legend()
+        x.legend(fontsize=7)
     fig.tight_layout()
     out = a.figure or os.path.join(a.out, 'study-step.png')
     fig.savefig(out, dpi=110)
