@@ -110,14 +110,18 @@ def run_dexfem(a, scene, kn, tag, dts=0.1):
            '--set', f'materials[0].kn={kn:.17g}', '--set', f'materials[0].ks={kn:.17g}',
            '--set', f'time.dt_safety={dts:g}']
     subprocess.run(cmd, check=True)
-    c = json.load(open(os.path.join(d, 'run.json')))['counters']
+    rj = json.load(open(os.path.join(d, 'run.json')))
+    c = rj['counters']
+    # the pipeline's stages only: what Box2D's timer covers (b2World_Step),
+    # without the series rows' analysis, the output and the world's creation
+    step_s = sum(st['seconds'] for st in rj['stages'])
     with open(os.path.join(d, 'series.csv')) as f:
         rows = list(csv.DictReader(f))
     t_end = float(rows[-1]['time'])
     late = [r for r in rows if float(r['time']) >= 0.5 * t_end]
     om = [float(r['overlap_mean']) for r in late if r['overlap_mean'] not in ('', 'nan')]
     ox = [float(r['overlap_max']) for r in late if r['overlap_max'] not in ('', 'nan')]
-    return {'wall_s': c['wall_s'], 'steps': c['steps'], 'sim_s': c['simulated_time_s'], 'dt': c['dt_s'],
+    return {'wall_s': c['wall_s'], 'step_s': step_s, 'steps': c['steps'], 'sim_s': c['simulated_time_s'], 'dt': c['dt_s'],
             'pen_mean': D_BOX * statistics.mean(om), 'pen_max': D_BOX * max(ox),
             'ke_end': float(rows[-1]['kinetic_energy']), 'cmd': ' '.join(cmd)}
 
@@ -175,26 +179,30 @@ def main():
 
     print(f'pyramid of {a.rows} rows ({n} boxes), {a.duration:g} s simulated, 1 thread, '
           f'median of {a.reps} runs')
-    print('| engine | settings | steps / simulated s | force passes / simulated s | wall / simulated s (ms) | '
-          'box-steps / s (M) | penetration mean (mm) | penetration max (mm) |')
-    print('|---|---|---|---|---|---|---|---|')
+    print('| engine | settings | steps / simulated s | force passes / simulated s | '
+          'stepping time / simulated s (ms) | whole run / simulated s (ms) | box-steps / s (M) | '
+          'penetration mean (mm) | penetration max (mm) |')
+    print('|---|---|---|---|---|---|---|---|---|')
     for s, rr in b2.items():
         w = statistics.median(r['wall_s'] for r in rr)
         r = rr[0]
         print(f'| Box2D | {a.hz:g} Hz, {s} substeps, contact hertz {r["contact_hertz"]:g} | {a.hz:g} | '
-              f'{a.hz * s:g} | {1e3 * w / a.duration:.2f} | {n * r["steps"] / w / 1e6:.2f} | '
+              f'{a.hz * s:g} | {1e3 * w / a.duration:.2f} | {1e3 * w / a.duration:.2f} | '
+              f'{n * r["steps"] / w / 1e6:.2f} | '
               f'{1e3 * statistics.median(x["pen_mean"] for x in rr):.2f} | '
               f'{1e3 * max(x["pen_max"] for x in rr):.2f} |')
         res.append(dict(engine='box2d', substeps=s, wall=w, runs=rr))
     for (kn, t), rr in dx.items():
         w = statistics.median(r['wall_s'] for r in rr)
+        ws = statistics.median(r['step_s'] for r in rr)
         r = rr[0]
         sps = r['steps'] / r['sim_s']
         print(f'| dexfem | kn {kn:.3g} N/m, dt_safety {t:g} (dt {1e3 * r["dt"]:.3f} ms), poly law | '
-              f'{sps:.0f} | {sps:.0f} | {1e3 * w / r["sim_s"]:.2f} | {n * r["steps"] / w / 1e6:.2f} | '
+              f'{sps:.0f} | {sps:.0f} | {1e3 * ws / r["sim_s"]:.2f} | {1e3 * w / r["sim_s"]:.2f} | '
+              f'{n * r["steps"] / ws / 1e6:.2f} | '
               f'{1e3 * statistics.median(x["pen_mean"] for x in rr):.2f} | '
               f'{1e3 * max(x["pen_max"] for x in rr):.2f} |')
-        res.append(dict(engine='dexfem', kn=kn, dt_safety=t, wall=w, runs=rr))
+        res.append(dict(engine='dexfem', kn=kn, dt_safety=t, wall=w, step=ws, runs=rr))
     print('\ndexfem commands:')
     for rr in dx.values():
         print('  ' + rr[0]['cmd'].replace(ROOT + '/', ''))
