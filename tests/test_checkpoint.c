@@ -327,6 +327,49 @@ DX_TEST(confined_checkpoint_takes_the_scenes_damping) {
   dx_scene_destroy(s);
 }
 
+/* A confined sample sheared at another time step: the loaded world's dt is
+ * this scene's dt_safety times the same sqrt(m/k) (the time step study of
+ * docs/benchmarks.md shears one sample at several); under the same
+ * dt_safety the file's dt is kept to the bit; a checkpoint part way through
+ * a phase (class 0) still refuses another dt_safety. */
+DX_TEST(confined_checkpoint_takes_the_scenes_time_step) {
+  dx_scene *s = scene(NULL);
+  dx_world *a = world(s);
+  steps(a, -1);
+  char path[512], mid[512];
+  snprintf(path, sizeof path, "%s", path_in_tmp("confined-dt.dxc"));
+  snprintf(mid, sizeof mid, "%s", path_in_tmp("mid-dt.dxc"));
+  dx_error e = {0};
+  DX_EXPECT_MSG(dx_checkpoint_write(fx_sim_of(a), path, &e) == DX_OK, "write: %s", e.message);
+  const double dt0 = a->dt, safety0 = s->dt_safety;
+  steps(a, 50);
+  DX_EXPECT_MSG(dx_checkpoint_write(fx_sim_of(a), mid, &e) == DX_OK, "write: %s", e.message);
+  fx_destroy(a);
+  dx_scene *same = scene(NULL), *half = scene("time.dt_safety=0.05"), *fixed = scene("time.dt=1e-5");
+  dx_world *b = world(same), *c = world(half), *d = world(fixed);
+  DX_EXPECT_MSG(dx_checkpoint_read(fx_sim_of(b), path, &e) == DX_OK, "same dt: %s", e.message);
+  DX_EXPECT_MSG(dx_checkpoint_read(fx_sim_of(c), path, &e) == DX_OK, "dt_safety 0.05: %s", e.message);
+  DX_EXPECT_MSG(dx_checkpoint_read(fx_sim_of(d), path, &e) == DX_OK, "dt 1e-5: %s", e.message);
+  DX_EXPECT(b->dt == dt0);
+  DX_EXPECT_NEAR(c->dt, dt0 * 0.05 / safety0, 1e-15 * dt0);
+  DX_EXPECT(d->dt == 1e-5);
+  /* the half step shears: the state stays finite and the protocol runs */
+  steps(c, 200);
+  DX_EXPECT(isfinite(c->p.x[0]) && isfinite(c->p.vx[0]));
+  dx_world *m = world(half);
+  e.message[0] = 0;
+  DX_EXPECT(dx_checkpoint_read(fx_sim_of(m), mid, &e) != DX_OK);
+  DX_EXPECT_MSG(strstr(e.message, "dt_safety") != NULL, "%s", e.message);
+  fx_destroy(b);
+  fx_destroy(c);
+  fx_destroy(d);
+  fx_destroy(m);
+  dx_scene_destroy(same);
+  dx_scene_destroy(half);
+  dx_scene_destroy(fixed);
+  dx_scene_destroy(s);
+}
+
 DX_TEST(checkpoint_write_is_atomic) {
   dx_scene *s = scene(NULL);
   dx_world *w = world(s);

@@ -86,7 +86,10 @@ static uint64_t fnv64(uint64_t h, const void *data, size_t n) {
  *    shear_box.sigma_v (the protocol re-confines the sample to it),
  *    shear_box.rld_end, shear_box.rld_rate and every material's damping and
  *    viscous (the dissipation acts on motion; the confined sample is the
- *    same sample under another one, which the study of the peak needs). */
+ *    same sample under another one, which the study of the peak needs),
+ *    and time.dt_safety and time.dt (one sample sheared at several time
+ *    steps isolates the step's error from the sample's: docs/benchmarks.md,
+ *    "Accuracy and cost of the DEM step"). */
 #define CLASS_ANY 0u
 #define CLASS_SHEAR_START 1u
 static cJSON *hashed_copy(const cJSON *root, uint32_t cls) {
@@ -97,6 +100,11 @@ static cJSON *hashed_copy(const cJSON *root, uint32_t cls) {
     static const char *const free_keys[] = {"sigma_v", "rld_end", "rld_rate"};
     for (size_t k = 0; k < sizeof free_keys / sizeof free_keys[0]; k++)
       cJSON_DeleteItemFromObjectCaseSensitive(sb, free_keys[k]);
+  }
+  cJSON *tm = cJSON_GetObjectItemCaseSensitive(c, "time");
+  if (tm && cls == CLASS_SHEAR_START) {
+    cJSON_DeleteItemFromObjectCaseSensitive(tm, "dt_safety");
+    cJSON_DeleteItemFromObjectCaseSensitive(tm, "dt");
   }
   cJSON *mats = cJSON_GetObjectItemCaseSensitive(c, "materials");
   if (cls == CLASS_SHEAR_START && cJSON_IsArray(mats))
@@ -715,8 +723,8 @@ dx_status dx_checkpoint_read(dx_sim *sim, const char *path, dx_error *err) {
   }
   const char *may = h.reserved0 == CLASS_SHEAR_START
                         ? "breakage, xfem, output, threads, name, time.steps, time.duration, "
-                          "shear_box.sigma_v, shear_box.rld_end, shear_box.rld_rate and "
-                          "materials[].damping and .viscous"
+                          "shear_box.sigma_v, shear_box.rld_end, shear_box.rld_rate, "
+                          "time.dt_safety, time.dt and materials[].damping and .viscous"
                         : "breakage, xfem, output, threads, name, time.steps and time.duration";
   const sec *scnj = NULL;
   for (int k = 0; k < ns; k++)
@@ -768,11 +776,16 @@ dx_status dx_checkpoint_read(dx_sim *sim, const char *path, dx_error *err) {
     goto done;
   }
   /* the confined sample, loaded for another sigma_v: re-confined first */
-  double old_sv = NAN;
+  double old_sv = NAN, old_safety = NAN, old_dt = 0; /* time.dt: 0 = derived */
   if (h.reserved0 == CLASS_SHEAR_START && scnj) {
     cJSON *old = cJSON_ParseWithLength((const char *)scnj->data, scnj->len);
     const cJSON *sv = cJSON_GetObjectItemCaseSensitive(cJSON_GetObjectItemCaseSensitive(old, "shear_box"), "sigma_v");
     if (cJSON_IsNumber(sv)) old_sv = sv->valuedouble;
+    const cJSON *tm = cJSON_GetObjectItemCaseSensitive(old, "time");
+    const cJSON *sf = cJSON_GetObjectItemCaseSensitive(tm, "dt_safety");
+    const cJSON *fd = cJSON_GetObjectItemCaseSensitive(tm, "dt");
+    if (cJSON_IsNumber(sf)) old_safety = sf->valuedouble;
+    if (cJSON_IsNumber(fd)) old_dt = fd->valuedouble;
     cJSON_Delete(old);
   }
   st = apply(sim, path, secs, ns, err);
@@ -781,6 +794,15 @@ dx_status dx_checkpoint_read(dx_sim *sim, const char *path, dx_error *err) {
   if (st == DX_OK) dx_contacts_refresh_dissipation(sim->w);
   if (st == DX_OK && sim->protocol && isfinite(old_sv) && old_sv != sim->scene->shear.sigma_v)
     dx_protocol_reconfine(sim->protocol, sim->w);
+  /* a confined sample sheared at another time step: dt from this scene's
+   * dt_safety (or fixed dt) and the loaded particles, as world creation
+   * computes it.  Only when the scene asks for another step, so a load
+   * under the same one keeps the file's dt to the bit.  The file's
+   * velocities are at t - dt_old/2 and the first step advances them by the
+   * new dt: an O(dt) shift of their time level on a sample at rest. */
+  if (st == DX_OK && h.reserved0 == CLASS_SHEAR_START &&
+      (old_safety != sim->scene->dt_safety || old_dt != sim->scene->dt) && isfinite(old_safety))
+    dx_world_update_dt(sim->w);
   if (st == DX_OK) dx_sim_rearm(sim);
 done:
   dx_scene_destroy(reread);
