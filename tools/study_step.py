@@ -82,10 +82,10 @@ def cloud_scene(seed):
             'particles': parts, 'output': {'interval': 20}}
 
 
-def run(a, scene, d, sets):
+def run(a, scene, d, sets, extra=()):
     if os.path.exists(os.path.join(d, 'run.json')):
         return
-    cmd = [a.exe, 'run', scene, '--out', d, '--no-figures', '--quiet', '--threads', a.threads]
+    cmd = [a.exe, 'run', scene, '--out', d, '--no-figures', '--quiet', '--threads', a.threads, *extra]
     for s in sets:
         cmd += ['--set', s]
     if os.path.isdir(d):
@@ -99,7 +99,8 @@ def run(a, scene, d, sets):
 
 def counters(d):
     c = json.load(open(os.path.join(d, 'run.json')))['counters']
-    return c['wall_s'], c['steps']
+    # this invocation's steps: a run --from a checkpoint counts from it
+    return c['wall_s'], c.get('steps_this_invocation', c['steps'])
 
 
 def energy_drift(d):
@@ -140,6 +141,9 @@ def main():
     ap.add_argument('--scene', default='scenes/direct-shear-small.json')
     ap.add_argument('--rld-end', default='0.12')
     ap.add_argument('--threads', default='1')
+    ap.add_argument('--chaos-dt', type=float, default=0.0505,
+                    help='a dt_safety 1 %% off the smallest, sheared from the same sample: how far '
+                         'a change too small to matter moves the chaotic path (the yardstick)')
     ap.add_argument('--timing-reps', type=int, default=3,
                     help='interleaved timing repetitions of the first seed (0: none)')
     ap.add_argument('--figure', default=None, help='the figure (default OUT/study-step.png)')
@@ -171,6 +175,17 @@ def main():
             run(a, scene, shear_dir(a, law, dt, sk, sd),
                 [f'contact.law={law}', f'time.dt_safety={dt:g}', f'contact.skin={sk:g}',
                  f'seed={sd}', 'breakage.enabled=false', f'shear_box.rld_end={a.rld_end}'])
+    # the same confined sample sheared at every dt: the reference run's
+    # checkpoint-confined.dxc (dt_safety may differ from it, docs/direct-shear.md),
+    # so the difference is the step's, not the preparation's
+    for sd in seeds:
+        for law in laws:
+            ck = os.path.join(shear_dir(a, law, dref, 0.0, sd), 'checkpoint-confined.dxc')
+            for dt in dts + [a.chaos_dt]:
+                if dt != dref and os.path.exists(ck):
+                    run(a, scene, same_dir(a, law, dt, sd),
+                        [f'contact.law={law}', f'time.dt_safety={dt:g}', f'seed={sd}',
+                         'breakage.enabled=false', f'shear_box.rld_end={a.rld_end}'], ['--from', ck])
     timing = timing_runs(a, confs, seeds[0], skin_dt) if a.timing_reps > 0 else {}
     table(a, laws, dts, skins, skin_dt, seeds, dref, confs, timing)
 
@@ -196,6 +211,10 @@ def timing_runs(a, confs, sd, skin_dt):
         out[(law, dt, sk)] = (float(np.median(walls[(law, dt, sk)])),
                               float(np.median([w / b for w, b in zip(walls[(law, dt, sk)], base)])))
     return out
+
+
+def same_dir(a, law, dt, sd):
+    return os.path.join(a.out, 'same-sample', f'{law}-dt{dt:g}-s{sd}')
 
 
 def shear_dir(a, law, dt, sk, sd):
@@ -245,7 +264,16 @@ def table(a, laws, dts, skins, skin_dt, seeds, dref, confs, timing=None):
             mphi, me = float(np.max(np.abs(p1 - p0))), float(np.max(np.abs(e1 - e0m)))
         else:
             mphi = me = math.nan
-        rows.append(dict(law=law, dt=dt, skin=sk, drift=ed, wall_e=wall_e, steps_e=steps_e,
+        same_phi, same_e, same_steps, same_wall = [], [], [], []
+        for sd in seeds:
+            d, ref = same_dir(a, law, dt, sd), shear_dir(a, law, dref, 0.0, sd)
+            if sk == 0 and done(d) and done(ref):
+                p, e = shear_error(d, ref)
+                same_phi.append(p), same_e.append(e)
+                w, n = counters(d)
+                same_steps.append(n), same_wall.append(w)
+        rows.append(dict(same_phi=same_phi, same_e=same_e, same_steps=same_steps, same_wall=same_wall,
+                         law=law, dt=dt, skin=sk, drift=ed, wall_e=wall_e, steps_e=steps_e,
                          dphi=dphi, de=de, wall=wall, steps=steps, e0=e0, peak=peak,
                          mean_dphi=mphi, mean_de=me, same_hash=bool(hashes) and all(hashes)))
     # the yardstick: how far apart two seeds are at the reference dt
@@ -286,53 +314,83 @@ def table(a, laws, dts, skins, skin_dt, seeds, dref, confs, timing=None):
               f'{tm.get((r["law"], r["dt"], r["skin"]), (math.nan,))[0]:.2f} | '
               f'{tm.get((r["law"], r["dt"], r["skin"]), (0, math.nan))[1]:.2f} |')
         r['timing'] = tm.get((r['law'], r['dt'], r['skin']))
+    print('\nthe same confined sample (the reference run\'s checkpoint-confined.dxc) sheared at each dt:')
+    print(f'| law | dt_safety | max \\|Δφ\\| (°) vs dt_safety {dref:g}, mean of the seeds (largest) | '
+          f'max \\|Δe\\| (largest) | shearing steps | shearing wall (s) |')
+    print('|---|---|---|---|---|---|')
+    # the yardstick row: a 1 % change of the smallest dt
+    for law in laws:
+        for sd in seeds:
+            d, ref = same_dir(a, law, a.chaos_dt, sd), shear_dir(a, law, dref, 0.0, sd)
+            if done(d) and done(ref):
+                p, e = shear_error(d, ref)
+                w, n = counters(d)
+                floor.setdefault(('chaos', law), []).append((p, e, n, w))
+    for r in rows + [dict(law=law, dt=a.chaos_dt, same_phi=[x[0] for x in floor[('chaos', law)]],
+                          same_e=[x[1] for x in floor[('chaos', law)]],
+                          same_steps=[x[2] for x in floor[('chaos', law)]],
+                          same_wall=[x[3] for x in floor[('chaos', law)]])
+                     for law in laws if ('chaos', law) in floor]:
+        if r.get('same_phi'):
+            print(f'| {r["law"]} | {r["dt"]:g} | {mm(r["same_phi"], lambda x: f"{x:.2f}")} | '
+                  f'{mm(r["same_e"], lambda x: f"{x:.4f}")} | {np.mean(r["same_steps"]):.0f} | '
+                  f'{np.mean(r["same_wall"]):.2f} |')
+    chaos = {k[1]: v for k, v in floor.items() if isinstance(k, tuple)}
+    floor = {k: v for k, v in floor.items() if not isinstance(k, tuple)}
     for law, (p, e) in floor.items():
         print(f'\nseed-to-seed at dt_safety {dref:g}, {law}: max |Δφ| {p:.2f}°, max |Δe| {e:.4f} '
               f'(mean over the pairs of seeds)')
-    json.dump({'rows': rows, 'seed_to_seed': floor}, open(os.path.join(a.out, 'study-step.json'), 'w'),
+    json.dump({'rows': rows, 'seed_to_seed': floor, 'chaos': chaos}, open(os.path.join(a.out, 'study-step.json'), 'w'),
               indent=1)
-    figure(a, rows, laws, seeds, dref, floor)
+    figure(a, rows, laws, seeds, dref, floor, chaos)
 
 
-def figure(a, rows, laws, seeds, dref, floor):
+def figure(a, rows, laws, seeds, dref, floor, chaos):
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
-    fig, ax = plt.subplots(1, 3, figsize=(14, 4.2))
-
-    def cost(r):  # the interleaved median where measured, else the seeds' mean
-        return r['timing'][0] if r.get('timing') else np.mean(r['wall'])
-
+    fig, ax = plt.subplots(1, 4, figsize=(17, 4.2))
     for law, mk, col in zip(laws, 'os', ('C0', 'C1')):
-        rr = [r for r in rows if r['law'] == law and r['skin'] == 0 and r['drift']]
-        ax[0].loglog([r['dt'] for r in rr], [np.mean(r['drift']) for r in rr], mk + '-', color=col,
-                     label=f'{law} (mean of {len(seeds)} seeds)')
-        rr = [r for r in rows if r['law'] == law and r['skin'] == 0 and r['dt'] != dref and r['wall']]
-        for k, key, lab in ((1, 'dphi', 'max |Δφ| along RLD (°)'), (2, 'de', 'max |Δe| along RLD')):
-            ax[k].plot([cost(r) for r in rr], [np.mean(r[key]) for r in rr], mk + '-', color=col,
-                       label=f'{law}, vs dt_safety {dref:g}')
-            for r in rr:
-                ax[k].annotate(f'{r["dt"]:g}', (cost(r), np.mean(r[key])),
-                               textcoords='offset points', xytext=(4, 4), fontsize=8)
+        rr = [r for r in rows if r['law'] == law and r['skin'] == 0]
+        ax[0].loglog([r['dt'] for r in rr if r['drift']], [np.mean(r['drift']) for r in rr if r['drift']],
+                     mk + '-', color=col, label=law)
+        rd = [r for r in rr if r['dt'] != dref and r['wall']]
+        for k, key, same, lab in ((1, 'dphi', 'same_phi', 'max |Δφ| along RLD (°)'),
+                                  (2, 'de', 'same_e', 'max |Δe| along RLD')):
+            ax[k].plot([r['dt'] for r in rd], [np.mean(r[key]) for r in rd], mk + '--', color=col,
+                       label=f'{law}: each run prepares its sample')
+            rs = [r for r in rd if r[same]]
+            ax[k].plot([r['dt'] for r in rs], [np.mean(r[same]) for r in rs], mk + '-', color=col,
+                       label=f'{law}: one confined sample')
             if law in floor:
-                ax[k].axhline(floor[law][k - 1], ls=':', color=col, label=f'{law}: seed to seed at {dref:g}')
+                ax[k].axhline(floor[law][k - 1], ls=':', color=col, label=f'{law}: seed to seed')
+            if law in chaos:
+                ax[k].axhline(np.mean([x[k - 1] for x in chaos[law]]), ls='-.', color=col, lw=0.8,
+                              label=f'{law}: one sample, dt_safety {a.chaos_dt:g}')
             ax[k].set_ylabel(lab)
-            ax[k].set_xlabel('shear test wall time, seed 1, 1 thread (s)')
-        rs = [r for r in rows if r['law'] == law and r['skin'] != 0 and r['wall']]
-        for k, key in ((1, 'dphi'), (2, 'de')):
-            ax[k].plot([cost(r) for r in rs], [np.mean(r[key]) for r in rs], 'x', color=col,
-                       label=f'{law}, skins ' + ', '.join(f"{r['skin']:g}" for r in rs) + ' m vs auto')
+            ax[k].set_xlabel('time.dt_safety')
+        rt = [r for r in rr if r.get('timing')]
+        ax[3].plot([r['dt'] for r in rt], [r['timing'][1] for r in rt], mk + '-', color=col,
+                   label=f'{law}, automatic skin')
+        rk = [r for r in rows if r['law'] == law and r['skin'] != 0 and r.get('timing')]
+        for r in rk:
+            ax[3].plot(r['dt'], r['timing'][1], 'x', color=col)
+            ax[3].annotate(f'skin {r["skin"]:g} m', (r['dt'], r['timing'][1]), textcoords='offset points',
+                           xytext=(4, 0), fontsize=7, color=col)
     ax[0].set_xlabel('time.dt_safety')
     ax[0].set_ylabel('max |E/E0 - 1| while no contact is open')
     ax[0].set_title('energy drift, free frictionless cloud')
-    ax[1].set_title(f'φ, direct-shear-small, {len(seeds)} seeds')
-    ax[2].set_title(f'e, direct-shear-small, {len(seeds)} seeds')
+    ax[1].set_title(f'φ vs dt_safety {dref:g}, mean of {len(seeds)} seeds')
+    ax[2].set_title(f'e vs dt_safety {dref:g}, mean of {len(seeds)} seeds')
+    ax[3].set_title('cost: shear test wall time, seed 1')
+    ax[3].set_xlabel('time.dt_safety')
+    ax[3].set_ylabel('wall / wall at 0.2 (median of paired ratios)')
     for x in ax:
         x.grid(alpha=0.3)
         x.legend(fontsize=7)
     fig.tight_layout()
     out = a.figure or os.path.join(a.out, 'study-step.png')
-    fig.savefig(out, dpi=110)
+    fig.savefig(out, dpi=100)
     print(f'study: figure {out}', file=sys.stderr)
 
 
