@@ -158,31 +158,35 @@ def main():
     n = a.rows * (a.rows + 1) // 2
 
     res = []
-    # interleaved repetitions: a slow spell of a shared machine hits every engine
     b2 = {int(s): [] for s in a.substeps.split(',')}
-    for _ in range(a.reps):
-        for s in b2:
-            b2[s].append(run_box2d(exe, a.rows, a.duration, a.hz, s))
-    first = run_dexfem(a, scene, a.kn, 'kn0')
     # the stiffness at which dexfem's deepest overlap is Box2D's deepest
-    # penetration at its fewest substeps (depth ~ load / kn)
-    target = min(r['pen_max'] for r in b2[min(b2)])
+    # penetration at its fewest substeps (depth ~ load / kn): one run of each first
+    b2[min(b2)].append(run_box2d(exe, a.rows, a.duration, a.hz, min(b2)))
+    first = run_dexfem(a, scene, a.kn, 'kn0')
+    target = b2[min(b2)][0]['pen_max']
     kn1 = a.kn * first['pen_max'] / target
     dts = [float(x) for x in a.dt_safety.split(',')]
     dx = {(a.kn, 0.1): [first]}
     dx.update({(kn1, t): [] for t in dts})
+    # then the repetitions, both engines interleaved (rep 1: every Box2D and
+    # dexfem configuration, rep 2: ...), so a slow spell of a shared machine
+    # hits all of them; the ratios are the medians of the per-repetition ones
     for r in range(a.reps):
+        for s in b2:
+            if r or s != min(b2):
+                b2[s].append(run_box2d(exe, a.rows, a.duration, a.hz, s))
         if r:
             dx[(a.kn, 0.1)].append(run_dexfem(a, scene, a.kn, f'kn0-r{r}'))
         for t in dts:
             dx[(kn1, t)].append(run_dexfem(a, scene, kn1, f'kn1-dt{t:g}-r{r}', t))
+    base = b2[min(b2)]
 
     print(f'pyramid of {a.rows} rows ({n} boxes), {a.duration:g} s simulated, 1 thread, '
           f'median of {a.reps} runs')
     print('| engine | settings | steps / simulated s | force passes / simulated s | '
           'stepping time / simulated s (ms) | whole run / simulated s (ms) | box-steps / s (M) | '
-          'penetration mean (mm) | penetration max (mm) |')
-    print('|---|---|---|---|---|---|---|---|---|')
+          'penetration mean (mm) | penetration max (mm) | stepping time / Box2D\'s (paired median) |')
+    print('|---|---|---|---|---|---|---|---|---|---|')
     for s, rr in b2.items():
         w = statistics.median(r['wall_s'] for r in rr)
         r = rr[0]
@@ -190,7 +194,8 @@ def main():
               f'{a.hz * s:g} | {1e3 * w / a.duration:.2f} | {1e3 * w / a.duration:.2f} | '
               f'{n * r["steps"] / w / 1e6:.2f} | '
               f'{1e3 * statistics.median(x["pen_mean"] for x in rr):.2f} | '
-              f'{1e3 * max(x["pen_max"] for x in rr):.2f} |')
+              f'{1e3 * max(x["pen_max"] for x in rr):.2f} | '
+              f'{statistics.median(x["wall_s"] / y["wall_s"] for x, y in zip(rr, base)):.2f} |')
         res.append(dict(engine='box2d', substeps=s, wall=w, runs=rr))
     for (kn, t), rr in dx.items():
         w = statistics.median(r['wall_s'] for r in rr)
@@ -201,7 +206,8 @@ def main():
               f'{sps:.0f} | {sps:.0f} | {1e3 * ws / r["sim_s"]:.2f} | {1e3 * w / r["sim_s"]:.2f} | '
               f'{n * r["steps"] / ws / 1e6:.2f} | '
               f'{1e3 * statistics.median(x["pen_mean"] for x in rr):.2f} | '
-              f'{1e3 * max(x["pen_max"] for x in rr):.2f} |')
+              f'{1e3 * max(x["pen_max"] for x in rr):.2f} | '
+              f'{statistics.median(x["step_s"] * a.duration / x["sim_s"] / y["wall_s"] for x, y in zip(rr, base)):.2f} |')
         res.append(dict(engine='dexfem', kn=kn, dt_safety=t, wall=w, step=ws, runs=rr))
     print('\ndexfem commands:')
     for rr in dx.values():
