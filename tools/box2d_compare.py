@@ -9,7 +9,9 @@ https://github.com/erincatto/box2d (v3.x, the API of v3.1/v3.2).  The script
 builds its library with cmake (no samples, no tests) under --build, compiles
 tools/box2d_pyramid.c against it, and runs
 
-  Box2D:  box2d_pyramid ROWS DURATION HZ SUBSTEPS   (one thread, no sleeping)
+  Box2D:  box2d_pyramid ROWS DURATION HZ SUBSTEPS   (one thread, no sleeping;
+          its timer covers b2World_Step only; dexfem's "stepping time" is
+          the sum of its pipeline stages in run.json, the same work)
   dexfem: dexfem run PYRAMID.json --threads 1 --set materials[0].kn=...
 
 dexfem's penetration is set by the contact stiffness (depth ~ load / kn):
@@ -26,8 +28,8 @@ equal-area diameter of a 1 m box, 1.128 m).  For a flat box-on-box contact
 the two agree; when a box tilts the point depth is the larger.
 
 usage: tools/box2d_compare.py --box2d DIR [--build DIR] [--rows 20]
-          [--duration 10] [--hz 60] [--substeps 4,8] [--reps 3]
-          [--exe build/dexfem] [--out results/box2d-compare]
+          [--duration 10] [--hz 60] [--substeps 4,8] [--dt-safety 0.1,0.3]
+          [--kn 2e7] [--reps 3] [--exe build/dexfem] [--out results/box2d-compare]
        tools/box2d_compare.py --write-scene FILE [--rows 20] [--duration 10]
           (the dexfem scene only; scenes/examples/pyramid-20.json is
           `--write-scene scenes/examples/pyramid-20.json`)"""
