@@ -16,19 +16,26 @@ Two measures of the error, both against the same law's smallest time step:
   (scenes/direct-shear-small.json by default), smoothed over 0.5 % RLD and
   interpolated onto the reference run's RLD, max |dphi| (degrees) and max
   |de| along RLD against the run with the smallest dt_safety, same law and
-  seed; mean and largest over the seeds.
+  seed; mean and largest over the seeds.  Twice: each run preparing its own
+  sample (the whole protocol at that dt), and the reference's confined
+  checkpoint sheared at each dt (--from), with a 1 % change of the smallest
+  dt (--chaos-dt) as the yardstick of the path's chaos; and the distance
+  between two seeds at the smallest dt as the sample-to-sample yardstick.
 
-Cost: run.json counters.wall_s and steps (one thread).  The skin is
-contact.skin (m; 0 = automatic, 0.1 x mean radius): its rows use the
-default dt_safety 0.2 of the shear scenes and are compared with the same
-reference.
+Cost: run.json counters.wall_s and steps (one thread), and the first seed's
+runs repeated --timing-reps times with every configuration interleaved (the
+median of the ratios to dt_safety --skin-dt within each repetition).  The
+skin is contact.skin (m; 0 = automatic, 0.1 x mean radius): its rows use
+dt_safety --skin-dt and are compared with the automatic skin there.
 
 usage: tools/study_step.py [--exe build/dexfem] [--out results/study-step]
                            [--dt 0.05,0.1,0.2,0.3] [--laws poly,energy]
                            [--seeds 1,2,3] [--skins 0.005,0.05] [--skin-dt 0.2]
                            [--scene scenes/direct-shear-small.json]
-                           [--rld-end 0.12] [--threads 1] [--figure F]
-Runs already finished in OUT (run.json present) are not run again."""
+                           [--rld-end 0.12] [--chaos-dt 0.0505]
+                           [--timing-reps 3] [--threads 1] [--figure F]
+Runs already finished in OUT (run.json present) are not run again, so the
+same command redraws the tables and the figure."""
 import argparse
 import csv
 import json
