@@ -649,25 +649,18 @@ static int cached_pair8(const dx_polys *polys, int32_t i, int32_t j, dx_overlap 
   const unsigned kind = DX_NKEY_KIND(*key), ka = DX_NKEY_A(*key);
   const int32_t bi = polys->begin[i], ni = polys->count[i];
   const int32_t bj = polys->begin[j], nj = polys->count[j];
-  if (kind == 1 && (int)ka < nj) {
-    /* edge line ka of j, and i's vertices, as load8 and sides8 compute them
-     * (one row of A): 8 side values instead of 2 x 64 */
+  if ((kind == 1 && (int)ka < nj) || (kind == 2 && (int)ka < ni)) {
+    /* edge line ka of one polygon (j for kind 1, i for kind 2) against the
+     * other's vertices, as load8 and sides8 compute them (one row of A, the
+     * origin i's first vertex either way): 8 side values instead of 2 x 64 */
+    const int32_t be = kind == 1 ? bj : bi, ne = kind == 1 ? nj : ni;
+    const int32_t bv = kind == 1 ? bi : bj, nv = kind == 1 ? ni : nj;
     const double ox = polys->x[bi], oy = polys->y[bi];
-    const int b1 = (int)ka + 1 == nj ? 0 : (int)ka + 1;
-    const double qx = polys->x[bj + ka] - ox, qy = polys->y[bj + ka] - oy;
-    const double ex = (polys->x[bj + b1] - ox) - qx, ey = (polys->y[bj + b1] - oy) - qy;
-    if (row_separates(v8_load_poly(polys->x + bi, ni, ox), v8_load_poly(polys->y + bi, ni, oy),
-                      ni, qx, qy, ex, ey)) {
-      write_zero(out, k);
-      return 2;
-    }
-  } else if (kind == 2 && (int)ka < ni) {
-    const double ox = polys->x[bi], oy = polys->y[bi];
-    const int a1 = (int)ka + 1 == ni ? 0 : (int)ka + 1;
-    const double qx = polys->x[bi + ka] - ox, qy = polys->y[bi + ka] - oy;
-    const double ex = (polys->x[bi + a1] - ox) - qx, ey = (polys->y[bi + a1] - oy) - qy;
-    if (row_separates(v8_load_poly(polys->x + bj, nj, ox), v8_load_poly(polys->y + bj, nj, oy),
-                      nj, qx, qy, ex, ey)) {
+    const int e1 = (int)ka + 1 == ne ? 0 : (int)ka + 1;
+    const double qx = polys->x[be + ka] - ox, qy = polys->y[be + ka] - oy;
+    const double ex = (polys->x[be + e1] - ox) - qx, ey = (polys->y[be + e1] - oy) - qy;
+    if (row_separates(v8_load_poly(polys->x + bv, nv, ox), v8_load_poly(polys->y + bv, nv, oy),
+                      nv, qx, qy, ex, ey)) {
       write_zero(out, k);
       return 2;
     }

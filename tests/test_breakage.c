@@ -375,13 +375,19 @@ DX_TEST(breakage_off_allocates_nothing_and_leaves_the_state_alone) {
  * not grow (closing the loop would cut off an island).  A hook whose last
  * segment runs back across its first (either end), the same hook stopping
  * short (nothing to cut), the same path as two cracks (the other crack). */
+/* Table 3's rock and the options of a body with elements of h (m). */
+static void table3_body_setup(dx_xfem_material *m, dx_xfem_options *o, double h) {
+  *m = (dx_xfem_material){.E = 20e9, .nu = 0.2, .K_IC = 0.2e6, .sigma_ci = 30e6, .m_i = 25,
+                          .thickness = 1};
+  dx_xfem_options_default(o);
+  o->h = h;
+}
+
 DX_TEST(a_tip_stops_on_its_own_crack_and_on_another) {
   double x[4] = {-0.1, 0.1, 0.1, -0.1}, y[4] = {-0.1, -0.1, 0.1, 0.1};
-  dx_xfem_material m = {.E = 20e9, .nu = 0.2, .K_IC = 0.2e6, .sigma_ci = 30e6, .m_i = 25,
-                        .thickness = 1};
+  dx_xfem_material m;
   dx_xfem_options o;
-  dx_xfem_options_default(&o);
-  o.h = 0.04;
+  table3_body_setup(&m, &o, 0.04);
   dx_error e = {0};
   for (int variant = 0; variant < 4; variant++) {
     dx_xfem_body *b = NULL;
@@ -439,11 +445,9 @@ DX_TEST(a_tip_stops_on_its_own_crack_and_on_another) {
 DX_TEST(screen_skips_only_unloaded_particles) {
   /* an unloaded body has zero stress: the screen's skip is exact */
   double x[4] = {-0.05, 0.05, 0.05, -0.05}, y[4] = {-0.05, -0.05, 0.05, 0.05};
-  dx_xfem_material m = {.E = 20e9, .nu = 0.2, .K_IC = 0.2e6, .sigma_ci = 30e6, .m_i = 25,
-                        .thickness = 1};
+  dx_xfem_material m;
   dx_xfem_options o;
-  dx_xfem_options_default(&o);
-  o.h = 0.02;
+  table3_body_setup(&m, &o, 0.02);
   dx_xfem_body *b = NULL;
   dx_xfem_worker *wk = NULL;
   dx_error e = {0};
