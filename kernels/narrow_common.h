@@ -133,18 +133,8 @@ static inline int finish_two_crossings(const double r[4], double Ex, double Ey, 
   /* two divisions rather than four: the divider, not the adders, is the
    * scarce unit here (with the two of t, and the square root) */
   const double inv3a = 1 / (3 * a2), invL = 1 / L;
-  out->area[k] = 0.5 * a2;
-  out->cx[k] = Ex + sx * inv3a + ox;
-  out->cy[k] = Ey + sy * inv3a + oy;
-  if (out->ax) { /* optional: only the energy law uses the end points */
-    out->ax[k] = Xx + ox;
-    out->ay[k] = Xy + oy;
-    out->bx[k] = Ex + ox;
-    out->by[k] = Ey + oy;
-  }
-  out->chord[k] = L;
-  out->nx[k] = -dy * invL;
-  out->ny[k] = dx * invL;
+  write_overlap(out, k, ox, oy, 0.5 * a2, Ex + sx * inv3a, Ey + sy * inv3a, Xx, Xy, Ex, Ey, L,
+                -dy * invL, dx * invL);
   return 1;
 }
 

@@ -120,6 +120,17 @@ static inline uint32_t changes(uint32_t bits, int n) {
 }
 
 /* any byte of x zero */
+/* Bit b of the low byte set iff every valid byte of A (i's vertices, one
+ * byte a vertex, below ROWI) has bit b set: edge line b of j has every
+ * vertex of i outside it, a separating axis. */
+static inline uint64_t rows_all_outside(uint64_t A, uint64_t ROWI) {
+  uint64_t sa = A | ~ROWI;
+  sa &= sa >> 32;
+  sa &= sa >> 16;
+  sa &= sa >> 8;
+  return sa;
+}
+
 static inline int has_zero_byte(uint64_t x) {
   return ((x - 0x0101010101010101ull) & ~x & 0x8080808080808080ull) != 0;
 }
@@ -552,10 +563,7 @@ ALWAYS_INLINE int classify8(const pair8 *q, uint64_t A, uint64_t BT, int zero, d
   /* separating axis: a line of j with every vertex of i outside (a bit set
    * in every valid byte of A), or a line of i with every vertex of j
    * outside (a full byte of BT) */
-  uint64_t sa = A | ~ROWI;
-  sa &= sa >> 32;
-  sa &= sa >> 16;
-  sa &= sa >> 8;
+  const uint64_t sa = rows_all_outside(A, ROWI);
   const uint64_t nb = (BT ^ (fullj * ones)) | ~ROWI; /* a zero byte: a full byte of BT */
   const uint64_t zb = (nb - ones) & ~nb & 0x8080808080808080ull; /* its lowest bit is exact */
   if ((sa & 0xff) | zb) {
@@ -630,10 +638,7 @@ static inline int cross_key_holds(const pair8 *q, uint64_t A, uint64_t BT, int z
   const uint64_t ones = 0x0101010101010101ull;
   const uint64_t ROWI = ~0ull >> (64 - 8 * ni);
   const unsigned fullj = (1u << nj) - 1u;
-  uint64_t sa = A | ~ROWI;
-  sa &= sa >> 32;
-  sa &= sa >> 16;
-  sa &= sa >> 8;
+  const uint64_t sa = rows_all_outside(A, ROWI);
   const uint64_t CA = A ^ (((A >> 8) | (A << (8 * (ni - 1)))) & ROWI);
   const uint64_t CB = BT ^ (((BT >> 1) & 0x7f7f7f7f7f7f7f7full) | ((BT & ones) << (nj - 1)));
   const uint64_t want = (1ull << pE) | (1ull << pX);
