@@ -370,6 +370,63 @@ DX_TEST(confined_checkpoint_takes_the_scenes_time_step) {
   dx_scene_destroy(s);
 }
 
+/* Steps w n times; returns how many steps asked for a series row. */
+static int rows_in(dx_world *w, int n) {
+  dx_proto_info in;
+  dx_error e = {0};
+  int rows = 0;
+  for (int k = 0; k < n; k++) {
+    if (dx_sim_step_once(fx_sim_of(w), &in, &e) != DX_OK) {
+      dx_test_fail(__FILE__, __LINE__, "step: %s", e.message);
+      return rows;
+    }
+    rows += in.row_due;
+  }
+  return rows;
+}
+
+/* The rows' spacing of the shearing (shear_box.output_rld) may differ from
+ * a confined checkpoint's, and only the rows change: the same shearing, bit
+ * for bit, with ten times the rows.  Part way through a phase (class 0) it
+ * is refused. */
+DX_TEST(confined_checkpoint_takes_another_row_spacing) {
+  dx_scene *s = scene(NULL);
+  dx_world *a = world(s);
+  steps(a, -1);
+  char path[512], mid[512];
+  snprintf(path, sizeof path, "%s", path_in_tmp("confined-rows.dxc"));
+  snprintf(mid, sizeof mid, "%s", path_in_tmp("mid-rows.dxc"));
+  dx_error e = {0};
+  DX_EXPECT_MSG(dx_checkpoint_write(fx_sim_of(a), path, &e) == DX_OK, "write: %s", e.message);
+  steps(a, 50);
+  DX_EXPECT_MSG(dx_checkpoint_write(fx_sim_of(a), mid, &e) == DX_OK, "write: %s", e.message);
+  fx_destroy(a);
+  char fine_set[64];
+  snprintf(fine_set, sizeof fine_set, "shear_box.output_rld=%.17g", s->shear.output_rld / 10);
+  dx_scene *fine = scene(fine_set);
+  dx_world *b = world(s), *c = world(fine), *m = world(fine);
+  DX_EXPECT_MSG(dx_checkpoint_read(fx_sim_of(b), path, &e) == DX_OK, "same rows: %s", e.message);
+  DX_EXPECT_MSG(dx_checkpoint_read(fx_sim_of(c), path, &e) == DX_OK, "finer rows: %s", e.message);
+  /* long enough for a few coarse rows */
+  const int n = (int)ceil(3 * s->shear.output_rld / (s->shear.rld_rate * b->dt));
+  int rb = rows_in(b, n), rc = rows_in(c, n);
+  DX_EXPECT_MSG(rb >= 2 && rc >= 9 * rb, "rows %d coarse, %d fine", rb, rc);
+  /* the same state, bit for bit: the spacing is output only */
+  DX_EXPECT(b->step == c->step && b->p.count == c->p.count);
+  size_t diff = 0;
+  for (size_t k = 0; k < b->p.count && k < c->p.count; k++)
+    diff += b->p.x[k] != c->p.x[k] || b->p.y[k] != c->p.y[k] || b->p.theta[k] != c->p.theta[k];
+  DX_EXPECT_MSG(diff == 0, "%zu particles differ", diff);
+  e.message[0] = 0;
+  DX_EXPECT(dx_checkpoint_read(fx_sim_of(m), mid, &e) != DX_OK);
+  DX_EXPECT_MSG(strstr(e.message, "output_rld") != NULL, "%s", e.message);
+  fx_destroy(b);
+  fx_destroy(c);
+  fx_destroy(m);
+  dx_scene_destroy(fine);
+  dx_scene_destroy(s);
+}
+
 DX_TEST(checkpoint_write_is_atomic) {
   dx_scene *s = scene(NULL);
   dx_world *w = world(s);

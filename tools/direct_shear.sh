@@ -3,11 +3,10 @@
 # direct shear tests from one confined sample, then their figures side by
 # side and the comparison table.
 #   tools/direct_shear.sh [SCENE] [OUT]   (defaults: scenes/direct-shear.json, results/<scene name>)
-# The default scene is the paper's test with Table 3's values read for a 1 m
-# slice (kappa = K_N / (sigma_v t) = 10): overlaps of 8 % of a particle, e = 0.12,
-# no peak.  scenes/direct-shear-k1000.json reads K_N for a 1 cm slice (kappa =
-# 1000) and behaves like the paper's sample in BD; its BE half is too slow for
-# now (docs/stiffness.md).
+# The default scene reads Table 3's K_N for a 1 cm slice (kappa = K_N /
+# (sigma_v t) = 1000), the reading whose BD sample behaves like the paper's;
+# scenes/direct-shear-literal.json reads it for a 1 m slice (kappa = 10:
+# overlaps of 8 % of a particle, e = 0.12, no peak).  docs/stiffness.md.
 # Extra dexfem options (e.g. --threads 2, --quiet) go in DEXFEM_OPTS.
 set -euo pipefail
 cd "$(dirname "$0")/.."

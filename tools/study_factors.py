@@ -7,7 +7,7 @@ the boundary friction angle atan(tau / sigma_v) and its peak RLD, and the RLD
 at which s11 levels off.  A markdown table (means ± standard deviations over
 the seeds) and a figure of phi against RLD per setting.
 
-usage: tools/study_factors.py --scene S --out DIR [--seeds 1,2,3]
+usage: tools/study_factors.py --scene S --out DIR [--seeds 1,2,3] [--extra KEY=VAL ...]
          [--from 'DIR/k1000-s{seed}/checkpoint-confined.dxc']
          --case 'label:key=value;key=value' [--case ...]
 A case with no overrides ('base:') is the scene as it is.  Finished runs
@@ -57,6 +57,8 @@ def main():
     ap.add_argument('--case', action='append', required=True)
     ap.add_argument('--from', dest='from_ckpt', default=None,
                     help="confined checkpoint to shear from, '{seed}' replaced by the seed")
+    ap.add_argument('--extra', nargs='*', default=[],
+                    help='--set KEY=VALUE overrides for every case (before the case\'s own)')
     a = ap.parse_args()
     seeds = [int(x) for x in a.seeds.split(',')]
     cases = []
@@ -71,7 +73,7 @@ def main():
                 continue
             cmd = [a.exe, 'run', a.scene, '--set', 'breakage.enabled=false', '--set', f'seed={sd}',
                    '--out', d, '--no-figures', '--quiet', '--threads', a.threads, '--force']
-            for x in sets:
+            for x in a.extra + sets:
                 cmd += ['--set', x]
             if a.from_ckpt:
                 cmd += ['--from', a.from_ckpt.replace('{seed}', str(sd))]

@@ -77,7 +77,7 @@ def metrics(run_dir):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument('--scene', default='scenes/direct-shear.json')
+    ap.add_argument('--scene', default='scenes/direct-shear-literal.json')
     ap.add_argument('--kappa', default='10,30,100,300,1000')
     ap.add_argument('--seeds', default='1,2,3')
     ap.add_argument('--out', default='results/study-stiffness')

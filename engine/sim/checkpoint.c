@@ -84,7 +84,9 @@ static uint64_t fnv64(uint64_t h, const void *data, size_t n) {
  *    time.steps and time.duration;
  * 1, the start of shearing (the confined checkpoint): also
  *    shear_box.sigma_v (the protocol re-confines the sample to it),
- *    shear_box.rld_end, shear_box.rld_rate and every material's damping and
+ *    shear_box.rld_end, shear_box.rld_rate, shear_box.output_rld (the rows'
+ *    spacing: a finer series of the same shearing, e.g. to look for a
+ *    contraction inside the first 0.1 % RLD) and every material's damping and
  *    viscous (the dissipation acts on motion; the confined sample is the
  *    same sample under another one, which the study of the peak needs),
  *    and time.dt_safety and time.dt (one sample sheared at several time
@@ -97,7 +99,7 @@ static cJSON *hashed_copy(const cJSON *root, uint32_t cls) {
   if (!c) return NULL;
   cJSON *sb = cJSON_GetObjectItemCaseSensitive(c, "shear_box");
   if (sb && cls == CLASS_SHEAR_START) {
-    static const char *const free_keys[] = {"sigma_v", "rld_end", "rld_rate"};
+    static const char *const free_keys[] = {"sigma_v", "rld_end", "rld_rate", "output_rld"};
     for (size_t k = 0; k < sizeof free_keys / sizeof free_keys[0]; k++)
       cJSON_DeleteItemFromObjectCaseSensitive(sb, free_keys[k]);
   }
@@ -723,7 +725,7 @@ dx_status dx_checkpoint_read(dx_sim *sim, const char *path, dx_error *err) {
   }
   const char *may = h.reserved0 == CLASS_SHEAR_START
                         ? "breakage, xfem, output, threads, name, time.steps, time.duration, "
-                          "shear_box.sigma_v, shear_box.rld_end, shear_box.rld_rate, "
+                          "shear_box.sigma_v, shear_box.rld_end, shear_box.rld_rate, shear_box.output_rld, "
                           "time.dt_safety, time.dt and materials[].damping and .viscous"
                         : "breakage, xfem, output, threads, name, time.steps and time.duration";
   const sec *scnj = NULL;
