@@ -448,7 +448,8 @@ static void end_block_widths(const dx_world *w, double L, double *ul, double *lr
 
 /* The confined checkpoint sheared with another shear_box.rld_end, a key it
  * may differ in (docs/direct-shear.md, Checkpoints).  Its end blocks were
- * built for the shared run's rld_end (0.12: 0.12 L + t = 1.02 m wide).  Before
+ * built for the shared run (block_travel 0.25 covers its rld_end 0.12:
+ * 0.25 L + t = 1.8 m wide; before 2026-12-18 rld_end L + t, 1.02 m).  Before
  * 2026-12-17 the protocol measured the box from the face offsets of the
  * blocks the new scene builds: loaded for rld_end 0.5 (3.3 m blocks) the right
  * face was taken 1.14 m inside the box, so the box measured 4.86 m instead of
@@ -457,12 +458,64 @@ static void end_block_widths(const dx_world *w, double L, double *ul, double *lr
  * blocks opened the box at the corners after 17 % RLD.  Now the box is
  * measured from the walls loaded, and blocks narrower than the travel are
  * widened outwards; wider ones (rld_end 0.01) are kept. */
+/* The prepared sample does not depend on how far the run will shear: the
+ * end blocks are built for block_travel (0.25), not for rld_end, so a scene
+ * prepared to rld_end 0.001 (the breakage study's preparations) or 0.25
+ * reaches the start of shearing in the same state, to the bit, as at 0.12.
+ * Before 2026-12-18 the blocks were rld_end L + t wide and each rld_end
+ * prepared another sample.  Another block_travel is another box: a
+ * different state (the hash sees the walls). */
+static uint64_t confined_hash(const char *rld_end, const char *travel, int64_t *step) {
+  const char *ov[] = {"generator.count=60", "shear_box.length=3", "shear_box.height=1.5",
+                      "shear_box.target_void_ratio=0", rld_end, travel};
+  dx_scene *s = NULL;
+  dx_world *w = NULL;
+  dx_error e = {0};
+  uint64_t h = 0;
+  *step = -1;
+  if (dx_scene_load("scenes/direct-shear-small.json", ov, travel ? 6 : 5, &s, &e) != DX_OK ||
+      fx_sim_create(s, &w, &e) != DX_OK) {
+    dx_test_fail(__FILE__, __LINE__, "%s", e.message);
+    dx_scene_destroy(s);
+    return 0;
+  }
+  for (int64_t k = 0; k < 2000000; k++) {
+    dx_proto_info in;
+    if (dx_sim_step_once(fx_sim_of(w), &in, &e) != DX_OK) {
+      dx_test_fail(__FILE__, __LINE__, "step: %s", e.message);
+      break;
+    }
+    if (in.checkpoint_due) {
+      h = dx_world_hash(w);
+      *step = w->step;
+      break;
+    }
+  }
+  fx_destroy(w);
+  dx_scene_destroy(s);
+  return h;
+}
+
+DX_TEST(the_prepared_sample_does_not_depend_on_rld_end) {
+  int64_t s12, s0, s25, sb;
+  uint64_t h12 = confined_hash("shear_box.rld_end=0.12", NULL, &s12);
+  uint64_t h0 = confined_hash("shear_box.rld_end=0.001", NULL, &s0);
+  uint64_t h25 = confined_hash("shear_box.rld_end=0.25", NULL, &s25);
+  uint64_t hb = confined_hash("shear_box.rld_end=0.12", "shear_box.block_travel=0.3", &sb);
+  fprintf(stderr, "  confined at step %lld (rld_end 0.12), %lld (0.001), %lld (0.25), %lld (block_travel 0.3)\n",
+          (long long)s12, (long long)s0, (long long)s25, (long long)sb);
+  DX_EXPECT(s12 > 0 && h12 != 0);
+  DX_EXPECT_MSG(h0 == h12 && s0 == s12, "rld_end 0.001 prepared another sample");
+  DX_EXPECT_MSG(h25 == h12 && s25 == s12, "rld_end 0.25 prepared another sample");
+  DX_EXPECT_MSG(hb != h12, "another block width gave the same state: the hash does not see the walls");
+}
+
 DX_TEST(a_confined_checkpoint_sheared_to_another_rld_end_keeps_its_box) {
   ensure_run();
   DX_EXPECT_MSG(R.confined_path[0], "the shared run wrote no confined checkpoint");
   if (!R.confined_path[0]) return;
   const double t = 0.3;          /* the small scene's wall_thickness (m) */
-  const double old_width = 0.12 * R.L + t;
+  const double old_width = 0.25 * R.L + t;
   const char *rld_end[] = {"shear_box.rld_end=0.5", "shear_box.rld_end=0.01"};
   const double want_width[] = {0.5 * R.L + t, old_width};
   for (int c = 0; c < 2; c++) {

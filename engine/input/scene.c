@@ -735,6 +735,8 @@ static const dx_scene_key shear_keys[] = {
    .doc = "relative lateral displacement per second of simulated time"},
   {NUM("rld_end", dx_scene, shear.rld_end), .def = 0.18, IN(0, 1, true, true),
    .doc = "RLD at which shearing stops"},
+  {NUM("block_travel", dx_scene, shear.block_travel), .def = 0.25, IN(0, 1, true, true),
+   .doc = "RLD the end blocks are built to cover, at least (wider when rld_end is larger)"},
   {NUM("target_void_ratio", dx_scene, shear.target_void_ratio), .def = 0.2, ANY(NULL),
    .doc = "void ratio to reach before shearing; <= 0 = off"},
   {NUM("void_ratio_tolerance", dx_scene, shear.void_ratio_tol), .def = 0.01, GT0(NULL),

@@ -95,6 +95,9 @@ typedef struct dx_shear {
   double sigma_v;          /* confinement, Pa (2e6) */
   double rld_rate;         /* RLD per second of simulated time (the paper's 0.005 is per "cycle"; see docs) */
   double rld_end;          /* 0.18 */
+  double block_travel;     /* RLD the end blocks cover at least (0.25): the box's
+                              geometry, and so the prepared sample, does not
+                              depend on rld_end up to it */
   double target_void_ratio;/* 0.2 (<= 0: do not adjust) */
   double void_ratio_tol;   /* 0.01 */
   double output_rld;       /* row interval in RLD (0.001) */

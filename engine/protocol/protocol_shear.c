@@ -362,8 +362,13 @@ dx_status dx_protocol_create(dx_world *w, const dx_scene *scene, dx_protocol **o
   p->top0 = p->gen_h + 1e-3 * p->H;
   const double L = p->L, H = p->H, t = p->t, half = 0.5 * H, g2 = 0.5 * sh->gap, dL = p->dL;
   /* the end walls over which the other half slides are thick enough to
-   * cover the whole lateral travel: the box never opens */
-  const double ext = sh->rld_end * L + t;
+   * cover the whole lateral travel: the box never opens.  Their width is
+   * block_travel L + t whatever rld_end is (up to block_travel): every wall
+   * vertex, and so every bit of the walls' contacts, then does not depend
+   * on how far the run will shear.  Before, it was rld_end L + t, and a
+   * preparation to rld_end 0.001 (the breakage study's) prepared another
+   * sample than the same scene to 0.18. */
+  const double ext = fmax(sh->block_travel, sh->rld_end) * L + t;
   const double ytop = p->top0 + t;
   dx_status st;
   int wi = 0;
