@@ -189,17 +189,20 @@ def test_a_failed_fracture_check_stops_that_particle_not_the_run(tmp):
     ref, out = os.path.join(tmp, 'be-ref'), os.path.join(tmp, 'be-failed')
     r = run(be + ['--out', ref])
     expect(r.returncode == 0, r.stderr)
-    # the 300th check and every later one fail
-    r = run(be + ['--out', out], fault='fail:xfem-check:300')
-    expect(r.returncode == 0, f'exit {r.returncode}: {r.stderr}')
     a = json.load(open(os.path.join(ref, 'run.json')))['breakage']
-    b = json.load(open(os.path.join(out, 'run.json')))['breakage']
     done = lambda x: x['checks'] + x['skipped'] + x['screened']
-    print(f"  reference: {done(a)} checks, failed {a['failed_checks']}; injected: {done(b)} checks, "
-          f"failed {b['failed_checks']}")
     expect(a['failed_checks'] == 0, 'failures in the reference run')
-    expect(b['failed_checks'] >= 1, 'no failed check counted')
-    expect(done(b) < done(a), 'the failed particles were checked again')
+    # the 300th check and every later one fail as a singular body does; the
+    # 20th assembly and every later one as an element with more DOFs than
+    # its local arrays hold (too many cracks meeting in it)
+    for fault in ('fail:xfem-check:300', 'fail:xfem-dofs:20'):
+        r = run(be + ['--out', out, '--force'], fault=fault)
+        expect(r.returncode == 0, f'{fault}: exit {r.returncode}: {r.stderr}')
+        b = json.load(open(os.path.join(out, 'run.json')))['breakage']
+        print(f"  reference: {done(a)} checks, failed {a['failed_checks']}; {fault}: {done(b)} checks, "
+              f"failed {b['failed_checks']}")
+        expect(b['failed_checks'] >= 1, f'{fault}: no failed check counted')
+        expect(done(b) < done(a), f'{fault}: the failed particles were checked again')
 
 
 def test_failed_writes_name_the_file_and_keep_the_last_checkpoint(tmp):

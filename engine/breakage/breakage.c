@@ -442,14 +442,17 @@ dx_status dx_breakage_stage(dx_breakage_state *s, dx_world *w, dx_error *err) {
   /* serially, in particle order */
   for (size_t q = 0; q < nj; q++) {
     dx_bk_job *j = &jobs[q];
-    if (j->st == DX_ERR_NUMERIC && p->crack[j->k] >= 0) {
+    if ((j->st == DX_ERR_NUMERIC || j->st == DX_ERR_UNSUPPORTED) && p->crack[j->k] >= 0) {
       /* the cracked body's stiffness is singular (its cracks cut a part
        * off, an island or a sliver the enrichment cannot hold): the piece
        * would have to come off, which a two-fragment split cannot do.  The
        * particle keeps what it has counted (cracked) and is no longer
        * checked; the run goes on, and run.json counts it (failed_checks).
        * Other numerical failures of one particle's XFEM check (a tip
-       * without a finite kink angle) take the same way out */
+       * without a finite kink angle) take the same way out, and so does
+       * an element that more cracks cross than its local arrays hold
+       * (DX_XFEM_MAXLOC DOFs, DX_ERR_UNSUPPORTED: the README's job stopped
+       * on one at 0.18 % RLD, 3 cracks meeting in one element) */
       dx_xfem_body_destroy(s->body[p->crack[j->k]]);
       s->body[p->crack[j->k]] = NULL;
       p->flags[j->k] &= ~(uint32_t)DX_PF_BREAKABLE;

@@ -9,6 +9,7 @@
 #include <time.h>
 
 #include "base/error.h"
+#include "base/fault.h"
 #include "engine/xfem/xfem.h"
 
 static double now_s(void) {
@@ -802,7 +803,9 @@ dx_status dx_xfem_assemble(dx_xfem_worker *w, dx_xfem_body *b, dx_error *err) {
       for (int q = b->enr_ptr[nd]; q < b->enr_ptr[nd + 1]; q++)
         nloc += b->enr[q].kind == DX_ENR_HEAVISIDE ? 2 : 8;
     }
-    if (nloc > DX_XFEM_MAXLOC)
+    /* DX_FAULT xfem-dofs: a test's stand-in for the overflow, which needs
+     * three or more cracks through one element */
+    if (nloc > DX_XFEM_MAXLOC || (e == 0 && dx_fault_fails("xfem-dofs")))
       return dx_error_set(err, DX_ERR_UNSUPPORTED,
                           "xfem assembly: element %d carries %d DOFs (more than %d): too many cracks "
                           "meet there", e, nloc, DX_XFEM_MAXLOC);
