@@ -4,9 +4,12 @@
 #include <omp.h>
 #include <stdbool.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "engine/dem/world.h"
+#include "engine/sim/checkpoint.h"
 #include "fixtures.h"
 #include "harness.h"
 
@@ -151,4 +154,177 @@ DX_TEST(shear_scene_same_hash_with_contact_cache_on_and_off) {
                   t, (unsigned long long)on, (unsigned long long)off, (unsigned long long)h0);
   }
   omp_set_num_threads(2);
+}
+
+/* ---- the slot order does not matter ------------------------------------- *
+ * Every order the engine sums or decides in follows the particles' global
+ * ids, not their slots in the arrays (docs/architecture.md, "Order and
+ * determinism"): a run whose slots are permuted half way (a reversal, a
+ * random shuffle; dx_sim_permute_slots moves every per-slot array, the
+ * contact list's slots, the incidence, the protocol's and the breakage
+ * state's) ends in the state of the run left alone. */
+
+enum { PERM_NONE, PERM_REVERSE, PERM_SHUFFLE };
+static const char *perm_name[] = {"none", "reversal", "shuffle"};
+
+static void permute_now(dx_world *w, int how) {
+  if (how == PERM_NONE) return;
+  size_t n = w->p.count;
+  int32_t *perm = malloc((n + 1) * sizeof *perm);
+  for (size_t k = 0; k < n; k++) perm[k] = how == PERM_REVERSE ? (int32_t)(n - 1 - k) : (int32_t)k;
+  if (how == PERM_SHUFFLE) {
+    uint64_t r = 12345;
+    for (size_t k = n - 1; k > 0; k--) {
+      r = r * 6364136223846793005ull + 1442695040888963407ull;
+      size_t q = (size_t)((r >> 33) % (k + 1));
+      int32_t t = perm[k];
+      perm[k] = perm[q], perm[q] = t;
+    }
+  }
+  dx_error e = {0};
+  if (dx_sim_permute_slots(fx_sim_of(w), perm, &e) != DX_OK)
+    dx_test_fail(__FILE__, __LINE__, "permute: %s", e.message);
+  free(perm);
+}
+
+/* Protocol steps; false after reporting a failure. */
+static bool sim_steps(dx_world *w, int64_t n) {
+  dx_error e = {0};
+  dx_proto_info in;
+  for (int64_t k = 0; k < n; k++)
+    if (dx_sim_step_once(fx_sim_of(w), &in, &e) != DX_OK) {
+      dx_test_fail(__FILE__, __LINE__, "step %lld: %s", (long long)k, e.message);
+      return false;
+    }
+  return true;
+}
+
+static uint64_t assembly_permuted(int how, int steps) {
+  dx_scene *s = assembly();
+  dx_error e = {0};
+  omp_set_num_threads(2);
+  dx_world *w = NULL;
+  if (fx_sim_create(s, &w, &e) != DX_OK) {
+    dx_test_fail(__FILE__, __LINE__, "%s", e.message);
+    fx_scene_free(s);
+    return 0;
+  }
+  dx_world_step(w, steps / 2, &e);
+  permute_now(w, how);
+  dx_world_step(w, steps - steps / 2, &e);
+  uint64_t h = dx_world_hash(w);
+  fx_destroy(w);
+  fx_scene_free(s);
+  return h;
+}
+
+DX_TEST(assembly_same_hash_with_slots_permuted) {
+  uint64_t h0 = assembly_permuted(PERM_NONE, 4000);
+  for (int how = PERM_REVERSE; how <= PERM_SHUFFLE; how++) {
+    uint64_t h = assembly_permuted(how, 4000);
+    DX_EXPECT_MSG(h == h0, "slots permuted (%s) half way: hash %016llx, expected %016llx",
+                  perm_name[how], (unsigned long long)h, (unsigned long long)h0);
+  }
+}
+
+static uint64_t shear_permuted(int how, int steps) {
+  dx_scene *s = NULL;
+  dx_error e = {0};
+  omp_set_num_threads(2);
+  if (dx_scene_load("scenes/direct-shear-small.json", NULL, 0, &s, &e) != DX_OK) {
+    dx_test_fail(__FILE__, __LINE__, "scene: %s", e.message);
+    return 0;
+  }
+  dx_world *w = fx_world(s);
+  uint64_t h = 0;
+  if (w && sim_steps(w, steps / 2)) {
+    permute_now(w, how);
+    if (sim_steps(w, steps - steps / 2)) h = dx_world_hash(w);
+  }
+  fx_destroy(w);
+  dx_scene_destroy(s);
+  return h;
+}
+
+DX_TEST(shear_scene_same_hash_with_slots_permuted) {
+  uint64_t h0 = shear_permuted(PERM_NONE, 6000);
+  for (int how = PERM_REVERSE; how <= PERM_SHUFFLE; how++) {
+    uint64_t h = shear_permuted(how, 6000);
+    DX_EXPECT_MSG(h == h0, "slots permuted (%s) half way: hash %016llx, expected %016llx",
+                  perm_name[how], (unsigned long long)h, (unsigned long long)h0);
+  }
+  omp_set_num_threads(2);
+}
+
+/* The breakable assembly (scenes/direct-shear-small-be.json), sheared from
+ * its confined state (prepared with breakage off, as
+ * tests/test_breakage.c does) with particles breaking before and after the
+ * permutation: fragment ids, the contacts' roles and every sum must follow
+ * ids, not slots. */
+static dx_scene *be_scene_det(bool on) {
+  const char *ov[2] = {on ? "breakage.enabled=true" : "breakage.enabled=false", "threads=2"};
+  dx_scene *s = NULL;
+  dx_error e = {0};
+  if (dx_scene_load("scenes/direct-shear-small-be.json", ov, 2, &s, &e) != DX_OK)
+    dx_test_fail(__FILE__, __LINE__, "scene: %s", e.message);
+  return s;
+}
+
+static uint64_t be_permuted(const char *path, int how, int64_t n1, int64_t n2, int64_t *b1,
+                            int64_t *b2) {
+  dx_scene *s = be_scene_det(true);
+  dx_world *w = s ? fx_world(s) : NULL;
+  dx_error e = {0};
+  uint64_t h = 0;
+  if (w && dx_checkpoint_read(fx_sim_of(w), path, &e) == DX_OK) {
+    const dx_breakage_counters *c = dx_breakage_counters_get(fx_sim_of(w)->bk);
+    if (sim_steps(w, n1)) {
+      *b1 = c->breaks;
+      permute_now(w, how);
+      if (sim_steps(w, n2)) h = dx_world_hash(w);
+      *b2 = c->breaks - *b1;
+    }
+  } else if (w) {
+    dx_test_fail(__FILE__, __LINE__, "checkpoint: %s", e.message);
+  }
+  fx_destroy(w);
+  dx_scene_destroy(s);
+  return h;
+}
+
+DX_TEST(breakage_same_hash_with_slots_permuted) {
+  omp_set_num_threads(2);
+  dx_scene *sbd = be_scene_det(false);
+  dx_world *bd = sbd ? fx_world(sbd) : NULL;
+  if (!bd) return;
+  dx_error e = {0};
+  dx_proto_info in;
+  for (int64_t k = 0; k < 3000000; k++) {
+    if (dx_sim_step_once(fx_sim_of(bd), &in, &e) != DX_OK) {
+      dx_test_fail(__FILE__, __LINE__, "preparation: %s", e.message);
+      break;
+    }
+    if (in.checkpoint_due) break;
+  }
+  char path[256];
+  snprintf(path, sizeof path, "/tmp/dx-det-perm-%d.dxc", (int)getpid());
+  DX_EXPECT(dx_checkpoint_write(fx_sim_of(bd), path, &e) == DX_OK);
+  fx_destroy(bd);
+  dx_scene_destroy(sbd);
+  const int64_t n1 = 1500, n2 = 1500;
+  int64_t b1 = 0, b2 = 0;
+  uint64_t h0 = be_permuted(path, PERM_NONE, n1, n2, &b1, &b2);
+  printf("  %lld breaks before the half, %lld after\n", (long long)b1, (long long)b2);
+  DX_EXPECT_MSG(b1 > 0 && b2 > 0, "breaks %lld before the half, %lld after: the case shows nothing",
+                (long long)b1, (long long)b2);
+  for (int how = PERM_REVERSE; how <= PERM_SHUFFLE; how++) {
+    int64_t c1 = 0, c2 = 0;
+    uint64_t h = be_permuted(path, how, n1, n2, &c1, &c2);
+    DX_EXPECT_MSG(h == h0 && c1 == b1 && c2 == b2,
+                  "slots permuted (%s) half way: hash %016llx (%lld + %lld breaks), expected "
+                  "%016llx (%lld + %lld)",
+                  perm_name[how], (unsigned long long)h, (long long)c1, (long long)c2,
+                  (unsigned long long)h0, (long long)b1, (long long)b2);
+  }
+  remove(path);
 }

@@ -11,8 +11,9 @@
  * orientation, so its body frame is the parent's shifted to its centroid.
  *
  * Determinism: the checks of one stage touch only their own particle's
- * body and read the world; their results are applied serially in particle
- * order, so the outcome does not depend on the thread count. */
+ * body and read the world; their results are applied serially in id order
+ * (the splits too, so fragment ids follow their parents' ids), so the
+ * outcome depends neither on the thread count nor on the slots. */
 #include <math.h>
 #include <omp.h>
 #include <stdlib.h>
@@ -102,6 +103,22 @@ dx_status dx_breakage_attach(dx_breakage_state **sp, dx_world *w, dx_error *err)
     if (eq_diameter(p->area[k]) > sc->breakage.min_size) p->flags[k] |= DX_PF_BREAKABLE;
   }
   s->known = p->count;
+  return DX_OK;
+}
+
+dx_status dx_breakage_permute_slots(dx_breakage_state *s, const int32_t *new_of_old, size_t n,
+                                    dx_error *err) {
+  if (!s || n == 0) return DX_OK;
+  /* attach saw the world once, at creation (known then); splits keep root
+   * for every slot they append */
+  if (s->root_cap < n)
+    return dx_error_set(err, DX_ERR_ARGUMENT, "breakage: roots for %zu particles, %zu permuted",
+                        s->root_cap, n);
+  int32_t *t = malloc(n * sizeof *t);
+  if (!t) return dx_error_set(err, DX_ERR_NOMEM, "breakage: out of memory");
+  for (size_t k = 0; k < n; k++) t[new_of_old[k]] = s->root[k];
+  memcpy(s->root, t, n * sizeof *t);
+  free(t);
   return DX_OK;
 }
 
@@ -422,8 +439,12 @@ dx_status dx_breakage_stage(dx_breakage_state *s, dx_world *w, dx_error *err) {
     if ((p->flags[k] & DX_PF_BREAKABLE) && !(p->flags[k] & DX_PF_KINEMATIC)) nj++;
   if (!nj) return DX_OK;
   DX_CHECK(grow_bytes((void **)&s->jobs, &s->jobs_cap, nj, sizeof *s->jobs, err));
+  /* the jobs in id order: their results, body slots and splits (hence the
+   * fragments' ids) are applied in it, whatever the slots */
+  DX_CHECK(dx_world_sort_ids(w, err));
   nj = 0;
-  for (size_t k = 0; k < p->count; k++) {
+  for (size_t r = 0; r < p->count; r++) {
+    const size_t k = (size_t)w->order[r];
     if (!(p->flags[k] & DX_PF_BREAKABLE) || (p->flags[k] & DX_PF_KINEMATIC)) continue;
     if (p->crack[k] < 0) DX_CHECK(new_slot(s, &p->crack[k], err)); /* body made in the loop */
     memset(&s->jobs[nj], 0, sizeof s->jobs[nj]);
@@ -439,7 +460,7 @@ dx_status dx_breakage_stage(dx_breakage_state *s, dx_world *w, dx_error *err) {
     if (!*b) j->st = make_body(cw, j->k, b, &j->err);
     if (j->st == DX_OK) j->st = check_one(cw, *b, s->workers[omp_get_thread_num()], j, &j->err);
   }
-  /* serially, in particle order */
+  /* serially, in id order */
   for (size_t q = 0; q < nj; q++) {
     dx_bk_job *j = &jobs[q];
     if (j->st == DX_ERR_NUMERIC && p->crack[j->k] >= 0) {

@@ -85,9 +85,14 @@ static dx_status make_boxes(dx_world *w, dx_error *err) {
     w->inc_cap = n;
   }
   const double h = 0.5 * w->skin;
-  /* each particle's box on its own: the same values for any thread count */
+  /* each particle's box on its own: the same values for any thread count.
+   * The boxes are indexed by rank (position in the id order), so the broad
+   * phase's pairs come out sorted by id; the rebuild reference (bx0, ...)
+   * stays per slot */
+  const int32_t *rank = w->rank;
 #pragma omp parallel for schedule(static, 4096) if (n >= DX_OMP_MIN_ENGINE)
   for (size_t k = 0; k < n; k++) {
+    const int32_t r = rank[k];
     int32_t b = w->p.vert_begin[k], m = w->p.vert_count[k];
     double x0 = INFINITY, y0 = INFINITY, x1 = -INFINITY, y1 = -INFINITY;
     for (int32_t q = b; q < b + m; q++) {
@@ -96,11 +101,11 @@ static dx_status make_boxes(dx_world *w, dx_error *err) {
       y0 = fmin(y0, w->v.wy[q]);
       y1 = fmax(y1, w->v.wy[q]);
     }
-    w->bminx[k] = x0 - h;
-    w->bminy[k] = y0 - h;
-    w->bmaxx[k] = x1 + h;
-    w->bmaxy[k] = y1 + h;
-    w->bskip[k] = (w->p.flags[k] & DX_PF_KINEMATIC) != 0;
+    w->bminx[r] = x0 - h;
+    w->bminy[r] = y0 - h;
+    w->bmaxx[r] = x1 + h;
+    w->bmaxy[r] = y1 + h;
+    w->bskip[r] = (w->p.flags[k] & DX_PF_KINEMATIC) != 0;
     w->bx0[k] = w->p.x[k];
     w->by0[k] = w->p.y[k];
     w->bth0[k] = w->p.theta[k];
@@ -179,7 +184,27 @@ static void pair_params(dx_world *w, size_t k) {
   if (w->c.l0) w->c.l0[k] = fmin(ri, rj);
 }
 
+/* The merge key of old contact a: its particles' ranks (positions in the
+ * id order), lower first; *flip when the old i is now the higher. */
+static inline uint64_t old_key(const dx_world *w, size_t a, bool *flip) {
+  uint32_t ri = (uint32_t)w->rank[w->c.i[a]], rj = (uint32_t)w->rank[w->c.j[a]];
+  *flip = ri > rj;
+  return *flip ? ((uint64_t)rj << 32 | ri) : ((uint64_t)ri << 32 | rj);
+}
+
+typedef struct old_entry {
+  uint64_t key;
+  int32_t a;
+} old_entry;
+
+static int cmp_old(const void *x, const void *y) {
+  uint64_t a = ((const old_entry *)x)->key, b = ((const old_entry *)y)->key;
+  return (a > b) - (a < b);
+}
+
 dx_status dx_contacts_rebuild(dx_world *w, dx_error *err) {
+  /* the id order first: the boxes are laid out by it */
+  DX_CHECK(dx_world_sort_ids(w, err));
   DX_CHECK(make_boxes(w, err));
   dx_boxes boxes = {w->p.count, w->bminx, w->bminy, w->bmaxx, w->bmaxy, w->bskip};
   /* Embree's collide has a fixed cost near 1 ms; below a few thousand boxes
@@ -191,10 +216,13 @@ dx_status dx_contacts_rebuild(dx_world *w, dx_error *err) {
     DX_CHECK(dx_broad_ref(&boxes, &w->cand, err));
   w->broad_builds++;
 
-  /* Merge: both lists are sorted by (i, j).  src[k] is the old contact of
-   * candidate k (or -1), then each history field is gathered through one
-   * scratch array: 12 bytes a pair at the peak of a rebuild instead of a
-   * new copy of every field (the peak memory of a large world is here). */
+  /* Merge: the candidates are pairs of ranks (ri < rj) sorted by them, that
+   * is by (lower id, higher id); the old list is in the same order unless
+   * ids changed (a split gives the parent's slot a new id), when it is
+   * sorted here.  src[k] is the old contact of candidate k (or -1), then
+   * each history field is gathered through one scratch array: 12 bytes a
+   * pair at the peak of a rebuild instead of a new copy of every field (the
+   * peak memory of a large world is here). */
   size_t nn = w->cand.count, no = w->c.count;
   int32_t *src = malloc((nn + 1) * sizeof(int32_t));
   double *tmp = malloc((nn + 1) * sizeof(double));
@@ -202,12 +230,40 @@ dx_status dx_contacts_rebuild(dx_world *w, dx_error *err) {
     free(src), free(tmp);
     return dx_error_set(err, DX_ERR_NOMEM, "out of memory merging %zu contacts", nn);
   }
+  bool sorted = true, flips = false;
+  for (size_t a = 0; a < no; a++) {
+    bool f, f0;
+    uint64_t key = old_key(w, a, &f);
+    flips |= f;
+    if (a > 0 && key <= old_key(w, a - 1, &f0)) sorted = false;
+  }
+  old_entry *ol = NULL;
+  if (!sorted) {
+    ol = malloc((no + 1) * sizeof *ol);
+    if (!ol) {
+      free(src), free(tmp);
+      return dx_error_set(err, DX_ERR_NOMEM, "out of memory merging %zu contacts", nn);
+    }
+    for (size_t a = 0; a < no; a++) {
+      bool f;
+      ol[a].key = old_key(w, a, &f);
+      ol[a].a = (int32_t)a;
+    }
+    qsort(ol, no, sizeof *ol, cmp_old);
+  }
   size_t a = 0;
   for (size_t k = 0; k < nn; k++) {
-    int32_t i = w->cand.i[k], j = w->cand.j[k];
-    while (a < no && (w->c.i[a] < i || (w->c.i[a] == i && w->c.j[a] < j))) a++;
-    src[k] = a < no && w->c.i[a] == i && w->c.j[a] == j ? (int32_t)a : -1;
+    const uint64_t key = (uint64_t)(uint32_t)w->cand.i[k] << 32 | (uint32_t)w->cand.j[k];
+    bool f;
+    if (sorted) {
+      while (a < no && old_key(w, a, &f) < key) a++;
+      src[k] = a < no && old_key(w, a, &f) == key ? (int32_t)a : -1;
+    } else {
+      while (a < no && ol[a].key < key) a++;
+      src[k] = a < no && ol[a].key == key ? ol[a].a : -1;
+    }
   }
+  free(ol);
   /* growing keeps the old contents, which the gathers below still read */
   dx_status st = dx_contacts_reserve(w, nn, err);
   if (st == DX_OK && nn > 0) { /* memcpy of 0 bytes from NULL is still undefined */
@@ -216,23 +272,42 @@ dx_status dx_contacts_rebuild(dx_world *w, dx_error *err) {
     for (int f = 0; f < nhist; f++) {
 #pragma omp parallel for schedule(static, 4096) if (par)
       for (size_t k = 0; k < nn; k++) tmp[k] = src[k] >= 0 ? hist[f][src[k]] : 0.0;
+      /* a pair whose lower id is now the old j (a split renamed the old i):
+       * its normal points the other way; ft (along t, on j) and the hold
+       * keep their values (the force on the new j is minus the old one,
+       * and so is t) */
+      if (flips && (f == 1 || f == 2))
+        for (size_t k = 0; k < nn; k++) {
+          bool fl;
+          if (src[k] >= 0 && (old_key(w, (size_t)src[k], &fl), fl)) tmp[k] = -tmp[k];
+        }
       memcpy(hist[f], tmp, nn * sizeof(double));
     }
     /* ages through the same scratch (int32 fits a double exactly) */
     for (size_t k = 0; k < nn; k++) tmp[k] = src[k] >= 0 ? (double)w->c.age[src[k]] : 0.0;
     for (size_t k = 0; k < nn; k++) w->c.age[k] = (int32_t)tmp[k];
-    /* The narrow phase's memory of a pair that persists (matched by (i, j)),
+    /* The narrow phase's memory of a pair that persists (matched by its ids),
      * 0 for a new one.  After a split the pair (i, j) may join other
      * polygons than the key was learned on: harmless, the kernel checks
      * every key on the step's geometry before it uses it, and a key that
      * fails costs the full kernel only. */
     if (w->c.nkey) {
-      for (size_t k = 0; k < nn; k++) tmp[k] = src[k] >= 0 ? (double)w->c.nkey[src[k]] : 0.0;
+      for (size_t k = 0; k < nn; k++) {
+        bool fl = false;
+        if (flips && src[k] >= 0) old_key(w, (size_t)src[k], &fl);
+        /* learned with the roles the other way round: forgotten */
+        tmp[k] = src[k] >= 0 && !fl ? (double)w->c.nkey[src[k]] : 0.0;
+      }
       for (size_t k = 0; k < nn; k++) w->c.nkey[k] = (uint16_t)tmp[k];
     }
     w->c.count = nn;
-    memcpy(w->c.i, w->cand.i, nn * sizeof(int32_t));
-    memcpy(w->c.j, w->cand.j, nn * sizeof(int32_t));
+    /* ranks back to slots: i is the particle of the lower id */
+    const int32_t *ord = w->order;
+#pragma omp parallel for schedule(static, 4096) if (par)
+    for (size_t k = 0; k < nn; k++) {
+      w->c.i[k] = ord[w->cand.i[k]];
+      w->c.j[k] = ord[w->cand.j[k]];
+    }
     /* per contact, independent: any thread count gives the same arrays */
 #pragma omp parallel for schedule(static, 4096) if (par)
     for (size_t k = 0; k < nn; k++) {
@@ -243,7 +318,7 @@ dx_status dx_contacts_rebuild(dx_world *w, dx_error *err) {
     }
   }
   free(src), free(tmp);
-  /* the contact list now holds the candidates (c.i, c.j): the broad phase's
+  /* the contact list now holds the candidates (c.i, c.j as slots): the broad phase's
    * copy is scratch until the next rebuild (8 bytes a pair) */
   dx_pairs_free(&w->cand);
 #ifdef __GLIBC__
@@ -256,19 +331,5 @@ dx_status dx_contacts_rebuild(dx_world *w, dx_error *err) {
 #endif
   if (st != DX_OK) return st;
   w->c.count = nn;
-
-  /* incidence, by counting sort: contact indices of each particle ascend */
-  size_t np = w->p.count;
-  int32_t *off = w->inc_off;
-  memset(off, 0, (np + 2) * sizeof(int32_t));
-  for (size_t k = 0; k < nn; k++) off[w->c.i[k] + 2]++, off[w->c.j[k] + 2]++;
-  for (size_t k = 0; k < np; k++) off[k + 2] += off[k + 1];
-  free(w->inc_idx);
-  w->inc_idx = malloc((2 * nn + 1) * sizeof(int32_t));
-  if (!w->inc_idx) return dx_error_set(err, DX_ERR_NOMEM, "out of memory (incidence)");
-  for (size_t k = 0; k < nn; k++) {
-    w->inc_idx[off[w->c.i[k] + 1]++] = (int32_t)k;
-    w->inc_idx[off[w->c.j[k] + 1]++] = (int32_t)k;
-  }
-  return DX_OK;
+  return dx_world_incidence(w, err);
 }

@@ -13,11 +13,13 @@
 #define STAGE(w, name, body) DX_TIMED(&(w)->prof, name, body)
 
 /* Kinematic particles take their group's prescribed velocity; the contact
- * force on each group is summed for the servo and the boundary stress. */
+ * force on each group is summed for the servo and the boundary stress, in
+ * id order (w->order, valid since the step's contact check). */
 static void boundary(dx_world *w) {
   dx_particles *p = &w->p;
   for (int g = 0; g < w->ngroups; g++) w->groups[g].force[0] = w->groups[g].force[1] = 0;
-  for (size_t k = 0; k < p->count; k++) {
+  for (size_t r = 0; r < p->count; r++) {
+    const size_t k = dx_world_slot_of(w, r);
     if (!(p->flags[k] & DX_PF_KINEMATIC)) continue;
     /* wall groups are few (<= 16): a linear search is cheapest */
     for (int g = 0; g < w->ngroups; g++) {
@@ -129,6 +131,9 @@ dx_status dx_world_step_once(dx_world *w, dx_error *err) {
   const int ref = w->use_ref;
   STAGE(w, "transform", ref ? dx_transform_ref(&w->p, &w->v) : dx_transform_fast(&w->p, &w->v));
   if (dx_contacts_stale(w)) STAGE(w, "broad", DX_CHECK(dx_contacts_rebuild(w, err)));
+  /* the id order the sums below run in (rebuilt with the contacts; this
+   * only guards a caller that added particles without a rebuild) */
+  if (w->order_n != w->p.count) DX_CHECK(dx_world_sort_ids(w, err));
   dx_polys polys = {w->v.wx, w->v.wy, w->p.vert_begin, w->p.vert_count};
   dx_contact_params cp = dx_world_contact_params(w);
   /* With contact.cache the fast narrow phase starts from what it learned

@@ -357,7 +357,7 @@ void dx_world_destroy(dx_world *w) {
                     w->c.l0, w->c.slip, w->c.age, w->c.hold, w->c.nkey, w->ov.ax, w->ov.ay,
                     w->ov.bx, w->ov.by, w->c_kn, w->c_ks, w->c_mu, w->c_cn, w->inc_off, w->inc_idx,
                     w->bx0, w->by0, w->bth0, w->bminx, w->bminy, w->bmaxx, w->bmaxy, w->bskip,
-                    w->x_ref, w->y_ref, w->th_ref, w->bonds};
+                    w->x_ref, w->y_ref, w->th_ref, w->bonds, w->order, w->rank};
   for (size_t k = 0; k < sizeof arrays / sizeof arrays[0]; k++) free(arrays[k]);
   dx_pairs_free(&w->cand);
   dx_broad_destroy(w->broad);
@@ -372,13 +372,31 @@ static uint64_t fnv(uint64_t h, const void *data, size_t bytes) {
   return h;
 }
 
+/* Over the particles in id order and the contacts in their (lower id,
+ * higher id) order, naming particles by id: the same hash for any slot
+ * layout (docs/architecture.md, "Order and determinism").  With slots in id
+ * order (no split) the bytes are those of a hash in slot order. */
 uint64_t dx_world_hash(const dx_world *w) {
   uint64_t h = 1469598103934665603ull;
   size_t n = w->p.count;
+  /* the world's id order, or (a world not rebuilt since its ids changed)
+   * one sorted here */
+  const int32_t *ord = w->order;
+  int32_t *own = NULL;
+  if (!dx_world_order_valid(w)) {
+    dx_world tw = *w;
+    tw.order = tw.rank = NULL;
+    tw.order_n = tw.order_cap = 0;
+    if (dx_world_sort_ids(&tw, NULL) != DX_OK) return 0;
+    free(tw.rank);
+    ord = own = tw.order;
+  }
   const double *fields[] = {w->p.x, w->p.y, w->p.theta, w->p.vx, w->p.vy, w->p.omega};
-  for (int f = 0; f < 6; f++) h = fnv(h, fields[f], n * sizeof(double));
-  h = fnv(h, w->c.i, w->c.count * sizeof(int32_t));
-  h = fnv(h, w->c.j, w->c.count * sizeof(int32_t));
+  for (int f = 0; f < 6; f++)
+    for (size_t r = 0; r < n; r++) h = fnv(h, &fields[f][ord[r]], sizeof(double));
+  free(own);
+  for (size_t k = 0; k < w->c.count; k++) h = fnv(h, &w->p.id[w->c.i[k]], sizeof(int32_t));
+  for (size_t k = 0; k < w->c.count; k++) h = fnv(h, &w->p.id[w->c.j[k]], sizeof(int32_t));
   h = fnv(h, w->c.ft, w->c.count * sizeof(double));
   h = fnv(h, &w->step, sizeof w->step);
   return h;

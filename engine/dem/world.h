@@ -81,6 +81,12 @@ struct dx_world {
    * without breakage */
   dx_bond *bonds;
   size_t nbonds, bonds_cap;
+  /* The id order (docs/architecture.md, "Order and determinism"):
+   * order[r] is the slot of the particle of the r-th smallest id, rank[k]
+   * the position of slot k in it; valid for order_n particles
+   * (dx_world_sort_ids, called by every contact rebuild). */
+  int32_t *order, *rank;
+  size_t order_n, order_cap;
 };
 
 /* Reserves particle, vertex and contact storage (geometric growth). */
@@ -123,6 +129,28 @@ static inline dx_contact_params dx_world_contact_params(const dx_world *w) {
 void dx_world_bond_forces(dx_world *w);
 /* Appends a bond of age 0 (the split); DX_ERR_NOMEM on failure. */
 dx_status dx_world_add_bond(dx_world *w, const dx_bond *b, dx_error *err);
+
+/* The slot of the r-th particle in id order (slot r while the order is
+ * not built for the current count: a world between dx_world_add_* and
+ * dx_world_finish, whose slots are still in id order). */
+static inline size_t dx_world_slot_of(const dx_world *w, size_t r) {
+  return w->order_n == w->p.count ? (size_t)w->order[r] : r;
+}
+/* True when w->order lists the slots of all particles by ascending id. */
+bool dx_world_order_valid(const dx_world *w);
+/* Sorts the slots by id into w->order and w->rank unless they are valid:
+ * O(n) when nothing changed, a sort after particles were added or split. */
+dx_status dx_world_sort_ids(dx_world *w, dx_error *err);
+/* Rebuilds the particle -> contact incidence (CSR inc_off, inc_idx) from
+ * the contact list: each particle's contact indices ascend, so its
+ * contacts come in partner-id order. */
+dx_status dx_world_incidence(dx_world *w, dx_error *err);
+/* Test only: moves the particle of slot perm[k] to slot k, for every k
+ * (perm a permutation of 0 .. count-1): every per-slot array, the vertex
+ * storage (laid out again in the new slot order), the contact list's slots
+ * (and its order), the incidence, the bonds.  The simulation's
+ * dx_sim_permute_slots adds the protocol's and the breakage state's. */
+dx_status dx_world_permute_slots(dx_world *w, const int32_t *perm, dx_error *err);
 
 /* Recomputes dt from the lightest, stiffest particle. */
 void dx_world_update_dt(dx_world *w);

@@ -55,7 +55,9 @@ dx_status dx_row_compute(const dx_world *w, const dx_row_context *ctx, double *v
     }
   size_t np = 0;
   double solids = 0, ke = 0;
-  for (size_t k = 0; k < p->count; k++) {
+  /* in id order (docs/architecture.md, "Order and determinism") */
+  for (size_t r = 0; r < p->count; r++) {
+    const size_t k = dx_world_slot_of(w, r);
     if (p->flags[k] & DX_PF_KINEMATIC) continue;
     np++;
     solids += p->area[k];
@@ -174,8 +176,9 @@ dx_status dx_row_compute(const dx_world *w, const dx_row_context *ctx, double *v
     }
     double *ux = hy + np, *uy = hy + 2 * np, *rr = hy + 3 * np;
     size_t m = 0;
-    for (size_t k = 0; k < p->count; k++) {
-      rot[k] = p->theta[k] - w->th_ref[k];
+    for (size_t k = 0; k < p->count; k++) rot[k] = p->theta[k] - w->th_ref[k];
+    for (size_t r = 0; r < p->count; r++) {
+      const size_t k = dx_world_slot_of(w, r);
       if (p->flags[k] & DX_PF_KINEMATIC) continue;
       hy[m] = p->y[k], ux[m] = p->x[k] - w->x_ref[k], uy[m] = p->y[k] - w->y_ref[k], rr[m] = rot[k];
       m++;

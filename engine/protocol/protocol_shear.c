@@ -184,12 +184,14 @@ static double nominal_void_ratio(const dx_protocol *p, const dx_world *w) {
 }
 
 /* mean |resultant| on free particles / mean |contact force| over touching
- * contacts: 0 in static equilibrium. */
+ * contacts: 0 in static equilibrium.  Both sums in id order (the contact
+ * list is in it). */
 static double out_of_balance(const dx_world *w) {
   const dx_particles *q = &w->p;
   double fr = 0, fc = 0;
   size_t nr = 0, nc = 0;
-  for (size_t k = 0; k < q->count; k++) {
+  for (size_t r = 0; r < q->count; r++) {
+    const size_t k = dx_world_slot_of(w, r);
     if (q->flags[k] & DX_PF_KINEMATIC) continue;
     fr += hypot(q->fx[k], q->fy[k]);
     nr++;
@@ -401,6 +403,7 @@ dx_status dx_protocol_create(dx_world *w, const dx_scene *scene, dx_protocol **o
   DX_GOTO(dx_world_add_generated(w, &g, err), fail);
   double area = 0, dsum = 0;
   size_t n = 0;
+  /* in slot order, which is id order for particles just generated */
   for (size_t k = first; k < w->p.count; k++) {
     area += w->p.area[k];
     dsum += sqrt(4 * w->p.area[k] / M_PI);
@@ -924,4 +927,22 @@ dx_status dx_protocol_load(dx_protocol *p, const void *buf, size_t n, dx_error *
   memcpy(p->hyd_mean, s.hyd_mean, sizeof s.hyd_mean);
   memcpy(p->end_stress, s.end_stress, sizeof s.end_stress);
   return DX_OK;
+}
+
+void dx_protocol_permute_slots(dx_protocol *p, const int32_t *new_of_old, size_t n) {
+  for (int s = 0; s < 4; s++)
+    if (p->side[s] >= 0 && (size_t)p->side[s] < n) p->side[s] = new_of_old[p->side[s]];
+  if (p->top >= 0 && (size_t)p->top < n) p->top = new_of_old[p->top];
+  /* the generated poses, per slot; they are used (reconfine) only while
+   * the world has exactly the generated particles */
+  if (p->ngen == n && n > 0 && p->gx) {
+    double *g[] = {p->gx, p->gy, p->gth};
+    double *t = malloc(n * sizeof *t);
+    if (!t) return;
+    for (int f = 0; f < 3; f++) {
+      for (size_t k = 0; k < n; k++) t[new_of_old[k]] = g[f][k];
+      memcpy(g[f], t, n * sizeof *t);
+    }
+    free(t);
+  }
 }

@@ -506,13 +506,19 @@ static dx_status apply(dx_sim *sim, const char *path, sec *secs, int ns, dx_erro
     if (pi[0][k] < 0 || pi[1][k] < 3 || pi[1][k] > DX_MAX_VERTS || (uint64_t)pi[0][k] + (uint64_t)pi[1][k] > nv)
       return fail(err, path, "checkpoint %s: %s", "a particle's vertex range is outside the vertex array");
   for (uint64_t k = 0; k < nc; k++)
-    if (ci[k] < 0 || cj[k] <= ci[k] || (uint64_t)cj[k] >= np)
+    if (ci[k] < 0 || cj[k] < 0 || ci[k] == cj[k] || (uint64_t)ci[k] >= np || (uint64_t)cj[k] >= np)
       return fail(err, path, "checkpoint %s: %s", "a contact names a particle that does not exist");
-  /* the contact list is sorted by (i, j) without repeats: the next rebuild
-   * carries the history over by merging on that key */
-  for (uint64_t k = 1; k < nc; k++)
-    if (at_i32(ci, k) < at_i32(ci, k - 1) || (at_i32(ci, k) == at_i32(ci, k - 1) && at_i32(cj, k) <= at_i32(cj, k - 1)))
-      return fail(err, path, "checkpoint %s: %s", "the contact list is not sorted by particle pair");
+  /* the contact list is sorted by the pair of ids (i the lower) without
+   * repeats: the next rebuild carries the history over by merging on that
+   * key (docs/architecture.md, "Order and determinism") */
+  for (uint64_t k = 0; k < nc; k++) {
+    int64_t a = at_i32(pi[3], (uint64_t)at_i32(ci, k)), b = at_i32(pi[3], (uint64_t)at_i32(cj, k));
+    if (a >= b) return fail(err, path, "checkpoint %s: %s", "a contact's i has not the lower id");
+    if (k == 0) continue;
+    int64_t a0 = at_i32(pi[3], (uint64_t)at_i32(ci, k - 1)), b0 = at_i32(pi[3], (uint64_t)at_i32(cj, k - 1));
+    if (a < a0 || (a == a0 && b <= b0))
+      return fail(err, path, "checkpoint %s: %s", "the contact list is not sorted by particle ids");
+  }
   /* indices the arrays are read through: the contact parameters index the
    * scene's materials by p.material (a file of another build or a damaged
    * one made dx_contacts_rebuild read past them: found by fuzzing), the

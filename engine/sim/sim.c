@@ -77,6 +77,19 @@ bool dx_sim_free_row_due(const dx_sim *s, int64_t k, int64_t total) {
   return k % every == 0 || k == total;
 }
 
+dx_status dx_sim_permute_slots(dx_sim *s, const int32_t *perm, dx_error *err) {
+  const size_t n = s->w->p.count;
+  DX_CHECK(dx_world_permute_slots(s->w, perm, err));
+  int32_t *inv = malloc((n + 1) * sizeof *inv);
+  if (!inv) return dx_error_set(err, DX_ERR_NOMEM, "out of memory permuting %zu slots", n);
+  for (size_t k = 0; k < n; k++) inv[perm[k]] = (int32_t)k;
+  if (s->protocol) dx_protocol_permute_slots(s->protocol, inv, n);
+  dx_status st = dx_breakage_permute_slots(s->bk, inv, n, err);
+  free(inv);
+  s->generation++;
+  return st;
+}
+
 dx_status dx_sim_step_once(dx_sim *s, dx_proto_info *info, dx_error *err) {
   dx_world *w = s->w;
   /* any step may rebuild the contacts or split a particle: views made

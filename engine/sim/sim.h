@@ -62,6 +62,11 @@ dx_status dx_sim_step_once(dx_sim *sim, dx_proto_info *info, dx_error *err);
 /* After the world's particles were replaced (a checkpoint was read): the
  * protocol's phase decides whether fracture is armed. */
 void dx_sim_rearm(dx_sim *sim);
+/* Test only: moves the particle of slot perm[k] to slot k, for every k, in
+ * the world (dx_world_permute_slots), the protocol and the breakage state:
+ * a run must not depend on it (docs/architecture.md, "Order and
+ * determinism"; tests/test_determinism.c). */
+dx_status dx_sim_permute_slots(dx_sim *sim, const int32_t *perm, dx_error *err);
 /* Whether a stop was requested; a request seen is used up. */
 bool dx_sim_take_stop(dx_sim *sim);
 
