@@ -188,15 +188,27 @@ static void permute_now(dx_world *w, int how) {
 }
 
 /* Protocol steps; false after reporting a failure. */
+static dx_proto_info last_info;
 static bool sim_steps(dx_world *w, int64_t n) {
   dx_error e = {0};
-  dx_proto_info in;
   for (int64_t k = 0; k < n; k++)
-    if (dx_sim_step_once(fx_sim_of(w), &in, &e) != DX_OK) {
+    if (dx_sim_step_once(fx_sim_of(w), &last_info, &e) != DX_OK) {
       dx_test_fail(__FILE__, __LINE__, "step %lld: %s", (long long)k, e.message);
       return false;
     }
   return true;
+}
+
+/* The state hash, and what it does not see: the wall groups' forces (sums
+ * over their walls) and the protocol's last measurements. */
+static uint64_t full_hash(const dx_world *w) {
+  uint64_t h = dx_world_hash(w);
+  const unsigned char *b[3] = {(const void *)w->groups, (const void *)&last_info.tau,
+                               (const void *)&last_info.sigma_v};
+  size_t len[3] = {(size_t)w->ngroups * sizeof w->groups[0], sizeof(double), sizeof(double)};
+  for (int q = 0; q < 3; q++)
+    for (size_t k = 0; k < len[q]; k++) h = (h ^ b[q][k]) * 1099511628211ull;
+  return h;
 }
 
 static uint64_t assembly_permuted(int how, int steps) {
@@ -239,7 +251,7 @@ static uint64_t shear_permuted(int how, int steps) {
   uint64_t h = 0;
   if (w && sim_steps(w, steps / 2)) {
     permute_now(w, how);
-    if (sim_steps(w, steps - steps / 2)) h = dx_world_hash(w);
+    if (sim_steps(w, steps - steps / 2)) h = full_hash(w);
   }
   fx_destroy(w);
   dx_scene_destroy(s);
@@ -281,7 +293,7 @@ static uint64_t be_permuted(const char *path, int how, int64_t n1, int64_t n2, i
     if (sim_steps(w, n1)) {
       *b1 = c->breaks;
       permute_now(w, how);
-      if (sim_steps(w, n2)) h = dx_world_hash(w);
+      if (sim_steps(w, n2)) h = full_hash(w);
       *b2 = c->breaks - *b1;
     }
   } else if (w) {

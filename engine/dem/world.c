@@ -384,12 +384,12 @@ uint64_t dx_world_hash(const dx_world *w) {
   const int32_t *ord = w->order;
   int32_t *own = NULL;
   if (!dx_world_order_valid(w)) {
-    dx_world tw = *w;
-    tw.order = tw.rank = NULL;
-    tw.order_n = tw.order_cap = 0;
-    if (dx_world_sort_ids(&tw, NULL) != DX_OK) return 0;
-    free(tw.rank);
-    ord = own = tw.order;
+    own = malloc((n + 1) * sizeof *own);
+    if (!own || dx_world_id_order(w, own, NULL, NULL) != DX_OK) {
+      free(own);
+      return 0;
+    }
+    ord = own;
   }
   const double *fields[] = {w->p.x, w->p.y, w->p.theta, w->p.vx, w->p.vy, w->p.omega};
   for (int f = 0; f < 6; f++)

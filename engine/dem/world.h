@@ -138,6 +138,9 @@ static inline size_t dx_world_slot_of(const dx_world *w, size_t r) {
 }
 /* True when w->order lists the slots of all particles by ascending id. */
 bool dx_world_order_valid(const dx_world *w);
+/* The slots sorted by id into order[0 .. count-1] and, if rank is not
+ * NULL, each slot's position into rank (arrays of count entries). */
+dx_status dx_world_id_order(const dx_world *w, int32_t *order, int32_t *rank, dx_error *err);
 /* Sorts the slots by id into w->order and w->rank unless they are valid:
  * O(n) when nothing changed, a sort after particles were added or split. */
 dx_status dx_world_sort_ids(dx_world *w, dx_error *err);

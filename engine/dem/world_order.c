@@ -22,6 +22,23 @@ bool dx_world_order_valid(const dx_world *w) {
   return true;
 }
 
+dx_status dx_world_id_order(const dx_world *w, int32_t *order, int32_t *rank, dx_error *err) {
+  const size_t n = w->p.count;
+  uint64_t *key = malloc((n + 1) * sizeof *key);
+  if (!key) return dx_error_set(err, DX_ERR_NOMEM, "out of memory (id order, %zu particles)", n);
+  /* ids are int32 (non-negative in practice); the bias keeps any int32 in order */
+  for (size_t k = 0; k < n; k++)
+    key[k] = ((uint64_t)((uint32_t)w->p.id[k] ^ 0x80000000u) << 32) | (uint64_t)k;
+  qsort(key, n, sizeof *key, cmp_u64);
+  for (size_t r = 0; r < n; r++) {
+    int32_t k = (int32_t)(key[r] & 0xffffffffu);
+    order[r] = k;
+    if (rank) rank[k] = (int32_t)r;
+  }
+  free(key);
+  return DX_OK;
+}
+
 dx_status dx_world_sort_ids(dx_world *w, dx_error *err) {
   if (dx_world_order_valid(w)) return DX_OK;
   const size_t n = w->p.count;
@@ -33,18 +50,8 @@ dx_status dx_world_sort_ids(dx_world *w, dx_error *err) {
     w->order_n = 0;
     if (!w->order_cap) return dx_error_set(err, DX_ERR_NOMEM, "out of memory (id order, %zu particles)", n);
   }
-  uint64_t *key = malloc((n + 1) * sizeof *key);
-  if (!key) return dx_error_set(err, DX_ERR_NOMEM, "out of memory (id order, %zu particles)", n);
-  /* ids are int32 (non-negative in practice); the bias keeps any int32 in order */
-  for (size_t k = 0; k < n; k++)
-    key[k] = ((uint64_t)((uint32_t)w->p.id[k] ^ 0x80000000u) << 32) | (uint64_t)k;
-  qsort(key, n, sizeof *key, cmp_u64);
-  for (size_t r = 0; r < n; r++) {
-    int32_t k = (int32_t)(key[r] & 0xffffffffu);
-    w->order[r] = k;
-    w->rank[k] = (int32_t)r;
-  }
-  free(key);
+  w->order_n = 0;
+  DX_CHECK(dx_world_id_order(w, w->order, w->rank, err));
   w->order_n = n;
   return DX_OK;
 }
