@@ -49,7 +49,9 @@ typedef struct dx_vertices {
   double *wx, *wy;   /* world frame cache, refreshed once per step (m) */
 } dx_vertices;
 
-/* Persistent contacts, sorted by (i, j) with i < j.  n points from i to j. */
+/* Persistent contacts, sorted by the ids of (i, j), i the particle of the
+ * lower id (docs/architecture.md, "Order and determinism").  n points from
+ * i to j. */
 typedef struct dx_contacts {
   size_t count, capacity;
   int32_t *i, *j;

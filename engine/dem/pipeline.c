@@ -14,13 +14,13 @@
 
 /* Kinematic particles take their group's prescribed velocity; the contact
  * force on each group is summed for the servo and the boundary stress, in
- * id order (w->order, valid since the step's contact check). */
+ * id order (w->kin, the walls in id order, valid since the step's contact
+ * check). */
 static void boundary(dx_world *w) {
   dx_particles *p = &w->p;
   for (int g = 0; g < w->ngroups; g++) w->groups[g].force[0] = w->groups[g].force[1] = 0;
-  for (size_t r = 0; r < p->count; r++) {
-    const size_t k = dx_world_slot_of(w, r);
-    if (!(p->flags[k] & DX_PF_KINEMATIC)) continue;
+  for (size_t r = 0; r < w->nkin; r++) {
+    const size_t k = (size_t)w->kin[r];
     /* wall groups are few (<= 16): a linear search is cheapest */
     for (int g = 0; g < w->ngroups; g++) {
       dx_wall_group *gr = &w->groups[g];

@@ -357,7 +357,7 @@ void dx_world_destroy(dx_world *w) {
                     w->c.l0, w->c.slip, w->c.age, w->c.hold, w->c.nkey, w->ov.ax, w->ov.ay,
                     w->ov.bx, w->ov.by, w->c_kn, w->c_ks, w->c_mu, w->c_cn, w->inc_off, w->inc_idx,
                     w->bx0, w->by0, w->bth0, w->bminx, w->bminy, w->bmaxx, w->bmaxy, w->bskip,
-                    w->x_ref, w->y_ref, w->th_ref, w->bonds, w->order, w->rank};
+                    w->x_ref, w->y_ref, w->th_ref, w->bonds, w->order, w->rank, w->kin};
   for (size_t k = 0; k < sizeof arrays / sizeof arrays[0]; k++) free(arrays[k]);
   dx_pairs_free(&w->cand);
   dx_broad_destroy(w->broad);

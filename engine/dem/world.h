@@ -87,6 +87,8 @@ struct dx_world {
    * (dx_world_sort_ids, called by every contact rebuild). */
   int32_t *order, *rank;
   size_t order_n, order_cap;
+  int32_t *kin;            /* the kinematic particles' slots in id order (nkin of them) */
+  size_t nkin;
 };
 
 /* Reserves particle, vertex and contact storage (geometric growth). */
@@ -141,8 +143,9 @@ bool dx_world_order_valid(const dx_world *w);
 /* The slots sorted by id into order[0 .. count-1] and, if rank is not
  * NULL, each slot's position into rank (arrays of count entries). */
 dx_status dx_world_id_order(const dx_world *w, int32_t *order, int32_t *rank, dx_error *err);
-/* Sorts the slots by id into w->order and w->rank unless they are valid:
- * O(n) when nothing changed, a sort after particles were added or split. */
+/* Sorts the slots by id into w->order and w->rank unless they are valid
+ * (O(n) when nothing changed, a sort after particles were added or split),
+ * and lists the kinematic ones in that order (w->kin). */
 dx_status dx_world_sort_ids(dx_world *w, dx_error *err);
 /* Rebuilds the particle -> contact incidence (CSR inc_off, inc_idx) from
  * the contact list: each particle's contact indices ascend, so its

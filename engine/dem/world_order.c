@@ -40,19 +40,27 @@ dx_status dx_world_id_order(const dx_world *w, int32_t *order, int32_t *rank, dx
 }
 
 dx_status dx_world_sort_ids(dx_world *w, dx_error *err) {
-  if (dx_world_order_valid(w)) return DX_OK;
   const size_t n = w->p.count;
-  if (n + 1 > w->order_cap) {
-    free(w->order), free(w->rank);
-    w->order = malloc((n + 1) * sizeof *w->order);
-    w->rank = malloc((n + 1) * sizeof *w->rank);
-    w->order_cap = w->order && w->rank ? n + 1 : 0;
+  if (!dx_world_order_valid(w)) {
+    if (n + 1 > w->order_cap) {
+      free(w->order), free(w->rank), free(w->kin);
+      w->order = malloc((n + 1) * sizeof *w->order);
+      w->rank = malloc((n + 1) * sizeof *w->rank);
+      w->kin = malloc((n + 1) * sizeof *w->kin);
+      w->order_cap = w->order && w->rank && w->kin ? n + 1 : 0;
+      w->order_n = w->nkin = 0;
+      if (!w->order_cap)
+        return dx_error_set(err, DX_ERR_NOMEM, "out of memory (id order, %zu particles)", n);
+    }
     w->order_n = 0;
-    if (!w->order_cap) return dx_error_set(err, DX_ERR_NOMEM, "out of memory (id order, %zu particles)", n);
+    DX_CHECK(dx_world_id_order(w, w->order, w->rank, err));
+    w->order_n = n;
   }
-  w->order_n = 0;
-  DX_CHECK(dx_world_id_order(w, w->order, w->rank, err));
-  w->order_n = n;
+  /* the walls in id order, from the flags as they are now (a checkpoint
+   * read replaces them) */
+  w->nkin = 0;
+  for (size_t r = 0; r < n; r++)
+    if (w->p.flags[w->order[r]] & DX_PF_KINEMATIC) w->kin[w->nkin++] = w->order[r];
   return DX_OK;
 }
 
