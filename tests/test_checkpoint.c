@@ -332,19 +332,32 @@ DX_TEST(confined_checkpoint_takes_the_scenes_damping) {
  * docs/benchmarks.md shears one sample at several); under the same
  * dt_safety the file's dt is kept to the bit; a checkpoint part way through
  * a phase (class 0) still refuses another dt_safety. */
-DX_TEST(confined_checkpoint_takes_the_scenes_time_step) {
-  dx_scene *s = scene(NULL);
+/* Runs s to its confined state and writes it (class 1) to `path`, then 50
+ * steps on (class 0) to `mid`; *dt gets the run's time step. */
+static void confined_and_mid(const dx_scene *s, const char *name, char path[512], char mid[512],
+                             double *dt) {
   dx_world *a = world(s);
   steps(a, -1);
-  char path[512], mid[512];
-  snprintf(path, sizeof path, "%s", path_in_tmp("confined-dt.dxc"));
-  snprintf(mid, sizeof mid, "%s", path_in_tmp("mid-dt.dxc"));
+  char f[64];
+  snprintf(f, sizeof f, "confined-%s.dxc", name);
+  snprintf(path, 512, "%s", path_in_tmp(f));
+  snprintf(f, sizeof f, "mid-%s.dxc", name);
+  snprintf(mid, 512, "%s", path_in_tmp(f));
   dx_error e = {0};
   DX_EXPECT_MSG(dx_checkpoint_write(fx_sim_of(a), path, &e) == DX_OK, "write: %s", e.message);
-  const double dt0 = a->dt, safety0 = s->dt_safety;
+  if (dt) *dt = a->dt;
   steps(a, 50);
   DX_EXPECT_MSG(dx_checkpoint_write(fx_sim_of(a), mid, &e) == DX_OK, "write: %s", e.message);
   fx_destroy(a);
+}
+
+DX_TEST(confined_checkpoint_takes_the_scenes_time_step) {
+  dx_scene *s = scene(NULL);
+  char path[512], mid[512];
+  double dt0 = 0;
+  confined_and_mid(s, "dt", path, mid, &dt0);
+  const double safety0 = s->dt_safety;
+  dx_error e = {0};
   dx_scene *same = scene(NULL), *half = scene("time.dt_safety=0.05"), *fixed = scene("time.dt=1e-5");
   dx_world *b = world(same), *c = world(half), *d = world(fixed);
   DX_EXPECT_MSG(dx_checkpoint_read(fx_sim_of(b), path, &e) == DX_OK, "same dt: %s", e.message);
@@ -391,20 +404,13 @@ static int rows_in(dx_world *w, int n) {
  * is refused. */
 DX_TEST(confined_checkpoint_takes_another_row_spacing) {
   dx_scene *s = scene(NULL);
-  dx_world *a = world(s);
-  steps(a, -1);
   char path[512], mid[512];
-  snprintf(path, sizeof path, "%s", path_in_tmp("confined-rows.dxc"));
-  snprintf(mid, sizeof mid, "%s", path_in_tmp("mid-rows.dxc"));
+  confined_and_mid(s, "rows", path, mid, NULL);
   dx_error e = {0};
-  DX_EXPECT_MSG(dx_checkpoint_write(fx_sim_of(a), path, &e) == DX_OK, "write: %s", e.message);
-  steps(a, 50);
-  DX_EXPECT_MSG(dx_checkpoint_write(fx_sim_of(a), mid, &e) == DX_OK, "write: %s", e.message);
-  fx_destroy(a);
   char fine_set[64];
   snprintf(fine_set, sizeof fine_set, "shear_box.output_rld=%.17g", s->shear.output_rld / 10);
   dx_scene *fine = scene(fine_set);
-  dx_world *b = world(s), *c = world(fine), *m = world(fine);
+  dx_world *b = world(s), *c = world(fine);
   DX_EXPECT_MSG(dx_checkpoint_read(fx_sim_of(b), path, &e) == DX_OK, "same rows: %s", e.message);
   DX_EXPECT_MSG(dx_checkpoint_read(fx_sim_of(c), path, &e) == DX_OK, "finer rows: %s", e.message);
   /* long enough for a few coarse rows */
@@ -417,12 +423,9 @@ DX_TEST(confined_checkpoint_takes_another_row_spacing) {
   for (size_t k = 0; k < b->p.count && k < c->p.count; k++)
     diff += b->p.x[k] != c->p.x[k] || b->p.y[k] != c->p.y[k] || b->p.theta[k] != c->p.theta[k];
   DX_EXPECT_MSG(diff == 0, "%zu particles differ", diff);
-  e.message[0] = 0;
-  DX_EXPECT(dx_checkpoint_read(fx_sim_of(m), mid, &e) != DX_OK);
-  DX_EXPECT_MSG(strstr(e.message, "output_rld") != NULL, "%s", e.message);
+  expect_refused(fine, mid, "output_rld", __LINE__);
   fx_destroy(b);
   fx_destroy(c);
-  fx_destroy(m);
   dx_scene_destroy(fine);
   dx_scene_destroy(s);
 }

@@ -230,14 +230,18 @@ static uint64_t assembly_permuted(int how, int steps) {
   return h;
 }
 
-DX_TEST(assembly_same_hash_with_slots_permuted) {
-  uint64_t h0 = assembly_permuted(PERM_NONE, 4000);
+/* run(how, steps) with the slots permuted half way (reversed, shuffled)
+ * gives the hash of the run left alone */
+static void expect_permutation_invariant(uint64_t (*run)(int, int), int steps) {
+  uint64_t h0 = run(PERM_NONE, steps);
   for (int how = PERM_REVERSE; how <= PERM_SHUFFLE; how++) {
-    uint64_t h = assembly_permuted(how, 4000);
+    uint64_t h = run(how, steps);
     DX_EXPECT_MSG(h == h0, "slots permuted (%s) half way: hash %016llx, expected %016llx",
                   perm_name[how], (unsigned long long)h, (unsigned long long)h0);
   }
 }
+
+DX_TEST(assembly_same_hash_with_slots_permuted) { expect_permutation_invariant(assembly_permuted, 4000); }
 
 static uint64_t shear_permuted(int how, int steps) {
   dx_scene *s = NULL;
@@ -259,12 +263,7 @@ static uint64_t shear_permuted(int how, int steps) {
 }
 
 DX_TEST(shear_scene_same_hash_with_slots_permuted) {
-  uint64_t h0 = shear_permuted(PERM_NONE, 6000);
-  for (int how = PERM_REVERSE; how <= PERM_SHUFFLE; how++) {
-    uint64_t h = shear_permuted(how, 6000);
-    DX_EXPECT_MSG(h == h0, "slots permuted (%s) half way: hash %016llx, expected %016llx",
-                  perm_name[how], (unsigned long long)h, (unsigned long long)h0);
-  }
+  expect_permutation_invariant(shear_permuted, 6000);
   omp_set_num_threads(2);
 }
 

@@ -187,19 +187,7 @@ static void pair_params(dx_world *w, size_t k) {
 /* The merge key of old contact a: its particles' ranks (positions in the
  * id order), lower first; *flip when the old i is now the higher. */
 static inline uint64_t old_key(const dx_world *w, size_t a, bool *flip) {
-  uint32_t ri = (uint32_t)w->rank[w->c.i[a]], rj = (uint32_t)w->rank[w->c.j[a]];
-  *flip = ri > rj;
-  return *flip ? ((uint64_t)rj << 32 | ri) : ((uint64_t)ri << 32 | rj);
-}
-
-typedef struct old_entry {
-  uint64_t key;
-  int32_t a;
-} old_entry;
-
-static int cmp_old(const void *x, const void *y) {
-  uint64_t a = ((const old_entry *)x)->key, b = ((const old_entry *)y)->key;
-  return (a > b) - (a < b);
+  return dx_world_pair_key(w, w->c.i[a], w->c.j[a], flip);
 }
 
 dx_status dx_contacts_rebuild(dx_world *w, dx_error *err) {
@@ -237,7 +225,7 @@ dx_status dx_contacts_rebuild(dx_world *w, dx_error *err) {
     flips |= f;
     if (a > 0 && key <= old_key(w, a - 1, &f0)) sorted = false;
   }
-  old_entry *ol = NULL;
+  dx_keyed *ol = NULL;
   if (!sorted) {
     ol = malloc((no + 1) * sizeof *ol);
     if (!ol) {
@@ -247,9 +235,9 @@ dx_status dx_contacts_rebuild(dx_world *w, dx_error *err) {
     for (size_t a = 0; a < no; a++) {
       bool f;
       ol[a].key = old_key(w, a, &f);
-      ol[a].a = (int32_t)a;
+      ol[a].k = (int32_t)a;
     }
-    qsort(ol, no, sizeof *ol, cmp_old);
+    qsort(ol, no, sizeof *ol, dx_keyed_cmp);
   }
   size_t a = 0;
   for (size_t k = 0; k < nn; k++) {
@@ -260,7 +248,7 @@ dx_status dx_contacts_rebuild(dx_world *w, dx_error *err) {
       src[k] = a < no && old_key(w, a, &f) == key ? (int32_t)a : -1;
     } else {
       while (a < no && ol[a].key < key) a++;
-      src[k] = a < no && ol[a].key == key ? ol[a].a : -1;
+      src[k] = a < no && ol[a].key == key ? ol[a].k : -1;
     }
   }
   free(ol);

@@ -147,6 +147,20 @@ dx_status dx_world_id_order(const dx_world *w, int32_t *order, int32_t *rank, dx
  * (O(n) when nothing changed, a sort after particles were added or split),
  * and lists the kinematic ones in that order (w->kin). */
 dx_status dx_world_sort_ids(dx_world *w, dx_error *err);
+/* The contact order's key of the pair of slots (i, j): their ranks (the
+ * positions of their ids in the id order), the lower first; *swap when i is
+ * the higher.  Shared by the rebuild's merge and the slot permutation. */
+static inline uint64_t dx_world_pair_key(const dx_world *w, int32_t i, int32_t j, bool *swap) {
+  uint32_t a = (uint32_t)w->rank[i], b = (uint32_t)w->rank[j];
+  *swap = a > b;
+  return *swap ? ((uint64_t)b << 32 | a) : ((uint64_t)a << 32 | b);
+}
+/* A contact index with its key, and their order for qsort (by key). */
+typedef struct dx_keyed {
+  uint64_t key;
+  int32_t k;
+} dx_keyed;
+int dx_keyed_cmp(const void *a, const void *b);
 /* Rebuilds the particle -> contact incidence (CSR inc_off, inc_idx) from
  * the contact list: each particle's contact indices ascend, so its
  * contacts come in partner-id order. */

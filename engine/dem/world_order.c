@@ -93,21 +93,8 @@ static void gather(void *a, size_t elem, const int32_t *perm, size_t n, void *tm
   memcpy(s, t, n * elem);
 }
 
-/* The contact order the merge of dx_contacts_rebuild expects, for the pair
- * of slots (i, j): the key and whether i must be the second of the pair. */
-static uint64_t pair_key(const dx_world *w, int32_t i, int32_t j, bool *swap) {
-  uint32_t a = (uint32_t)w->rank[i], b = (uint32_t)w->rank[j];
-  *swap = a > b;
-  return *swap ? ((uint64_t)b << 32 | a) : ((uint64_t)a << 32 | b);
-}
-
-typedef struct ckey {
-  uint64_t key;
-  int32_t k;
-} ckey;
-
-static int cmp_ckey(const void *a, const void *b) {
-  uint64_t x = ((const ckey *)a)->key, y = ((const ckey *)b)->key;
+int dx_keyed_cmp(const void *a, const void *b) {
+  uint64_t x = ((const dx_keyed *)a)->key, y = ((const dx_keyed *)b)->key;
   return (x > y) - (x < y);
 }
 
@@ -120,7 +107,7 @@ dx_status dx_world_permute_slots(dx_world *w, const int32_t *perm, dx_error *err
   size_t tbytes = (n > nc ? n : nc) + 1;
   tbytes = (tbytes > v->count ? tbytes : v->count + 1) * sizeof(double);
   void *tmp = malloc(tbytes);
-  ckey *ck = malloc((nc + 1) * sizeof *ck);
+  dx_keyed *ck = malloc((nc + 1) * sizeof *ck);
   if (!inv || !tmp || !ck) {
     free(inv), free(tmp), free(ck);
     return dx_error_set(err, DX_ERR_NOMEM, "out of memory permuting %zu particles", n);
@@ -177,7 +164,7 @@ dx_status dx_world_permute_slots(dx_world *w, const int32_t *perm, dx_error *err
   for (size_t k = 0; k < nc; k++) {
     int32_t i = inv[c->i[k]], j = inv[c->j[k]];
     bool swap;
-    ck[k].key = pair_key(w, i, j, &swap);
+    ck[k].key = dx_world_pair_key(w, i, j, &swap);
     ck[k].k = (int32_t)k;
     c->i[k] = swap ? j : i;
     c->j[k] = swap ? i : j;
@@ -186,7 +173,7 @@ dx_status dx_world_permute_slots(dx_world *w, const int32_t *perm, dx_error *err
       if (c->nkey) c->nkey[k] = 0;
     }
   }
-  qsort(ck, nc, sizeof *ck, cmp_ckey);
+  qsort(ck, nc, sizeof *ck, dx_keyed_cmp);
   int32_t *cperm = malloc((nc + 1) * sizeof *cperm);
   if (!cperm) {
     free(inv), free(tmp), free(ck);
