@@ -513,11 +513,11 @@ static dx_status apply(dx_sim *sim, const char *path, sec *secs, int ns, dx_erro
    * key (docs/architecture.md, "Order and determinism") */
   for (uint64_t k = 0; k < nc; k++) {
     int64_t a = at_i32(pi[3], (uint64_t)at_i32(ci, k)), b = at_i32(pi[3], (uint64_t)at_i32(cj, k));
-    if (a >= b) return fail(err, path, "checkpoint %s: %s", "a contact's i has not the lower id");
+    if (a >= b) return fail(err, path, "checkpoint %s: %s", "a contact's i has not the lower id (a build before 2026-12-18 wrote its contacts in slot order, which differs after a split: resume from the run's confined checkpoint)");
     if (k == 0) continue;
     int64_t a0 = at_i32(pi[3], (uint64_t)at_i32(ci, k - 1)), b0 = at_i32(pi[3], (uint64_t)at_i32(cj, k - 1));
     if (a < a0 || (a == a0 && b <= b0))
-      return fail(err, path, "checkpoint %s: %s", "the contact list is not sorted by particle ids");
+      return fail(err, path, "checkpoint %s: %s", "the contact list is not sorted by particle ids (a build before 2026-12-18 wrote its contacts in slot order, which differs after a split: resume from the run's confined checkpoint)");
   }
   /* indices the arrays are read through: the contact parameters index the
    * scene's materials by p.material (a file of another build or a damaged
