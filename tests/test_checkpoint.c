@@ -276,11 +276,7 @@ DX_TEST(checkpoint_of_an_older_build_loads_when_its_scene_reads_the_same) {
   DX_EXPECT(m > 0);
   put_file(old, o, m);
   expect_refused(s, old, "materials", __LINE__);
-  w = world(s);
-  e.message[0] = 0;
-  DX_EXPECT(dx_checkpoint_read(fx_sim_of(w), old, &e) != DX_OK);
-  DX_EXPECT_MSG(strstr(e.message, "density") != NULL, "%s", e.message);
-  fx_destroy(w);
+  expect_refused(s, old, "density", __LINE__);
   free(o);
   free(b);
   dx_scene_destroy(s);
@@ -369,14 +365,10 @@ DX_TEST(confined_checkpoint_takes_the_scenes_time_step) {
   /* the half step shears: the state stays finite and the protocol runs */
   steps(c, 200);
   DX_EXPECT(isfinite(c->p.x[0]) && isfinite(c->p.vx[0]));
-  dx_world *m = world(half);
-  e.message[0] = 0;
-  DX_EXPECT(dx_checkpoint_read(fx_sim_of(m), mid, &e) != DX_OK);
-  DX_EXPECT_MSG(strstr(e.message, "dt_safety") != NULL, "%s", e.message);
+  expect_refused(half, mid, "dt_safety", __LINE__);
   fx_destroy(b);
   fx_destroy(c);
   fx_destroy(d);
-  fx_destroy(m);
   dx_scene_destroy(same);
   dx_scene_destroy(half);
   dx_scene_destroy(fixed);

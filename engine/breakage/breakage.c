@@ -106,7 +106,7 @@ dx_status dx_breakage_attach(dx_breakage_state **sp, dx_world *w, dx_error *err)
   return DX_OK;
 }
 
-dx_status dx_breakage_permute_slots(dx_breakage_state *s, const int32_t *new_of_old, size_t n,
+dx_status dx_breakage_permute_slots(dx_breakage_state *s, const int32_t *perm, size_t n,
                                     dx_error *err) {
   if (!s || n == 0) return DX_OK;
   /* attach saw the world once, at creation (known then); splits keep root
@@ -116,8 +116,7 @@ dx_status dx_breakage_permute_slots(dx_breakage_state *s, const int32_t *new_of_
                         s->root_cap, n);
   int32_t *t = malloc(n * sizeof *t);
   if (!t) return dx_error_set(err, DX_ERR_NOMEM, "breakage: out of memory");
-  for (size_t k = 0; k < n; k++) t[new_of_old[k]] = s->root[k];
-  memcpy(s->root, t, n * sizeof *t);
+  dx_gather_slots(s->root, sizeof *s->root, perm, n, t);
   free(t);
   return DX_OK;
 }

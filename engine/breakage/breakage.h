@@ -189,9 +189,10 @@ dx_status dx_breakage_load(dx_breakage_state *s, dx_world *w, const void *data, 
  * w: forgets body slots and breakable flags of the loaded particles, and
  * with breakage on starts afresh: every loaded non-kinematic particle is an
  * original, breakable by breakage.min_size, intact. */
-/* Test only (dx_sim_permute_slots): particle slots moved from k to
- * new_of_old[k] (n particles); the per-slot state follows. */
-dx_status dx_breakage_permute_slots(dx_breakage_state *s, const int32_t *new_of_old, size_t n,
+/* Test only (dx_sim_permute_slots): the slots permuted as in
+ * dx_world_permute_slots (slot k holds what slot perm[k] held), n
+ * particles; the per-slot state follows. */
+dx_status dx_breakage_permute_slots(dx_breakage_state *s, const int32_t *perm, size_t n,
                                     dx_error *err);
 dx_status dx_breakage_restart(dx_breakage_state **s, dx_world *w, dx_error *err);
 

@@ -171,6 +171,10 @@ dx_status dx_world_incidence(dx_world *w, dx_error *err);
  * (and its order), the incidence, the bonds.  The simulation's
  * dx_sim_permute_slots adds the protocol's and the breakage state's. */
 dx_status dx_world_permute_slots(dx_world *w, const int32_t *perm, dx_error *err);
+/* One per-slot array a (n entries of elem bytes) permuted as the slots are:
+ * entry k becomes old entry perm[k]; tmp holds n * elem bytes.  For the
+ * per-slot state of the layers above (protocol, breakage). */
+void dx_gather_slots(void *a, size_t elem, const int32_t *perm, size_t n, void *tmp);
 
 /* Recomputes dt from the lightest, stiffest particle. */
 void dx_world_update_dt(dx_world *w);

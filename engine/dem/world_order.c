@@ -86,7 +86,7 @@ dx_status dx_world_incidence(dx_world *w, dx_error *err) {
 /* ---- the test-only permutation ----------------------------------------- */
 
 /* dst[k] = src[perm[k]] for n entries of elem bytes, through tmp. */
-static void gather(void *a, size_t elem, const int32_t *perm, size_t n, void *tmp) {
+void dx_gather_slots(void *a, size_t elem, const int32_t *perm, size_t n, void *tmp) {
   if (!a || n == 0) return;
   char *s = a, *t = tmp;
   for (size_t k = 0; k < n; k++) memcpy(t + k * elem, s + (size_t)perm[k] * elem, elem);
@@ -125,10 +125,12 @@ dx_status dx_world_permute_slots(dx_world *w, const int32_t *perm, dx_error *err
   double *pd[] = {p->x, p->y, p->theta, p->vx, p->vy, p->omega, p->fx, p->fy, p->torque,
                   p->mass, p->inertia, p->inv_mass, p->inv_inertia, p->area, p->radius,
                   w->x_ref, w->y_ref, w->th_ref, w->bx0, w->by0, w->bth0};
-  for (size_t f = 0; f < sizeof pd / sizeof pd[0]; f++) gather(pd[f], sizeof(double), perm, n, tmp);
+  for (size_t f = 0; f < sizeof pd / sizeof pd[0]; f++)
+    dx_gather_slots(pd[f], sizeof(double), perm, n, tmp);
   int32_t *pi[] = {p->vert_begin, p->vert_count, p->material, p->id, p->parent, p->crack, p->group};
-  for (size_t f = 0; f < sizeof pi / sizeof pi[0]; f++) gather(pi[f], sizeof(int32_t), perm, n, tmp);
-  gather(p->flags, sizeof(uint32_t), perm, n, tmp);
+  for (size_t f = 0; f < sizeof pi / sizeof pi[0]; f++)
+    dx_gather_slots(pi[f], sizeof(int32_t), perm, n, tmp);
+  dx_gather_slots(p->flags, sizeof(uint32_t), perm, n, tmp);
   /* the vertices laid out again in the new slot order */
   {
     size_t nv = 0;
@@ -182,12 +184,13 @@ dx_status dx_world_permute_slots(dx_world *w, const int32_t *perm, dx_error *err
   for (size_t k = 0; k < nc; k++) cperm[k] = ck[k].k;
   double *cd[] = {c->nx, c->ny, c->px, c->py, c->area, c->chord, c->fn, c->ft, c->l0, c->hold,
                   w->c_kn, w->c_ks, w->c_mu, w->c_cn};
-  for (size_t f = 0; f < sizeof cd / sizeof cd[0]; f++) gather(cd[f], sizeof(double), cperm, nc, tmp);
-  gather(c->i, sizeof(int32_t), cperm, nc, tmp);
-  gather(c->j, sizeof(int32_t), cperm, nc, tmp);
-  gather(c->age, sizeof(int32_t), cperm, nc, tmp);
-  gather(c->slip, 1, cperm, nc, tmp);
-  gather(c->nkey, sizeof(uint16_t), cperm, nc, tmp);
+  for (size_t f = 0; f < sizeof cd / sizeof cd[0]; f++)
+    dx_gather_slots(cd[f], sizeof(double), cperm, nc, tmp);
+  dx_gather_slots(c->i, sizeof(int32_t), cperm, nc, tmp);
+  dx_gather_slots(c->j, sizeof(int32_t), cperm, nc, tmp);
+  dx_gather_slots(c->age, sizeof(int32_t), cperm, nc, tmp);
+  dx_gather_slots(c->slip, 1, cperm, nc, tmp);
+  dx_gather_slots(c->nkey, sizeof(uint16_t), cperm, nc, tmp);
   free(cperm);
   for (size_t q = 0; q < w->nbonds; q++) {
     w->bonds[q].a = inv[w->bonds[q].a];

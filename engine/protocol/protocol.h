@@ -96,8 +96,11 @@ dx_status dx_protocol_load(dx_protocol *p, const void *buf, size_t n, dx_error *
  * blocks outwards where they are shorter than this scene's travel needs
  * (rld_end L + t), so the box never opens at the corners. */
 void dx_protocol_adopt_walls(dx_protocol *p, dx_world *w);
-/* Test only (dx_sim_permute_slots): the slot of every particle the protocol
- * names moved from k to new_of_old[k] (n particles). */
-void dx_protocol_permute_slots(dx_protocol *p, const int32_t *new_of_old, size_t n);
+/* Test only (dx_sim_permute_slots): the slots permuted as in
+ * dx_world_permute_slots (slot k holds what slot perm[k] held; new_of_old is
+ * the inverse), n particles: the slots the protocol names, its per-slot
+ * poses. */
+dx_status dx_protocol_permute_slots(dx_protocol *p, const int32_t *perm, const int32_t *new_of_old,
+                                    size_t n, dx_error *err);
 
 #endif

@@ -934,7 +934,8 @@ dx_status dx_protocol_load(dx_protocol *p, const void *buf, size_t n, dx_error *
   return DX_OK;
 }
 
-void dx_protocol_permute_slots(dx_protocol *p, const int32_t *new_of_old, size_t n) {
+dx_status dx_protocol_permute_slots(dx_protocol *p, const int32_t *perm, const int32_t *new_of_old,
+                                    size_t n, dx_error *err) {
   for (int s = 0; s < 4; s++)
     if (p->side[s] >= 0 && (size_t)p->side[s] < n) p->side[s] = new_of_old[p->side[s]];
   if (p->top >= 0 && (size_t)p->top < n) p->top = new_of_old[p->top];
@@ -943,11 +944,9 @@ void dx_protocol_permute_slots(dx_protocol *p, const int32_t *new_of_old, size_t
   if (p->ngen == n && n > 0 && p->gx) {
     double *g[] = {p->gx, p->gy, p->gth};
     double *t = malloc(n * sizeof *t);
-    if (!t) return;
-    for (int f = 0; f < 3; f++) {
-      for (size_t k = 0; k < n; k++) t[new_of_old[k]] = g[f][k];
-      memcpy(g[f], t, n * sizeof *t);
-    }
+    if (!t) return dx_error_set(err, DX_ERR_NOMEM, "shear protocol: out of memory permuting %zu slots", n);
+    for (int f = 0; f < 3; f++) dx_gather_slots(g[f], sizeof(double), perm, n, t);
     free(t);
   }
+  return DX_OK;
 }

@@ -83,8 +83,8 @@ dx_status dx_sim_permute_slots(dx_sim *s, const int32_t *perm, dx_error *err) {
   int32_t *inv = malloc((n + 1) * sizeof *inv);
   if (!inv) return dx_error_set(err, DX_ERR_NOMEM, "out of memory permuting %zu slots", n);
   for (size_t k = 0; k < n; k++) inv[perm[k]] = (int32_t)k;
-  if (s->protocol) dx_protocol_permute_slots(s->protocol, inv, n);
-  dx_status st = dx_breakage_permute_slots(s->bk, inv, n, err);
+  dx_status st = s->protocol ? dx_protocol_permute_slots(s->protocol, perm, inv, n, err) : DX_OK;
+  if (st == DX_OK) st = dx_breakage_permute_slots(s->bk, perm, n, err);
   free(inv);
   s->generation++;
   return st;
