@@ -353,6 +353,36 @@ static void one_and_all(const dx_scene *s, const char *const *files, size_t nfil
     DX_EXPECT_MSG(steps && reduces == dx_comm_size(comm) * steps->valuedouble,
                   "summed reduce calls %g, %d ranks x %g steps", reduces, dx_comm_size(comm),
                   steps ? steps->valuedouble : -1);
+    /* breakage: each check ran on one rank (the solves over the ranks are
+     * the one rank's), every rank took a share, and each body sent to a
+     * new checker arrived */
+    const cJSON *bk1 = NULL;
+    cJSON *j1 = NULL;
+    if (cJSON_GetObjectItem(j, "breakage")) {
+      f = fopen(a, "rb");
+      m = f ? fread(txt, 1, sizeof txt - 1, f) : 0;
+      if (f) fclose(f);
+      txt[m] = 0;
+      j1 = cJSON_Parse(txt);
+      bk1 = cJSON_GetObjectItem(j1, "breakage");
+    }
+    if (bk1) {
+      double solves = 0, jobs = 0, most = 0, in = 0, out = 0;
+      cJSON_ArrayForEach(e, cJSON_GetObjectItem(rk, "each")) {
+        double n = cJSON_GetObjectItem(e, "fracture_jobs")->valuedouble;
+        solves += cJSON_GetObjectItem(e, "fracture_solves")->valuedouble;
+        in += cJSON_GetObjectItem(e, "bodies_received")->valuedouble;
+        out += cJSON_GetObjectItem(e, "bodies_sent")->valuedouble;
+        jobs += n;
+        most = n > most ? n : most;
+      }
+      const double solves1 = cJSON_GetObjectItem(bk1, "solves")->valuedouble;
+      DX_EXPECT_MSG(solves1 > 0 && solves == solves1, "solves summed over %d ranks %g, one rank %g",
+                    dx_comm_size(comm), solves, solves1);
+      DX_EXPECT_MSG(most < 0.75 * jobs, "one rank ran %g of the %g fracture jobs", most, jobs);
+      DX_EXPECT_MSG(in > 0 && in == out, "bodies sent %g, received %g", out, in);
+    }
+    cJSON_Delete(j1);
     cJSON_Delete(j);
   }
   /* the one rank's last checkpoint, read on every rank and split as it
@@ -420,7 +450,8 @@ DX_TEST(shear_box_run_writes_the_files_of_one_rank_and_resumes) {
 }
 
 /* Breakage across ranks: the fracture stage runs on every rank's whole
- * world (gathered, the same on each) and the shares are laid out from it;
+ * world (gathered, the same on each), each check on its particle's checker
+ * with the results shared, and the shares are laid out from it;
  * the small BE scene (its own preparation, particles breaking from the
  * start of shearing) writes one rank's series, breaks.csv and
  * checkpoint-last.dxc, and its last checkpoint (cracks, bonds, holds)

@@ -52,6 +52,7 @@ void dx_breakage_destroy(dx_breakage_state *s) {
   free(s->workers);
   for (size_t b = 0; b < s->nbody; b++) dx_xfem_body_destroy(s->body[b]);
   free(s->body);
+  free(s->slot);
   free(s->root);
   free(s->orig_cracked);
   free(s->orig_broken);
@@ -429,17 +430,17 @@ static dx_status refresh_forces(dx_breakage_state *s, dx_world *w, dx_error *err
 
 /* ---- the stage ------------------------------------------------------------- */
 
-dx_status dx_breakage_stage(dx_breakage_state *s, dx_world *w, dx_error *err) {
-  if (!s) return DX_OK;
-  s->nevents = 0; /* the last stage's, drained or not */
+/* The stage's jobs: every breakable free particle, in id order (their
+ * results, body slots and splits, hence the fragments' ids, are applied in
+ * it, whatever the slots), each with a body slot. */
+dx_status dx_bk_jobs(dx_breakage_state *s, dx_world *w, size_t *njobs, dx_error *err) {
   dx_particles *p = &w->p;
   size_t nj = 0;
+  *njobs = 0;
   for (size_t k = 0; k < p->count; k++)
     if ((p->flags[k] & DX_PF_BREAKABLE) && !(p->flags[k] & DX_PF_KINEMATIC)) nj++;
   if (!nj) return DX_OK;
   DX_CHECK(grow_bytes((void **)&s->jobs, &s->jobs_cap, nj, sizeof *s->jobs, err));
-  /* the jobs in id order: their results, body slots and splits (hence the
-   * fragments' ids) are applied in it, whatever the slots */
   DX_CHECK(dx_world_sort_ids(w, err));
   nj = 0;
   for (size_t r = 0; r < p->count; r++) {
@@ -449,17 +450,38 @@ dx_status dx_breakage_stage(dx_breakage_state *s, dx_world *w, dx_error *err) {
     memset(&s->jobs[nj], 0, sizeof s->jobs[nj]);
     s->jobs[nj++].k = (int32_t)k;
   }
-  const dx_world *cw = w;
+  *njobs = nj;
+  return DX_OK;
+}
+
+/* The checks of jobs 0 .. nj-1 (those with mine[q] set; all for mine
+ * NULL), in parallel: each touches only its particle's body. */
+void dx_bk_check(dx_breakage_state *s, const dx_world *w, size_t nj, const uint8_t *mine) {
   dx_bk_job *jobs = s->jobs;
 #pragma omp parallel for schedule(dynamic, 1) num_threads(s->nworkers)
   for (size_t q = 0; q < nj; q++) {
+    if (mine && !mine[q]) continue;
     dx_bk_job *j = &jobs[q];
-    dx_xfem_body **b = &s->body[cw->p.crack[j->k]];
+    const int32_t slot = w->p.crack[j->k];
+    dx_xfem_body **b = &s->body[slot];
     j->st = DX_OK;
-    if (!*b) j->st = make_body(cw, j->k, b, &j->err);
-    if (j->st == DX_OK) j->st = check_one(cw, *b, s->workers[omp_get_thread_num()], j, &j->err);
+    if (!*b) j->st = make_body(w, j->k, b, &j->err);
+    if (j->st == DX_OK) j->st = check_one(w, *b, s->workers[omp_get_thread_num()], j, &j->err);
+    if (j->st == DX_OK) j->has_cracks = (*b)->ncrack > 0;
+    /* a body rebuilt on this rank (breakage_ranks.c) factors at its first
+     * solve where the original would have reused its factor */
+    if (j->solves && s->slot[slot].owed) {
+      j->factors -= j->factors > 0;
+      s->slot[slot].owed = 0;
+    }
   }
-  /* serially, in id order */
+}
+
+/* The jobs' results applied serially, in id order: counters, failed
+ * checks, cracked flags, then the splits. */
+dx_status dx_bk_apply(dx_breakage_state *s, dx_world *w, size_t nj, dx_error *err) {
+  dx_particles *p = &w->p;
+  dx_bk_job *jobs = s->jobs;
   for (size_t q = 0; q < nj; q++) {
     dx_bk_job *j = &jobs[q];
     if ((j->st == DX_ERR_NUMERIC || j->st == DX_ERR_UNSUPPORTED) && p->crack[j->k] >= 0) {
@@ -498,8 +520,7 @@ dx_status dx_breakage_stage(dx_breakage_state *s, dx_world *w, dx_error *err) {
     s->ctr.growths += j->growths;
     s->ctr.junctions += j->junctions;
     if (j->nloads > s->ctr.max_loads) s->ctr.max_loads = j->nloads;
-    const dx_xfem_body *b = s->body[p->crack[j->k]];
-    if (b->ncrack > 0 || j->flawed) {
+    if (j->has_cracks || j->flawed) {
       p->flags[j->k] |= DX_PF_CRACKED;
       s->orig_cracked[s->root[j->k]] = 1;
     }
@@ -520,6 +541,16 @@ dx_status dx_breakage_stage(dx_breakage_state *s, dx_world *w, dx_error *err) {
   }
   if (broke) DX_CHECK(refresh_forces(s, w, err));
   return DX_OK;
+}
+
+dx_status dx_breakage_stage(dx_breakage_state *s, dx_world *w, dx_error *err) {
+  if (!s) return DX_OK;
+  s->nevents = 0; /* the last stage's, drained or not */
+  size_t nj;
+  DX_CHECK(dx_bk_jobs(s, w, &nj, err));
+  if (!nj) return DX_OK;
+  dx_bk_check(s, w, nj, NULL);
+  return dx_bk_apply(s, w, nj, err);
 }
 
 /* ---- queries ---------------------------------------------------------------- */

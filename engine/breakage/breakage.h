@@ -163,6 +163,41 @@ int dx_breakage_lump(const double *px, const double *py, int n, const double *qx
                      const double *qy, int m, double cx, double cy, double fx, double fy,
                      double h, double *lx, double *ly, double *lw);
 
+/* ---- over MPI ranks (breakage_ranks.c, docs/scale-out.md "Breakage") ----
+ *
+ * The state lives on every rank's copy of the whole world (gathered before
+ * each stage: dx_dist_set_whole_all), but each particle's check runs on one
+ * rank, its checker: the owner of the part of the decomposition its
+ * centroid lies in at the stage (the rank that owns it once the shares are
+ * laid out again).  Its XFEM body (cracks, factor, skip memory) lives
+ * there; when the checker changes, the body's record moves to the new
+ * one.  The results of every check travel to every rank, with the
+ * bodies of the particles whose crack ran through, so every rank applies
+ * the same results and splits in id order: fragment ids, counters and the
+ * state are the one-world ones. */
+typedef struct dx_dist dx_dist;
+/* The fracture stage of dx_breakage_stage over the ranks of d, on w, the
+ * whole world (the same on every rank).  Collective. */
+dx_status dx_breakage_stage_ranks(dx_breakage_state *s, dx_world *w, const dx_dist *d,
+                                  dx_error *err);
+/* Every body current on rank 0 too (for the whole-state outputs there: the
+ * checkpoint, the crack lines): the bodies its checkers changed since they
+ * were last sent.  Collective; no-op without breakage. */
+dx_status dx_breakage_sync_rank0(dx_breakage_state *s, dx_world *w, const dx_dist *d,
+                                 dx_error *err);
+/* Whether rank `rank` holds particle k's current body: its checker's, or,
+ * for a body current everywhere, rank 0 (each body is then one rank's: the
+ * crack pieces of a snapshot). */
+bool dx_breakage_holds(const dx_breakage_state *s, const dx_world *w, size_t k, int rank);
+/* This rank's share of the fracture stages over ranks (run.json ranks.each):
+ * the jobs it checked and their solves, the bodies it received from
+ * another checker and sent to one, and those it sent to rank 0 for the
+ * outputs. */
+typedef struct dx_breakage_rank_stats {
+  int64_t jobs, solves, bodies_in, bodies_out, bodies_synced;
+} dx_breakage_rank_stats;
+void dx_breakage_rank_stats_get(const dx_breakage_state *s, dx_breakage_rank_stats *out);
+
 /* Crack polylines in world coordinates (for the VTK writer). */
 typedef struct dx_crack_lines {
   size_t nlines, npoints;

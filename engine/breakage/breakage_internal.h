@@ -13,6 +13,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "base/bytes.h"
 #include "base/error.h"
 #include "engine/breakage/breakage.h"
 
@@ -23,15 +24,29 @@ typedef struct dx_bk_job {
   dx_error err;
   bool screened, checked, through, skipped;
   bool flawed;             /* a sub-element flaw grew and arrested (cracked, not stored) */
+  bool has_cracks;         /* the body holds a crack after the check */
   double p0[2], p1[2];
   int nloads, solves, factors, inits, growths, junctions, runouts;
 } dx_bk_job;
+
+/* Where a body slot's body is current over MPI ranks (breakage_ranks.c):
+ * at 0 on every rank (as made, read or split alike everywhere), r + 1 on
+ * rank r alone (its checker: the other ranks' copies are stale or gone).
+ * owed: a body rebuilt here from a record, whose first factorization the
+ * original would not have made; dirty0: the checker changed it since rank
+ * 0's copy (for the whole-state outputs) was sent. */
+typedef struct dx_bk_slot {
+  int32_t at;
+  uint8_t owed, dirty0;
+} dx_bk_slot;
 
 struct dx_breakage_state {
   int nworkers;
   dx_xfem_worker **workers;
   dx_xfem_body **body;     /* slots, indexed by dx_particles.crack */
   size_t nbody, body_cap;
+  dx_bk_slot *slot;        /* per body slot (nbody of slot_cap) */
+  size_t slot_cap;
   size_t known;            /* particles seen by attach */
   int32_t next_id;
   int32_t *root;           /* per particle index: the original particle's index, -1 for walls */
@@ -41,6 +56,7 @@ struct dx_breakage_state {
   dx_bk_job *jobs;
   size_t jobs_cap;
   dx_breakage_counters ctr;
+  dx_breakage_rank_stats rk; /* this rank's (breakage_ranks.c) */
   /* the splits since the list was last emptied (dx_breakage_events) */
   dx_break_event *events;
   size_t nevents, events_cap;
@@ -110,9 +126,25 @@ static inline dx_status make_body(const dx_world *w, int32_t k, dx_xfem_body **o
 /* A free slot index for a particle's body (the body itself is made later). */
 static inline dx_status new_slot(dx_breakage_state *s, int32_t *slot, dx_error *err) {
   DX_CHECK(grow_bytes((void **)&s->body, &s->body_cap, s->nbody + 1, sizeof *s->body, err));
+  DX_CHECK(grow_bytes((void **)&s->slot, &s->slot_cap, s->nbody + 1, sizeof *s->slot, err));
   s->body[s->nbody] = NULL;
+  memset(&s->slot[s->nbody], 0, sizeof *s->slot);
   *slot = (int32_t)s->nbody++;
   return DX_OK;
 }
+
+/* The stage in three parts (breakage.c), for the stage over ranks
+ * (breakage_ranks.c): the jobs of the stage in id order, their checks
+ * (only those with mine[q] set; all for mine NULL), their results applied
+ * serially. */
+dx_status dx_bk_jobs(dx_breakage_state *s, dx_world *w, size_t *njobs, dx_error *err);
+void dx_bk_check(dx_breakage_state *s, const dx_world *w, size_t nj, const uint8_t *mine);
+dx_status dx_bk_apply(dx_breakage_state *s, dx_world *w, size_t nj, dx_error *err);
+
+/* A body's record (breakage_save.c): what the checkpoint keeps of particle
+ * k's body, written, and read into k's slot in place of its body. */
+void dx_bk_body_pack(const dx_breakage_state *s, const dx_world *w, int32_t k, dx_bytes_writer *b);
+dx_status dx_bk_body_unpack(dx_breakage_state *s, dx_world *w, int32_t k, dx_bytes_reader *r,
+                            dx_error *err);
 
 #endif

@@ -51,6 +51,81 @@ static void counters_io(dx_breakage_counters *c, int64_t v[14], double *worst, b
   else c->max_loads = (int)v[13], c->max_conservation_error = *worst;
 }
 
+/* The body's cracks: per crack i32 n, u8 tip0, tip1, held0, held1, f64 x[n],
+ * f64 y[n] (the checkpoint's records and the ranks' body records). */
+static void put_cracks(dx_bytes_writer *b, const dx_xfem_body *bd) {
+  for (int q = 0; q < bd->ncrack; q++) {
+    const dx_xfem_crack *ck = &bd->cracks[q];
+    int32_t n = ck->n;
+    uint8_t t[4] = {ck->tip[0], ck->tip[1], ck->held[0], ck->held[1]};
+    DX_BYTES_PUT_ARRAY(b, &n, 1);
+    DX_BYTES_PUT_ARRAY(b, t, 4);
+    DX_BYTES_PUT_ARRAY(b, ck->x, ck->n);
+    DX_BYTES_PUT_ARRAY(b, ck->y, ck->n);
+  }
+}
+
+/* ncrack cracks read from r into particle k's body bd (NULL: checked and
+ * skipped, dx_breakage_check_saved).  The saved polyline was valid in this
+ * very body; it is installed as saved (bit for bit, tips included), so the
+ * continuation is the one the writer would have run.  A placeholder
+ * polyline near the centroid, which always passes the solver's checks,
+ * reserves the crack's storage. */
+static dx_status take_cracks(dx_bytes_reader *r, dx_xfem_body *bd, const dx_world *w, int32_t k,
+                             int32_t ncrack, dx_error *err) {
+  for (int32_t c = 0; c < ncrack; c++) {
+    int32_t n;
+    uint8_t t[4];
+    dx_bytes_get(r, &n, 4);
+    dx_bytes_get(r, t, 4);
+    if (r->short_read || n < 2 || n > BK_MAX_CRACK_POINTS)
+      return dx_error_set(err, DX_ERR_CHECKPOINT,
+                          "crack state: particle %d crack %d: bad point count %d", k, c, n);
+    const double *xs = dx_bytes_take_array(r, (uint64_t)n, 8);
+    const double *ys = dx_bytes_take_array(r, (uint64_t)n, 8);
+    if (r->short_read)
+      return dx_error_set(err, DX_ERR_CHECKPOINT, "crack state: particle %d crack %d truncated", k, c);
+    if (!bd) continue;
+    double size = 2 * w->p.radius[k];
+    double *px = malloc(2 * (size_t)n * sizeof *px);
+    if (!px) return dx_error_set(err, DX_ERR_NOMEM, "crack state: out of memory");
+    for (int32_t i = 0; i < n; i++) px[i] = 2e-6 * size * i, px[n + i] = 0;
+    dx_status st = dx_xfem_body_add_crack(bd, px, px + n, n, err);
+    free(px);
+    if (st != DX_OK) {
+      dx_error_prefix(err, "crack state: particle %d crack %d", w->p.id[k], c);
+      return st;
+    }
+    dx_xfem_crack *ck = &bd->cracks[bd->ncrack - 1];
+    memcpy(ck->x, xs, (size_t)n * 8);
+    memcpy(ck->y, ys, (size_t)n * 8);
+    ck->n = n;
+    ck->tip[0] = t[0] != 0, ck->tip[1] = t[1] != 0;
+    ck->held[0] = t[2] != 0, ck->held[1] = t[3] != 0; /* 0 in version 1 */
+    bd->enr_valid = false;
+  }
+  return DX_OK;
+}
+
+/* The skip memory f[0 .. n-1] installed in particle k's body: the body as
+ * the stage would make it, its enrichment brought up to date so that its
+ * DOFs are those the vector was saved for, and quiet. */
+static dx_status take_memo(dx_xfem_body *bd, const dx_world *w, int32_t k, const void *f, int32_t n,
+                           dx_error *err) {
+  double *fc = malloc((size_t)n * sizeof *fc); /* the reader's bytes may be unaligned */
+  if (!fc) return dx_error_set(err, DX_ERR_NOMEM, "crack state: out of memory");
+  memcpy(fc, f, (size_t)n * sizeof *fc);
+  dx_status st = dx_xfem_update_enrichment(bd, err);
+  if (st == DX_OK) st = dx_xfem_set_last_loads(bd, fc, n, err);
+  free(fc);
+  if (st != DX_OK) {
+    dx_error_prefix(err, "crack state: particle %d", w->p.id[k]);
+    return st;
+  }
+  bd->quiet = true;
+  return DX_OK;
+}
+
 void dx_breakage_save(const dx_breakage_state *s, const dx_world *w, dx_bytes_writer *b) {
   if (!s) return;
   const dx_particles *p = &w->p;
@@ -81,15 +156,7 @@ void dx_breakage_save(const dx_breakage_state *s, const dx_world *w, dx_bytes_wr
     if (!bd || bd->ncrack == 0) continue;
     int32_t rec[4] = {(int32_t)k, p->crack[k], bd->ncrack, 0};
     DX_BYTES_PUT_ARRAY(b, rec, 4);
-    for (int q = 0; q < bd->ncrack; q++) {
-      const dx_xfem_crack *ck = &bd->cracks[q];
-      int32_t n = ck->n;
-      uint8_t t[4] = {ck->tip[0], ck->tip[1], ck->held[0], ck->held[1]};
-      DX_BYTES_PUT_ARRAY(b, &n, 1);
-      DX_BYTES_PUT_ARRAY(b, t, 4);
-      DX_BYTES_PUT_ARRAY(b, ck->x, ck->n);
-      DX_BYTES_PUT_ARRAY(b, ck->y, ck->n);
-    }
+    put_cracks(b, bd);
   }
   dx_bytes_put_i64(b, s->ctr.skipped);
   dx_bytes_put_i64(b, s->ctr.failed);
@@ -156,6 +223,9 @@ static dx_status parse_state(const unsigned char *data, size_t len, size_t np,
     DX_CHECK(grow_bytes((void **)&s->body, &s->body_cap, (size_t)nbody + 1, sizeof *s->body, err));
     memset(s->body, 0, s->body_cap * sizeof *s->body);
     s->nbody = (size_t)nbody;
+    /* every rank reads the whole state: each body is current everywhere */
+    DX_CHECK(grow_bytes((void **)&s->slot, &s->slot_cap, (size_t)nbody + 1, sizeof *s->slot, err));
+    memset(s->slot, 0, s->slot_cap * sizeof *s->slot);
     DX_CHECK(grow_bytes((void **)&s->root, &s->root_cap, np + 1, sizeof *s->root, err));
     memcpy(s->root, rootp, np * 4);
     free(s->orig_cracked), free(s->orig_broken);
@@ -185,42 +255,7 @@ static dx_status parse_state(const unsigned char *data, size_t len, size_t np,
       DX_CHECK(make_body(w, k, &s->body[slot], err));
       bd = s->body[slot];
     }
-    for (int32_t c = 0; c < ncrack; c++) {
-      int32_t n;
-      uint8_t t[4];
-      dx_bytes_get(&r, &n, 4);
-      dx_bytes_get(&r, t, 4);
-      if (r.short_read || n < 2 || n > BK_MAX_CRACK_POINTS)
-        return dx_error_set(err, DX_ERR_CHECKPOINT,
-                            "crack state: particle %d crack %d: bad point count %d", k, c, n);
-      const double *xs = dx_bytes_take_array(&r, (uint64_t)n, 8);
-      const double *ys = dx_bytes_take_array(&r, (uint64_t)n, 8);
-      if (r.short_read)
-        return dx_error_set(err, DX_ERR_CHECKPOINT, "crack state: particle %d crack %d truncated", k, c);
-      if (!bd) continue;
-      /* the saved polyline was valid in this very body; it is installed
-       * as saved (bit for bit, tips included), so the continuation is the
-       * one the writer would have run.  A placeholder polyline near the
-       * centroid, which always passes the solver's checks, reserves the
-       * crack's storage. */
-      double size = 2 * w->p.radius[k];
-      double *px = malloc(2 * (size_t)n * sizeof *px);
-      if (!px) return dx_error_set(err, DX_ERR_NOMEM, "crack state: out of memory");
-      for (int32_t i = 0; i < n; i++) px[i] = 2e-6 * size * i, px[n + i] = 0;
-      dx_status st = dx_xfem_body_add_crack(bd, px, px + n, n, err);
-      free(px);
-      if (st != DX_OK) {
-        dx_error_prefix(err, "crack state: particle %d crack %d", w->p.id[k], c);
-        return st;
-      }
-      dx_xfem_crack *ck = &bd->cracks[bd->ncrack - 1];
-      memcpy(ck->x, xs, (size_t)n * 8);
-      memcpy(ck->y, ys, (size_t)n * 8);
-      ck->n = n;
-      ck->tip[0] = t[0] != 0, ck->tip[1] = t[1] != 0;
-      ck->held[0] = t[2] != 0, ck->held[1] = t[3] != 0; /* 0 in version 1 */
-      bd->enr_valid = false;
-    }
+    DX_CHECK(take_cracks(&r, bd, w, k, ncrack, err));
   }
   if (ver[0] >= 2) {
     int64_t skipped = dx_bytes_get_i64(&r), failed = dx_bytes_get_i64(&r);
@@ -241,21 +276,8 @@ static dx_status parse_state(const unsigned char *data, size_t len, size_t np,
       if (r.short_read)
         return dx_error_set(err, DX_ERR_CHECKPOINT, "crack state: skip memory of particle %d truncated", k);
       if (!s) continue;
-      /* the body as the stage would make it, its enrichment brought up to
-       * date so that its DOFs are those the vector was saved for */
       if (!s->body[slot]) DX_CHECK(make_body(w, k, &s->body[slot], err));
-      dx_xfem_body *bd = s->body[slot];
-      double *fc = malloc((size_t)n * sizeof *fc); /* the reader's bytes may be unaligned */
-      if (!fc) return dx_error_set(err, DX_ERR_NOMEM, "crack state: out of memory");
-      memcpy(fc, f, (size_t)n * sizeof *fc);
-      dx_status st = dx_xfem_update_enrichment(bd, err);
-      if (st == DX_OK) st = dx_xfem_set_last_loads(bd, fc, n, err);
-      free(fc);
-      if (st != DX_OK) {
-        dx_error_prefix(err, "crack state: particle %d", w->p.id[k]);
-        return st;
-      }
-      bd->quiet = true;
+      DX_CHECK(take_memo(s->body[slot], w, k, f, n, err));
     }
   }
   if (dx_bytes_remaining(&r) != 0)
@@ -292,4 +314,62 @@ dx_status dx_breakage_restart(dx_breakage_state **sp, dx_world *w, dx_error *err
   memset(&s->ctr, 0, sizeof s->ctr);
   /* every particle of the loaded state is an original of this run */
   return dx_breakage_attach(sp, w, err);
+}
+
+/* ---- one body's record (the ranks' fracture stage, breakage_ranks.c) ---------
+ *
+ * i32 ncrack, its cracks as put_cracks writes them; i32 n, f64 f[n] (the
+ * skip memory, n = 0 without one); u8 whether the body's factor was valid.
+ * What the checkpoint keeps of a body, so a body rebuilt from its record
+ * checks as the original would (docs/scale-out.md, "Breakage"). */
+
+void dx_bk_body_pack(const dx_breakage_state *s, const dx_world *w, int32_t k, dx_bytes_writer *b) {
+  const int32_t slot = w->p.crack[k];
+  const dx_xfem_body *bd = slot >= 0 ? s->body[slot] : NULL;
+  int32_t nc = bd ? bd->ncrack : 0, nm = has_memo(bd) ? bd->f_n : 0;
+  DX_BYTES_PUT_ARRAY(b, &nc, 1);
+  if (bd) put_cracks(b, bd);
+  DX_BYTES_PUT_ARRAY(b, &nm, 1);
+  if (nm) DX_BYTES_PUT_ARRAY(b, bd->f, (size_t)nm);
+  /* the factor the next solve would reuse (xfem_solve.c: valid, and the
+   * enrichment and constraints it was made for still current) */
+  uint8_t fv = (bd && bd->factor_valid && bd->enr_valid && bd->bc_valid) ||
+               (slot >= 0 && s->slot[slot].owed); /* rebuilt, not solved since: still the original's */
+  dx_bytes_put(b, &fv, 1);
+}
+
+dx_status dx_bk_body_unpack(dx_breakage_state *s, dx_world *w, int32_t k, dx_bytes_reader *r,
+                            dx_error *err) {
+  const int32_t slot = w->p.crack[k];
+  int32_t nc = -1;
+  dx_bytes_get(r, &nc, 4);
+  if (r->short_read || nc < 0 || nc > 64 || slot < 0)
+    return dx_error_set(err, DX_ERR_INTERNAL, "body record of particle %d: %d cracks, slot %d",
+                        w->p.id[k], nc, slot);
+  dx_xfem_body_destroy(s->body[slot]);
+  s->body[slot] = NULL;
+  /* a body without cracks or memory is the one the stage makes */
+  dx_xfem_body *bd = NULL;
+  if (nc > 0) {
+    DX_CHECK(make_body(w, k, &s->body[slot], err));
+    bd = s->body[slot];
+  }
+  DX_CHECK(take_cracks(r, bd, w, k, nc, err));
+  int32_t nm = -1;
+  dx_bytes_get(r, &nm, 4);
+  const void *f = nm > 0 ? dx_bytes_take_array(r, (uint64_t)nm, 8) : NULL;
+  uint8_t fv = 0;
+  dx_bytes_get(r, &fv, 1);
+  if (r->short_read || nm < 0 || nm > BK_MAX_MEMO_DOFS)
+    return dx_error_set(err, DX_ERR_INTERNAL, "body record of particle %d: truncated", w->p.id[k]);
+  if (nm) {
+    if (!s->body[slot]) DX_CHECK(make_body(w, k, &s->body[slot], err));
+    DX_CHECK(take_memo(s->body[slot], w, k, f, nm, err));
+  }
+  /* the rebuilt body factors at its first solve; the original would have
+   * only if its factor was stale: that factorization is the move's, not
+   * the check's (dx_breakage_counters.factorizations stays the one-rank
+   * count) */
+  s->slot[slot].owed = fv;
+  return DX_OK;
 }

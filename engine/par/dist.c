@@ -1074,6 +1074,7 @@ void dx_dist_destroy(dx_dist *d) {
 
 dx_world *dx_dist_local(dx_dist *d) { return d->w; }
 const dx_comm *dx_dist_comm(const dx_dist *d) { return d->comm; }
+int dx_dist_owner_of(const dx_dist *d, double x, double y) { return dx_decomp_owner(&d->dec, x, y); }
 size_t dx_dist_computed(const dx_dist *d) { return d->nmine; }
 
 void dx_dist_stats_get(const dx_dist *d, dx_dist_stats *st) {

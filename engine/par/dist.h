@@ -90,6 +90,10 @@ void dx_dist_destroy(dx_dist *d);
  * state) reaches every rank within 256 steps: all return DX_ERR_NUMERIC
  * with the failing rank's message. */
 dx_status dx_dist_step(dx_dist *d, int64_t n, dx_error *err);
+/* The rank whose part of the decomposition holds the point (x, y) (m): the
+ * owner a particle with that centroid gets when the shares are laid out
+ * (dx_dist_layout_from_whole) or at the next rebuild's migration. */
+int dx_dist_owner_of(const dx_dist *d, double x, double y);
 /* The communicator d runs over. */
 const dx_comm *dx_dist_comm(const dx_dist *d);
 /* This rank's world (owned and ghost particles). */

@@ -89,6 +89,13 @@ static dx_status whole(driver *d, dx_error *err) {
   return d->sim->dist ? dx_sim_whole(d->sim, &d->out, err) : DX_OK;
 }
 
+/* whole(), with every XFEM body current on rank 0 over ranks (the
+ * checkpoint and the crack lines read them; docs/scale-out.md "Breakage"). */
+static dx_status whole_bodies(driver *d, dx_error *err) {
+  if (d->sim->dist && d->sim->bk) DX_CHECK(dx_sim_sync_bodies(d->sim, err));
+  return whole(d, err);
+}
+
 static const char *phase_name(int ph) {
   static const char *n[] = {"generation", "compaction", "relaxation", "confinement", "shearing", "run"};
   return ph >= 0 && ph <= 5 ? n[ph] : "?";
@@ -122,7 +129,7 @@ static dx_status snapshot_write(driver *d, dx_error *err);
 
 static dx_status snapshot(driver *d, const char *label, double rld, int phase, dx_error *err) {
   if (d->nsnap >= 4096) return DX_OK; /* enough for any reading; more would be noise */
-  dx_status st = whole(d, err);
+  dx_status st = d->scene->output.vtk ? whole_bodies(d, err) : whole(d, err);
   if (st == DX_OK && d->out && d->scene->output.vtk)
     st = dx_vtk_snapshot(d->out->w, d->sim->bk, d->dir, d->nsnap, err);
   DX_CHECK(agree(d, st, err));
@@ -625,6 +632,7 @@ typedef struct stage_rec {
 /* A rank's counters and its profile's stages. */
 typedef struct rank_rec {
   dx_dist_stats st;
+  dx_breakage_rank_stats bk;
   int32_t nstage, pad;
   stage_rec stage[DX_PROFILE_MAX];
 } rank_rec;
@@ -638,6 +646,7 @@ static dx_status rank_counters(driver *d, cJSON **out, dx_error *err) {
   rank_rec *mine = calloc(1, sizeof *mine);
   if (!mine) return dx_error_set(err, DX_ERR_NOMEM, "out of memory (rank counters)");
   dx_dist_stats_get(d->sim->dist, &mine->st);
+  dx_breakage_rank_stats_get(d->sim->bk, &mine->bk);
   const dx_profile *pr = &d->w->prof;
   mine->nstage = pr->n;
   for (int k = 0; k < pr->n; k++) {
@@ -675,6 +684,13 @@ static dx_status rank_counters(driver *d, cJSON **out, dx_error *err) {
       cJSON_AddNumberToObject(e, "rebuild_bytes", (double)r.rebuild_bytes);
       cJSON_AddNumberToObject(e, "comm_s", r.comm_s);
       cJSON_AddNumberToObject(e, "imbalance", r.imbalance);
+      if (d->sim->bk) {
+        cJSON_AddNumberToObject(e, "fracture_jobs", (double)rr->bk.jobs);
+        cJSON_AddNumberToObject(e, "fracture_solves", (double)rr->bk.solves);
+        cJSON_AddNumberToObject(e, "bodies_received", (double)rr->bk.bodies_in);
+        cJSON_AddNumberToObject(e, "bodies_sent", (double)rr->bk.bodies_out);
+        cJSON_AddNumberToObject(e, "bodies_to_rank0", (double)rr->bk.bodies_synced);
+      }
       cJSON *sa = cJSON_AddArrayToObject(e, "stages");
       for (int k = 0; k < rr->nstage && k < DX_PROFILE_MAX; k++) {
         cJSON *so = cJSON_CreateObject();
@@ -725,7 +741,7 @@ static dx_status run_json(driver *d, dx_run_summary *sum, dx_error *err) {
 static dx_status checkpoint_last(driver *d, dx_error *err) {
   char path[1200];
   snprintf(path, sizeof path, "%s/checkpoint-last.dxc", d->dir);
-  dx_status st = whole(d, err);
+  dx_status st = whole_bodies(d, err);
   if (st == DX_OK && d->out) st = dx_checkpoint_write(d->out, path, err);
   return agree(d, st, err);
 }
@@ -769,7 +785,7 @@ static dx_status run_protocol(driver *d, dx_error *err) {
     if (info.checkpoint_due) {
       char path[1200];
       snprintf(path, sizeof path, "%s/checkpoint-confined.dxc", d->dir);
-      dx_status st = whole(d, err);
+      dx_status st = whole_bodies(d, err);
       if (st == DX_OK && d->out) st = dx_checkpoint_write(d->out, path, err);
       DX_CHECK(agree(d, st, err));
     }

@@ -110,13 +110,14 @@ dx_status dx_sim_step_once(dx_sim *s, dx_proto_info *info, dx_error *err) {
   if (s->bk && s->fracture_armed && w->step % s->scene->breakage.interval == 0) {
     if (s->dist) {
       /* over ranks: the stage runs on every rank's whole world, gathered
-       * now (the same on every rank, and so the same results), and the
-       * shares are laid out from it again (docs/scale-out.md, "Breakage") */
+       * now (the same on every rank), each check on its particle's checker
+       * with the results shared, and the shares are laid out from it again
+       * (docs/scale-out.md, "Breakage") */
       DX_TIMED(&w->prof, "fracture", {
         dx_world *f = NULL;
         DX_CHECK(dx_dist_gather(s->dist, &f, err));
         dx_fault_point("fracture");
-        DX_CHECK(dx_breakage_stage(s->bk, dx_dist_whole(s->dist), err));
+        DX_CHECK(dx_breakage_stage_ranks(s->bk, dx_dist_whole(s->dist), s->dist, err));
         DX_CHECK(dx_dist_layout_from_whole(s->dist, err));
       });
     } else {

@@ -88,6 +88,11 @@ dx_status dx_sim_read_ranks(dx_sim *sim, const char *path, dx_error *err);
  * checkpoints, the hash): sim itself for one world; over ranks, on rank 0 a
  * view (the gathered world, sim's protocol, its fn_mean0 and info), valid
  * until the next step, and NULL on the others.  Collective. */
+/* Over ranks with breakage: every XFEM body current on rank 0 as well as
+ * on its checker, for the outputs that read them from the whole view (the
+ * checkpoint's crack state, the crack lines); collective, a no-op
+ * otherwise. */
+dx_status dx_sim_sync_bodies(dx_sim *sim, dx_error *err);
 dx_status dx_sim_whole(dx_sim *sim, dx_sim **view, dx_error *err);
 /* <fn> of the touching particle contacts of the whole world (N; NaN with
  * none): dx_row_fn_mean, over the ranks for a distributed simulation, with

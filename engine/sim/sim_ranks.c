@@ -79,6 +79,11 @@ dx_status dx_sim_whole(dx_sim *s, dx_sim **view, dx_error *err) {
   return DX_OK;
 }
 
+dx_status dx_sim_sync_bodies(dx_sim *s, dx_error *err) {
+  if (!s->dist || !s->bk) return DX_OK;
+  return dx_breakage_sync_rank0(s->bk, dx_dist_whole(s->dist), s->dist, err);
+}
+
 dx_status dx_sim_read_ranks(dx_sim *s, const char *path, dx_error *err) {
   if (!s->dist) return dx_error_set(err, DX_ERR_INTERNAL, "dx_sim_read_ranks: a one-world simulation");
   const dx_comm *c = dx_dist_comm(s->dist);
