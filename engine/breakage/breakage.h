@@ -215,6 +215,17 @@ void dx_crack_lines_free(dx_crack_lines *l);
  * dx_breakage_save appends them to out (nothing without breakage; an
  * allocation failure is out's sticky nomem flag). */
 void dx_breakage_save(const dx_breakage_state *s, const dx_world *w, dx_bytes_writer *out);
+/* Over ranks (a checkpoint's manifest and parts, engine/sim/checkpoint.c):
+ * the state above with the particles in the order order[0 .. count-1]
+ * (id order) and no bodies; each rank's part carries the bodies it holds
+ * (dx_breakage_holds) with some state (cracks or a skip memory), by
+ * particle id, which dx_breakage_take_held installs after dx_breakage_load. */
+void dx_breakage_save_shared(const dx_breakage_state *s, const dx_world *w, const int32_t *order,
+                             dx_bytes_writer *out);
+void dx_breakage_put_held(const dx_breakage_state *s, const dx_world *w, int rank,
+                          dx_bytes_writer *out);
+dx_status dx_breakage_take_held(dx_breakage_state *s, dx_world *w, const void *data, size_t len,
+                                dx_error *err);
 /* Checks a saved state against the checkpoint's particle count and body
  * slots (crack[]) without changing anything. */
 dx_status dx_breakage_check_saved(const void *data, size_t len, size_t np, const int32_t *crack,

@@ -126,7 +126,11 @@ static dx_status take_memo(dx_xfem_body *bd, const dx_world *w, int32_t k, const
   return DX_OK;
 }
 
-void dx_breakage_save(const dx_breakage_state *s, const dx_world *w, dx_bytes_writer *b) {
+/* The saved state, particles in slot order (order NULL) or in the order
+ * order[0 .. count-1] gives (a checkpoint over ranks: id order), with the
+ * bodies' records (bodies) or without (they are in the ranks' parts). */
+static void save_state(const dx_breakage_state *s, const dx_world *w, const int32_t *order,
+                       bool bodies, dx_bytes_writer *b) {
   if (!s) return;
   const dx_particles *p = &w->p;
   dx_bytes_put_u32(b, BK_SAVE_VERSION);
@@ -143,15 +147,18 @@ void dx_breakage_save(const dx_breakage_state *s, const dx_world *w, dx_bytes_wr
   dx_bytes_put(b, s->orig_cracked, s->norig);
   dx_bytes_put(b, s->orig_broken, s->norig);
   dx_bytes_put_u64(b, p->count);
-  DX_BYTES_PUT_ARRAY(b, s->root, p->count);
+  if (order)
+    for (size_t r = 0; r < p->count; r++) DX_BYTES_PUT_ARRAY(b, &s->root[order[r]], 1);
+  else
+    DX_BYTES_PUT_ARRAY(b, s->root, p->count);
   dx_bytes_put_u64(b, s->nbody);
   uint64_t nrec = 0;
-  for (size_t k = 0; k < p->count; k++) {
+  for (size_t k = 0; bodies && k < p->count; k++) {
     const dx_xfem_body *bd = p->crack[k] >= 0 ? s->body[p->crack[k]] : NULL;
     nrec += bd && bd->ncrack > 0;
   }
   dx_bytes_put_u64(b, nrec);
-  for (size_t k = 0; k < p->count; k++) {
+  for (size_t k = 0; bodies && k < p->count; k++) {
     const dx_xfem_body *bd = p->crack[k] >= 0 ? s->body[p->crack[k]] : NULL;
     if (!bd || bd->ncrack == 0) continue;
     int32_t rec[4] = {(int32_t)k, p->crack[k], bd->ncrack, 0};
@@ -161,16 +168,25 @@ void dx_breakage_save(const dx_breakage_state *s, const dx_world *w, dx_bytes_wr
   dx_bytes_put_i64(b, s->ctr.skipped);
   dx_bytes_put_i64(b, s->ctr.failed);
   uint64_t nmemo = 0;
-  for (size_t k = 0; k < p->count; k++)
+  for (size_t k = 0; bodies && k < p->count; k++)
     nmemo += has_memo(p->crack[k] >= 0 ? s->body[p->crack[k]] : NULL);
   dx_bytes_put_u64(b, nmemo);
-  for (size_t k = 0; k < p->count; k++) {
+  for (size_t k = 0; bodies && k < p->count; k++) {
     const dx_xfem_body *bd = p->crack[k] >= 0 ? s->body[p->crack[k]] : NULL;
     if (!has_memo(bd)) continue;
     int32_t rec[4] = {(int32_t)k, p->crack[k], bd->f_n, 0};
     DX_BYTES_PUT_ARRAY(b, rec, 4);
     DX_BYTES_PUT_ARRAY(b, bd->f, (size_t)bd->f_n);
   }
+}
+
+void dx_breakage_save(const dx_breakage_state *s, const dx_world *w, dx_bytes_writer *b) {
+  save_state(s, w, NULL, true, b);
+}
+
+void dx_breakage_save_shared(const dx_breakage_state *s, const dx_world *w, const int32_t *order,
+                             dx_bytes_writer *b) {
+  save_state(s, w, order, false, b);
 }
 
 /* One pass over a saved state: checks everything against the particle
@@ -371,5 +387,51 @@ dx_status dx_bk_body_unpack(dx_breakage_state *s, dx_world *w, int32_t k, dx_byt
    * the check's (dx_breakage_counters.factorizations stays the one-rank
    * count) */
   s->slot[slot].owed = fv;
+  return DX_OK;
+}
+
+/* ---- the bodies of a checkpoint part (engine/sim/checkpoint.c) ---------------- */
+
+static bool has_state(const dx_xfem_body *bd) { return bd && (bd->ncrack > 0 || has_memo(bd)); }
+
+void dx_breakage_put_held(const dx_breakage_state *s, const dx_world *w, int rank,
+                          dx_bytes_writer *b) {
+  uint64_t n = 0;
+  for (size_t k = 0; s && k < w->p.count; k++)
+    n += w->p.crack[k] >= 0 && dx_breakage_holds(s, w, k, rank) && has_state(s->body[w->p.crack[k]]);
+  dx_bytes_put_u64(b, n);
+  for (size_t k = 0; s && k < w->p.count; k++) {
+    if (w->p.crack[k] < 0 || !dx_breakage_holds(s, w, k, rank) || !has_state(s->body[w->p.crack[k]]))
+      continue;
+    DX_BYTES_PUT_ARRAY(b, &w->p.id[k], 1);
+    dx_bk_body_pack(s, w, (int32_t)k, b);
+  }
+}
+
+dx_status dx_breakage_take_held(dx_breakage_state *s, dx_world *w, const void *data, size_t len,
+                                dx_error *err) {
+  dx_bytes_reader r = dx_bytes_reader_of(data, len);
+  uint64_t n = dx_bytes_get_u64(&r);
+  if (r.short_read || n > w->p.count)
+    return dx_error_set(err, DX_ERR_CHECKPOINT, "crack state: %llu bodies for %zu particles",
+                        (unsigned long long)n, w->p.count);
+  for (uint64_t q = 0; q < n; q++) {
+    int32_t id = -1;
+    dx_bytes_get(&r, &id, 4);
+    const int32_t k = r.short_read ? -1 : dx_world_slot_of_id(w, id);
+    if (k < 0 || w->p.crack[k] < 0 || (size_t)w->p.crack[k] >= s->nbody)
+      return dx_error_set(err, DX_ERR_CHECKPOINT,
+                          "crack state: a body for particle %d, which has no body slot", id);
+    dx_status st = dx_bk_body_unpack(s, w, k, &r, err);
+    if (st != DX_OK) {
+      /* a malformed record is the file's fault */
+      if (st == DX_ERR_INTERNAL) st = DX_ERR_CHECKPOINT;
+      if (err) err->status = st;
+      dx_error_prefix(err, "crack state");
+      return st;
+    }
+  }
+  if (dx_bytes_remaining(&r))
+    return dx_error_set(err, DX_ERR_CHECKPOINT, "crack state: bytes after the last body");
   return DX_OK;
 }

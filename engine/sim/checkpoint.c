@@ -1,5 +1,6 @@
 /* Checkpoint writer and reader (format in checkpoint.h). */
 #include "engine/sim/checkpoint.h"
+#include "engine/sim/checkpoint_file.h"
 
 #include <cjson/cJSON.h>
 #include <errno.h>
@@ -19,9 +20,9 @@
 #include "engine/protocol/protocol.h"
 
 static const char MAGIC[8] = {'D', 'X', 'C', 'H', 'K', 'P', 'T', '\0'};
-#define BOM 0x01020304u
-#define SEC_REQUIRED 1u
-#define TAG(a, b, c, d) ((uint32_t)(a) | (uint32_t)(b) << 8 | (uint32_t)(c) << 16 | (uint32_t)(d) << 24)
+#define BOM DX_CKPT_BOM
+#define SEC_REQUIRED DX_CKPT_REQUIRED
+#define TAG DX_CKPT_TAG
 #define T_WRLD TAG('W', 'R', 'L', 'D')
 #define T_PART TAG('P', 'A', 'R', 'T')
 #define T_VERT TAG('V', 'E', 'R', 'T')
@@ -50,30 +51,12 @@ static const char MAGIC[8] = {'D', 'X', 'C', 'H', 'K', 'P', 'T', '\0'};
  * without it get the hash alone) */
 #define T_SCNJ TAG('S', 'C', 'N', 'J')
 
-typedef struct header {
-  char magic[8];
-  uint32_t format, bom;
-  char version[16];
-  uint64_t scene_hash, payload_len, checksum;
-  uint32_t nsections, reserved0;
-  uint64_t reserved[2];
-} header;
-_Static_assert(sizeof(header) == 80, "checkpoint header is 80 bytes");
-
 /* Fixed scalars of the world. */
 typedef struct world_scalars {
   double t, dt, alpha, skin;
   int64_t step, broad_builds, ngroups;
   dx_wall_group groups[16];
 } world_scalars;
-
-/* FNV-1a 64, folded: good enough to detect damage (not an adversary). */
-static uint64_t fnv64(uint64_t h, const void *data, size_t n) {
-  const unsigned char *b = data;
-  for (size_t k = 0; k < n; k++) h = (h ^ b[k]) * 1099511628211ull;
-  return h;
-}
-#define FNV0 1469598103934665603ull
 
 /* The resolved scene less the keys that may differ between runs from one
  * checkpoint (docs/direct-shear.md, "Checkpoints": the table of keys per
@@ -179,7 +162,7 @@ static dx_status scene_hash_class(const dx_scene *scene, uint32_t cls, uint64_t 
   char *t = cJSON_PrintUnformatted(c);
   cJSON_Delete(c);
   if (!t) return dx_error_set(err, DX_ERR_NOMEM, "out of memory hashing the scene of a checkpoint");
-  uint64_t h = fnv64(FNV0, t, strlen(t));
+  uint64_t h = dx_ckpt_fnv64(t, strlen(t));
   free(t);
   *out = h ? h : 1;
   return DX_OK;
@@ -193,20 +176,6 @@ uint64_t dx_checkpoint_scene_hash(const dx_scene *scene) {
 
 /* ---- writing ------------------------------------------------------------- */
 
-/* Opens a section; returns the offset of its length field to patch. */
-static size_t sec_begin(dx_bytes_writer *b, uint32_t tag, uint32_t flags, uint32_t *nsec) {
-  dx_bytes_put_u32(b, tag);
-  dx_bytes_put_u32(b, flags);
-  size_t at = b->n;
-  dx_bytes_put_u64(b, 0);
-  (*nsec)++;
-  return at;
-}
-static void sec_end(dx_bytes_writer *b, size_t at) {
-  uint64_t len = b->n - at - 8;
-  dx_bytes_patch(b, at, &len, 8);
-}
-
 static dx_status serialize(const dx_sim *sim, dx_bytes_writer *b, uint32_t *nsec, dx_error *err) {
   const dx_world *w = sim->w;
   const dx_particles *p = &w->p;
@@ -217,12 +186,12 @@ static dx_status serialize(const dx_sim *sim, dx_bytes_writer *b, uint32_t *nsec
   ws.t = w->t, ws.dt = w->dt, ws.alpha = w->alpha, ws.skin = w->skin;
   ws.step = w->step, ws.broad_builds = w->broad_builds, ws.ngroups = w->ngroups;
   memcpy(ws.groups, w->groups, sizeof ws.groups);
-  size_t at = sec_begin(b, T_WRLD, SEC_REQUIRED, nsec);
+  size_t at = dx_ckpt_sec_begin(b, T_WRLD, SEC_REQUIRED, nsec);
   dx_bytes_put(b, &ws, sizeof ws);
-  sec_end(b, at);
+  dx_ckpt_sec_end(b, at);
 
   uint64_t np = p->count, nv = v->count, nc = c->count;
-  at = sec_begin(b, T_PART, SEC_REQUIRED, nsec);
+  at = dx_ckpt_sec_begin(b, T_PART, SEC_REQUIRED, nsec);
   dx_bytes_put_u64(b, np);
   const double *pd[] = {p->x, p->y, p->theta, p->vx, p->vy, p->omega, p->fx, p->fy, p->torque,
                         p->mass, p->inertia, p->inv_mass, p->inv_inertia, p->area, p->radius,
@@ -231,15 +200,15 @@ static dx_status serialize(const dx_sim *sim, dx_bytes_writer *b, uint32_t *nsec
   const int32_t *pi[] = {p->vert_begin, p->vert_count, p->material, p->id, p->parent, p->crack, p->group};
   for (size_t k = 0; k < sizeof pi / sizeof pi[0]; k++) DX_BYTES_PUT_ARRAY(b, pi[k], np);
   DX_BYTES_PUT_ARRAY(b, p->flags, np);
-  sec_end(b, at);
+  dx_ckpt_sec_end(b, at);
 
-  at = sec_begin(b, T_VERT, SEC_REQUIRED, nsec);
+  at = dx_ckpt_sec_begin(b, T_VERT, SEC_REQUIRED, nsec);
   dx_bytes_put_u64(b, nv);
   const double *vd[] = {v->lx, v->ly, v->wx, v->wy};
   for (size_t k = 0; k < sizeof vd / sizeof vd[0]; k++) DX_BYTES_PUT_ARRAY(b, vd[k], nv);
-  sec_end(b, at);
+  dx_ckpt_sec_end(b, at);
 
-  at = sec_begin(b, T_CONT, SEC_REQUIRED, nsec);
+  at = dx_ckpt_sec_begin(b, T_CONT, SEC_REQUIRED, nsec);
   dx_bytes_put_u64(b, nc);
   const int32_t *ci[] = {c->i, c->j, c->age};
   for (size_t k = 0; k < sizeof ci / sizeof ci[0]; k++) DX_BYTES_PUT_ARRAY(b, ci[k], nc);
@@ -256,15 +225,15 @@ static dx_status serialize(const dx_sim *sim, dx_bytes_writer *b, uint32_t *nsec
   /* the particle -> contact incidence, exactly as the pipeline built it */
   DX_BYTES_PUT_ARRAY(b, w->inc_off, np + 2);
   DX_BYTES_PUT_ARRAY(b, w->inc_idx, 2 * nc);
-  sec_end(b, at);
+  dx_ckpt_sec_end(b, at);
   if (c->hold) {
     /* required: a build that ignored it would release every held force at
      * once, the launch the hold exists to prevent */
-    at = sec_begin(b, T_HOLD, SEC_REQUIRED, nsec);
+    at = dx_ckpt_sec_begin(b, T_HOLD, SEC_REQUIRED, nsec);
     dx_bytes_put_u64(b, nc);
     DX_BYTES_PUT_ARRAY(b, c->hold, nc);
-    sec_end(b, at);
-    at = sec_begin(b, T_BOND, SEC_REQUIRED, nsec);
+    dx_ckpt_sec_end(b, at);
+    at = dx_ckpt_sec_begin(b, T_BOND, SEC_REQUIRED, nsec);
     dx_bytes_put_u64(b, w->nbonds);
     for (size_t q = 0; q < w->nbonds; q++) {
       const dx_bond *bd = &w->bonds[q];
@@ -273,34 +242,34 @@ static dx_status serialize(const dx_sim *sim, dx_bytes_writer *b, uint32_t *nsec
       dx_bytes_put_f64(b, bd->fx), dx_bytes_put_f64(b, bd->fy), dx_bytes_put_f64(b, bd->m);
       dx_bytes_put_f64(b, bd->px), dx_bytes_put_f64(b, bd->py);
     }
-    sec_end(b, at);
+    dx_ckpt_sec_end(b, at);
   }
 
   if (sim->protocol) {
-    at = sec_begin(b, T_PROT, SEC_REQUIRED, nsec);
+    at = dx_ckpt_sec_begin(b, T_PROT, SEC_REQUIRED, nsec);
     dx_protocol_save(sim->protocol, b);
-    sec_end(b, at);
+    dx_ckpt_sec_end(b, at);
   }
   if (sim->bk) {
     /* required: a reader that cannot rebuild the cracks must not run on
      * without them (this build reads it into a breakage-off world too, and
      * drops it there) */
-    at = sec_begin(b, T_XFEM, SEC_REQUIRED, nsec);
+    at = dx_ckpt_sec_begin(b, T_XFEM, SEC_REQUIRED, nsec);
     dx_breakage_save(sim->bk, w, b);
-    sec_end(b, at);
-    at = sec_begin(b, T_SPLT, 0, nsec);
+    dx_ckpt_sec_end(b, at);
+    at = dx_ckpt_sec_begin(b, T_SPLT, 0, nsec);
     dx_breakage_split_save(sim->bk, b);
-    sec_end(b, at);
+    dx_ckpt_sec_end(b, at);
   }
-  at = sec_begin(b, T_SIMS, 0, nsec);
+  at = dx_ckpt_sec_begin(b, T_SIMS, 0, nsec);
   dx_bytes_put_f64(b, sim->fn_mean0);
-  sec_end(b, at);
+  dx_ckpt_sec_end(b, at);
   if (sim->scene->json) {
     char *txt = cJSON_PrintUnformatted(sim->scene->json);
     if (!txt) return dx_error_set(err, DX_ERR_NOMEM, "out of memory serializing the checkpoint");
-    at = sec_begin(b, T_SCNJ, 0, nsec);
+    at = dx_ckpt_sec_begin(b, T_SCNJ, 0, nsec);
     dx_bytes_put(b, txt, strlen(txt));
-    sec_end(b, at);
+    dx_ckpt_sec_end(b, at);
     free(txt);
   }
   if (b->nomem) return dx_error_set(err, DX_ERR_NOMEM, "out of memory serializing the checkpoint");
@@ -310,10 +279,9 @@ static dx_status serialize(const dx_sim *sim, dx_bytes_writer *b, uint32_t *nsec
 dx_status dx_checkpoint_write(const dx_sim *sim, const char *path, dx_error *err) {
   dx_bytes_writer b = {0};
   uint32_t nsec = 0;
-  char tmp[4096];
   dx_status st;
   DX_GOTO(serialize(sim, &b, &nsec, err), done);
-  header h;
+  dx_ckpt_header h;
   memset(&h, 0, sizeof h);
   memcpy(h.magic, MAGIC, 8);
   h.format = DX_CHECKPOINT_FORMAT;
@@ -325,48 +293,10 @@ dx_status dx_checkpoint_write(const dx_sim *sim, const char *path, dx_error *err
   DX_GOTO(scene_hash_class(sim->scene, cls, &h.scene_hash, err), done);
   h.reserved0 = cls;
   h.payload_len = b.n;
-  h.checksum = fnv64(FNV0, b.p, b.n);
+  h.checksum = dx_ckpt_fnv64(b.p, b.n);
   h.nsections = nsec;
 
-  if ((size_t)snprintf(tmp, sizeof tmp, "%s.tmp", path) >= sizeof tmp) {
-    st = dx_error_set(err, DX_ERR_IO, "checkpoint path too long: %s", path);
-    goto done;
-  }
-  int fd = open(tmp, O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  if (fd < 0) {
-    st = dx_error_set(err, DX_ERR_IO, "cannot create checkpoint %s: %s", tmp, strerror(errno));
-    goto done;
-  }
-  FILE *f = fdopen(fd, "wb");
-  int ok = f != NULL;
-  if (ok) ok = fwrite(&h, sizeof h, 1, f) == 1 && (b.n == 0 || fwrite(b.p, b.n, 1, f) == 1);
-  if (ok) ok = fflush(f) == 0;
-  if (ok) ok = fsync(fd) == 0;
-  if (ok && dx_fault_fails("checkpoint-write")) ok = 0; /* a test's injected EIO */
-  int e = errno;
-  if (f) ok &= fclose(f) == 0; else close(fd);
-  if (!ok) {
-    unlink(tmp);
-    st = dx_error_set(err, DX_ERR_IO, "cannot write checkpoint %s: %s", tmp, strerror(e));
-    goto done;
-  }
-  dx_fault_point("checkpoint-write"); /* a crash test's kill: the .tmp is complete */
-  if (rename(tmp, path) != 0) {
-    e = errno;
-    unlink(tmp);
-    st = dx_error_set(err, DX_ERR_IO, "cannot rename %s to %s: %s", tmp, path, strerror(e));
-    goto done;
-  }
-  /* make the rename itself durable: fsync the directory */
-  char dir[4096];
-  snprintf(dir, sizeof dir, "%s", path);
-  char *slash = strrchr(dir, '/');
-  if (slash) *(slash == dir ? slash + 1 : slash) = '\0'; else snprintf(dir, sizeof dir, ".");
-  int dfd = open(dir, O_RDONLY);
-  if (dfd >= 0) {
-    fsync(dfd);
-    close(dfd);
-  }
+  st = dx_ckpt_write_file(path, &h, b.p, b.n, err);
 done:
   dx_bytes_writer_free(&b);
   return st;
@@ -374,43 +304,10 @@ done:
 
 /* ---- reading ---------------------------------------------------------------- */
 
-typedef struct sec {
-  uint32_t tag, flags;
-  const unsigned char *data;
-  size_t len;
-} sec;
+typedef dx_ckpt_sec sec;
 
 static dx_status fail(dx_error *err, const char *path, const char *fmt, const char *what) {
   return dx_error_set(err, DX_ERR_CHECKPOINT, fmt, path, what);
-}
-
-static dx_status load_file(const char *path, unsigned char **data, size_t *n, dx_error *err) {
-  FILE *f = fopen(path, "rb");
-  if (!f) return dx_error_set(err, DX_ERR_IO, "cannot open checkpoint %s: %s", path, strerror(errno));
-  size_t cap = 1 << 16, len = 0;
-  unsigned char *b = malloc(cap);
-  while (b) {
-    size_t got = fread(b + len, 1, cap - len, f);
-    len += got;
-    if (len < cap) break;
-    unsigned char *q = realloc(b, cap * 2);
-    if (!q) {
-      free(b);
-      b = NULL;
-      break;
-    }
-    b = q, cap *= 2;
-  }
-  int bad = ferror(f);
-  fclose(f);
-  if (!b) return dx_error_set(err, DX_ERR_NOMEM, "out of memory reading checkpoint %s", path);
-  if (bad) {
-    free(b);
-    return dx_error_set(err, DX_ERR_IO, "cannot read checkpoint %s", path);
-  }
-  *data = b;
-  *n = len;
-  return DX_OK;
 }
 
 /* Element k of an int32 array inside the file, whatever its alignment. */
@@ -656,9 +553,9 @@ static dx_status apply(dx_sim *sim, const char *path, sec *secs, int ns, dx_erro
 dx_status dx_checkpoint_read(dx_sim *sim, const char *path, dx_error *err) {
   unsigned char *data = NULL;
   size_t n = 0;
-  DX_CHECK(load_file(path, &data, &n, err));
+  DX_CHECK(dx_ckpt_load(path, &data, &n, err));
   dx_status st = DX_OK;
-  header h;
+  dx_ckpt_header h;
   sec secs[64];
   int ns = 0;
   dx_scene *reread = NULL; /* the file's scene as this build reads it */
@@ -689,7 +586,7 @@ dx_status dx_checkpoint_read(dx_sim *sim, const char *path, dx_error *err) {
                       path, (unsigned long long)h.payload_len, n - sizeof h);
     goto done;
   }
-  uint64_t sum = fnv64(FNV0, data + sizeof h, n - sizeof h);
+  uint64_t sum = dx_ckpt_fnv64(data + sizeof h, n - sizeof h);
   if (sum != h.checksum) {
     st = dx_error_set(err, DX_ERR_CHECKPOINT,
                       "checkpoint %s: damaged: checksum %016llx, expected %016llx", path,
