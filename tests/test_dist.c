@@ -401,6 +401,55 @@ static void one_and_all(const dx_scene *s, const char *const *files, size_t nfil
                   "state hash %s uninterrupted, %s from its last checkpoint on %d ranks", h1, h2,
                   dx_comm_size(comm));
   }
+  /* the ranks' own checkpoints: a manifest and one part per rank (the
+   * older generations' parts gone), which resume on every rank and on
+   * rank 0 alone to the uninterrupted hash */
+  if (me == 0) {
+    char cmd[900];
+    snprintf(cmd, sizeof cmd, "test $(ls %s | grep -c '^checkpoint-last.dxc.part-') -eq %d", all,
+             dx_comm_size(comm));
+    DX_EXPECT_MSG(system(cmd) == 0, "%s: not one checkpoint-last part per rank", all);
+  }
+  snprintf(from, sizeof from, "%s/checkpoint-last.dxc", all);
+  for (int alone = 0; alone < 2; alone++) {
+    snprintf(res, sizeof res, "/tmp/dx-test-dist-%lld-from-%s", (long long)*pid, alone ? "one" : "all");
+    dx_run_options om = {.out_dir = res, .force = true, .from = from};
+    int64_t ok = 1;
+    if (!alone) ok = dx_run_scene_ranks(s, &om, NULL, &e) == DX_OK;
+    else if (me == 0) ok = dx_run_scene(s, &om, NULL, &e) == DX_OK;
+    DX_EXPECT_MSG(ok, "from %s on %s: %s", from, alone ? "one rank" : "every rank", e.message);
+    if (me == 0 && ok) {
+      char a[600], b[600], h1[32], h2[32];
+      snprintf(a, sizeof a, "%s/run.json", one);
+      snprintf(b, sizeof b, "%s/run.json", res);
+      DX_EXPECT_MSG(hash_of(a, h1, sizeof h1)[0] && !strcmp(h1, hash_of(b, h2, sizeof h2)),
+                    "state hash %s uninterrupted, %s from the %d ranks' checkpoint on %s", h1, h2,
+                    dx_comm_size(comm), alone ? "one rank" : "every rank");
+    }
+    DX_EXPECT(dx_comm_barrier(comm, &e) == DX_OK);
+  }
+}
+
+/* A copy of the ranks' last checkpoint with one part broken (cmd, run in
+ * the copy's folder by rank 0) is refused on every rank with a message
+ * that has want in it. */
+static void broken_part_refused(const dx_scene *s, int64_t pid, const char *cmd, const char *want) {
+  dx_error e = {0};
+  char dir[256], sh[1400], from[600];
+  snprintf(dir, sizeof dir, "/tmp/dx-test-dist-%lld-broken", (long long)pid);
+  if (dx_comm_rank(comm) == 0) {
+    snprintf(sh, sizeof sh,
+             "rm -rf %s && mkdir -p %s && cp /tmp/dx-test-dist-%lld-all/checkpoint-last.dxc* %s && cd %s && %s",
+             dir, dir, (long long)pid, dir, dir, cmd);
+    DX_EXPECT_MSG(system(sh) == 0, "%s", sh);
+  }
+  DX_EXPECT(dx_comm_barrier(comm, &e) == DX_OK);
+  snprintf(from, sizeof from, "%s/checkpoint-last.dxc", dir);
+  char out[300];
+  snprintf(out, sizeof out, "%s-run", dir);
+  dx_run_options o = {.out_dir = out, .force = true, .from = from};
+  DX_EXPECT_INT(dx_run_scene_ranks(s, &o, NULL, &e), DX_ERR_CHECKPOINT);
+  DX_EXPECT_MSG(strstr(e.message, want) && strstr(e.message, "checkpoint-last.dxc.part-"), "%s", e.message);
 }
 
 static void clean(int64_t pid) {
@@ -420,9 +469,9 @@ DX_TEST(shear_box_run_writes_the_files_of_one_rank_and_resumes) {
   dx_error e = {0};
   dx_scene *s = load("scenes/direct-shear-small.json", ov, 3);
   if (!s) return;
-  const char *files[] = {"series.csv", "checkpoint-confined.dxc", "checkpoint-last.dxc",
-                         "gradation.csv", "snapshots/index.csv", "snapshots/particles_0.vtp",
-                         "snapshots/contacts_2.vtp", "snapshots/particles_3.vtp"};
+  const char *files[] = {"series.csv", "gradation.csv", "snapshots/index.csv",
+                         "snapshots/particles_0.vtp", "snapshots/contacts_2.vtp",
+                         "snapshots/particles_3.vtp"};
   int64_t pid = 0;
   one_and_all(s, files, sizeof files / sizeof *files, &pid);
   if (!pid) {
@@ -445,6 +494,12 @@ DX_TEST(shear_box_run_writes_the_files_of_one_rank_and_resumes) {
     DX_EXPECT_MSG(strstr(e2.message, "another scene") && strstr(e2.message, "seed"), "%s", e2.message);
     dx_scene_destroy(s2);
   }
+  /* the ranks' checkpoint with a part missing, or damaged, is refused on
+   * every rank, naming the part */
+  broken_part_refused(s, pid, "rm checkpoint-last.dxc.part-*-1-*", "missing");
+  broken_part_refused(s, pid,
+                      "f=$(ls checkpoint-last.dxc.part-*-0-*) && printf 'X' | dd of=$f bs=1 seek=200 conv=notrunc status=none",
+                      "damaged");
   clean(pid);
   dx_scene_destroy(s);
 }
@@ -468,7 +523,7 @@ DX_TEST(breakage_run_writes_the_files_of_one_rank_and_resumes) {
   }
   dx_scene *s = load("scenes/direct-shear-small-be.json", ov, 2);
   if (!s) return;
-  const char *files[] = {"series.csv", "breaks.csv", "checkpoint-confined.dxc", "checkpoint-last.dxc"};
+  const char *files[] = {"series.csv", "breaks.csv"};
   int64_t pid = 0;
   one_and_all(s, files, sizeof files / sizeof *files, &pid);
   clean(pid);

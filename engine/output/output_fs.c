@@ -84,7 +84,8 @@ dx_status dx_write_atomic(const char *path, const char *text, size_t n, dx_error
  * "The results folder"): only these are ever cleared, so a file the user
  * put in the folder survives --force and a fresh start on --resume. */
 static const char *const made_files[] = {"run.json", "series.csv", "gradation.csv", "breaks.csv",
-                                         "run-args.json", "checkpoint-*.dxc", "*.pvd", NULL};
+                                         "run-args.json", "checkpoint-*.dxc",
+                                         "checkpoint-*.dxc.part-*", "*.pvd", NULL};
 static const char *const made_snapshots[] = {"particles_*.vtp", "contacts_*.vtp", "cracks_*.vtp",
                                              "index.csv", NULL};
 static const char *const made_figures[] = {"*.png", "*.pdf", "*.svg", NULL};

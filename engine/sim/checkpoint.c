@@ -1,6 +1,8 @@
 /* Checkpoint writer and reader (format in checkpoint.h). */
 #include "engine/sim/checkpoint.h"
 #include "engine/sim/checkpoint_file.h"
+#include "engine/sim/checkpoint_ranks.h"
+#include "engine/par/dist.h"
 
 #include <cjson/cJSON.h>
 #include <errno.h>
@@ -50,6 +52,13 @@ static const char MAGIC[8] = {'D', 'X', 'C', 'H', 'K', 'P', 'T', '\0'};
  * refusing another scene can name the keys that differ (older files
  * without it get the hash alone) */
 #define T_SCNJ TAG('S', 'C', 'N', 'J')
+/* over ranks, the manifest (checkpoint_ranks.c): the parts (u32 n, u32 0,
+ * then per part its file name in 160 bytes, payload length and checksum,
+ * u64 each), and the bonds by particle id (u64 n, then n x u32 ida, idb,
+ * age, f64 fx, fy, m, px, py); the manifest has no PART, VERT, CONT, HOLD
+ * or BOND (the parts do) and its XFEM section has no bodies */
+#define T_MANI TAG('M', 'A', 'N', 'I')
+#define T_BNDI TAG('B', 'N', 'D', 'I')
 
 /* Fixed scalars of the world. */
 typedef struct world_scalars {
@@ -176,7 +185,10 @@ uint64_t dx_checkpoint_scene_hash(const dx_scene *scene) {
 
 /* ---- writing ------------------------------------------------------------- */
 
-static dx_status serialize(const dx_sim *sim, dx_bytes_writer *b, uint32_t *nsec, dx_error *err) {
+/* The sections of a one-file checkpoint, or (manifest) of a manifest over
+ * ranks: the shared state alone. */
+static dx_status serialize(const dx_sim *sim, dx_bytes_writer *b, uint32_t *nsec, bool manifest,
+                           dx_error *err) {
   const dx_world *w = sim->w;
   const dx_particles *p = &w->p;
   const dx_vertices *v = &w->v;
@@ -191,6 +203,7 @@ static dx_status serialize(const dx_sim *sim, dx_bytes_writer *b, uint32_t *nsec
   dx_ckpt_sec_end(b, at);
 
   uint64_t np = p->count, nv = v->count, nc = c->count;
+  if (manifest) goto shared;
   at = dx_ckpt_sec_begin(b, T_PART, SEC_REQUIRED, nsec);
   dx_bytes_put_u64(b, np);
   const double *pd[] = {p->x, p->y, p->theta, p->vx, p->vy, p->omega, p->fx, p->fy, p->torque,
@@ -245,6 +258,19 @@ static dx_status serialize(const dx_sim *sim, dx_bytes_writer *b, uint32_t *nsec
     dx_ckpt_sec_end(b, at);
   }
 
+shared:
+  if (manifest && sim->bk) {
+    at = dx_ckpt_sec_begin(b, T_BNDI, SEC_REQUIRED, nsec);
+    dx_bytes_put_u64(b, w->nbonds);
+    for (size_t q = 0; q < w->nbonds; q++) {
+      const dx_bond *bd = &w->bonds[q];
+      dx_bytes_put_u32(b, (uint32_t)bd->ida), dx_bytes_put_u32(b, (uint32_t)bd->idb);
+      dx_bytes_put_u32(b, (uint32_t)bd->age);
+      dx_bytes_put_f64(b, bd->fx), dx_bytes_put_f64(b, bd->fy), dx_bytes_put_f64(b, bd->m);
+      dx_bytes_put_f64(b, bd->px), dx_bytes_put_f64(b, bd->py);
+    }
+    dx_ckpt_sec_end(b, at);
+  }
   if (sim->protocol) {
     at = dx_ckpt_sec_begin(b, T_PROT, SEC_REQUIRED, nsec);
     dx_protocol_save(sim->protocol, b);
@@ -255,7 +281,15 @@ static dx_status serialize(const dx_sim *sim, dx_bytes_writer *b, uint32_t *nsec
      * without them (this build reads it into a breakage-off world too, and
      * drops it there) */
     at = dx_ckpt_sec_begin(b, T_XFEM, SEC_REQUIRED, nsec);
-    dx_breakage_save(sim->bk, w, b);
+    if (manifest) {
+      /* the whole world's bookkeeping in id order (the parts' slot order),
+       * the bodies in the parts */
+      dx_world *W = dx_dist_whole(sim->dist);
+      DX_CHECK(dx_world_sort_ids(W, err));
+      dx_breakage_save_shared(sim->bk, W, W->order, b);
+    } else {
+      dx_breakage_save(sim->bk, w, b);
+    }
     dx_ckpt_sec_end(b, at);
     at = dx_ckpt_sec_begin(b, T_SPLT, 0, nsec);
     dx_breakage_split_save(sim->bk, b);
@@ -276,29 +310,82 @@ static dx_status serialize(const dx_sim *sim, dx_bytes_writer *b, uint32_t *nsec
   return DX_OK;
 }
 
+/* The header of a checkpoint of sim's state whose payload is b (nsec
+ * sections). */
+static dx_status header_of(const dx_sim *sim, const dx_bytes_writer *b, uint32_t nsec,
+                           dx_ckpt_header *h, dx_error *err) {
+  memset(h, 0, sizeof *h);
+  memcpy(h->magic, MAGIC, 8);
+  h->format = DX_CHECKPOINT_FORMAT;
+  h->bom = BOM;
+  snprintf(h->version, sizeof h->version, "%s", DX_VERSION_STRING);
+  /* the state decides which keys a later run may change */
+  uint32_t cls = sim->protocol && dx_protocol_at_shear_start(sim->protocol, sim->w) ? CLASS_SHEAR_START
+                                                                                   : CLASS_ANY;
+  DX_CHECK(scene_hash_class(sim->scene, cls, &h->scene_hash, err));
+  h->reserved0 = cls;
+  h->payload_len = b->n;
+  h->checksum = dx_ckpt_fnv64(b->p, b->n);
+  h->nsections = nsec;
+  return DX_OK;
+}
+
 dx_status dx_checkpoint_write(const dx_sim *sim, const char *path, dx_error *err) {
   dx_bytes_writer b = {0};
   uint32_t nsec = 0;
   dx_status st;
-  DX_GOTO(serialize(sim, &b, &nsec, err), done);
+  DX_GOTO(serialize(sim, &b, &nsec, false, err), done);
   dx_ckpt_header h;
-  memset(&h, 0, sizeof h);
-  memcpy(h.magic, MAGIC, 8);
-  h.format = DX_CHECKPOINT_FORMAT;
-  h.bom = BOM;
-  snprintf(h.version, sizeof h.version, "%s", DX_VERSION_STRING);
-  /* the state decides which keys a later run may change */
-  uint32_t cls = sim->protocol && dx_protocol_at_shear_start(sim->protocol, sim->w) ? CLASS_SHEAR_START
-                                                                                   : CLASS_ANY;
-  DX_GOTO(scene_hash_class(sim->scene, cls, &h.scene_hash, err), done);
-  h.reserved0 = cls;
-  h.payload_len = b.n;
-  h.checksum = dx_ckpt_fnv64(b.p, b.n);
-  h.nsections = nsec;
-
+  DX_GOTO(header_of(sim, &b, nsec, &h, err), done);
   st = dx_ckpt_write_file(path, &h, b.p, b.n, err);
 done:
   dx_bytes_writer_free(&b);
+  return st;
+}
+
+dx_status dx_checkpoint_write_ranks(const dx_sim *sim, const char *path, dx_error *err) {
+  if (!sim->dist) return dx_checkpoint_write(sim, path, err);
+  const dx_comm *c = dx_dist_comm(sim->dist);
+  const int me = dx_comm_rank(c), P = dx_comm_size(c);
+  dx_ckpt_part_info mine;
+  dx_ckpt_header h;
+  dx_bytes_writer b = {0};
+  uint32_t nsec = 0;
+  void *all = NULL;
+  size_t *off = malloc(((size_t)P + 1) * sizeof *off);
+  dx_status st = off ? DX_OK : dx_error_set(err, DX_ERR_NOMEM, "out of memory (checkpoint parts)");
+  /* 1. each rank its part (the scene hash of the state's class, as the
+   *    manifest's header has it) */
+  if (st == DX_OK) st = header_of(sim, &b, 0, &h, err);
+  if (st == DX_OK) st = dx_ckpt_part_write(sim, path, h.scene_hash, &mine, err);
+  DX_GOTO(dx_dist_agree(c, st, err), done);
+  /* 2. rank 0 the manifest naming them, once every part is in place */
+  DX_GOTO(dx_comm_allgatherv(c, &mine, sizeof mine, &all, off, err), done);
+  if (me == 0) {
+    dx_bytes_writer_free(&b);
+    st = serialize(sim, &b, &nsec, true, err);
+    if (st == DX_OK) {
+      size_t at = dx_ckpt_sec_begin(&b, T_MANI, SEC_REQUIRED, &nsec);
+      dx_bytes_put_u32(&b, (uint32_t)P);
+      dx_bytes_put_u32(&b, 0);
+      for (int r = 0; r < P; r++) {
+        const dx_ckpt_part_info *pi = (const dx_ckpt_part_info *)((const char *)all + off[r]);
+        dx_bytes_put(&b, pi->name, DX_CKPT_PART_NAME);
+        dx_bytes_put_u64(&b, pi->len);
+        dx_bytes_put_u64(&b, pi->checksum);
+      }
+      dx_ckpt_sec_end(&b, at);
+      st = b.nomem ? dx_error_set(err, DX_ERR_NOMEM, "out of memory (checkpoint manifest)")
+                   : header_of(sim, &b, nsec, &h, err);
+    }
+    if (st == DX_OK) st = dx_ckpt_write_file(path, &h, b.p, b.n, err);
+    /* 3. the older generations' parts are no longer named */
+    if (st == DX_OK) dx_ckpt_parts_prune(path, (const dx_ckpt_part_info *)all, P);
+  }
+  st = dx_dist_agree(c, st, err);
+done:
+  dx_bytes_writer_free(&b);
+  free(all), free(off);
   return st;
 }
 
@@ -559,12 +646,14 @@ dx_status dx_checkpoint_read(dx_sim *sim, const char *path, dx_error *err) {
   sec secs[64];
   int ns = 0;
   dx_scene *reread = NULL; /* the file's scene as this build reads it */
+  dx_ckpt_assembled parts = {0}; /* a manifest's parts */
   if (n < sizeof h) {
     st = dx_error_set(err, DX_ERR_CHECKPOINT, "checkpoint %s: truncated (%zu bytes, the header alone is %zu)",
                       path, n, sizeof h);
     goto done;
   }
   memcpy(&h, data, sizeof h);
+  const uint64_t file_hash = h.scene_hash; /* the parts carry it too */
   if (memcmp(h.magic, MAGIC, 8) != 0) {
     st = fail(err, path, "checkpoint %s: %s", "not a dexfem checkpoint (wrong magic)");
     goto done;
@@ -603,7 +692,8 @@ dx_status dx_checkpoint_read(dx_sim *sim, const char *path, dx_error *err) {
       goto done;
     }
     bool known = tag == T_WRLD || tag == T_PART || tag == T_VERT || tag == T_CONT || tag == T_PROT ||
-                 tag == T_HOLD || tag == T_BOND || tag == T_SPLT || tag == T_XFEM || tag == T_SIMS || tag == T_SCNJ;
+                 tag == T_HOLD || tag == T_BOND || tag == T_SPLT || tag == T_XFEM || tag == T_SIMS || tag == T_SCNJ ||
+                 tag == T_MANI || tag == T_BNDI;
     if (!known && (flags & SEC_REQUIRED)) {
       char t4[5] = {(char)(tag & 255), (char)(tag >> 8 & 255), (char)(tag >> 16 & 255), (char)(tag >> 24), 0};
       st = dx_error_set(err, DX_ERR_CHECKPOINT, "checkpoint %s: required section '%s' unknown to this build",
@@ -693,7 +783,41 @@ dx_status dx_checkpoint_read(dx_sim *sim, const char *path, dx_error *err) {
     if (cJSON_IsNumber(fd)) old_dt = fd->valuedouble;
     cJSON_Delete(old);
   }
+  /* a manifest (over ranks): its parts put together into the one-file
+   * sections, checked against it first */
+  const sec *mani = NULL, *xfem = NULL;
+  for (int k = 0; k < ns; k++) {
+    if (secs[k].tag == T_MANI) mani = &secs[k];
+    if (secs[k].tag == T_XFEM) xfem = &secs[k];
+  }
+  if (mani) {
+    const sec *wrld = NULL, *bndi = NULL;
+    for (int k = 0; k < ns; k++) {
+      if (secs[k].tag == T_WRLD) wrld = &secs[k];
+      if (secs[k].tag == T_BNDI) bndi = &secs[k];
+      if (secs[k].tag == T_PART || secs[k].tag == T_VERT || secs[k].tag == T_CONT ||
+          secs[k].tag == T_HOLD || secs[k].tag == T_BOND) {
+        st = fail(err, path, "checkpoint %s: %s", "a manifest with the sections of a whole file");
+        goto done;
+      }
+    }
+    if ((st = dx_ckpt_assemble(path, file_hash, mani, wrld, bndi, xfem != NULL, &parts, err)) != DX_OK)
+      goto done;
+    dx_bytes_reader ar = dx_bytes_reader_of(parts.secs.p, parts.secs.n);
+    for (uint32_t k = 0; k < parts.nsecs && ns < 64; k++) {
+      uint32_t tag = dx_bytes_get_u32(&ar), flags = dx_bytes_get_u32(&ar);
+      uint64_t len = dx_bytes_get_u64(&ar);
+      secs[ns++] = (sec){tag, flags, dx_bytes_take_array(&ar, len, 1), (size_t)len};
+    }
+  }
   st = apply(sim, path, secs, ns, err);
+  /* the put-together world's incidence as a gather builds it, and the
+   * parts' XFEM bodies */
+  if (st == DX_OK && mani) st = dx_world_incidence(sim->w, err);
+  if (st == DX_OK && mani && xfem && sim->bk) {
+    st = dx_breakage_take_held(sim->bk, sim->w, parts.held.p, parts.held.n, err);
+    if (st != DX_OK) dx_error_prefix(err, "checkpoint %s", path);
+  }
   /* a confined sample may be sheared under another damping: the scene's
    * dissipation, not the file's (the same values when the scenes agree) */
   if (st == DX_OK) dx_contacts_refresh_dissipation(sim->w);
@@ -710,6 +834,7 @@ dx_status dx_checkpoint_read(dx_sim *sim, const char *path, dx_error *err) {
     dx_world_update_dt(sim->w);
   if (st == DX_OK) dx_sim_rearm(sim);
 done:
+  dx_ckpt_assembled_free(&parts);
   dx_scene_destroy(reread);
   free(data);
   return st;

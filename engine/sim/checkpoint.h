@@ -12,7 +12,18 @@
  *   payload: sections, each a tag (u32, 4 ASCII letters), flags (u32, bit 0
  *   = required: a reader that does not know the tag must refuse the file),
  *   length (u64) and the bytes.  Unknown optional sections are skipped, so a
- *   later breakage state ("XFEM") can be added without breaking old files. */
+ *   later breakage state ("XFEM") can be added without breaking old files.
+ *
+ * Over ranks: the manifest is such a file without PART, VERT, CONT, HOLD and
+ * BOND, with a required MANI (the parts) and, with breakage, BNDI (the
+ * bonds by id); its XFEM section has no bodies.  A part is the same 80-byte
+ * header with magic "DXCPART\0", format 1, the manifest's scene hash, and
+ * a payload: u32 rank, u32 ranks, i64 step, u64 np, u64 nc; np particle
+ * rows in id order (i32 id, parent, crack slot, group, material, nv; u32
+ * flags; the 21 doubles of PART; f64 lx, ly, wx, wy [nv] each); nc contact
+ * rows in (id_i, id_j) order (i32 id_i, id_j, age, slip; the 13 doubles of
+ * CONT and the hold); u64 nb and nb XFEM body records (i32 particle id,
+ * then the body as dx_bk_body_pack writes it). */
 #ifndef DX_ENGINE_CHECKPOINT_H
 #define DX_ENGINE_CHECKPOINT_H
 
@@ -28,6 +39,17 @@
 /* Writes PATH.tmp, flushes and fsyncs it, then renames it to path: path is
  * either the old file or the complete new one, never a partial file. */
 dx_status dx_checkpoint_write(const dx_sim *sim, const char *path, dx_error *err);
+/* Over MPI ranks (sim->dist; dx_checkpoint_write otherwise), collective:
+ * each rank writes its part, PATH.part-STEP-RANK-CHECKSUM beside path (its
+ * particles, the contacts it computes, the XFEM bodies it holds), then
+ * rank 0 writes path, the manifest (the shared state and each part's name,
+ * size and checksum), and removes the parts of earlier generations.  Every
+ * file is atomic as above, and the manifest is renamed into place only
+ * once every part is: path names either the old complete set or the new
+ * one.  dx_checkpoint_read reads a manifest on any rank count (one
+ * included): the parts put together in id order.  Format: "Over ranks"
+ * below. */
+dx_status dx_checkpoint_write_ranks(const dx_sim *sim, const char *path, dx_error *err);
 /* Restores the state written by dx_checkpoint_write into w, created from the
  * same scene (dx_world_create).  Refuses (DX_ERR_CHECKPOINT, naming the
  * file and what is wrong) a damaged, truncated, foreign, newer-format or

@@ -741,9 +741,8 @@ static dx_status run_json(driver *d, dx_run_summary *sum, dx_error *err) {
 static dx_status checkpoint_last(driver *d, dx_error *err) {
   char path[1200];
   snprintf(path, sizeof path, "%s/checkpoint-last.dxc", d->dir);
-  dx_status st = whole_bodies(d, err);
-  if (st == DX_OK && d->out) st = dx_checkpoint_write(d->out, path, err);
-  return agree(d, st, err);
+  /* over ranks: each rank its part, rank 0 the manifest (collective) */
+  return agree(d, dx_checkpoint_write_ranks(d->sim, path, err), err);
 }
 
 /* After a row: a periodic checkpoint, and the caller's stop request. */
@@ -785,9 +784,7 @@ static dx_status run_protocol(driver *d, dx_error *err) {
     if (info.checkpoint_due) {
       char path[1200];
       snprintf(path, sizeof path, "%s/checkpoint-confined.dxc", d->dir);
-      dx_status st = whole_bodies(d, err);
-      if (st == DX_OK && d->out) st = dx_checkpoint_write(d->out, path, err);
-      DX_CHECK(agree(d, st, err));
+      DX_CHECK(agree(d, dx_checkpoint_write_ranks(d->sim, path, err), err));
     }
     if ((int)info.phase != d->prog_phase) {
       dx_proto_stats ps;
