@@ -146,5 +146,8 @@ dx_status dx_bk_apply(dx_breakage_state *s, dx_world *w, size_t nj, dx_error *er
 void dx_bk_body_pack(const dx_breakage_state *s, const dx_world *w, int32_t k, dx_bytes_writer *b);
 dx_status dx_bk_body_unpack(dx_breakage_state *s, dx_world *w, int32_t k, dx_bytes_reader *r,
                             dx_error *err);
+/* Whether a body has state a record must keep (cracks or a skip memory);
+ * one without is the body the stage makes. */
+bool dx_bk_body_has_state(const dx_xfem_body *bd);
 
 #endif

@@ -275,3 +275,47 @@ void dx_breakage_rank_stats_get(const dx_breakage_state *s, dx_breakage_rank_sta
   if (s) *out = s->rk;
   else memset(out, 0, sizeof *out);
 }
+
+/* ---- the bodies of a checkpoint part (engine/sim/checkpoint.c) ---------------- */
+
+void dx_breakage_put_held(const dx_breakage_state *s, const dx_world *w, int rank,
+                          dx_bytes_writer *b) {
+  uint64_t n = 0;
+  for (size_t k = 0; s && k < w->p.count; k++)
+    n += w->p.crack[k] >= 0 && dx_breakage_holds(s, w, k, rank) && dx_bk_body_has_state(s->body[w->p.crack[k]]);
+  dx_bytes_put_u64(b, n);
+  for (size_t k = 0; s && k < w->p.count; k++) {
+    if (w->p.crack[k] < 0 || !dx_breakage_holds(s, w, k, rank) || !dx_bk_body_has_state(s->body[w->p.crack[k]]))
+      continue;
+    DX_BYTES_PUT_ARRAY(b, &w->p.id[k], 1);
+    dx_bk_body_pack(s, w, (int32_t)k, b);
+  }
+}
+
+dx_status dx_breakage_take_held(dx_breakage_state *s, dx_world *w, const void *data, size_t len,
+                                dx_error *err) {
+  dx_bytes_reader r = dx_bytes_reader_of(data, len);
+  uint64_t n = dx_bytes_get_u64(&r);
+  if (r.short_read || n > w->p.count)
+    return dx_error_set(err, DX_ERR_CHECKPOINT, "crack state: %llu bodies for %zu particles",
+                        (unsigned long long)n, w->p.count);
+  for (uint64_t q = 0; q < n; q++) {
+    int32_t id = -1;
+    dx_bytes_get(&r, &id, 4);
+    const int32_t k = r.short_read ? -1 : dx_world_slot_of_id(w, id);
+    if (k < 0 || w->p.crack[k] < 0 || (size_t)w->p.crack[k] >= s->nbody)
+      return dx_error_set(err, DX_ERR_CHECKPOINT,
+                          "crack state: a body for particle %d, which has no body slot", id);
+    dx_status st = dx_bk_body_unpack(s, w, k, &r, err);
+    if (st != DX_OK) {
+      /* a malformed record is the file's fault */
+      if (st == DX_ERR_INTERNAL) st = DX_ERR_CHECKPOINT;
+      if (err) err->status = st;
+      dx_error_prefix(err, "crack state");
+      return st;
+    }
+  }
+  if (dx_bytes_remaining(&r))
+    return dx_error_set(err, DX_ERR_CHECKPOINT, "crack state: bytes after the last body");
+  return DX_OK;
+}
