@@ -27,12 +27,34 @@ dx_status dx_breaks_row(dx_series *s, const dx_break_event *e, double rld, dx_er
 extern const char *const dx_series_columns[];
 int dx_series_ncolumns(void);
 
-/* Writes snapshots/particles_<k>.vtp and contacts_<k>.vtp under dir. */
+/* Writes snapshots/particles_<k>.vtp and contacts_<k>.vtp (and, with bk,
+ * cracks_<k>.vtp) of the whole world w under dir; removes a .pvtp of the
+ * same k (an earlier run's on other ranks). */
 dx_status dx_vtk_snapshot(const dx_world *w, const dx_breakage_state *bk, const char *dir, int k,
                           dx_error *err);
-/* (Re)writes the .pvd collections for snapshots 0..n-1 with their times. */
-dx_status dx_vtk_collections(const char *dir, int n, const double *times, bool cracks,
-                             dx_error *err);
+/* Over MPI ranks: this rank r's pieces of snapshot k, snapshots/
+ * particles_<k>_<r>.vtp (its owned particles; rank 0's also every wall),
+ * contacts_<k>_<r>.vtp (the contacts it computes) and, with bk (every
+ * rank's, alike), cracks_<k>_<r>.vtp (its particles' cracks), from its
+ * share alone: each field has the one-rank snapshot's value for the same
+ * particle or contact (the means and walls' sums reduced over the ranks).
+ * Collective. */
+typedef struct dx_dist dx_dist;
+dx_status dx_vtk_snapshot_piece(dx_dist *d, const dx_breakage_state *bk, const char *dir, int k,
+                                dx_error *err);
+/* Rank 0, once every rank's pieces are written: snapshots/particles_<k>.pvtp,
+ * contacts_<k>.pvtp (and cracks_<k>.pvtp), each declaring the pieces'
+ * arrays and naming the nranks pieces in rank order; removes a plain .vtp
+ * of the same k. */
+dx_status dx_vtk_snapshot_pvtp(const char *dir, int k, int nranks, bool cracks, dx_error *err);
+/* Whether snapshot k of the folder dir is written as pieces (its .pvtp is
+ * there): a resumed run's earlier snapshots keep the form they were
+ * written in. */
+bool dx_vtk_pieces_of(const char *dir, int k);
+/* (Re)writes the .pvd collections for snapshots 0..n-1 with their times,
+ * naming snapshot k's .pvtp where pieces[k] (pieces NULL: all .vtp). */
+dx_status dx_vtk_collections(const char *dir, int n, const double *times, const bool *pieces,
+                             bool cracks, dx_error *err);
 
 /* (Re)writes dir/snapshots/index.csv for snapshots 0 .. n-1 (k, step,
  * time, phase, rld, label), whole each time: small, and always consistent. */

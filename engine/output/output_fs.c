@@ -85,8 +85,10 @@ dx_status dx_write_atomic(const char *path, const char *text, size_t n, dx_error
  * put in the folder survives --force and a fresh start on --resume. */
 static const char *const made_files[] = {"run.json", "series.csv", "gradation.csv", "breaks.csv",
                                          "run-args.json", "checkpoint-*.dxc", "*.pvd", NULL};
-static const char *const made_snapshots[] = {"particles_*.vtp", "contacts_*.vtp", "cracks_*.vtp",
-                                             "index.csv", NULL};
+/* particles_*.vtp also matches a rank's piece, particles_<k>_<r>.vtp */
+static const char *const made_snapshots[] = {"particles_*.vtp",  "contacts_*.vtp",  "cracks_*.vtp",
+                                             "particles_*.pvtp", "contacts_*.pvtp", "cracks_*.pvtp",
+                                             "index.csv",        NULL};
 static const char *const made_figures[] = {"*.png", "*.pdf", "*.svg", NULL};
 
 /* name matches a pattern of list, or is such a name's .tmp (an

@@ -38,6 +38,9 @@ typedef struct driver {
   double snap_rld[4096];
   int64_t snap_step[4096];
   int snap_phase[4096];
+  /* snapshot k was written as per-rank pieces (its .pvtp); a resumed run's
+   * earlier ones as the folder has them */
+  bool snap_pieces[4096];
   size_t rows;
   double t_start, t_last_progress;
   /* per protocol phase: steps and wall seconds (run.json) */
@@ -122,11 +125,24 @@ static dx_status snapshot_write(driver *d, dx_error *err);
 
 static dx_status snapshot(driver *d, const char *label, double rld, int phase, dx_error *err) {
   if (d->nsnap >= 4096) return DX_OK; /* enough for any reading; more would be noise */
-  dx_status st = whole(d, err);
-  if (st == DX_OK && d->out && d->scene->output.vtk)
-    st = dx_vtk_snapshot(d->out->w, d->sim->bk, d->dir, d->nsnap, err);
+  const bool vtk = d->scene->output.vtk;
+  dx_status st = DX_OK;
+  if (d->sim->dist) {
+    /* over ranks each rank writes its share, then rank 0 the .pvtp naming
+     * the pieces: nothing is gathered (the snapshot reads nothing else of
+     * the whole state: its time and step are every rank's) */
+    if (vtk) st = dx_vtk_snapshot_piece(d->sim->dist, d->sim->bk, d->dir, d->nsnap, err);
+    DX_CHECK(agree(d, st, err));
+    if (vtk && d->writer)
+      st = dx_vtk_snapshot_pvtp(d->dir, d->nsnap, dx_comm_size(dx_dist_comm(d->sim->dist)),
+                                d->sim->bk != NULL, err);
+  } else {
+    st = whole(d, err);
+    if (st == DX_OK && d->out && vtk) st = dx_vtk_snapshot(d->out->w, d->sim->bk, d->dir, d->nsnap, err);
+  }
   DX_CHECK(agree(d, st, err));
   int k = d->nsnap++;
+  d->snap_pieces[k] = d->sim->dist != NULL;
   /* simulation time (s) in every phase, so the collections' timesteps
    * increase; the RLD is in index.csv */
   d->snap_time[k] = d->w->t;
@@ -139,7 +155,8 @@ static dx_status snapshot(driver *d, const char *label, double rld, int phase, d
 
 /* The collections and the index of the snapshots so far (the writer). */
 static dx_status snapshot_write(driver *d, dx_error *err) {
-  if (d->scene->output.vtk) DX_CHECK(dx_vtk_collections(d->dir, d->nsnap, d->snap_time, d->sim->bk != NULL, err));
+  if (d->scene->output.vtk)
+    DX_CHECK(dx_vtk_collections(d->dir, d->nsnap, d->snap_time, d->snap_pieces, d->sim->bk != NULL, err));
   return dx_snapshot_index_write(d->dir, d->nsnap, d->snap_step, d->snap_time, d->snap_phase,
                                  d->snap_rld, d->snap_label, err);
 }
@@ -184,6 +201,7 @@ static dx_status resume_snapshots(driver *d, dx_error *err) {
     if (step > d->w->step) break;
     d->snap_time[k] = time, d->snap_step[k] = step, d->snap_phase[k] = phase, d->snap_rld[k] = rld;
     snprintf(d->snap_label[k], sizeof d->snap_label[k], "%s", label);
+    d->snap_pieces[k] = dx_vtk_pieces_of(d->dir, k);
     d->nsnap++;
   }
   fclose(f);
