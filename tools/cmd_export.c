@@ -1,7 +1,8 @@
 /* dexfem export RUN --snapshot N|last|LABEL --csv [--out DIR]
  *
  * Snapshot N of a results folder as CSV, read from its VTK files
- * (RUN/snapshots/particles_N.vtp, contacts_N.vtp; tools/vtp_read.h):
+ * (RUN/snapshots/particles_N.vtp, contacts_N.vtp, or over MPI ranks their
+ * .pvtp with every rank's piece; tools/vtp_read.h):
  *   particles_N.csv  one row a particle: id, the centroid (m, from the
  *                    polygon), area (m^2), vertex count, then every per-
  *                    particle field of the snapshot (docs/output-format.md);
@@ -27,6 +28,14 @@ static int usage(void) {
           "  writes particles_N.csv, vertices_N.csv, contacts_N.csv of snapshot N of the\n"
           "  results folder RUN (snapshots/index.csv numbers them) to DIR (RUN/export)\n");
   return 2;
+}
+
+/* Snapshot k's file of kind: the .pvtp of a run over MPI ranks (its
+ * pieces read as one), else the .vtp. */
+static void snapshot_file(char *buf, size_t n, const char *run, const char *kind, long k) {
+  struct stat sb;
+  snprintf(buf, n, "%s/snapshots/%s_%ld.pvtp", run, kind, k);
+  if (stat(buf, &sb) != 0) snprintf(buf, n, "%s/snapshots/%s_%ld.vtp", run, kind, k);
 }
 
 /* The snapshot number sel names in RUN/snapshots/index.csv (k,step,time,
@@ -263,8 +272,8 @@ int dx_cmd_export(int argc, char **argv) {
     fprintf(stderr, "dexfem export: %s: cannot create: %s\n", dir, strerror(errno));
     return 1;
   }
-  snprintf(in, sizeof in, "%s/snapshots/particles_%ld.vtp", run, k);
+  snapshot_file(in, sizeof in, run, "particles", k);
   if (export_particles(in, dir, k)) return 1;
-  snprintf(in, sizeof in, "%s/snapshots/contacts_%ld.vtp", run, k);
+  snapshot_file(in, sizeof in, run, "contacts", k);
   return export_contacts(in, dir, k);
 }

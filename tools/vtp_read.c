@@ -1,4 +1,5 @@
-/* The ASCII VTK XML PolyData reader (tools/vtp_read.h). */
+/* The ASCII VTK XML PolyData reader (tools/vtp_read.h), and of the
+ * parallel .pvtp over its pieces. */
 #include "vtp_read.h"
 
 #include <errno.h>
@@ -57,7 +58,7 @@ static long attr_long(const char *tag, const char *end, const char *name) {
   return attr(tag, end, name, v, sizeof v) ? strtol(v, NULL, 10) : -1;
 }
 
-int dx_vtp_read(const char *path, dx_vtp *out, char *why, size_t nwhy) {
+static int vtp_read_one(const char *path, dx_vtp *out, char *why, size_t nwhy) {
   memset(out, 0, sizeof *out);
   char *text = slurp(path, why, nwhy);
   if (!text) return -1;
@@ -156,6 +157,86 @@ done:
   free(text);
   if (rc) dx_vtp_free(out);
   return rc;
+}
+
+/* Appends piece b to a (same arrays in the same order): the points and
+ * cells after a's, connectivity shifted by a's points and offsets by a's
+ * connectivity entries, so the cells read as one dataset. */
+static int append_piece(dx_vtp *a, const dx_vtp *b, const char *src, char *why, size_t nwhy) {
+  if (b->narrays != a->narrays) {
+    snprintf(why, nwhy, "%s: %d arrays, the first piece has %d", src, b->narrays, a->narrays);
+    return -1;
+  }
+  const dx_vtp_array *conn = dx_vtp_get(a, "connectivity");
+  const double shift_conn = (double)a->npoints, shift_off = conn ? (double)conn->n : 0;
+  for (int k = 0; k < a->narrays; k++) {
+    dx_vtp_array *x = &a->arrays[k];
+    const dx_vtp_array *y = &b->arrays[k];
+    if (strcmp(x->name, y->name) || x->ncomp != y->ncomp) {
+      snprintf(why, nwhy, "%s: array %d is '%s' (%d components), the first piece's '%s' (%d)", src,
+               k, y->name, y->ncomp, x->name, x->ncomp);
+      return -1;
+    }
+    double *nv = realloc(x->v, sizeof *nv * (x->n + y->n + 1));
+    if (!nv) {
+      snprintf(why, nwhy, "%s: out of memory", src);
+      return -1;
+    }
+    x->v = nv;
+    const double shift = !strcmp(x->name, "connectivity") ? shift_conn
+                         : !strcmp(x->name, "offsets")    ? shift_off
+                                                          : 0;
+    /* a field is copied as it is (adding 0 would turn -0 into 0) */
+    for (size_t q = 0; q < y->n; q++) x->v[x->n + q] = shift != 0 ? y->v[q] + shift : y->v[q];
+    x->n += y->n;
+  }
+  a->npoints += b->npoints, a->npolys += b->npolys, a->nlines += b->nlines;
+  return 0;
+}
+
+/* A .pvtp: every <Piece Source="..."> (relative to the .pvtp's folder),
+ * read and concatenated in file order (dexfem names them in rank order). */
+static int pvtp_read(const char *path, dx_vtp *out, char *why, size_t nwhy) {
+  memset(out, 0, sizeof *out);
+  char *text = slurp(path, why, nwhy);
+  if (!text) return -1;
+  const char *slash = strrchr(path, '/');
+  const int dlen = slash ? (int)(slash - path + 1) : 0;
+  int rc = 0, npieces = 0;
+  for (const char *p = text; rc == 0 && (p = strstr(p, "<Piece"));) {
+    const char *tend = strchr(p, '>');
+    char src[512], full[1200];
+    if (!tend || !attr(p, tend, "Source", src, sizeof src)) {
+      snprintf(why, nwhy, "%s: a <Piece> without a Source", path);
+      rc = -1;
+      break;
+    }
+    snprintf(full, sizeof full, "%.*s%s", dlen, path, src);
+    dx_vtp piece;
+    if (vtp_read_one(full, &piece, why, nwhy)) {
+      rc = -1;
+      break;
+    }
+    if (npieces++ == 0) *out = piece;
+    else {
+      rc = append_piece(out, &piece, full, why, nwhy);
+      dx_vtp_free(&piece);
+    }
+    p = tend;
+  }
+  if (rc == 0 && npieces == 0) {
+    snprintf(why, nwhy, "%s: no <Piece Source=...> (not a .pvtp dexfem wrote)", path);
+    rc = -1;
+  }
+  free(text);
+  if (rc) dx_vtp_free(out);
+  return rc;
+}
+
+int dx_vtp_read(const char *path, dx_vtp *out, char *why, size_t nwhy) {
+  const size_t n = strlen(path);
+  if (n > 5 && !strcmp(path + n - 5, ".pvtp")) return pvtp_read(path, out, why, nwhy);
+  return vtp_read_one(path, out, why, nwhy);
 }
 
 const dx_vtp_array *dx_vtp_get(const dx_vtp *v, const char *name) {

@@ -4,15 +4,19 @@
 
     check_vtk.py PATH [PATH ...]
 
-A PATH is a .vtp or .pvd file, or a results folder (then every
-snapshots/*.vtp and *.pvd in it).  For each .vtp: root VTKFile of type
+A PATH is a .vtp, .pvtp or .pvd file, or a results folder (then every
+snapshots/*.vtp, snapshots/*.pvtp and *.pvd in it).  For each .vtp: root VTKFile of type
 PolyData, Points with 3 components and NumberOfPoints of them, Polys/Lines
 with NumberOfPolys/NumberOfLines cells, offsets strictly increasing and
 ending at the connectivity length, connectivity in [0, NumberOfPoints),
 every CellData array of ncells x NumberOfComponents finite values of its
 type; the fields the format requires for particles_* and contacts_* files;
-contact lines of exactly two points.  For each .pvd: every DataSet file
-exists.  Prints one line per problem; exit status 1 if there was any.
+contact lines of exactly two points.  For each .pvtp (a snapshot over MPI
+ranks): root VTKFile of type PPolyData, PPoints, each Piece's Source there
+and checked as a .vtp, the pieces' CellData arrays (name, type, components)
+the ones its PCellData declares, no particle id in two pieces.  For each
+.pvd: every DataSet file exists.  Prints one line per problem; exit status
+1 if there was any.
 """
 import glob
 import math
@@ -154,6 +158,44 @@ def check_vtp(path):
     return problems
 
 
+def check_pvtp(path):
+    try:
+        root = ET.parse(path).getroot()
+    except (ET.ParseError, OSError) as e:
+        return [f"{path}: cannot parse: {e}"]
+    if root.tag != "VTKFile" or root.get("type") != "PPolyData":
+        return [f"{path}: root <{root.tag} type={root.get('type')!r}>, want <VTKFile type='PPolyData'>"]
+    pd = root.find("PPolyData")
+    if pd is None or pd.find("PPoints/PDataArray") is None:
+        return [f"{path}: no PPolyData/PPoints/PDataArray"]
+    declared = [(el.get("Name"), el.get("type"), el.get("NumberOfComponents", "1"))
+                for el in pd.findall("PCellData/PDataArray")]
+    sources = [p.get("Source") for p in pd.findall("Piece")]
+    if not sources or None in sources:
+        return [f"{path}: want one or more <Piece Source=...>"]
+    problems, ids = [], {}
+    for src in sources:
+        f = os.path.join(os.path.dirname(path), src)
+        if not os.path.isfile(f):
+            problems.append(f"{path}: Piece {src!r} does not exist")
+            continue
+        problems += check_vtp(f)
+        try:
+            cd = ET.parse(f).getroot().findall("PolyData/Piece/CellData/DataArray")
+        except (ET.ParseError, OSError):
+            continue
+        have = [(el.get("Name"), el.get("type"), el.get("NumberOfComponents", "1")) for el in cd]
+        if have != declared:
+            problems.append(f"{path}: Piece {src!r} has CellData {have}, the PCellData declares {declared}")
+        for el in cd:
+            if el.get("Name") == "id" and os.path.basename(path).startswith("particles_"):
+                for v in (el.text or "").split():
+                    if v in ids:
+                        problems.append(f"{path}: particle {v} in {ids[v]!r} and {src!r}")
+                    ids[v] = src
+    return problems
+
+
 def check_pvd(path):
     try:
         root = ET.parse(path).getroot()
@@ -176,15 +218,18 @@ def main(argv):
     files = []
     for p in argv[1:]:
         if os.path.isdir(p):
-            files += sorted(glob.glob(os.path.join(p, "snapshots", "*.vtp"))) + sorted(glob.glob(os.path.join(p, "*.pvd")))
+            files += (sorted(glob.glob(os.path.join(p, "snapshots", "*.vtp"))) +
+                      sorted(glob.glob(os.path.join(p, "snapshots", "*.pvtp"))) +
+                      sorted(glob.glob(os.path.join(p, "*.pvd"))))
         else:
             files.append(p)
     if not files:
-        print("check_vtk: no .vtp or .pvd files found", file=sys.stderr)
+        print("check_vtk: no .vtp, .pvtp or .pvd files found", file=sys.stderr)
         return 1
     problems = []
     for f in files:
-        problems += check_pvd(f) if f.endswith(".pvd") else check_vtp(f)
+        problems += (check_pvd(f) if f.endswith(".pvd") else
+                     check_pvtp(f) if f.endswith(".pvtp") else check_vtp(f))
     for p in problems:
         print(p, file=sys.stderr)
     print(f"check_vtk: {len(files)} files, {len(problems)} problems", file=sys.stderr)

@@ -31,6 +31,7 @@ import csv
 import glob
 import math
 import os
+import re
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
@@ -141,11 +142,13 @@ def thirds(d):
         import vtp
     except ImportError:
         return None
-    files = sorted(glob.glob(f"{d}/snapshots/particles_*.vtp"),
-                   key=lambda f: int(f.rsplit("_", 1)[1].split(".")[0]))
-    if not files:
+    # particles_<k>.vtp, or over MPI ranks particles_<k>.pvtp (not a
+    # rank's piece, particles_<k>_<r>.vtp)
+    ks = [int(m.group(1)) for f in glob.glob(f"{d}/snapshots/particles_*.*vtp")
+          if (m := re.fullmatch(r"particles_(\d+)\.p?vtp", os.path.basename(f)))]
+    if not ks:
         return None
-    pd = vtp.read(files[-1])
+    pd = vtp.read(vtp.snapshot_path(d, "particles", max(ks)))
     wall = pd.cell_data["wall"]
     frag = pd.cell_data["broken"]
     ys = np.array([pd.points[c, 1].mean() if len(c) else np.nan for c in pd.polys])

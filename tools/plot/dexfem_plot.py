@@ -123,7 +123,7 @@ class Results:
     def vtp(self, kind, k):
         key = (kind, k)
         if key not in self._cache:
-            p = os.path.join(self.path, "snapshots", f"{kind}_{k}.vtp")
+            p = vtp.snapshot_path(self.path, kind, k)
             if not os.path.isfile(p):
                 raise Skip(f"{self.label}: no {p}")
             try:

@@ -1,10 +1,12 @@
 """Read and write the ASCII VTK XML PolyData files of a results folder
-(docs/output-format.md): particles_<k>.vtp, contacts_<k>.vtp, cracks_<k>.vtp.
+(docs/output-format.md): particles_<k>.vtp, contacts_<k>.vtp, cracks_<k>.vtp,
+or over MPI ranks their .pvtp, whose pieces (one a rank) read as one.
 
 Only the subset dexfem writes is supported: one or more <Piece> elements,
 inline ASCII <DataArray>s, Points, Polys and Lines, CellData.  Anything else
 raises VtpError with a message naming the file and the element.
 """
+import os
 import xml.etree.ElementTree as ET
 
 import numpy as np
@@ -61,12 +63,53 @@ def _cells(section, path, what):
     return cells, conn, offs
 
 
+def snapshot_path(run, kind, k):
+    """Snapshot k's file of kind in the results folder run: its .pvtp when
+    the run wrote pieces (over MPI ranks), else its .vtp."""
+    base = os.path.join(run, "snapshots", f"{kind}_{k}")
+    return base + ".pvtp" if os.path.isfile(base + ".pvtp") else base + ".vtp"
+
+
+def _merge(parts):
+    """PolyDatas concatenated in order, point indices shifted."""
+    out = PolyData()
+    base, pts, cd = 0, [], {}
+    for p in parts:
+        out.polys.extend(c + base for c in p.polys)
+        out.lines.extend(c + base for c in p.lines)
+        pts.append(p.points)
+        for k, v in p.cell_data.items():
+            cd.setdefault(k, []).append(v)
+        base += len(p.points)
+    if any(len(v) != len(parts) for v in cd.values()):
+        raise VtpError("the pieces do not all have the same cell data arrays")
+    out.points = np.concatenate(pts) if pts else np.zeros((0, 3))
+    out.cell_data = {k: np.concatenate(v) for k, v in cd.items()}
+    return out
+
+
+def _read_pvtp(path, root):
+    pd = root.find("PPolyData")
+    if pd is None:
+        raise VtpError(f"{path}: no <PPolyData>")
+    sources = [piece.get("Source") for piece in pd.findall("Piece")]
+    if not sources or None in sources:
+        raise VtpError(f"{path}: want one or more <Piece Source=...>")
+    d = os.path.dirname(path)
+    return _merge([read(os.path.join(d, s)) for s in sources])
+
+
 def read(path):
-    """Returns a PolyData with all pieces merged (point indices shifted)."""
+    """Returns a PolyData with all pieces merged (point indices shifted);
+    a .pvtp (PPolyData) reads the pieces it names, in its order."""
     try:
         root = ET.parse(path).getroot()
     except ET.ParseError as e:
         raise VtpError(f"{path}: not well-formed XML: {e}") from None
+    except OSError as e:
+        raise VtpError(f"{path}: cannot read: {e}") from None
+    if root.tag == "VTKFile" and root.get("type") == "PPolyData":
+        return _read_pvtp(path, root)
     if root.tag != "VTKFile" or root.get("type") != "PolyData":
         raise VtpError(f"{path}: root is <{root.tag} type={root.get('type')}>, want VTKFile PolyData")
     pd = root.find("PolyData")
