@@ -68,10 +68,12 @@ mpi_env = []
 foreach e : test_env
   mpi_env += e.startswith('ASAN_OPTIONS=') ? e + ':fast_unwind_on_malloc=0' : e
 endforeach
+# dist reads the snapshots' pieces with the CLI's reader (tools/vtp_read.c)
+mpi_extra_src = {'dist': files('../tools/vtp_read.c')}
 foreach t, o : mpi_tests
-  exe = executable('test_' + t, ['test_' + t + '.c', 'harness.c', 'mpi/ranks.c'],
+  exe = executable('test_' + t, ['test_' + t + '.c', 'harness.c', 'mpi/ranks.c'] + mpi_extra_src.get(t, []),
     dependencies: [dexfem_dep] + extra_deps.get(t, []),
-    include_directories: include_directories('.'))
+    include_directories: include_directories('.', '../tools'))
   test(t, exe, workdir: meson.project_source_root(), env: mpi_env,
     timeout: o.get('timeout', 300))
   if mpi_run

@@ -18,6 +18,7 @@
 #include "fixtures.h"
 #include "harness.h"
 #include "mpi/ranks.h"
+#include "vtp_read.h"
 
 /* every rank of the job (tests/mpi/ranks.c starts them) */
 #define comm dx_test_world()
@@ -384,17 +385,226 @@ static void clean(int64_t pid) {
   }
 }
 
+/* ---- snapshots over ranks: one piece per rank and a .pvtp --------------- */
+
+/* The cells of snapshot files as strings, one a cell: its key fields
+ * first (id; id_i, id_j; particle), then every other field and its points'
+ * coordinates, each value as read (%.17g: every bit, the sign of -0 too).
+ * Sorted, two lists are equal when the files hold the same cells with the
+ * same values, whatever their order: a cell written twice or missing
+ * makes them differ. */
+typedef struct cells {
+  char **r;
+  size_t n, cap;
+} cells;
+
+static void cells_free(cells *c) {
+  for (size_t q = 0; q < c->n; q++) free(c->r[q]);
+  free(c->r);
+  memset(c, 0, sizeof *c);
+}
+
+static void put_values(char *buf, size_t cap, size_t *len, const dx_vtp_array *a, long c) {
+  *len += (size_t)snprintf(buf + *len, cap - *len, "%s=", a->name);
+  for (int q = 0; q < a->ncomp && *len < cap; q++)
+    *len += (size_t)snprintf(buf + *len, cap - *len, "%.17g ", a->v[(size_t)c * (size_t)a->ncomp + (size_t)q]);
+}
+
+static int is_key(const char *name, const char *const *keys) {
+  for (int q = 0; keys[q]; q++)
+    if (!strcmp(name, keys[q])) return 1;
+  return 0;
+}
+
+/* Adds the cells of one read file (a .vtp, or a .pvtp read as one) to out. */
+static void cells_add(cells *out, const dx_vtp *v, const char *const *keys) {
+  static char buf[1 << 16];
+  const dx_vtp_array *pts = dx_vtp_get(v, "Points"), *conn = dx_vtp_get(v, "connectivity"),
+                     *off = dx_vtp_get(v, "offsets");
+  const long ncells = v->npolys ? v->npolys : v->nlines;
+  DX_EXPECT(pts && conn && off && (long)off->n == ncells);
+  if (!pts || !conn || !off || (long)off->n != ncells) return;
+  for (long c = 0; c < ncells; c++) {
+    size_t len = 0;
+    for (int q = 0; keys[q]; q++) {
+      const dx_vtp_array *a = dx_vtp_get(v, keys[q]);
+      DX_EXPECT_MSG(a, "no array %s", keys[q]);
+      if (a) put_values(buf, sizeof buf, &len, a, c);
+    }
+    for (int k = 0; k < v->narrays; k++) {
+      const dx_vtp_array *a = &v->arrays[k];
+      if (a == pts || a == conn || a == off || is_key(a->name, keys)) continue;
+      put_values(buf, sizeof buf, &len, a, c);
+    }
+    const size_t b = c ? (size_t)off->v[c - 1] : 0, e = (size_t)off->v[c];
+    for (size_t q = b; q < e && q < conn->n && len < sizeof buf; q++) {
+      const size_t pt = (size_t)conn->v[q];
+      len += (size_t)snprintf(buf + len, sizeof buf - len, "(%.17g %.17g)", pts->v[3 * pt], pts->v[3 * pt + 1]);
+    }
+    DX_EXPECT(len < sizeof buf - 1);
+    if (out->n == out->cap) {
+      out->cap = out->cap ? 2 * out->cap : 256;
+      out->r = realloc(out->r, out->cap * sizeof *out->r);
+    }
+    out->r[out->n++] = strdup(buf);
+  }
+}
+
+static int cmp_str(const void *a, const void *b) { return strcmp(*(char *const *)a, *(char *const *)b); }
+
+/* Whether a and b hold the same cells (sorted in place); what differs first
+ * is reported under what. */
+static int cells_same(cells *a, cells *b, const char *what) {
+  if (a->n) qsort(a->r, a->n, sizeof *a->r, cmp_str);
+  if (b->n) qsort(b->r, b->n, sizeof *b->r, cmp_str);
+  DX_EXPECT_MSG(a->n == b->n, "%s: %zu cells on one rank, %zu on %d", what, a->n, b->n, dx_comm_size(comm));
+  for (size_t q = 0; q < a->n && q < b->n; q++)
+    if (strcmp(a->r[q], b->r[q])) {
+      DX_EXPECT_MSG(0, "%s: one rank's cell\n    %.300s\n  is on %d ranks\n    %.300s", what, a->r[q],
+                    dx_comm_size(comm), b->r[q]);
+      return 0;
+    }
+  return a->n == b->n;
+}
+
+static int read_into(const char *path, cells *c, const char *const *keys) {
+  dx_vtp v;
+  char why[600];
+  if (dx_vtp_read(path, &v, why, sizeof why)) {
+    DX_EXPECT_MSG(0, "%s", why);
+    return 0;
+  }
+  cells_add(c, &v, keys);
+  dx_vtp_free(&v);
+  return 1;
+}
+
+static char *slurp_text(const char *path) {
+  FILE *f = fopen(path, "rb");
+  if (!f) return NULL;
+  static char txt[1 << 20];
+  size_t m = fread(txt, 1, sizeof txt - 1, f);
+  fclose(f);
+  txt[m] = 0;
+  return txt;
+}
+
+/* Snapshot k of kind: the one-rank folder has kind_k.vtp, the folder of P
+ * ranks kind_k.pvtp naming kind_k_0.vtp .. kind_k_{P-1}.vtp in rank order
+ * (and no kind_k.vtp); the pieces' cells together are the one-rank file's
+ * (each read alone), and so are those of the .pvtp read as one (the
+ * reader). */
+static void same_snapshot(const char *one, const char *all, const char *kind, int k,
+                          const char *const *keys) {
+  const int P = dx_comm_size(comm);
+  char a[700], b[700], what[160];
+  snprintf(what, sizeof what, "%s_%d", kind, k);
+  snprintf(a, sizeof a, "%s/snapshots/%s_%d.pvtp", one, kind, k);
+  DX_EXPECT_MSG(access(a, F_OK) != 0, "%s: a one-rank run wrote a .pvtp", a);
+  snprintf(b, sizeof b, "%s/snapshots/%s_%d.vtp", all, kind, k);
+  DX_EXPECT_MSG(access(b, F_OK) != 0, "%s: a run on %d ranks wrote a whole .vtp", b, P);
+  snprintf(b, sizeof b, "%s/snapshots/%s_%d.pvtp", all, kind, k);
+  const char *t = slurp_text(b);
+  DX_EXPECT_MSG(t && strstr(t, "<VTKFile type=\"PPolyData\"") && strstr(t, "<PPoints>"), "%s", b);
+  if (!t) return;
+  int npieces = 0;
+  for (const char *p = t; (p = strstr(p, "<Piece Source=\"")); p++, npieces++) {
+    char want[200];
+    snprintf(want, sizeof want, "<Piece Source=\"%s_%d_%d.vtp\"/>", kind, k, npieces);
+    DX_EXPECT_MSG(!strncmp(p, want, strlen(want)), "%s: piece %d is not %s", b, npieces, want);
+  }
+  DX_EXPECT_MSG(npieces == P, "%s names %d pieces, %d ranks ran", b, npieces, P);
+  cells c1 = {0}, cp = {0}, cw = {0};
+  snprintf(a, sizeof a, "%s/snapshots/%s_%d.vtp", one, kind, k);
+  read_into(a, &c1, keys);
+  for (int r = 0; r < P; r++) {
+    char piece[700];
+    snprintf(piece, sizeof piece, "%s/snapshots/%s_%d_%d.vtp", all, kind, k, r);
+    read_into(piece, &cp, keys);
+  }
+  read_into(b, &cw, keys);
+  cells_same(&c1, &cp, what);
+  DX_EXPECT_MSG(cw.n == cp.n, "%s: the .pvtp read as one has %zu cells, its pieces %zu", b, cw.n, cp.n);
+  cells_same(&c1, &cw, b);
+  cells_free(&c1), cells_free(&cp), cells_free(&cw);
+}
+
+/* `dexfem export` of the snapshot: the same rows from the .pvtp as from
+ * the one-rank .vtp, after sorting (the index column, a row's place in its
+ * file, left out) */
+static void same_export(const char *one, const char *all, int k) {
+  static char out[1 << 14];
+  char cmd[2000];
+  int st = dx_test_dexfem(out, sizeof out, "export %s --snapshot %d --csv --out %s/export-one", one, k, all);
+  if (st < 0) {
+    printf("  (export not compared: no DX_BUILD_DIR/dexfem)\n");
+    return;
+  }
+  DX_EXPECT_MSG(st == 0, "export of the one-rank run: %s", out);
+  st = dx_test_dexfem(out, sizeof out, "export %s --snapshot %d --csv --out %s/export-all", all, k, all);
+  DX_EXPECT_MSG(st == 0, "export of the run on %d ranks: %s", dx_comm_size(comm), out);
+  const char *files[] = {"particles", "vertices", "contacts"};
+  for (int q = 0; q < 3; q++) {
+    snprintf(cmd, sizeof cmd,
+             "n=$(wc -l < %s/export-one/%s_%d.csv) && [ \"$n\" -gt 1 ] && "
+             "cmp -s <(cut -d, -f2- %s/export-one/%s_%d.csv | sort) <(cut -d, -f2- %s/export-all/%s_%d.csv | sort)",
+             all, files[q], k, all, files[q], k, all, files[q], k);
+    char sh[2200];
+    snprintf(sh, sizeof sh, "bash -c '%s'", cmd);
+    DX_EXPECT_MSG(system(sh) == 0, "%s_%d.csv: the export of the .pvtp is not the one-rank export's", files[q], k);
+  }
+}
+
+static const char *const particle_keys[] = {"id", NULL};
+static const char *const contact_keys[] = {"id_i", "id_j", NULL};
+static const char *const crack_keys[] = {"particle", NULL};
+
+/* Every snapshot of index.csv: pieces against the one-rank files, and the
+ * collections naming the .pvtp; n > 0 of them. */
+static void same_snapshots(int64_t pid, int cracks) {
+  if (!pid || dx_comm_rank(comm) != 0) return;
+  char one[256], all[256], path[600];
+  snprintf(one, sizeof one, "/tmp/dx-test-dist-%lld-one", (long long)pid);
+  snprintf(all, sizeof all, "/tmp/dx-test-dist-%lld-all", (long long)pid);
+  snprintf(path, sizeof path, "%s/snapshots/index.csv", one);
+  int n = -1;
+  FILE *f = fopen(path, "r");
+  for (char line[512]; f && fgets(line, sizeof line, f);) n++;
+  if (f) fclose(f);
+  DX_EXPECT_MSG(n > 0, "%s: %d snapshots", path, n);
+  for (int k = 0; k < n; k++) {
+    same_snapshot(one, all, "particles", k, particle_keys);
+    same_snapshot(one, all, "contacts", k, contact_keys);
+    if (cracks) same_snapshot(one, all, "cracks", k, crack_keys);
+  }
+  /* the cracks of the last snapshot were compared only if there are some */
+  if (cracks) {
+    snprintf(path, sizeof path, "%s/snapshots/cracks_%d.vtp", one, n - 1);
+    const char *t = slurp_text(path);
+    DX_EXPECT_MSG(t && !strstr(t, "NumberOfLines=\"0\""), "%s: no crack to compare", path);
+  }
+  snprintf(path, sizeof path, "%s/particles.pvd", all);
+  const char *t = slurp_text(path);
+  char want[64];
+  snprintf(want, sizeof want, "file=\"snapshots/particles_%d.pvtp\"", n - 1);
+  DX_EXPECT_MSG(t && strstr(t, "file=\"snapshots/particles_0.pvtp\"") && strstr(t, want) &&
+                    !strstr(t, ".vtp\""),
+                "%s names the .vtp files", path);
+  same_export(one, all, n - 1);
+}
+
 DX_TEST(shear_box_run_writes_the_files_of_one_rank_and_resumes) {
   /* rows every 0.01 % RLD: checkpoint-last.dxc is written every 20 rows */
   const char *ov[] = {"shear_box.rld_end=0.002", "output.vtk=true", "shear_box.output_rld=0.0001"};
   dx_error e = {0};
   dx_scene *s = load("scenes/direct-shear-small.json", ov, 3);
   if (!s) return;
+  /* the snapshots are pieces over ranks: compared cell by cell below */
   const char *files[] = {"series.csv", "checkpoint-confined.dxc", "checkpoint-last.dxc",
-                         "gradation.csv", "snapshots/index.csv", "snapshots/particles_0.vtp",
-                         "snapshots/contacts_2.vtp", "snapshots/particles_3.vtp"};
+                         "gradation.csv", "snapshots/index.csv"};
   int64_t pid = 0;
   one_and_all(s, files, sizeof files / sizeof *files, &pid);
+  same_snapshots(pid, 0);
   if (!pid) {
     dx_scene_destroy(s);
     return;
@@ -437,9 +647,12 @@ DX_TEST(breakage_run_writes_the_files_of_one_rank_and_resumes) {
   }
   dx_scene *s = load("scenes/direct-shear-small-be.json", ov, 2);
   if (!s) return;
-  const char *files[] = {"series.csv", "breaks.csv", "checkpoint-confined.dxc", "checkpoint-last.dxc"};
+  const char *files[] = {"series.csv", "breaks.csv", "checkpoint-confined.dxc", "checkpoint-last.dxc",
+                         "snapshots/index.csv"};
   int64_t pid = 0;
   one_and_all(s, files, sizeof files / sizeof *files, &pid);
+  /* the snapshots' pieces, the cracks' included */
+  same_snapshots(pid, 1);
   clean(pid);
   dx_scene_destroy(s);
 }

@@ -127,6 +127,60 @@ DX_TEST(export_csv_of_a_snapshot) {
   DX_EXPECT_MSG(st == 0 && strstr(out, "/x/particles_3.csv"), "%s", out);
 }
 
+/* A run over MPI ranks writes a snapshot as a .pvtp naming one piece a
+ * rank; export reads it as the pieces in order (tests/test_dist.c compares
+ * such an export with one rank's).  Here a .pvtp naming the one-rank file
+ * twice: every row twice, the second copy's index after the first's, its
+ * vertices renumbered; a piece that is not there is named. */
+DX_TEST(export_reads_a_pvtp_as_its_pieces_in_order) {
+  static char out[1 << 16];
+  if (!dir[0] || access(dir, F_OK) != 0 || parts.rows == 0) {
+    printf("  (skipped: needs export_csv_of_a_snapshot's run)\n");
+    return;
+  }
+  char p[512];
+  snprintf(p, sizeof p, "%s/snapshots/particles_3.pvtp", dir);
+  FILE *f = fopen(p, "w");
+  DX_EXPECT(f != NULL);
+  if (!f) return;
+  fprintf(f, "<?xml version=\"1.0\"?>\n<VTKFile type=\"PPolyData\" version=\"0.1\">\n  <PPolyData GhostLevel=\"0\">\n"
+             "    <Piece Source=\"particles_3.vtp\"/>\n    <Piece Source=\"particles_3.vtp\"/>\n"
+             "  </PPolyData>\n</VTKFile>\n");
+  fclose(f);
+  int st = dexfem(out, sizeof out, "export %s --snapshot 3 --csv --out %s/pv", dir, dir);
+  DX_EXPECT_MSG(st == 0, "export: %d %s", st, out);
+  static table two, vtwo;
+  snprintf(p, sizeof p, "%s/pv/particles_3.csv", dir);
+  DX_EXPECT(read_table(p, &two) == 0);
+  snprintf(p, sizeof p, "%s/pv/vertices_3.csv", dir);
+  DX_EXPECT(read_table(p, &vtwo) == 0);
+  DX_EXPECT_INT(two.rows, 2 * parts.rows);
+  DX_EXPECT_INT(vtwo.rows, 2 * verts.rows);
+  for (int r = 0; r < two.rows && r < 2 * parts.rows; r++) {
+    const int o = r % parts.rows;
+    DX_EXPECT_NEAR(two.v[r][0], r, 0);
+    for (int c = 1; c < two.cols; c++)
+      DX_EXPECT_MSG(two.v[r][c] == parts.v[o][c], "row %d column %s: %g, the .vtp's %g", r,
+                    two.head[c], two.v[r][c], parts.v[o][c]);
+  }
+  for (int r = 0; r < vtwo.rows && r < 2 * verts.rows; r++) {
+    const int o = r % verts.rows;
+    DX_EXPECT_NEAR(vtwo.v[r][0], verts.v[o][0] + (r >= verts.rows ? parts.rows : 0), 0);
+    for (int c = 1; c < vtwo.cols; c++) DX_EXPECT(vtwo.v[r][c] == verts.v[o][c]);
+  }
+  /* a piece that is not there */
+  snprintf(p, sizeof p, "%s/snapshots/particles_3.pvtp", dir);
+  f = fopen(p, "w");
+  DX_EXPECT(f != NULL);
+  if (!f) return;
+  fprintf(f, "<VTKFile type=\"PPolyData\">\n  <PPolyData>\n    <Piece Source=\"particles_3.vtp\"/>\n"
+             "    <Piece Source=\"particles_3_9.vtp\"/>\n  </PPolyData>\n</VTKFile>\n");
+  fclose(f);
+  st = dexfem(out, sizeof out, "export %s --snapshot 3 --csv --out %s/pv", dir, dir);
+  DX_EXPECT_MSG(st == 1 && strstr(out, "snapshots/particles_3_9.vtp: cannot open"), "%d %s", st, out);
+  remove(p);
+}
+
 DX_TEST(export_errors_name_the_file) {
   static char out[1 << 16];
   if (!dir[0] || access(dir, F_OK) != 0) {

@@ -11,6 +11,7 @@
 
 #include "engine/sim/run.h"
 #include "engine/input/scene.h"
+#include "engine/output/output.h"
 #include "harness.h"
 
 static long file_size(const char *path) {
@@ -242,6 +243,14 @@ DX_TEST(folder_with_another_run_is_refused_and_force_replaces_only_dexfem_files)
   write_text(q, "mine\n");
   snprintf(q, sizeof q, "%s/snapshots/mine.txt", d);
   write_text(q, "mine too\n");
+  /* the files of a run over MPI ranks (a snapshot's pieces and .pvtp, one
+   * cut short): dexfem's too */
+  const char *made[] = {"particles_7.pvtp", "particles_7_0.vtp", "particles_7_1.vtp", "contacts_7.pvtp",
+                        "contacts_7_1.vtp", "cracks_7.pvtp", "cracks_7_3.vtp", "particles_8.pvtp.tmp"};
+  for (size_t m = 0; m < sizeof made / sizeof *made; m++) {
+    snprintf(q, sizeof q, "%s/snapshots/%s", d, made[m]);
+    write_text(q, "<VTKFile/>\n");
+  }
   /* a second run into it: refused, naming the folder and the ways out, and
    * nothing changed */
   const char *other[] = {"time.duration=0.1", "output.interval=100"};
@@ -266,6 +275,61 @@ DX_TEST(folder_with_another_run_is_refused_and_force_replaces_only_dexfem_files)
   /* snapshots of the first run beyond the second's are gone (0.2 s vs 0.1 s) */
   snprintf(q, sizeof q, "%s/snapshots/particles_2.vtp", d);
   DX_EXPECT_MSG(file_size(q) < 0, "%s left from the replaced run", q);
+  for (size_t m = 0; m < sizeof made / sizeof *made; m++) {
+    snprintf(q, sizeof q, "%s/snapshots/%s", d, made[m]);
+    DX_EXPECT_MSG(file_size(q) < 0, "%s left from the replaced run", q);
+  }
+  rm_rf(d);
+}
+
+/* Over MPI ranks a snapshot is a .pvtp naming one piece a rank
+ * (tests/test_dist.c compares the pieces with one rank's files): the .pvtp
+ * declares the pieces' arrays, replaces a .vtp of the same number (a resumed
+ * run on ranks), and the collections name each snapshot's form. */
+DX_TEST(pvtp_names_the_pieces_and_the_collections_each_snapshots_form) {
+  char d[200], p[512];
+  snprintf(d, sizeof d, "/tmp/dexfem-test-pvtp-%d", (int)getpid());
+  rm_rf(d);
+  dx_error e = {0};
+  DX_EXPECT_MSG(run_full(d, short_run, 3, NULL, false, false, &e) == DX_OK, "%s", e.message);
+  snprintf(p, sizeof p, "%s/snapshots/particles_1.vtp", d);
+  DX_EXPECT(file_size(p) > 0);
+  DX_EXPECT(!dx_vtk_pieces_of(d, 1));
+  DX_EXPECT_MSG(dx_vtk_snapshot_pvtp(d, 1, 3, true, &e) == DX_OK, "%s", e.message);
+  DX_EXPECT_MSG(file_size(p) < 0, "%s stayed beside its .pvtp", p);
+  DX_EXPECT(dx_vtk_pieces_of(d, 1) && !dx_vtk_pieces_of(d, 0));
+  snprintf(p, sizeof p, "%s/snapshots/particles_1.pvtp", d);
+  char *t = slurp(p);
+  DX_EXPECT(t && strstr(t, "<VTKFile type=\"PPolyData\"") &&
+            strstr(t, "<PDataArray type=\"Float64\" Name=\"Points\" NumberOfComponents=\"3\"/>") &&
+            strstr(t, "<Piece Source=\"particles_1_0.vtp\"/>\n    <Piece Source=\"particles_1_1.vtp\"/>\n"
+                      "    <Piece Source=\"particles_1_2.vtp\"/>\n  </PPolyData>"));
+  /* every array of a one-rank particles file, declared as it is there */
+  snprintf(p, sizeof p, "%s/snapshots/particles_0.vtp", d);
+  char *v = slurp(p);
+  int arrays = 0;
+  for (const char *a = v ? strstr(v, "<CellData") : NULL; a && (a = strstr(a, "<DataArray type=\"")); a++) {
+    char decl[200];
+    const char *end = strstr(a, " format=");
+    snprintf(decl, sizeof decl, "<PDataArray%.*s/>", end ? (int)(end - a - 10) : 0, a + 10);
+    DX_EXPECT_MSG(t && strstr(t, decl), "the .pvtp lacks %s", decl);
+    arrays++;
+  }
+  DX_EXPECT_INT(arrays, 10);
+  free(v), free(t);
+  snprintf(p, sizeof p, "%s/snapshots/cracks_1.pvtp", d);
+  t = slurp(p);
+  DX_EXPECT(t && strstr(t, "<PDataArray type=\"Int32\" Name=\"particle\" NumberOfComponents=\"1\"/>"));
+  free(t);
+  const double times[3] = {0, 0.5, 1};
+  const bool pieces[3] = {false, true, false};
+  DX_EXPECT_MSG(dx_vtk_collections(d, 3, times, pieces, false, &e) == DX_OK, "%s", e.message);
+  snprintf(p, sizeof p, "%s/contacts.pvd", d);
+  t = slurp(p);
+  DX_EXPECT(t && strstr(t, "file=\"snapshots/contacts_0.vtp\"") &&
+            strstr(t, "timestep=\"0.5\" part=\"0\" file=\"snapshots/contacts_1.pvtp\"") &&
+            strstr(t, "file=\"snapshots/contacts_2.vtp\""));
+  free(t);
   rm_rf(d);
 }
 

@@ -206,6 +206,75 @@ DX_TEST(vtk_files_pass_the_structure_check_and_broken_ones_fail) {
   DX_EXPECT_INT(run("rm '%s/be/bad4.pvd'%s", d, ""), 0);
 }
 
+/* A snapshot over MPI ranks is a .pvtp naming one piece a rank: the
+ * synthetic particles_1.vtp split into two pieces (odd and even cells)
+ * reads back through tools/plot/vtp.py as the pieces in order, the plots
+ * find it (snapshot_path), check_vtk.py passes it and fails a .pvtp that
+ * names a piece twice (every particle in two pieces) or one not there. */
+DX_TEST(vtp_py_and_check_vtk_read_a_pvtp_as_its_pieces) {
+  if (!have_python()) return;
+  const char *d = synthetic();
+  if (!d) return;
+  char py[600];
+  snprintf(py, sizeof py, "%s/pvtp_split.py", d);
+  FILE *f = fopen(py, "w");
+  DX_EXPECT(f != NULL);
+  if (!f) return;
+  fputs("import os, sys\n"
+        "import numpy as np\n"
+        "sys.path.insert(0, 'tools/plot')\n"
+        "import vtp\n"
+        "run = sys.argv[1]\n"
+        "s = os.path.join(run, 'snapshots')\n"
+        "whole = vtp.read(os.path.join(s, 'particles_1.vtp'))\n"
+        "types = {'id': 'Int32', 'parent': 'Int32', 'wall': 'UInt8', 'cracked': 'UInt8', 'broken': 'UInt8'}\n"
+        "order = []\n"
+        "for r in range(2):\n"
+        "    cells = list(range(r, whole.ncells, 2))\n"
+        "    order += cells\n"
+        "    pts, polys = [], []\n"
+        "    for c in cells:\n"
+        "        polys.append(list(range(len(pts), len(pts) + len(whole.polys[c]))))\n"
+        "        pts += [whole.points[q] for q in whole.polys[c]]\n"
+        "    data = [(n, types.get(n, 'Float64'), 1 if a.ndim == 1 else a.shape[1], a[cells])\n"
+        "            for n, a in whole.cell_data.items()]\n"
+        "    vtp.write(os.path.join(s, f'particles_1_{r}.vtp'), np.array(pts), polys, 'Polys', data)\n"
+        "def pvtp(name, sources):\n"
+        "    with open(os.path.join(s, name), 'w') as f:\n"
+        "        f.write('<?xml version=\"1.0\"?>\\n<VTKFile type=\"PPolyData\" version=\"0.1\">\\n<PPolyData>\\n'\n"
+        "                '<PPoints><PDataArray type=\"Float64\" Name=\"Points\" NumberOfComponents=\"3\"/></PPoints>\\n<PCellData>\\n')\n"
+        "        for n, t, c, _ in data:\n"
+        "            f.write(f'<PDataArray type=\"{t}\" Name=\"{n}\" NumberOfComponents=\"{c}\"/>\\n')\n"
+        "        f.write('</PCellData>\\n' + ''.join(f'<Piece Source=\"{x}\"/>\\n' for x in sources) + '</PPolyData>\\n</VTKFile>\\n')\n"
+        "os.rename(os.path.join(s, 'particles_1.vtp'), os.path.join(run, 'particles_1.vtp.whole'))\n"
+        "pvtp('particles_1.pvtp', ['particles_1_0.vtp', 'particles_1_1.vtp'])\n"
+        "pd = vtp.read(vtp.snapshot_path(run, 'particles', 1))\n"
+        "assert vtp.snapshot_path(run, 'particles', 1).endswith('.pvtp')\n"
+        "assert pd.ncells == whole.ncells, (pd.ncells, whole.ncells)\n"
+        "for k, a in whole.cell_data.items():\n"
+        "    assert np.array_equal(pd.cell_data[k], a[order]), k\n"
+        "for q, c in enumerate(order):\n"
+        "    assert np.array_equal(pd.points[pd.polys[q]], whole.points[whole.polys[c]]), q\n"
+        "pvtp('twice.pvtp', ['particles_1_0.vtp', 'particles_1_0.vtp'])\n"
+        "pvtp('missing.pvtp', ['particles_1_0.vtp', 'particles_1_7.vtp'])\n"
+        "pvd = os.path.join(run, 'particles.pvd')\n"
+        "t = open(pvd).read()\n"
+        "assert 'snapshots/particles_1.vtp' in t\n"
+        "open(pvd, 'w').write(t.replace('snapshots/particles_1.vtp', 'snapshots/particles_1.pvtp'))\n"
+        "print('pvtp ok')\n",
+        f);
+  fclose(f);
+  DX_EXPECT_INT(run("rm -rf '%s/pv'%s", d, ""), 0);
+  DX_EXPECT_INT(run("cp -r '%s/be' '%s/pv'", d, d), 0);
+  DX_EXPECT_INT(run(PY " '%s' '%s/pv' 2>&1", py, d), 0);
+  DX_EXPECT_INT(run(PY " tools/plot/check_vtk.py '%s/pv/snapshots/particles_1.pvtp' 2>/dev/null%s", d, ""), 0);
+  DX_EXPECT_INT(run(PY " tools/plot/check_vtk.py '%s/pv/snapshots/twice.pvtp' 2>/dev/null%s", d, ""), 1);
+  DX_EXPECT_INT(run(PY " tools/plot/check_vtk.py '%s/pv/snapshots/missing.pvtp' 2>/dev/null%s", d, ""), 1);
+  /* the folder as a whole, its collection naming the .pvtp */
+  DX_EXPECT_INT(run("rm -f '%s/pv/snapshots/twice.pvtp' '%s/pv/snapshots/missing.pvtp'", d, d), 0);
+  DX_EXPECT_INT(run(PY " tools/plot/check_vtk.py '%s/pv' 2>/dev/null%s", d, ""), 0);
+}
+
 /* true when file d/name has a line containing text (grep -F) */
 static int has_line(const char *d, const char *name, const char *text) {
   char cmd[1024];

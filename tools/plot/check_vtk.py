@@ -188,7 +188,9 @@ def check_pvtp(path):
         if have != declared:
             problems.append(f"{path}: Piece {src!r} has CellData {have}, the PCellData declares {declared}")
         for el in cd:
-            if el.get("Name") == "id" and os.path.basename(path).startswith("particles_"):
+            # a particles file's id (contacts have id_i, id_j; a crack's
+            # particle may have several lines)
+            if el.get("Name") == "id":
                 for v in (el.text or "").split():
                     if v in ids:
                         problems.append(f"{path}: particle {v} in {ids[v]!r} and {src!r}")
