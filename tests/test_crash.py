@@ -56,7 +56,7 @@ def check_folder(d):
             try:
                 if f.endswith('.json'):
                     json.load(open(p))
-                elif f.endswith(('.vtp', '.pvd')):
+                elif f.endswith(('.vtp', '.pvtp', '.pvd')):
                     ET.parse(p)
                 elif f.endswith('.csv'):
                     lines = open(p).read().split('\n')
@@ -288,6 +288,11 @@ def test_a_killed_rank_stops_the_job_and_its_checkpoint_resumes(tmp):
     a = open(os.path.join(out, 'series.csv')).read()
     b = open(os.path.join(ref, 'series.csv')).read()
     expect(a == b, 'series.csv differs from the uninterrupted run')
+    # the snapshots of 2 ranks before the checkpoint and of 3 after it: every
+    # .pvtp's pieces there, the collections naming files that are there
+    chk = os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', 'tools', 'plot', 'check_vtk.py')
+    r = subprocess.run([sys.executable, chk, out], capture_output=True, text=True, timeout=120)
+    expect(r.returncode == 0, f'the snapshots after the resume on 3 ranks: {r.stderr[-600:]}')
     print(f'  the job with the killed rank ended {took:.1f} s after its start (exit {killed_rc})')
 
 
