@@ -362,7 +362,8 @@ static bool class_term(const dx_world *w, size_t k, double *v) {
   return true;
 }
 
-/* ms[k] for every owned slot k, bit for bit the one-rank sum: the local
+/* ms[k] for every owned slot k (ms NULL: out of memory, reported after
+ * taking part in the gather), bit for bit the one-rank sum: the local
  * list holds every contact of an owned particle (computed here or received
  * with its forces), and they are added in the whole list's order; a ghost's
  * sum is partial and not written.  Then the walls' sums reach rank 0, whose
@@ -374,7 +375,7 @@ static dx_status local_mean_stress(dx_dist *d, const dx_world *w, double *ms, dx
   for (size_t k = 0; k < w->p.count; k++)
     nw += (w->p.flags[k] & DX_PF_KINEMATIC) && dx_dist_owns(d, k);
   double *wb = malloc((2 * nw + 1) * sizeof *wb);
-  dx_status st = o && wb ? DX_OK : dx_error_set(err, DX_ERR_NOMEM, "snapshot piece: out of memory");
+  dx_status st = o && wb && ms ? DX_OK : dx_error_set(err, DX_ERR_NOMEM, "snapshot piece: out of memory");
   if (st == DX_OK) {
     for (size_t k = 0; k < c->count; k++)
       if (c->area[k] > 0) o[n].key = pair_key(w, k), o[n++].c = k;
@@ -441,12 +442,11 @@ dx_status dx_vtk_snapshot_piece(dx_dist *d, const dx_breakage_state *bk, const c
   const size_t np = w->p.count, nown = dx_dist_computed(d);
   /* the collectives first, so a rank that fails later still took part */
   double *ms = calloc(np + 1, sizeof *ms);
-  dx_status st = ms ? DX_OK : dx_error_set(err, DX_ERR_NOMEM, "snapshot piece: out of memory");
-  dx_status s2 = local_mean_stress(d, w, ms ? ms : &(double){0}, err);
-  if (st == DX_OK) st = s2;
+  dx_status st = local_mean_stress(d, w, ms, err);
   double sum = 0;
   int64_t npp = 0;
-  s2 = dx_dist_sum_contacts(d, w, class_term, &sum, &npp, err);
+  dx_error e2 = {0};
+  dx_status s2 = dx_dist_sum_contacts(d, w, class_term, &sum, &npp, st == DX_OK ? err : &e2);
   if (st == DX_OK) st = s2;
   /* dx_force_classes' mean: the same sum in the same order, over the count */
   const double mean = npp ? sum / (double)npp : NAN;
