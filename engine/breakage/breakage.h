@@ -180,11 +180,12 @@ typedef struct dx_dist dx_dist;
  * whole world (the same on every rank).  Collective. */
 dx_status dx_breakage_stage_ranks(dx_breakage_state *s, dx_world *w, const dx_dist *d,
                                   dx_error *err);
-/* Every body current on rank 0 too (for the whole-state outputs there: the
- * checkpoint, the crack lines): the bodies its checkers changed since they
- * were last sent.  Collective; no-op without breakage. */
-dx_status dx_breakage_sync_rank0(dx_breakage_state *s, dx_world *w, const dx_dist *d,
-                                 dx_error *err);
+/* On each rank, a current copy of the body of every particle it owns in w
+ * (its share) that another rank checks, from that checker (the crack lines
+ * of a snapshot's piece).  The checkers do not change.  Collective; no-op
+ * without breakage. */
+dx_status dx_breakage_sync_owners(dx_breakage_state *s, dx_world *w, const dx_dist *d,
+                                  dx_error *err);
 /* Whether rank `rank` holds particle k's current body: its checker's, or,
  * for a body current everywhere, rank 0 (each body is then one rank's: the
  * crack pieces of a snapshot). */

@@ -33,11 +33,10 @@ typedef struct dx_bk_job {
  * at 0 on every rank (as made, read or split alike everywhere), r + 1 on
  * rank r alone (its checker: the other ranks' copies are stale or gone).
  * owed: a body rebuilt here from a record, whose first factorization the
- * original would not have made; dirty0: the checker changed it since rank
- * 0's copy (for the whole-state outputs) was sent. */
+ * original would not have made. */
 typedef struct dx_bk_slot {
   int32_t at;
-  uint8_t owed, dirty0;
+  uint8_t owed;
 } dx_bk_slot;
 
 struct dx_breakage_state {

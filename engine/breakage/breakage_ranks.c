@@ -7,7 +7,8 @@
  *     their last check: few, the decomposition's boundary crossings);
  *  2. every check's result, with the bodies of the through cracks, to
  *     every rank (the splits run everywhere, on the same bodies);
- *  3. (outputs only, dx_breakage_sync_rank0) the changed bodies to rank 0.
+ *  3. (snapshots only, dx_breakage_sync_owners) copies of the bodies of
+ *     each rank's particles that another rank checks, for its crack piece.
  * Then every rank applies the results serially in id order, as one world
  * does: the same splits, fragment ids, counters and state. */
 #include <stdlib.h>
@@ -54,8 +55,8 @@ static dx_status send_all(const dx_comm *c, dx_bytes_writer *out, int P, void **
 }
 
 /* Exchange 1: each job's body to its checker chk[q], from the rank that
- * holds it current.  A body current everywhere stays on its checker and on
- * rank 0 (whose copy serves the outputs); the other ranks drop theirs. */
+ * holds it current.  A body current everywhere stays on its checker alone;
+ * the other ranks drop theirs. */
 static dx_status move_bodies(dx_breakage_state *s, dx_world *w, const dx_comm *c,
                              const int32_t *chk, size_t nj, dx_error *err) {
   const int me = dx_comm_rank(c), P = dx_comm_size(c);
@@ -72,24 +73,17 @@ static dx_status move_bodies(dx_breakage_state *s, dx_world *w, const dx_comm *c
     dx_bk_slot *sl = &s->slot[slot];
     if (sl->at == chk[q] + 1) continue;
     if (sl->at == 0) {
-      if (me != chk[q] && me != 0) {
+      if (me != chk[q]) {
         dx_xfem_body_destroy(s->body[slot]);
         s->body[slot] = NULL;
       }
-      sl->dirty0 = 0;
-    } else {
-      if (me == sl->at - 1) {
-        const int32_t qi = (int32_t)q;
-        DX_BYTES_PUT_ARRAY(&out[chk[q]], &qi, 1);
-        dx_bk_body_pack(s, w, k, &out[chk[q]]);
-        s->rk.bodies_out++;
-        if (me != 0) {
-          dx_xfem_body_destroy(s->body[slot]);
-          s->body[slot] = NULL;
-        }
-      }
-      /* rank 0's copy is as old as its last sync */
-      sl->dirty0 = 1;
+    } else if (me == sl->at - 1) {
+      const int32_t qi = (int32_t)q;
+      DX_BYTES_PUT_ARRAY(&out[chk[q]], &qi, 1);
+      dx_bk_body_pack(s, w, k, &out[chk[q]]);
+      s->rk.bodies_out++;
+      dx_xfem_body_destroy(s->body[slot]);
+      s->body[slot] = NULL;
     }
     sl->at = chk[q] + 1;
   }
@@ -184,8 +178,6 @@ static dx_status share_results(dx_breakage_state *s, dx_world *w, const dx_comm 
         }
         s->slot[slot].at = 0;
       }
-      /* rank 0's copy of a body its checker solved again is stale */
-      if (r == me && me != 0 && e.solves > 0 && s->slot[slot].at != 0) s->slot[slot].dirty0 = 1;
     }
   }
   free(all), free(off);
@@ -226,28 +218,50 @@ done:
   return st;
 }
 
-dx_status dx_breakage_sync_rank0(dx_breakage_state *s, dx_world *w, const dx_dist *d,
-                                 dx_error *err) {
+dx_status dx_breakage_sync_owners(dx_breakage_state *s, dx_world *w, const dx_dist *d,
+                                  dx_error *err) {
   if (!s || !d) return DX_OK;
   const dx_comm *c = dx_dist_comm(d);
   const int me = dx_comm_rank(c), P = dx_comm_size(c);
+  dx_world *W = dx_dist_whole((dx_dist *)d);
   dx_bytes_writer *out = calloc((size_t)P, sizeof *out);
   size_t *off = malloc(((size_t)P + 1) * sizeof *off);
   void *rcv = NULL;
   dx_status st = DX_OK;
-  if (!out || !off) {
-    st = dx_error_set(err, DX_ERR_NOMEM, "breakage over ranks: out of memory");
+  if (!out || !off || !W) {
+    st = out && off ? dx_error_set(err, DX_ERR_INTERNAL, "breakage over ranks: no whole world")
+                    : dx_error_set(err, DX_ERR_NOMEM, "breakage over ranks: out of memory");
     goto done;
   }
-  for (size_t k = 0; me != 0 && k < w->p.count; k++) {
+  /* 1. each owned particle whose body another rank checks: its id to it */
+  for (size_t k = 0; k < w->p.count; k++) {
     const int32_t slot = w->p.crack[k];
-    if (slot < 0 || s->slot[slot].at != me + 1 || !s->slot[slot].dirty0) continue;
-    DX_BYTES_PUT_ARRAY(&out[0], &w->p.id[k], 1);
-    dx_bk_body_pack(s, w, (int32_t)k, &out[0]);
-    s->slot[slot].dirty0 = 0;
-    s->rk.bodies_synced++;
+    if (!dx_dist_owns(d, k) || slot < 0) continue;
+    const int32_t at = s->slot[slot].at;
+    if (at != 0 && at - 1 != me) DX_BYTES_PUT_ARRAY(&out[at - 1], &w->p.id[k], 1);
   }
   DX_GOTO(send_all(c, out, P, &rcv, off, err), done);
+  /* 2. the checkers answer with the records, from their whole world */
+  for (int r = 0; r < P; r++) out[r].n = 0;
+  for (int r = 0; r < P && st == DX_OK; r++)
+    for (size_t q = off[r]; q + 4 <= off[r + 1]; q += 4) {
+      int32_t id;
+      memcpy(&id, (const char *)rcv + q, 4);
+      const int32_t k = dx_world_slot_of_id(W, id);
+      if (k < 0) {
+        st = dx_error_set(err, DX_ERR_INTERNAL, "breakage over ranks: a body asked for particle %d", id);
+        break;
+      }
+      DX_BYTES_PUT_ARRAY(&out[r], &id, 1);
+      dx_bk_body_pack(s, W, k, &out[r]);
+      s->rk.bodies_synced++;
+    }
+  free(rcv);
+  rcv = NULL;
+  DX_GOTO(dx_dist_agree(c, st, err), done);
+  DX_GOTO(send_all(c, out, P, &rcv, off, err), done);
+  /* 3. the owners' copies replaced (they stay copies: the checker is not
+   * changed, and a later move sends a fresh record) */
   dx_bytes_reader r = dx_bytes_reader_of(rcv, off[P]);
   while (st == DX_OK && dx_bytes_remaining(&r)) {
     int32_t id = -1;

@@ -38,6 +38,9 @@ typedef struct driver {
   double snap_rld[4096];
   int64_t snap_step[4096];
   int snap_phase[4096];
+  /* snapshot k was written as per-rank pieces (its .pvtp); a resumed run's
+   * earlier ones as the folder has them */
+  bool snap_pieces[4096];
   size_t rows;
   double t_start, t_last_progress;
   /* per protocol phase: steps and wall seconds (run.json) */
@@ -89,13 +92,6 @@ static dx_status whole(driver *d, dx_error *err) {
   return d->sim->dist ? dx_sim_whole(d->sim, &d->out, err) : DX_OK;
 }
 
-/* whole(), with every XFEM body current on rank 0 over ranks (the
- * checkpoint and the crack lines read them; docs/scale-out.md "Breakage"). */
-static dx_status whole_bodies(driver *d, dx_error *err) {
-  if (d->sim->dist && d->sim->bk) DX_CHECK(dx_sim_sync_bodies(d->sim, err));
-  return whole(d, err);
-}
-
 static const char *phase_name(int ph) {
   static const char *n[] = {"generation", "compaction", "relaxation", "confinement", "shearing", "run"};
   return ph >= 0 && ph <= 5 ? n[ph] : "?";
@@ -129,11 +125,27 @@ static dx_status snapshot_write(driver *d, dx_error *err);
 
 static dx_status snapshot(driver *d, const char *label, double rld, int phase, dx_error *err) {
   if (d->nsnap >= 4096) return DX_OK; /* enough for any reading; more would be noise */
-  dx_status st = d->scene->output.vtk ? whole_bodies(d, err) : whole(d, err);
-  if (st == DX_OK && d->out && d->scene->output.vtk)
-    st = dx_vtk_snapshot(d->out->w, d->sim->bk, d->dir, d->nsnap, err);
+  const bool vtk = d->scene->output.vtk;
+  dx_status st = DX_OK;
+  if (d->sim->dist) {
+    /* over ranks each rank writes its share, then rank 0 the .pvtp naming
+     * the pieces: nothing is gathered (the snapshot reads nothing else of
+     * the whole state: its time and step are every rank's) */
+    /* the XFEM bodies of each rank's particles current there (its crack
+     * piece; docs/scale-out.md, "Breakage") */
+    if (vtk && d->sim->bk) st = dx_sim_sync_bodies(d->sim, err);
+    if (vtk && st == DX_OK) st = dx_vtk_snapshot_piece(d->sim->dist, d->sim->bk, d->dir, d->nsnap, err);
+    DX_CHECK(agree(d, st, err));
+    if (vtk && d->writer)
+      st = dx_vtk_snapshot_pvtp(d->dir, d->nsnap, dx_comm_size(dx_dist_comm(d->sim->dist)),
+                                d->sim->bk != NULL, err);
+  } else {
+    st = whole(d, err);
+    if (st == DX_OK && d->out && vtk) st = dx_vtk_snapshot(d->out->w, d->sim->bk, d->dir, d->nsnap, err);
+  }
   DX_CHECK(agree(d, st, err));
   int k = d->nsnap++;
+  d->snap_pieces[k] = d->sim->dist != NULL;
   /* simulation time (s) in every phase, so the collections' timesteps
    * increase; the RLD is in index.csv */
   d->snap_time[k] = d->w->t;
@@ -146,7 +158,8 @@ static dx_status snapshot(driver *d, const char *label, double rld, int phase, d
 
 /* The collections and the index of the snapshots so far (the writer). */
 static dx_status snapshot_write(driver *d, dx_error *err) {
-  if (d->scene->output.vtk) DX_CHECK(dx_vtk_collections(d->dir, d->nsnap, d->snap_time, d->sim->bk != NULL, err));
+  if (d->scene->output.vtk)
+    DX_CHECK(dx_vtk_collections(d->dir, d->nsnap, d->snap_time, d->snap_pieces, d->sim->bk != NULL, err));
   return dx_snapshot_index_write(d->dir, d->nsnap, d->snap_step, d->snap_time, d->snap_phase,
                                  d->snap_rld, d->snap_label, err);
 }
@@ -191,6 +204,7 @@ static dx_status resume_snapshots(driver *d, dx_error *err) {
     if (step > d->w->step) break;
     d->snap_time[k] = time, d->snap_step[k] = step, d->snap_phase[k] = phase, d->snap_rld[k] = rld;
     snprintf(d->snap_label[k], sizeof d->snap_label[k], "%s", label);
+    d->snap_pieces[k] = dx_vtk_pieces_of(d->dir, k);
     d->nsnap++;
   }
   fclose(f);
@@ -689,7 +703,7 @@ static dx_status rank_counters(driver *d, cJSON **out, dx_error *err) {
         cJSON_AddNumberToObject(e, "fracture_solves", (double)rr->bk.solves);
         cJSON_AddNumberToObject(e, "bodies_received", (double)rr->bk.bodies_in);
         cJSON_AddNumberToObject(e, "bodies_sent", (double)rr->bk.bodies_out);
-        cJSON_AddNumberToObject(e, "bodies_to_rank0", (double)rr->bk.bodies_synced);
+        cJSON_AddNumberToObject(e, "bodies_to_owners", (double)rr->bk.bodies_synced);
       }
       cJSON *sa = cJSON_AddArrayToObject(e, "stages");
       for (int k = 0; k < rr->nstage && k < DX_PROFILE_MAX; k++) {

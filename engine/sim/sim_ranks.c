@@ -81,7 +81,7 @@ dx_status dx_sim_whole(dx_sim *s, dx_sim **view, dx_error *err) {
 
 dx_status dx_sim_sync_bodies(dx_sim *s, dx_error *err) {
   if (!s->dist || !s->bk) return DX_OK;
-  return dx_breakage_sync_rank0(s->bk, dx_dist_whole(s->dist), s->dist, err);
+  return dx_breakage_sync_owners(s->bk, s->w, s->dist, err);
 }
 
 dx_status dx_sim_read_ranks(dx_sim *s, const char *path, dx_error *err) {
