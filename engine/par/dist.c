@@ -42,6 +42,12 @@ enum { CR_NX, CR_NY, CR_PX, CR_PY, CR_AREA, CR_CHORD, CR_FN, CR_FT, CR_HOLD, CR_
 /* a ghost's pose of the step */
 #define GREC_N 6
 
+/* a contact's key and its place in the pool */
+typedef struct dx_keyidx {
+  uint64_t key;
+  uint32_t idx;
+} dx_keyidx;
+
 struct dx_dist {
   const dx_comm *comm;
   int me, P;
@@ -65,6 +71,16 @@ struct dx_dist {
   size_t sbuf_n, rbuf_n;
   int64_t *wbuf;      /* the walls' forces as bits (group_forces) */
   size_t wcap;
+  /* the distributed rebuild's scratch, kept from one rebuild to the next:
+   * fresh buffers of this size (tens of MB at 10^5 particles a rank) cost
+   * their page faults again at every rebuild */
+  dx_keyidx *kv, *kv2; /* the contact pool's order (pool_order) */
+  size_t kv_cap;
+  dx_bytes_writer mine; /* the records of the particles that stay */
+  struct hrec *pool;    /* the contact history */
+  size_t pool_cap;
+  struct pview *pv, *pv_scratch; /* the records parsed, and sort_views' scratch */
+  size_t pv_cap, pv_scratch_cap;
   dx_dist_stats st;
 };
 
@@ -121,14 +137,24 @@ static int cmp_pview(const void *a, const void *b) {
   return (x > y) - (x < y);
 }
 
-static uint64_t hkey(int32_t i, int32_t j) {
-  return (uint64_t)((uint32_t)i ^ 0x80000000u) << 32 | ((uint32_t)j ^ 0x80000000u);
+/* pv[0 .. n-1] in id order.  A rebuild's records are mostly in it already
+ * (the particles that stay, in the local world's slot order) with a few
+ * after them (arrivals, ghosts): those are sorted and merged in, through
+ * scratch (n records) instead of a qsort of every ~200-byte record. */
+static void sort_views(pview *pv, size_t n, pview *scratch) {
+  size_t L = 1;
+  while (L < n && pv[L - 1].r.id <= pv[L].r.id) L++;
+  if (L >= n) return;
+  qsort(pv + L, n - L, sizeof *pv, cmp_pview);
+  size_t a = 0, b = L, o = 0;
+  while (a < L && b < n) scratch[o++] = pv[b].r.id < pv[a].r.id ? pv[b++] : pv[a++];
+  while (a < L) scratch[o++] = pv[a++];
+  while (b < n) scratch[o++] = pv[b++];
+  memcpy(pv, scratch, n * sizeof *pv);
 }
 
-static int cmp_hrec(const void *a, const void *b) {
-  uint64_t x = hkey(((const hrec *)a)->idi, ((const hrec *)a)->idj);
-  uint64_t y = hkey(((const hrec *)b)->idi, ((const hrec *)b)->idj);
-  return (x > y) - (x < y);
+static uint64_t hkey(int32_t i, int32_t j) {
+  return (uint64_t)((uint32_t)i ^ 0x80000000u) << 32 | ((uint32_t)j ^ 0x80000000u);
 }
 
 static hrec hist_of(const dx_world *w, size_t m) {
@@ -468,18 +494,61 @@ static dx_status decompose(dx_dist *d, dx_error *err) {
  * whole, parameters included, with no rebuild (the reference poses came
  * with the particles); otherwise the history the local rebuild merges by
  * key into the candidates it finds. */
+/* The pool's order by key (pair of ids), stable, in d->kv: a radix sort of
+ * (key, index) pairs, 16 bits a pass; nothing to do when the pool is in key
+ * order already (a rebuild's pool is mostly the local list, which is: the
+ * own contacts, then the others, each run in key order).  Sorting the
+ * 144-byte records themselves (qsort) took 60 ms of a 0.4 s distributed
+ * rebuild of 150 000 particles. */
+static dx_status pool_order(dx_dist *d, const hrec *pool, size_t n, dx_error *err) {
+  if (n + 1 > d->kv_cap) {
+    free(d->kv), free(d->kv2);
+    d->kv = malloc((n + 1) * sizeof *d->kv), d->kv2 = malloc((n + 1) * sizeof *d->kv2);
+    d->kv_cap = d->kv && d->kv2 ? n + 1 : 0;
+    if (!d->kv_cap) return dx_error_set(err, DX_ERR_NOMEM, "out of memory (contact order)");
+  }
+  dx_keyidx *a = d->kv, *b = d->kv2;
+  bool sorted = true;
+  for (size_t q = 0; q < n; q++) {
+    a[q].key = hkey(pool[q].idi, pool[q].idj), a[q].idx = (uint32_t)q;
+    if (q && a[q].key < a[q - 1].key) sorted = false;
+  }
+  if (sorted) return DX_OK;
+  size_t cnt[1 << 16];
+  for (int pass = 0; pass < 4; pass++) {
+    const int sh = 16 * pass;
+    memset(cnt, 0, sizeof cnt);
+    for (size_t q = 0; q < n; q++) cnt[(a[q].key >> sh) & 0xffff]++;
+    size_t at = 0;
+    for (size_t r = 0; r < (1u << 16); r++) {
+      size_t c = cnt[r];
+      cnt[r] = at, at += c;
+    }
+    for (size_t q = 0; q < n; q++) b[cnt[(a[q].key >> sh) & 0xffff]++] = a[q];
+    dx_keyidx *t = a;
+    a = b, b = t;
+  }
+  /* four passes: the result is back in d->kv */
+  return DX_OK;
+}
+
 static dx_status contacts_from_pool(dx_dist *d, hrec *pool, size_t npool, int keep, dx_error *err) {
   dx_world *w = d->w;
   const int me = d->me;
-  qsort(pool, npool, sizeof *pool, cmp_hrec);
+  DX_CHECK(pool_order(d, pool, npool, err));
   DX_CHECK(dx_contacts_reserve(w, npool + 1, err));
   dx_contacts *c = &w->c;
   size_t m = 0;
+  /* the pairs in key order: the lower id's slot only moves forward (slots
+   * are in id order) */
+  size_t si = 0;
   for (size_t q = 0; q < npool; q++) {
-    if (q > 0 && !cmp_hrec(&pool[q], &pool[q - 1])) continue;
-    int32_t i = slot_of_id(w, pool[q].idi), j = slot_of_id(w, pool[q].idj);
+    if (q > 0 && d->kv[q].key == d->kv[q - 1].key) continue;
+    const hrec *h = &pool[d->kv[q].idx];
+    while (si < w->p.count && w->p.id[si] < h->idi) si++;
+    int32_t i = si < w->p.count && w->p.id[si] == h->idi ? (int32_t)si : -1;
+    int32_t j = slot_of_id(w, h->idj);
     if (i < 0 || j < 0 || (d->owner[i] != me && d->owner[j] != me)) continue;
-    const hrec *h = &pool[q];
     c->i[m] = i, c->j[m] = j, c->age[m] = h->age;
     c->ft[m] = h->ft, c->nx[m] = h->nx, c->ny[m] = h->ny;
     if (c->hold) c->hold[m] = h->hold;
@@ -520,7 +589,7 @@ static dx_status redistribute(dx_dist *d, int keep, dx_error *err) {
   dx_bytes_writer *wr = calloc((size_t)P, sizeof *wr);
   void *rcv = NULL;
   size_t off[DX_DECOMP_MAX_PARTS + 1];
-  pview *pv = NULL;
+  pview *pv = NULL, *scratch = NULL;
   size_t npv = 0, cpv = 0;
   hrec *pool = NULL;
   double *boxes = NULL, *ext = NULL;
@@ -540,20 +609,26 @@ static dx_status redistribute(dx_dist *d, int keep, dx_error *err) {
   DX_GOTO(exchange(d, wr, &rcv, off, err), done);
   /* the particles that stay, then the arrivals, all as records; the bytes
    * of the staying ones are written into one more writer */
-  dx_bytes_writer mine = {0};
+  dx_bytes_writer mine = d->mine;
+  mine.n = 0, mine.nomem = false;
   for (size_t k = 0; k < n; k++)
     if (d->owner[k] == me && dx_decomp_owner(&d->dec, w->p.x[k], w->p.y[k]) == me)
       put_particle(&mine, w, k, me);
   if (mine.nomem) {
     st = dx_error_set(err, DX_ERR_NOMEM, "out of memory (particle records)");
-    dx_bytes_writer_free(&mine);
+    d->mine = mine;
     goto done;
   }
   /* history: every local contact, and those the arrivals' old owners hold */
   size_t npool = 0, cap = nc + 1;
-  pool = malloc(cap * sizeof *pool);
+  if (cap > d->pool_cap) {
+    free(d->pool);
+    d->pool = malloc(cap * sizeof *d->pool);
+    d->pool_cap = d->pool ? cap : 0;
+  }
+  pool = d->pool, cap = d->pool_cap;
   if (!pool) {
-    dx_bytes_writer_free(&mine);
+    d->mine = mine;
     st = dx_error_set(err, DX_ERR_NOMEM, "out of memory (contact history)");
     goto done;
   }
@@ -574,36 +649,57 @@ static dx_status redistribute(dx_dist *d, int keep, dx_error *err) {
     st = exchange(d, wr, &hr, hoff, err);
     size_t nh = st == DX_OK ? hoff[P] / sizeof(hrec) : 0;
     if (st == DX_OK && nh) {
-      hrec *q = realloc(pool, (npool + nh + 1) * sizeof *q);
+      hrec *q = npool + nh + 1 <= cap ? pool : realloc(pool, (npool + nh + 1) * sizeof *q);
       if (!q) st = dx_error_set(err, DX_ERR_NOMEM, "out of memory (contact history)");
       else {
-        pool = q;
+        if (q != pool) d->pool = pool = q, d->pool_cap = cap = npool + nh + 1;
         memcpy(pool + npool, hr, nh * sizeof(hrec));
         npool += nh;
       }
     }
     free(hr);
     if (st != DX_OK) {
-      dx_bytes_writer_free(&mine);
+      d->mine = mine;
       goto done;
     }
   }
-  st = parse_particles(mine.p, mine.n, &pv, &npv, &cpv, err);
+  /* room for the particles here now and a margin: the records are parsed
+   * without growing the array one doubling at a time */
+  if (n + 64 > d->pv_cap) {
+    free(d->pv);
+    d->pv = malloc((n + 64) * sizeof *d->pv);
+    d->pv_cap = d->pv ? n + 64 : 0;
+  }
+  pv = d->pv, cpv = d->pv_cap;
+  st = pv ? DX_OK : dx_error_set(err, DX_ERR_NOMEM, "out of memory (particle records)");
+  if (st == DX_OK) st = parse_particles(mine.p, mine.n, &pv, &npv, &cpv, err);
   if (st == DX_OK) st = parse_particles(rcv, off[P], &pv, &npv, &cpv, err);
   /* pv points into mine.p and rcv: both live to the layout below */
   if (st != DX_OK) {
-    dx_bytes_writer_free(&mine);
+    d->mine = mine;
     goto done;
   }
   const size_t nown = npv;
-  /* 2. the owned particles' boxes; this rank's extents: the union of its
+  if (cpv > d->pv_scratch_cap) {
+    free(d->pv_scratch);
+    d->pv_scratch = malloc(cpv * sizeof *d->pv_scratch);
+    d->pv_scratch_cap = d->pv_scratch ? cpv : 0;
+  }
+  scratch = d->pv_scratch;
+  if (!scratch) {
+    d->mine = mine;
+    st = dx_error_set(err, DX_ERR_NOMEM, "out of memory (particle records)");
+    goto done;
+  }
+  sort_views(pv, nown, scratch);
+  /* 2. the owned particles' boxes (in id order); this rank's extents: the union of its
    * free particles' boxes and each wall's own (a long wall's box would
    * otherwise cover the part) */
   boxes = malloc((4 * nown + 4) * sizeof *boxes);
   ext = malloc((4 * nown + 8) * sizeof *ext);
   gdest_off = calloc(nown + 2, sizeof *gdest_off);
   if (!boxes || !ext || !gdest_off) {
-    dx_bytes_writer_free(&mine);
+    d->mine = mine;
     st = dx_error_set(err, DX_ERR_NOMEM, "out of memory (ghost boxes)");
     goto done;
   }
@@ -626,13 +722,11 @@ static dx_status redistribute(dx_dist *d, int keep, dx_error *err) {
     d->st.comm_s += now_s() - t0;
   }
   if (st != DX_OK) {
-    dx_bytes_writer_free(&mine);
+    d->mine = mine;
     goto done;
   }
   /* 3. ghosts: an owned particle goes to every other rank with an extent
    * its box meets; gdest lists where each went (for the plan) */
-  if (nown) qsort(pv, nown, sizeof *pv, cmp_pview);
-  for (size_t k = 0; k < nown; k++) record_box(&pv[k], w->skin, keep, boxes + 4 * k);
   {
     size_t gcap = nown + 16, ng = 0;
     gdest = malloc(gcap * sizeof *gdest);
@@ -668,11 +762,16 @@ static dx_status redistribute(dx_dist *d, int keep, dx_error *err) {
   if (st == DX_OK) {
     /* gdest_off is over the owned records in id order; the layout
      * interleaves ghosts, so it is spread to the final slots below */
-    if (npv) qsort(pv, npv, sizeof *pv, cmp_pview);
-    st = lay_out(d, pv, npv, err);
+    if (npv > d->pv_scratch_cap) {
+      pview *g = realloc(scratch, npv * sizeof *scratch);
+      if (!g) st = dx_error_set(err, DX_ERR_NOMEM, "out of memory (particle records)");
+      else d->pv_scratch = scratch = g, d->pv_scratch_cap = npv;
+    }
+    if (st == DX_OK) sort_views(pv, npv, scratch);
+    if (st == DX_OK) st = lay_out(d, pv, npv, err);
   }
   free(grcv);
-  dx_bytes_writer_free(&mine);
+  d->mine = mine;
   if (st != DX_OK) goto done;
   {
     /* gdest_off by final slot: owned slots take their lists in order */
@@ -704,7 +803,9 @@ static dx_status redistribute(dx_dist *d, int keep, dx_error *err) {
   d->st.rebuilds++;
 done:
   for (int r = 0; r < P; r++) dx_bytes_writer_free(&wr[r]);
-  free(wr), free(rcv), free(pv), free(pool), free(boxes), free(ext), free(extbuf);
+  /* the scratch stays for the next rebuild (parse_particles may have grown pv) */
+  if (pv) d->pv = pv, d->pv_cap = cpv;
+  free(wr), free(rcv), free(boxes), free(ext), free(extbuf);
   free(gdest_off), free(gdest);
   return st;
 }
@@ -1068,7 +1169,9 @@ void dx_dist_destroy(dx_dist *d) {
   dx_world_destroy(d->full);
   dx_decomp_free(&d->dec);
   free_plan(d);
-  free(d->owner), free(d->sbuf), free(d->rbuf), free(d->wbuf);
+  free(d->owner), free(d->sbuf), free(d->rbuf), free(d->wbuf), free(d->kv), free(d->kv2);
+  dx_bytes_writer_free(&d->mine);
+  free(d->pool), free(d->pv), free(d->pv_scratch);
   free(d);
 }
 
