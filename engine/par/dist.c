@@ -141,16 +141,19 @@ static int cmp_pview(const void *a, const void *b) {
  * (the particles that stay, in the local world's slot order) with a few
  * after them (arrivals, ghosts): those are sorted and merged in, through
  * scratch (n records) instead of a qsort of every ~200-byte record. */
-static void sort_views(pview *pv, size_t n, pview *scratch) {
+static void sort_views(pview **pv, size_t *cap, pview **scratch, size_t *scap, size_t n) {
+  pview *v = *pv, *t = *scratch;
   size_t L = 1;
-  while (L < n && pv[L - 1].r.id <= pv[L].r.id) L++;
+  while (L < n && v[L - 1].r.id <= v[L].r.id) L++;
   if (L >= n) return;
-  qsort(pv + L, n - L, sizeof *pv, cmp_pview);
+  qsort(v + L, n - L, sizeof *v, cmp_pview);
   size_t a = 0, b = L, o = 0;
-  while (a < L && b < n) scratch[o++] = pv[b].r.id < pv[a].r.id ? pv[b++] : pv[a++];
-  while (a < L) scratch[o++] = pv[a++];
-  while (b < n) scratch[o++] = pv[b++];
-  memcpy(pv, scratch, n * sizeof *pv);
+  while (a < L && b < n) t[o++] = v[b].r.id < v[a].r.id ? v[b++] : v[a++];
+  while (a < L) t[o++] = v[a++];
+  while (b < n) t[o++] = v[b++];
+  /* the merged array is the records now (no copy back) */
+  size_t c = *cap;
+  *pv = t, *scratch = v, *cap = *scap, *scap = c;
 }
 
 static uint64_t hkey(int32_t i, int32_t j) {
@@ -590,6 +593,7 @@ static dx_status redistribute(dx_dist *d, int keep, dx_error *err) {
   void *rcv = NULL;
   size_t off[DX_DECOMP_MAX_PARTS + 1];
   pview *pv = NULL, *scratch = NULL;
+  size_t scap = 0;
   size_t npv = 0, cpv = 0;
   hrec *pool = NULL;
   double *boxes = NULL, *ext = NULL;
@@ -685,13 +689,14 @@ static dx_status redistribute(dx_dist *d, int keep, dx_error *err) {
     d->pv_scratch = malloc(cpv * sizeof *d->pv_scratch);
     d->pv_scratch_cap = d->pv_scratch ? cpv : 0;
   }
-  scratch = d->pv_scratch;
+  scratch = d->pv_scratch, scap = d->pv_scratch_cap;
+  d->pv_scratch = NULL, d->pv_scratch_cap = 0; /* held here until done */
   if (!scratch) {
     d->mine = mine;
     st = dx_error_set(err, DX_ERR_NOMEM, "out of memory (particle records)");
     goto done;
   }
-  sort_views(pv, nown, scratch);
+  sort_views(&pv, &cpv, &scratch, &scap, nown);
   /* 2. the owned particles' boxes (in id order); this rank's extents: the union of its
    * free particles' boxes and each wall's own (a long wall's box would
    * otherwise cover the part) */
@@ -762,12 +767,12 @@ static dx_status redistribute(dx_dist *d, int keep, dx_error *err) {
   if (st == DX_OK) {
     /* gdest_off is over the owned records in id order; the layout
      * interleaves ghosts, so it is spread to the final slots below */
-    if (npv > d->pv_scratch_cap) {
+    if (npv > scap) {
       pview *g = realloc(scratch, npv * sizeof *scratch);
       if (!g) st = dx_error_set(err, DX_ERR_NOMEM, "out of memory (particle records)");
-      else d->pv_scratch = scratch = g, d->pv_scratch_cap = npv;
+      else scratch = g, scap = npv;
     }
-    if (st == DX_OK) sort_views(pv, npv, scratch);
+    if (st == DX_OK) sort_views(&pv, &cpv, &scratch, &scap, npv);
     if (st == DX_OK) st = lay_out(d, pv, npv, err);
   }
   free(grcv);
@@ -805,6 +810,7 @@ done:
   for (int r = 0; r < P; r++) dx_bytes_writer_free(&wr[r]);
   /* the scratch stays for the next rebuild (parse_particles may have grown pv) */
   if (pv) d->pv = pv, d->pv_cap = cpv;
+  if (scratch) free(d->pv_scratch), d->pv_scratch = scratch, d->pv_scratch_cap = scap;
   free(wr), free(rcv), free(boxes), free(ext), free(extbuf);
   free(gdest_off), free(gdest);
   return st;
