@@ -721,25 +721,31 @@ DX_TEST(shear_box_run_writes_the_files_of_one_rank_and_resumes) {
  * start of shearing) writes one rank's series, breaks.csv and
  * checkpoint-last.dxc, and its last checkpoint (cracks, bonds, holds)
  * resumes on every rank count to the uninterrupted hash. */
-DX_TEST(breakage_run_writes_the_files_of_one_rank_and_resumes) {
-  /* 22 rows: the last checkpoint at the 20th */
-  const char *ov[] = {"shear_box.rld_end=0.0045", "shear_box.output_rld=0.0002"};
-  /* under the sanitizers (meson sets ASAN_OPTIONS) the shear box case
-   * covers the driver over ranks; this one, three more minutes there, runs
-   * in the release suite */
+/* The small BE scene with overrides ov through one_and_all (series.csv,
+ * breaks.csv and the snapshots' index byte for byte, the checkpoints
+ * resumed) and its snapshots' pieces, the cracks' included; the pid of its
+ * folders, 0 when it ran nothing.  Under the sanitizers (meson sets
+ * ASAN_OPTIONS) the shear box case covers the driver over ranks; the BE
+ * cases, minutes more there, run in the release suite. */
+static int64_t be_case(const char *const *ov, int nov) {
   if (getenv("ASAN_OPTIONS")) {
     printf("  sanitize build: left to the release suite\n");
-    return;
+    return 0;
   }
-  dx_scene *s = load("scenes/direct-shear-small-be.json", ov, 2);
-  if (!s) return;
+  dx_scene *s = load("scenes/direct-shear-small-be.json", ov, nov);
+  if (!s) return 0;
   const char *files[] = {"series.csv", "breaks.csv", "snapshots/index.csv"};
   int64_t pid = 0;
   one_and_all(s, files, sizeof files / sizeof *files, &pid);
-  /* the snapshots' pieces, the cracks' included */
   same_snapshots(pid, 1);
-  clean(pid);
   dx_scene_destroy(s);
+  return pid;
+}
+
+DX_TEST(breakage_run_writes_the_files_of_one_rank_and_resumes) {
+  /* 22 rows: the last checkpoint at the 20th */
+  const char *ov[] = {"shear_box.rld_end=0.0045", "shear_box.output_rld=0.0002"};
+  clean(be_case(ov, 2));
 }
 
 /* A snapshot long after the last fracture stage (checks every 1000 steps):
@@ -748,16 +754,7 @@ DX_TEST(breakage_run_writes_the_files_of_one_rank_and_resumes) {
  * crack pieces are still the one-rank cracks. */
 DX_TEST(snapshot_between_fracture_stages_has_the_cracks_of_one_rank) {
   const char *ov[] = {"shear_box.rld_end=0.0045", "shear_box.output_rld=0.0002", "xfem.interval=1000"};
-  if (getenv("ASAN_OPTIONS")) {
-    printf("  sanitize build: left to the release suite\n");
-    return;
-  }
-  dx_scene *s = load("scenes/direct-shear-small-be.json", ov, 3);
-  if (!s) return;
-  const char *files[] = {"series.csv", "breaks.csv", "snapshots/index.csv"};
-  int64_t pid = 0;
-  one_and_all(s, files, sizeof files / sizeof *files, &pid);
-  same_snapshots(pid, 1);
+  int64_t pid = be_case(ov, 3);
   if (pid && dx_comm_rank(comm) == 0 && dx_comm_size(comm) >= 3) {
     /* on 3 and 4 ranks this trajectory leaves bodies away from their
      * owners at the last snapshot (on 2 it does not) */
@@ -777,5 +774,4 @@ DX_TEST(snapshot_between_fracture_stages_has_the_cracks_of_one_rank) {
     cJSON_Delete(j);
   }
   clean(pid);
-  dx_scene_destroy(s);
 }

@@ -185,6 +185,22 @@ uint64_t dx_checkpoint_scene_hash(const dx_scene *scene) {
 
 /* ---- writing ------------------------------------------------------------- */
 
+/* The bonds as section tag: u64 n, then per bond u32 a, b (slots, or with
+ * by_id the particles' ids), age, f64 fx, fy, m, px, py. */
+static void put_bonds(dx_bytes_writer *b, const dx_world *w, uint32_t tag, bool by_id, uint32_t *nsec) {
+  size_t at = dx_ckpt_sec_begin(b, tag, SEC_REQUIRED, nsec);
+  dx_bytes_put_u64(b, w->nbonds);
+  for (size_t q = 0; q < w->nbonds; q++) {
+    const dx_bond *bd = &w->bonds[q];
+    dx_bytes_put_u32(b, (uint32_t)(by_id ? bd->ida : bd->a));
+    dx_bytes_put_u32(b, (uint32_t)(by_id ? bd->idb : bd->b));
+    dx_bytes_put_u32(b, (uint32_t)bd->age);
+    dx_bytes_put_f64(b, bd->fx), dx_bytes_put_f64(b, bd->fy), dx_bytes_put_f64(b, bd->m);
+    dx_bytes_put_f64(b, bd->px), dx_bytes_put_f64(b, bd->py);
+  }
+  dx_ckpt_sec_end(b, at);
+}
+
 /* The sections of a one-file checkpoint, or (manifest) of a manifest over
  * ranks: the shared state alone. */
 static dx_status serialize(const dx_sim *sim, dx_bytes_writer *b, uint32_t *nsec, bool manifest,
@@ -246,30 +262,12 @@ static dx_status serialize(const dx_sim *sim, dx_bytes_writer *b, uint32_t *nsec
     dx_bytes_put_u64(b, nc);
     DX_BYTES_PUT_ARRAY(b, c->hold, nc);
     dx_ckpt_sec_end(b, at);
-    at = dx_ckpt_sec_begin(b, T_BOND, SEC_REQUIRED, nsec);
-    dx_bytes_put_u64(b, w->nbonds);
-    for (size_t q = 0; q < w->nbonds; q++) {
-      const dx_bond *bd = &w->bonds[q];
-      dx_bytes_put_u32(b, (uint32_t)bd->a), dx_bytes_put_u32(b, (uint32_t)bd->b);
-      dx_bytes_put_u32(b, (uint32_t)bd->age);
-      dx_bytes_put_f64(b, bd->fx), dx_bytes_put_f64(b, bd->fy), dx_bytes_put_f64(b, bd->m);
-      dx_bytes_put_f64(b, bd->px), dx_bytes_put_f64(b, bd->py);
-    }
-    dx_ckpt_sec_end(b, at);
+    put_bonds(b, w, T_BOND, false, nsec);
   }
 
 shared:
   if (manifest && sim->bk) {
-    at = dx_ckpt_sec_begin(b, T_BNDI, SEC_REQUIRED, nsec);
-    dx_bytes_put_u64(b, w->nbonds);
-    for (size_t q = 0; q < w->nbonds; q++) {
-      const dx_bond *bd = &w->bonds[q];
-      dx_bytes_put_u32(b, (uint32_t)bd->ida), dx_bytes_put_u32(b, (uint32_t)bd->idb);
-      dx_bytes_put_u32(b, (uint32_t)bd->age);
-      dx_bytes_put_f64(b, bd->fx), dx_bytes_put_f64(b, bd->fy), dx_bytes_put_f64(b, bd->m);
-      dx_bytes_put_f64(b, bd->px), dx_bytes_put_f64(b, bd->py);
-    }
-    dx_ckpt_sec_end(b, at);
+    put_bonds(b, w, T_BNDI, true, nsec);
   }
   if (sim->protocol) {
     at = dx_ckpt_sec_begin(b, T_PROT, SEC_REQUIRED, nsec);
