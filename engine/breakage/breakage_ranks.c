@@ -19,6 +19,7 @@
 #include "base/error.h"
 #include "engine/breakage/breakage.h"
 #include "engine/breakage/breakage_internal.h"
+#include "engine/par/decomp.h"
 #include "engine/par/dist.h"
 
 /* A job's result as it travels: what dx_bk_apply reads; then, for a failed
@@ -30,27 +31,30 @@ typedef struct job_rec {
   double p0[2], p1[2];
 } job_rec;
 
-/* One writer's bytes per destination rank, flattened for dx_comm_alltoallv. */
+/* One writer's bytes per destination rank (out NULL: none), flattened for
+ * dx_comm_alltoallv.  Every rank takes part in the exchange whatever went
+ * wrong on it before (mine: its status so far), sending nothing then, so no
+ * rank waits for it; the status returned is mine's, or the exchange's. */
 static dx_status send_all(const dx_comm *c, dx_bytes_writer *out, int P, void **rcv, size_t *off,
-                          dx_error *err) {
-  size_t total = 0;
-  for (int r = 0; r < P; r++) {
-    if (out[r].nomem) return dx_error_set(err, DX_ERR_NOMEM, "breakage over ranks: out of memory");
+                          dx_status mine, dx_error *err) {
+  size_t sizes[DX_DECOMP_MAX_PARTS + 1] = {0}, total = 0;
+  for (int r = 0; mine == DX_OK && out && r < P; r++) {
+    if (out[r].nomem) mine = dx_error_set(err, DX_ERR_NOMEM, "breakage over ranks: out of memory");
     total += out[r].n;
   }
-  unsigned char *buf = malloc(total + 1);
-  size_t *sizes = malloc(((size_t)P + 1) * sizeof *sizes);
-  if (!buf || !sizes) {
-    free(buf), free(sizes);
-    return dx_error_set(err, DX_ERR_NOMEM, "breakage over ranks: out of memory");
-  }
+  unsigned char *buf = mine == DX_OK ? malloc(total + 1) : NULL;
+  if (mine == DX_OK && !buf) mine = dx_error_set(err, DX_ERR_NOMEM, "breakage over ranks: out of memory");
   size_t at = 0;
-  for (int r = 0; r < P; r++) {
+  for (int r = 0; mine == DX_OK && out && r < P; r++) {
     if (out[r].n) memcpy(buf + at, out[r].p, out[r].n);
     at += sizes[r] = out[r].n;
   }
-  dx_status st = dx_comm_alltoallv(c, buf, sizes, rcv, off, err);
-  free(buf), free(sizes);
+  unsigned char none = 0;
+  dx_error e2 = {0};
+  dx_status st = dx_comm_alltoallv(c, buf ? (const void *)buf : &none, sizes, rcv, off, &e2);
+  free(buf);
+  if (mine != DX_OK) return mine;
+  if (st != DX_OK && err) *err = e2;
   return st;
 }
 
@@ -61,14 +65,10 @@ static dx_status move_bodies(dx_breakage_state *s, dx_world *w, const dx_comm *c
                              const int32_t *chk, size_t nj, dx_error *err) {
   const int me = dx_comm_rank(c), P = dx_comm_size(c);
   dx_bytes_writer *out = calloc((size_t)P, sizeof *out);
-  size_t *off = malloc(((size_t)P + 1) * sizeof *off);
+  size_t off[DX_DECOMP_MAX_PARTS + 1];
   void *rcv = NULL;
-  dx_status st = DX_OK;
-  if (!out || !off) {
-    st = dx_error_set(err, DX_ERR_NOMEM, "breakage over ranks: out of memory");
-    goto done;
-  }
-  for (size_t q = 0; q < nj; q++) {
+  dx_status st = out ? DX_OK : dx_error_set(err, DX_ERR_NOMEM, "breakage over ranks: out of memory");
+  for (size_t q = 0; out && q < nj; q++) {
     const int32_t k = s->jobs[q].k, slot = w->p.crack[k];
     dx_bk_slot *sl = &s->slot[slot];
     if (sl->at == chk[q] + 1) continue;
@@ -87,7 +87,7 @@ static dx_status move_bodies(dx_breakage_state *s, dx_world *w, const dx_comm *c
     }
     sl->at = chk[q] + 1;
   }
-  DX_GOTO(send_all(c, out, P, &rcv, off, err), done);
+  DX_GOTO(send_all(c, out, P, &rcv, off, st, err), done);
   dx_bytes_reader r = dx_bytes_reader_of(rcv, off[P]);
   while (st == DX_OK && dx_bytes_remaining(&r)) {
     int32_t q = -1;
@@ -101,7 +101,7 @@ static dx_status move_bodies(dx_breakage_state *s, dx_world *w, const dx_comm *c
   }
 done:
   for (int q = 0; out && q < P; q++) dx_bytes_writer_free(&out[q]);
-  free(out), free(off), free(rcv);
+  free(out), free(rcv);
   return st;
 }
 
@@ -128,14 +128,12 @@ static dx_status share_results(dx_breakage_state *s, dx_world *w, const dx_comm 
       if (!b.nomem) dx_bytes_patch(&b, at, &len, sizeof len);
     }
   }
-  if (b.nomem) {
-    dx_bytes_writer_free(&b);
-    return dx_error_set(err, DX_ERR_NOMEM, "breakage over ranks: out of memory (results)");
-  }
-  size_t *off = malloc(((size_t)P + 1) * sizeof *off);
+  /* every rank takes part, a rank out of memory with nothing */
+  size_t off[DX_DECOMP_MAX_PARTS + 1];
   void *all = NULL;
-  dx_status st = off ? dx_comm_allgatherv(c, b.p, b.n, &all, off, err)
-                     : dx_error_set(err, DX_ERR_NOMEM, "breakage over ranks: out of memory");
+  const bool nomem = b.nomem;
+  dx_status st = dx_comm_allgatherv(c, nomem ? NULL : b.p, nomem ? 0 : b.n, &all, off, err);
+  if (nomem) st = dx_error_set(err, DX_ERR_NOMEM, "breakage over ranks: out of memory (results)");
   dx_bytes_writer_free(&b);
   for (int r = 0; st == DX_OK && r < P; r++) {
     dx_bytes_reader rd = dx_bytes_reader_of((const char *)all + off[r], off[r + 1] - off[r]);
@@ -180,7 +178,7 @@ static dx_status share_results(dx_breakage_state *s, dx_world *w, const dx_comm 
       }
     }
   }
-  free(all), free(off);
+  free(all);
   return st;
 }
 
@@ -225,22 +223,21 @@ dx_status dx_breakage_sync_owners(dx_breakage_state *s, dx_world *w, const dx_di
   const int me = dx_comm_rank(c), P = dx_comm_size(c);
   dx_world *W = dx_dist_whole((dx_dist *)d);
   dx_bytes_writer *out = calloc((size_t)P, sizeof *out);
-  size_t *off = malloc(((size_t)P + 1) * sizeof *off);
+  size_t off[DX_DECOMP_MAX_PARTS + 1];
   void *rcv = NULL;
-  dx_status st = DX_OK;
-  if (!out || !off || !W) {
-    st = out && off ? dx_error_set(err, DX_ERR_INTERNAL, "breakage over ranks: no whole world")
-                    : dx_error_set(err, DX_ERR_NOMEM, "breakage over ranks: out of memory");
-    goto done;
-  }
+  dx_status st = !out ? dx_error_set(err, DX_ERR_NOMEM, "breakage over ranks: out of memory")
+                 : !W ? dx_error_set(err, DX_ERR_INTERNAL, "breakage over ranks: no whole world")
+                      : DX_OK;
   /* 1. each owned particle whose body another rank checks: its id to it */
-  for (size_t k = 0; k < w->p.count; k++) {
+  for (size_t k = 0; st == DX_OK && k < w->p.count; k++) {
     const int32_t slot = w->p.crack[k];
     if (!dx_dist_owns(d, k) || slot < 0) continue;
     const int32_t at = s->slot[slot].at;
     if (at != 0 && at - 1 != me) DX_BYTES_PUT_ARRAY(&out[at - 1], &w->p.id[k], 1);
   }
-  DX_GOTO(send_all(c, out, P, &rcv, off, err), done);
+  /* each exchange is agreed before the next, so a rank's failure stops all */
+  st = dx_dist_agree(c, send_all(c, out, P, &rcv, off, st, err), err);
+  if (st != DX_OK) goto done;
   /* 2. the checkers answer with the records, from their whole world */
   for (int r = 0; r < P; r++) out[r].n = 0;
   for (int r = 0; r < P && st == DX_OK; r++)
@@ -258,8 +255,8 @@ dx_status dx_breakage_sync_owners(dx_breakage_state *s, dx_world *w, const dx_di
     }
   free(rcv);
   rcv = NULL;
-  DX_GOTO(dx_dist_agree(c, st, err), done);
-  DX_GOTO(send_all(c, out, P, &rcv, off, err), done);
+  st = dx_dist_agree(c, send_all(c, out, P, &rcv, off, st, err), err);
+  if (st != DX_OK) goto done;
   /* 3. the owners' copies replaced (they stay copies: the checker is not
    * changed, and a later move sends a fresh record) */
   dx_bytes_reader r = dx_bytes_reader_of(rcv, off[P]);
@@ -273,10 +270,11 @@ dx_status dx_breakage_sync_owners(dx_breakage_state *s, dx_world *w, const dx_di
     }
     st = dx_bk_body_unpack(s, w, k, &r, err);
   }
+  st = dx_dist_agree(c, st, err);
 done:
   for (int q = 0; out && q < P; q++) dx_bytes_writer_free(&out[q]);
-  free(out), free(off), free(rcv);
-  return dx_dist_agree(c, st, err);
+  free(out), free(rcv);
+  return st;
 }
 
 bool dx_breakage_holds(const dx_breakage_state *s, const dx_world *w, size_t k, int rank) {
