@@ -725,10 +725,10 @@ DX_TEST(shear_box_run_writes_the_files_of_one_rank_and_resumes) {
  * breaks.csv and the snapshots' index byte for byte, the checkpoints
  * resumed) and its snapshots' pieces, the cracks' included; the pid of its
  * folders, 0 when it ran nothing.  Under the sanitizers (meson sets
- * ASAN_OPTIONS) the shear box case covers the driver over ranks; the BE
- * cases, minutes more there, run in the release suite. */
-static int64_t be_case(const char *const *ov, int nov) {
-  if (getenv("ASAN_OPTIONS")) {
+ * ASAN_OPTIONS) only a case that checks seldom (sanitize) runs: the others,
+ * minutes more there, are left to the release suite. */
+static int64_t be_case(const char *const *ov, int nov, bool sanitize) {
+  if (getenv("ASAN_OPTIONS") && !sanitize) {
     printf("  sanitize build: left to the release suite\n");
     return 0;
   }
@@ -745,7 +745,7 @@ static int64_t be_case(const char *const *ov, int nov) {
 DX_TEST(breakage_run_writes_the_files_of_one_rank_and_resumes) {
   /* 22 rows: the last checkpoint at the 20th */
   const char *ov[] = {"shear_box.rld_end=0.0045", "shear_box.output_rld=0.0002"};
-  clean(be_case(ov, 2));
+  clean(be_case(ov, 2, false));
 }
 
 /* A snapshot long after the last fracture stage (checks every 1000 steps):
@@ -754,7 +754,10 @@ DX_TEST(breakage_run_writes_the_files_of_one_rank_and_resumes) {
  * crack pieces are still the one-rank cracks. */
 DX_TEST(snapshot_between_fracture_stages_has_the_cracks_of_one_rank) {
   const char *ov[] = {"shear_box.rld_end=0.0045", "shear_box.output_rld=0.0002", "xfem.interval=1000"};
-  int64_t pid = be_case(ov, 3);
+  /* checks every 1000 steps: cheap enough for the sanitize build, where it
+   * covers the breakage code over ranks (the checks on their checkers, the
+   * bodies' moves and copies, the checkpoint parts with bodies) */
+  int64_t pid = be_case(ov, 3, true);
   if (pid && dx_comm_rank(comm) == 0 && dx_comm_size(comm) >= 3) {
     /* on 3 and 4 ranks this trajectory leaves bodies away from their
      * owners at the last snapshot (on 2 it does not) */
