@@ -281,14 +281,28 @@ static int same_file(const char *a, const char *b) {
   return same;
 }
 
-static char *hash_of(const char *run_json, char *buf, size_t n) {
-  FILE *f = fopen(run_json, "rb");
-  buf[0] = 0;
-  if (!f) return buf;
+/* A file's text (up to 1 MB) in a buffer the next call overwrites; NULL
+ * when it cannot be read. */
+static char *slurp_text(const char *path) {
+  FILE *f = fopen(path, "rb");
+  if (!f) return NULL;
   static char txt[1 << 20];
   size_t m = fread(txt, 1, sizeof txt - 1, f);
   fclose(f);
   txt[m] = 0;
+  return txt;
+}
+
+/* A JSON file parsed (NULL when absent or not JSON); the caller deletes it. */
+static cJSON *read_json(const char *path) {
+  const char *t = slurp_text(path);
+  return t ? cJSON_Parse(t) : NULL;
+}
+
+static char *hash_of(const char *run_json, char *buf, size_t n) {
+  const char *txt = slurp_text(run_json);
+  buf[0] = 0;
+  if (!txt) return buf;
   const char *h = strstr(txt, "\"state_hash\"");
   if (h && (h = strchr(h + 12, '"'))) snprintf(buf, n, "%.16s", h + 1);
   return buf;
@@ -335,12 +349,7 @@ static void one_and_all(const dx_scene *s, const char *const *files, size_t nfil
                   "state hash %s on one rank, %s on %d", h1, h2, dx_comm_size(comm));
     /* run.json's ranks: every rank's stages and their sums; every rank
      * reduces its resultants once a step */
-    FILE *f = fopen(b, "rb");
-    static char txt[1 << 22];
-    size_t m = f ? fread(txt, 1, sizeof txt - 1, f) : 0;
-    if (f) fclose(f);
-    txt[m] = 0;
-    cJSON *j = cJSON_Parse(txt);
+    cJSON *j = read_json(b);
     const cJSON *rk = cJSON_GetObjectItem(j, "ranks");
     const cJSON *steps = cJSON_GetObjectItem(cJSON_GetObjectItem(j, "counters"), "steps");
     DX_EXPECT(rk && cJSON_GetObjectItem(rk, "count") &&
@@ -357,16 +366,8 @@ static void one_and_all(const dx_scene *s, const char *const *files, size_t nfil
     /* breakage: each check ran on one rank (the solves over the ranks are
      * the one rank's), every rank took a share, and each body sent to a
      * new checker arrived */
-    const cJSON *bk1 = NULL;
-    cJSON *j1 = NULL;
-    if (cJSON_GetObjectItem(j, "breakage")) {
-      f = fopen(a, "rb");
-      m = f ? fread(txt, 1, sizeof txt - 1, f) : 0;
-      if (f) fclose(f);
-      txt[m] = 0;
-      j1 = cJSON_Parse(txt);
-      bk1 = cJSON_GetObjectItem(j1, "breakage");
-    }
+    cJSON *j1 = cJSON_GetObjectItem(j, "breakage") ? read_json(a) : NULL;
+    const cJSON *bk1 = cJSON_GetObjectItem(j1, "breakage");
     if (bk1) {
       double solves = 0, jobs = 0, most = 0, in = 0, out = 0;
       cJSON_ArrayForEach(e, cJSON_GetObjectItem(rk, "each")) {
@@ -558,15 +559,6 @@ static int read_into(const char *path, cells *c, const char *const *keys) {
   return 1;
 }
 
-static char *slurp_text(const char *path) {
-  FILE *f = fopen(path, "rb");
-  if (!f) return NULL;
-  static char txt[1 << 20];
-  size_t m = fread(txt, 1, sizeof txt - 1, f);
-  fclose(f);
-  txt[m] = 0;
-  return txt;
-}
 
 /* Snapshot k of kind: the one-rank folder has kind_k.vtp, the folder of P
  * ranks kind_k.pvtp naming kind_k_0.vtp .. kind_k_{P-1}.vtp in rank order
@@ -763,12 +755,7 @@ DX_TEST(snapshot_between_fracture_stages_has_the_cracks_of_one_rank) {
      * owners at the last snapshot (on 2 it does not) */
     char path[300];
     snprintf(path, sizeof path, "/tmp/dx-test-dist-%lld-all/run.json", (long long)pid);
-    FILE *f = fopen(path, "rb");
-    static char txt[1 << 22];
-    size_t m = f ? fread(txt, 1, sizeof txt - 1, f) : 0;
-    if (f) fclose(f);
-    txt[m] = 0;
-    cJSON *j = cJSON_Parse(txt);
+    cJSON *j = read_json(path);
     double synced = 0;
     const cJSON *e;
     cJSON_ArrayForEach(e, cJSON_GetObjectItem(cJSON_GetObjectItem(j, "ranks"), "each"))

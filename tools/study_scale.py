@@ -247,27 +247,31 @@ def model(a, inp):
           f"{inp['serial_broad_s_per_particle'] * 1e9:.0f} ns); "
           f"network {bw / 1e9:.1f} GB/s per rank, {lat * 1e6:.1f} us per message\n")
     Ps = [1, 2, 4, 8, 16, 32, 64, 128, 256, 512, 1000]
-    print("Strong scaling (N fixed): parallel efficiency T(1) / (P T(P)), and the step's shares\n")
-    print("| P | " + " | ".join(f"N = {N:.0e}: eff., comm %, rebuild %" for N in (1e6, 1e8)) + " |")
-    print("|---|---|---|")
-    for P in Ps:
-        cells = []
-        for N in (1e6, 1e8):
-            t1 = sum(step_time(N, 1)[:3])
-            comp, comm, rb, g = step_time(N, P)
-            t = comp + comm + rb
-            cells.append(f"{t1 / (P * t):.3f}, {100 * comm / t:.1f}, {100 * rb / t:.1f}")
-        print(f"| {P} | " + " | ".join(cells) + " |")
-    print("\nWeak scaling (N / P fixed): efficiency T(1 rank, N/P) / T(P ranks, N)\n")
-    print("| P | " + " | ".join(f"N/P = {n:.0e}: eff., ghosts per rank" for n in (1e4, 1e5)) + " |")
-    print("|---|---|---|")
-    for P in Ps:
-        cells = []
-        for n in (1e4, 1e5):
-            t1 = sum(step_time(n, 1)[:3])
-            comp, comm, rb, g = step_time(n * P, P)
-            cells.append(f"{t1 / (comp + comm + rb):.3f}, {g:.0f}")
-        print(f"| {P} | " + " | ".join(cells) + " |")
+
+    def table(title, head, sizes, cell):
+        """One row per rank count P, one cell per size: cell(size, P)."""
+        print(title + "\n")
+        print("| P | " + " | ".join(head(x) for x in sizes) + " |")
+        print("|---|" + "---|" * len(sizes))
+        for P in Ps:
+            print(f"| {P} | " + " | ".join(cell(x, P) for x in sizes) + " |")
+
+    def strong(N, P):
+        t1 = sum(step_time(N, 1)[:3])
+        comp, comm, rb, g = step_time(N, P)
+        t = comp + comm + rb
+        return f"{t1 / (P * t):.3f}, {100 * comm / t:.1f}, {100 * rb / t:.1f}"
+
+    def weak(n, P):
+        t1 = sum(step_time(n, 1)[:3])
+        comp, comm, rb, g = step_time(n * P, P)
+        return f"{t1 / (comp + comm + rb):.3f}, {g:.0f}"
+
+    table("Strong scaling (N fixed): parallel efficiency T(1) / (P T(P)), and the step's shares",
+          lambda N: f"N = {N:.0e}: eff., comm %, rebuild %", (1e6, 1e8), strong)
+    print()
+    table("Weak scaling (N / P fixed): efficiency T(1 rank, N/P) / T(P ranks, N)",
+          lambda n: f"N/P = {n:.0e}: eff., ghosts per rank", (1e4, 1e5), weak)
 
 
 def main():

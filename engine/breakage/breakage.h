@@ -195,7 +195,7 @@ bool dx_breakage_holds(const dx_breakage_state *s, const dx_world *w, size_t k, 
  * another checker and sent to one, and those it sent to rank 0 for the
  * outputs. */
 typedef struct dx_breakage_rank_stats {
-  int64_t jobs, solves, bodies_in, bodies_out, bodies_synced;
+  int64_t jobs, solves, bodies_in, bodies_out, bodies_to_owners;
 } dx_breakage_rank_stats;
 void dx_breakage_rank_stats_get(const dx_breakage_state *s, dx_breakage_rank_stats *out);
 

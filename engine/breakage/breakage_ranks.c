@@ -251,7 +251,7 @@ dx_status dx_breakage_sync_owners(dx_breakage_state *s, dx_world *w, const dx_di
       }
       DX_BYTES_PUT_ARRAY(&out[r], &id, 1);
       dx_bk_body_pack(s, W, k, &out[r]);
-      s->rk.bodies_synced++;
+      s->rk.bodies_to_owners++;
     }
   free(rcv);
   rcv = NULL;

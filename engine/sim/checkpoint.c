@@ -308,6 +308,13 @@ shared:
   return DX_OK;
 }
 
+/* The header's payload fields for payload b (nsec sections). */
+static void seal(dx_ckpt_header *h, const dx_bytes_writer *b, uint32_t nsec) {
+  h->payload_len = b->n;
+  h->checksum = dx_ckpt_fnv64(b->p, b->n);
+  h->nsections = nsec;
+}
+
 /* The header of a checkpoint of sim's state whose payload is b (nsec
  * sections). */
 static dx_status header_of(const dx_sim *sim, const dx_bytes_writer *b, uint32_t nsec,
@@ -322,9 +329,7 @@ static dx_status header_of(const dx_sim *sim, const dx_bytes_writer *b, uint32_t
                                                                                    : CLASS_ANY;
   DX_CHECK(scene_hash_class(sim->scene, cls, &h->scene_hash, err));
   h->reserved0 = cls;
-  h->payload_len = b->n;
-  h->checksum = dx_ckpt_fnv64(b->p, b->n);
-  h->nsections = nsec;
+  seal(h, b, nsec);
   return DX_OK;
 }
 
@@ -373,8 +378,9 @@ dx_status dx_checkpoint_write_ranks(const dx_sim *sim, const char *path, dx_erro
         dx_bytes_put_u64(&b, pi->checksum);
       }
       dx_ckpt_sec_end(&b, at);
-      st = b.nomem ? dx_error_set(err, DX_ERR_NOMEM, "out of memory (checkpoint manifest)")
-                   : header_of(sim, &b, nsec, &h, err);
+      /* the parts' header, scene hash and class, with the manifest's payload */
+      if (b.nomem) st = dx_error_set(err, DX_ERR_NOMEM, "out of memory (checkpoint manifest)");
+      else seal(&h, &b, nsec);
     }
     if (st == DX_OK) st = dx_ckpt_write_file(path, &h, b.p, b.n, err);
     /* 3. the older generations' parts are no longer named */

@@ -703,7 +703,7 @@ static dx_status rank_counters(driver *d, cJSON **out, dx_error *err) {
         cJSON_AddNumberToObject(e, "fracture_solves", (double)rr->bk.solves);
         cJSON_AddNumberToObject(e, "bodies_received", (double)rr->bk.bodies_in);
         cJSON_AddNumberToObject(e, "bodies_sent", (double)rr->bk.bodies_out);
-        cJSON_AddNumberToObject(e, "bodies_to_owners", (double)rr->bk.bodies_synced);
+        cJSON_AddNumberToObject(e, "bodies_to_owners", (double)rr->bk.bodies_to_owners);
       }
       cJSON *sa = cJSON_AddArrayToObject(e, "stages");
       for (int k = 0; k < rr->nstage && k < DX_PROFILE_MAX; k++) {
