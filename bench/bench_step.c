@@ -173,7 +173,7 @@ static dx_scene *make_pyramid(long rows) {
 /* One rank's counters over the timed steps, gathered on rank 0. */
 typedef struct rank_row {
   int64_t owned, ghosts, contacts, computed, step_bytes, migrated, migrated_timed, rebuilds,
-      rebuilds_timed, rebalances, rebalances_timed, rebuild_bytes_timed;
+      rebuilds_timed, light_timed, rebalances, rebalances_timed, rebuild_bytes_timed;
   double comm_s, step_s, imbalance;
   char stages[240]; /* the local world's stage seconds over the timed steps */
 } rank_row;
@@ -238,7 +238,7 @@ static int bench_step_ranks(long n, int steps, int warmup, int reps, int threads
     dx_dist_stats_get(d, &st1);
     rank_row me = {st1.owned, st1.ghosts, st1.contacts, st1.computed, st1.step_bytes,
                    st1.migrated, st1.migrated - st0.migrated, st1.rebuilds,
-                   st1.rebuilds - st0.rebuilds, st1.rebalances, st1.rebalances - st0.rebalances,
+                   st1.rebuilds - st0.rebuilds, st1.light_rebuilds - st0.light_rebuilds, st1.rebalances, st1.rebalances - st0.rebalances,
                    st1.rebuild_bytes - st0.rebuild_bytes, st1.comm_s - st0.comm_s, el,
                    st1.imbalance, ""};
     const dx_profile *pf = &dx_dist_local(d)->prof;
@@ -266,15 +266,16 @@ static int bench_step_ranks(long n, int steps, int warmup, int reps, int threads
      * sends each step now; comm_share the rank's seconds in exchanges and
      * reductions over its own time in the timed steps */
     printf("rank,owned,ghosts,contacts,computed,step_bytes,bytes_per_ghost,comm_s,step_s,"
-           "comm_share,rebuilds_timed,rebuild_bytes_timed,migrated_timed,migrated_total,"
+           "comm_share,rebuilds_timed,light_rebuilds_timed,rebuild_bytes_timed,migrated_timed,migrated_total,"
            "rebalances,rebalances_timed,imbalance,stage_s\n");
     for (int q = 0; q < size; q++) {
       const rank_row *o = &all[q];
-      printf("%d,%lld,%lld,%lld,%lld,%lld,%.1f,%.4f,%.4f,%.4f,%lld,%lld,%lld,%lld,%lld,%lld,%.4f,%s\n", q,
+      printf("%d,%lld,%lld,%lld,%lld,%lld,%.1f,%.4f,%.4f,%.4f,%lld,%lld,%lld,%lld,%lld,%lld,%lld,%.4f,%s\n", q,
              (long long)o->owned, (long long)o->ghosts, (long long)o->contacts,
              (long long)o->computed, (long long)o->step_bytes,
              o->ghosts ? (double)o->step_bytes / (double)o->ghosts : 0.0, o->comm_s, o->step_s,
              o->step_s > 0 ? o->comm_s / o->step_s : 0.0, (long long)o->rebuilds_timed,
+             (long long)o->light_timed,
              (long long)o->rebuild_bytes_timed, (long long)o->migrated_timed,
              (long long)o->migrated, (long long)o->rebalances, (long long)o->rebalances_timed,
              o->imbalance, o->stages);

@@ -3,6 +3,7 @@
  * tests/mpi/run.sh):
  * every case compares against the same scene stepped in one world on each
  * rank, bit for bit, and checks that the exchanges it relies on happened. */
+#include <math.h>
 #include <omp.h>
 #include <stdlib.h>
 #include <string.h>
@@ -74,11 +75,12 @@ static uint64_t dist_hash(const dx_scene *s, int64_t n, uint64_t *mid, dx_dist_s
   dist_ngroups = w->ngroups;
   for (int g = 0; g < w->ngroups; g++)
     dist_groups[g][0] = w->groups[g].force[0], dist_groups[g][1] = w->groups[g].force[1];
-  int64_t v[6] = {st.owned, st.ghosts, st.rebuilds, st.rebalances, st.migrated, st.step_bytes};
-  DX_EXPECT(dx_comm_allreduce_i64(comm, v, 6, DX_COMM_SUM, &e) == DX_OK);
+  int64_t v[7] = {st.owned, st.ghosts, st.rebuilds, st.rebalances, st.migrated, st.step_bytes,
+                  st.light_rebuilds};
+  DX_EXPECT(dx_comm_allreduce_i64(comm, v, 7, DX_COMM_SUM, &e) == DX_OK);
   memset(sum, 0, sizeof *sum);
   sum->owned = v[0], sum->ghosts = v[1], sum->rebuilds = v[2], sum->rebalances = v[3];
-  sum->migrated = v[4], sum->step_bytes = v[5];
+  sum->migrated = v[4], sum->step_bytes = v[5], sum->light_rebuilds = v[6];
   dx_dist_destroy(d);
   return h;
 }
@@ -150,6 +152,12 @@ DX_TEST(settling_assembly_same_hash_threads) {
     dx_dist_stats sum;
     same_as_serial(s, 3000, &sum);
     DX_EXPECT(sum.rebuilds > 0);
+    /* over ranks both kinds of rebuild happen: light ones (the particles
+     * within the ghost margin of where the ghosts were chosen) and full
+     * ones, with the same trajectory as one world */
+    if (dx_comm_size(comm) > 1)
+      DX_EXPECT_MSG(sum.light_rebuilds > 0 && sum.light_rebuilds < sum.rebuilds,
+                    "%lld light rebuilds of %lld", (long long)sum.light_rebuilds, (long long)sum.rebuilds);
     fx_scene_free(s);
   }
   omp_set_num_threads(1);
@@ -186,6 +194,71 @@ DX_TEST(drifting_cloud_migrates_and_rebalances) {
     DX_EXPECT_MSG(sum.rebalances > dx_comm_size(comm), "%lld decompositions on %d ranks",
                   (long long)sum.rebalances, dx_comm_size(comm));
   }
+  fx_scene_free(s);
+}
+
+/* The XFEM part of the cost counts (dx_dist_set_xfem_dofs): apart, still
+ * rectangles (no contacts: each costs 1), the left half given bodies of 400
+ * DOFs checked every 20 steps (each weighs 400 DX_DIST_DOF_COST / 20): the next rebuild's
+ * decomposition balances the weighted cost, so the ranks' particle counts
+ * differ (a cut through the middle of the unweighted counts would leave
+ * the weighted imbalance near 2). */
+DX_TEST(xfem_dofs_weigh_in_the_decomposition) {
+  const int P = dx_comm_size(comm);
+  if (P < 2) {
+    printf("  one rank: nothing to decompose\n");
+    return;
+  }
+  dx_scene *s = fx_scene();
+  for (int i = 0; i < 8; i++)
+    for (int j = 0; j < 24; j++) {
+      /* rows shifted by 3 cm each: no two centroids share an x, so a cut
+       * can fall between any two particles */
+      const double x0 = 0.5 * j + 0.03 * i;
+      fx_rect(s, x0, 0.5 * i, x0 + 0.3, 0.5 * i + 0.3);
+    }
+  s->gravity[0] = s->gravity[1] = 0;
+  s->duration = 0;
+  dx_error e = {0};
+  dx_dist *d = NULL;
+  if (dx_dist_create(comm, s, &d, &e) != DX_OK) {
+    dx_test_fail(__FILE__, __LINE__, "dist: %s", e.message);
+    fx_scene_free(s);
+    return;
+  }
+  /* the left half by id, from a whole world every rank makes alike */
+  dx_world *w = NULL;
+  DX_EXPECT(dx_world_create(s, &w, &e) == DX_OK);
+  const size_t n = w ? w->p.count : 0;
+  int32_t *id = malloc((n + 1) * sizeof *id), *dofs = malloc((n + 1) * sizeof *dofs);
+  size_t nh = 0;
+  for (size_t k = 0; k < n; k++)
+    if (w->p.x[k] < 6.0) id[nh] = w->p.id[k], dofs[nh++] = 400;
+  DX_EXPECT(nh == n / 2);
+  DX_EXPECT(dx_dist_set_xfem_dofs(d, id, dofs, nh, 20, &e) == DX_OK);
+  DX_EXPECT(dx_dist_xfem_weight(d, id[0]) == (int64_t)ceil(400 * DX_DIST_DOF_COST / 20));
+  DX_EXPECT(dx_dist_xfem_weight(d, w->p.id[n - 1]) == 0);
+  DX_EXPECT(dx_dist_rebuild_now(d, dx_dist_local(d), &e) == DX_OK);
+  dx_dist_stats st;
+  dx_dist_stats_get(d, &st);
+  /* each rank's weighted cost, and its particles */
+  int64_t cost = 0;
+  const dx_world *l = dx_dist_local(d);
+  for (size_t k = 0; k < l->p.count; k++)
+    if (dx_dist_owns(d, k)) cost += 1 + dx_dist_xfem_weight(d, l->p.id[k]);
+  int64_t mx[2] = {cost, st.owned}, mn[2] = {-cost, -st.owned}, tot[1] = {cost};
+  DX_EXPECT(dx_comm_allreduce_i64(comm, mx, 2, DX_COMM_MAX, &e) == DX_OK);
+  DX_EXPECT(dx_comm_allreduce_i64(comm, mn, 2, DX_COMM_MAX, &e) == DX_OK);
+  DX_EXPECT(dx_comm_allreduce_i64(comm, tot, 1, DX_COMM_SUM, &e) == DX_OK);
+  /* the weighted costs balanced as the threshold asks; the counts not */
+  DX_EXPECT_MSG((double)mx[0] <= DX_DIST_REBALANCE * (double)tot[0] / P,
+                "heaviest part %lld of a mean %.1f", (long long)mx[0], (double)tot[0] / P);
+  DX_EXPECT_MSG(mx[1] >= 2 * -mn[1], "particles per rank %lld to %lld", (long long)-mn[1],
+                (long long)mx[1]);
+  DX_EXPECT(st.imbalance <= DX_DIST_REBALANCE);
+  free(id), free(dofs);
+  dx_world_destroy(w);
+  dx_dist_destroy(d);
   fx_scene_free(s);
 }
 
@@ -373,6 +446,9 @@ static void one_and_all(const dx_scene *s, const char *const *files, size_t nfil
       cJSON_ArrayForEach(e, cJSON_GetObjectItem(rk, "each")) {
         double n = cJSON_GetObjectItem(e, "fracture_jobs")->valuedouble;
         solves += cJSON_GetObjectItem(e, "fracture_solves")->valuedouble;
+        /* every rank that checked weighed its bodies (the decomposition's
+         * XFEM cost counts) */
+        if (n > 0) DX_EXPECT(cJSON_GetObjectItem(e, "fracture_dofs")->valuedouble >= 2 * n);
         in += cJSON_GetObjectItem(e, "bodies_received")->valuedouble;
         out += cJSON_GetObjectItem(e, "bodies_sent")->valuedouble;
         jobs += n;

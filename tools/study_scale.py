@@ -14,6 +14,13 @@ repetition (median and range), each rank's ghosts, bytes sent per step and
 communication share, and the state hashes (the 2-rank run's must equal the
 1-rank runs').
 
+XFEM weight (docs/scale-out.md, "Decomposition"):
+  tools/study_scale.py --dof-cost RESULTS/run.json
+reads a breakage run over ranks and prints, per rank, the seconds of the
+fracture stage per DOF checked (fracture_dofs) against the seconds of the
+rest of the step per contact-step: the ratio is what DX_DIST_DOF_COST
+(engine/par/dist.h) weighs a DOF with.
+
 Model:
   tools/study_scale.py --model [--json build/study_scale.json] [--bw 12.5e9]
                        [--lat 1.5e-6] [...]
@@ -274,6 +281,31 @@ def model(a, inp):
           lambda n: f"N/P = {n:.0e}: eff., ghosts per rank", (1e4, 1e5), weak)
 
 
+def dof_cost(path):
+    """The XFEM weight's measure: per rank, (fracture s / DOFs checked) over
+    (the other stages' s / (contacts x steps))."""
+    with open(path) as f:
+        r = json.load(f)
+    steps = r["counters"]["steps_this_invocation"]
+    print("| rank | DOFs checked | fracture s | s per DOF | contacts | other stages s | s per contact-step | ratio |")
+    print("|---|---|---|---|---|---|---|---|")
+    ratios = []
+    for e in r["ranks"]["each"]:
+        st = {x["name"]: x["seconds"] for x in e["stages"]}
+        frac = st.pop("fracture", 0.0)
+        other = sum(st.values())
+        dofs = e.get("fracture_dofs", 0)
+        if not dofs or not e["contacts"]:
+            continue
+        per_dof = frac / dofs
+        per_cs = other / (e["contacts"] * steps)
+        ratios.append(per_dof / per_cs)
+        print(f"| {e['rank']} | {dofs:.0f} | {frac:.2f} | {per_dof:.3g} | {e['contacts']:.0f} | {other:.2f} "
+              f"| {per_cs:.3g} | {per_dof / per_cs:.1f} |")
+    if ratios:
+        print(f"\nmedian ratio {statistics.median(ratios):.1f} (DX_DIST_DOF_COST in engine/par/dist.h)")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--n", type=int, default=1000000)
@@ -290,7 +322,12 @@ def main():
     ap.add_argument("--bw", type=float, default=12.5e9 / 16,
                     help="network bytes/s per rank (default: HDR100, 12.5 GB/s a node, 16 ranks a node)")
     ap.add_argument("--lat", type=float, default=2e-6, help="seconds per message (default 2 us)")
+    ap.add_argument("--dof-cost", metavar="RUN_JSON",
+                    help="the XFEM weight's measure from a breakage run over ranks")
     a = ap.parse_args()
+    if a.dof_cost:
+        dof_cost(a.dof_cost)
+        return
     if a.model:
         if os.path.exists(a.json) and not a.doc_inputs:
             with open(a.json) as f:

@@ -468,6 +468,9 @@ void dx_bk_check(dx_breakage_state *s, const dx_world *w, size_t nj, const uint8
     if (!*b) j->st = make_body(w, j->k, b, &j->err);
     if (j->st == DX_OK) j->st = check_one(w, *b, s->workers[omp_get_thread_num()], j, &j->err);
     if (j->st == DX_OK) j->has_cracks = (*b)->ncrack > 0;
+    /* the decomposition's XFEM weight over ranks (dx_dist_set_xfem_dofs):
+     * the enriched count once the enrichment is built, the nodes' before */
+    j->ndof = !*b ? 0 : (*b)->enr_valid ? (*b)->ndof : (*b)->mesh ? 2 * (*b)->mesh->nn : 0;
     /* a body rebuilt on this rank (breakage_ranks.c) factors at its first
      * solve where the original would have reused its factor */
     if (j->solves && s->slot[slot].owed) {

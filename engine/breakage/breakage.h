@@ -177,8 +177,9 @@ int dx_breakage_lump(const double *px, const double *py, int n, const double *qx
  * state are the one-world ones. */
 typedef struct dx_dist dx_dist;
 /* The fracture stage of dx_breakage_stage over the ranks of d, on w, the
- * whole world (the same on every rank).  Collective. */
-dx_status dx_breakage_stage_ranks(dx_breakage_state *s, dx_world *w, const dx_dist *d,
+ * whole world (the same on every rank); it hands d its checks' DOF counts
+ * for the decomposition's cost counts (dx_dist_set_xfem_dofs).  Collective. */
+dx_status dx_breakage_stage_ranks(dx_breakage_state *s, dx_world *w, dx_dist *d,
                                   dx_error *err);
 /* On each rank, a current copy of the body of every particle it owns in w
  * (its share) that another rank checks, from that checker (the crack lines
@@ -191,11 +192,12 @@ dx_status dx_breakage_sync_owners(dx_breakage_state *s, dx_world *w, const dx_di
  * crack pieces of a snapshot). */
 bool dx_breakage_holds(const dx_breakage_state *s, const dx_world *w, size_t k, int rank);
 /* This rank's share of the fracture stages over ranks (run.json ranks.each):
- * the jobs it checked and their solves, the bodies it received from
- * another checker and sent to one, and those it sent to rank 0 for the
- * outputs. */
+ * the jobs it checked, their solves and their bodies' DOFs (summed over
+ * the checks: the work the decomposition weighs), the bodies it received
+ * from another checker and sent to one, and those it sent to rank 0 for
+ * the outputs. */
 typedef struct dx_breakage_rank_stats {
-  int64_t jobs, solves, bodies_in, bodies_out, bodies_to_owners;
+  int64_t jobs, solves, dofs, bodies_in, bodies_out, bodies_to_owners;
 } dx_breakage_rank_stats;
 void dx_breakage_rank_stats_get(const dx_breakage_state *s, dx_breakage_rank_stats *out);
 

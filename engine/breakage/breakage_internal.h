@@ -27,6 +27,7 @@ typedef struct dx_bk_job {
   bool has_cracks;         /* the body holds a crack after the check */
   double p0[2], p1[2];
   int nloads, solves, factors, inits, growths, junctions, runouts;
+  int32_t ndof;            /* its body's degrees of freedom after the check (0: no body) */
 } dx_bk_job;
 
 /* Where a body slot's body is current over MPI ranks (breakage_ranks.c):

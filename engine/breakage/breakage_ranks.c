@@ -26,7 +26,7 @@
  * check, its message, and for a through crack, the body's record. */
 typedef struct job_rec {
   int32_t q, st;
-  int32_t nloads, solves, factors, inits, growths, junctions, runouts;
+  int32_t nloads, solves, factors, inits, growths, junctions, runouts, ndof;
   uint8_t screened, checked, through, skipped, flawed, has_cracks, pad[2];
   double p0[2], p1[2];
 } job_rec;
@@ -114,7 +114,7 @@ static dx_status share_results(dx_breakage_state *s, dx_world *w, const dx_comm 
     if (!mine[q]) continue;
     const dx_bk_job *j = &s->jobs[q];
     job_rec e = {(int32_t)q, (int32_t)j->st, j->nloads, j->solves, j->factors, j->inits,
-                 j->growths, j->junctions, j->runouts, j->screened, j->checked, j->through,
+                 j->growths, j->junctions, j->runouts, j->ndof, j->screened, j->checked, j->through,
                  j->skipped, j->flawed, j->has_cracks, {0, 0}, {j->p0[0], j->p0[1]},
                  {j->p1[0], j->p1[1]}};
     dx_bytes_put(&b, &e, sizeof e);
@@ -149,6 +149,7 @@ static dx_status share_results(dx_breakage_state *s, dx_world *w, const dx_comm 
       if (r != me) {
         j->st = (dx_status)e.st, j->nloads = e.nloads, j->solves = e.solves, j->factors = e.factors;
         j->inits = e.inits, j->growths = e.growths, j->junctions = e.junctions, j->runouts = e.runouts;
+        j->ndof = e.ndof;
         j->screened = e.screened, j->checked = e.checked, j->through = e.through;
         j->skipped = e.skipped, j->flawed = e.flawed, j->has_cracks = e.has_cracks;
         memcpy(j->p0, e.p0, sizeof j->p0), memcpy(j->p1, e.p1, sizeof j->p1);
@@ -182,7 +183,20 @@ static dx_status share_results(dx_breakage_state *s, dx_world *w, const dx_comm 
   return st;
 }
 
-dx_status dx_breakage_stage_ranks(dx_breakage_state *s, dx_world *w, const dx_dist *d,
+/* The decomposition's XFEM weights from the stage's results (the same on
+ * every rank): each job's particle, by its id before the splits, and its
+ * body's DOFs. */
+static dx_status hand_weights(const dx_breakage_state *s, const dx_world *w, dx_dist *d, size_t nj,
+                              dx_error *err) {
+  int32_t *id = malloc((nj + 1) * sizeof *id), *dofs = malloc((nj + 1) * sizeof *dofs);
+  dx_status st = id && dofs ? DX_OK : dx_error_set(err, DX_ERR_NOMEM, "breakage over ranks: out of memory");
+  for (size_t q = 0; st == DX_OK && q < nj; q++) id[q] = w->p.id[s->jobs[q].k], dofs[q] = s->jobs[q].ndof;
+  if (st == DX_OK) st = dx_dist_set_xfem_dofs(d, id, dofs, nj, w->scene->breakage.interval, err);
+  free(id), free(dofs);
+  return st;
+}
+
+dx_status dx_breakage_stage_ranks(dx_breakage_state *s, dx_world *w, dx_dist *d,
                                   dx_error *err) {
   if (!s) return DX_OK;
   s->nevents = 0;
@@ -207,8 +221,11 @@ dx_status dx_breakage_stage_ranks(dx_breakage_state *s, dx_world *w, const dx_di
   DX_GOTO(dx_dist_agree(c, st, err), done);
   dx_bk_check(s, w, nj, mine);
   for (size_t q = 0; q < nj; q++)
-    if (mine[q]) s->rk.jobs++, s->rk.solves += s->jobs[q].solves;
+    if (mine[q]) s->rk.jobs++, s->rk.solves += s->jobs[q].solves, s->rk.dofs += s->jobs[q].ndof;
   st = share_results(s, w, c, mine, nj, err);
+  DX_GOTO(dx_dist_agree(c, st, err), done);
+  /* the same arrays on every rank: no agreement needed beyond the next one */
+  st = hand_weights(s, w, d, nj, err);
   DX_GOTO(dx_dist_agree(c, st, err), done);
   st = dx_bk_apply(s, w, nj, err);
 done:

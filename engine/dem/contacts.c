@@ -224,25 +224,40 @@ dx_status dx_contacts_rebuild(dx_world *w, dx_error *err) {
     return dx_error_set(err, DX_ERR_NOMEM, "out of memory merging %zu contacts", nn);
   }
   bool sorted = true, flips = false;
+  /* descents: where the key order breaks; cut: the last one */
+  size_t descents = 0, cut = 0;
+  uint64_t prev = 0;
   for (size_t a = 0; a < no; a++) {
-    bool f, f0;
+    bool f;
     uint64_t key = old_key(w, a, &f);
     flips |= f;
-    if (a > 0 && key <= old_key(w, a - 1, &f0)) sorted = false;
+    if (a > 0 && key <= prev) sorted = false, descents++, cut = a;
+    prev = key;
   }
   dx_keyed *ol = NULL;
   if (!sorted) {
-    ol = malloc((no + 1) * sizeof *ol);
+    ol = malloc((2 * no + 1) * sizeof *ol);
     if (!ol) {
       free(src), free(tmp);
       return dx_error_set(err, DX_ERR_NOMEM, "out of memory merging %zu contacts", nn);
     }
+    dx_keyed *kv = descents == 1 ? ol + no : ol;
     for (size_t a = 0; a < no; a++) {
       bool f;
-      ol[a].key = old_key(w, a, &f);
-      ol[a].k = (int32_t)a;
+      kv[a].key = old_key(w, a, &f);
+      kv[a].k = (int32_t)a;
     }
-    qsort(ol, no, sizeof *ol, dx_keyed_cmp);
+    if (descents == 1) {
+      /* two runs in key order (a distributed world's list: its own contacts,
+       * then those another rank computes, engine/par/dist.c): merged in one
+       * pass, where a qsort of 1.5 M keys took 0.2 s of a rebuild */
+      size_t x = 0, y = cut, o = 0;
+      while (x < cut && y < no) ol[o++] = kv[y].key < kv[x].key ? kv[y++] : kv[x++];
+      while (x < cut) ol[o++] = kv[x++];
+      while (y < no) ol[o++] = kv[y++];
+    } else {
+      qsort(ol, no, sizeof *ol, dx_keyed_cmp);
+    }
   }
   size_t a = 0;
   for (size_t k = 0; k < nn; k++) {

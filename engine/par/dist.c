@@ -81,6 +81,16 @@ struct dx_dist {
   size_t pool_cap;
   struct pview *pv, *pv_scratch; /* the records parsed, and sort_views' scratch */
   size_t pv_cap, pv_scratch_cap;
+  /* the light rebuild (light_rebuild): the poses each local slot's ghost
+   * box was computed at (3 per slot: x, y, theta), the local count then,
+   * and where each owned slot went as a ghost (make_plan's lists, by slot) */
+  double *gref;
+  size_t gref_cap, layout_n;
+  int32_t *gdo, *gd;
+  size_t gd_cap;
+  int light_ok;
+  int64_t *xw;          /* per particle id: its XFEM weight (dx_dist_set_xfem_dofs) */
+  size_t xw_n;
   dx_dist_stats st;
 };
 
@@ -169,7 +179,9 @@ static hrec hist_of(const dx_world *w, size_t m) {
   return h;
 }
 
-/* The vertex box of a record, inflated by half the skin and a margin for
+/* The vertex box of a record, inflated by half the skin, the ghost margin
+ * (DX_DIST_GHOST_MARGIN skins: a light rebuild finds candidates among
+ * particles that moved up to that far since these boxes) and a margin for
  * the rounding of this transform against the kernel's (the test only
  * needs to be conservative: a ghost too many costs memory, one too few a
  * missed contact). */
@@ -187,7 +199,7 @@ static void record_box(const pview *v, double skin, int at_ref, double box[4]) {
     double x = x0r + c * lx - s * ly, y = y0r + s * lx + c * ly;
     x0 = fmin(x0, x), x1 = fmax(x1, x), y0 = fmin(y0, y), y1 = fmax(y1, y);
   }
-  const double h = 0.5 * skin + 1e-9 * (1 + v->r.s[PS_R]);
+  const double h = (0.5 + DX_DIST_GHOST_MARGIN) * skin + 1e-9 * (1 + v->r.s[PS_R]);
   box[0] = x0 - h, box[1] = y0 - h, box[2] = x1 + h, box[3] = y1 + h;
 }
 
@@ -327,6 +339,21 @@ static dx_status make_plan(dx_dist *d, const int32_t *gdest_off, const int32_t *
     if (d->owner[c->i[k]] != me && d->owner[c->j[k]] == me) sel[m++] = (int32_t)k;
   DX_GOTO(dx_contacts_select(w, sel, m, err), done);
   d->nmine = nmine;
+  if (gdest_off != d->gdo) {
+    /* kept for the light rebuilds, which keep the slots and the ghosts */
+    const size_t need = n + 1 + (size_t)gdest_off[n];
+    if (need > d->gd_cap) {
+      int32_t *g = realloc(d->gdo, need * sizeof *g);
+      if (!g) {
+        st = dx_error_set(err, DX_ERR_NOMEM, "out of memory (ghost lists)");
+        goto done;
+      }
+      d->gdo = g, d->gd_cap = need;
+    }
+    memcpy(d->gdo, gdest_off, (n + 1) * sizeof *gdest_off);
+    d->gd = d->gdo + n + 1;
+    if (gdest_off[n]) memcpy(d->gd, gdest, (size_t)gdest_off[n] * sizeof *gdest);
+  }
   DX_GOTO(dx_world_incidence_by_partner(w, err), done);
   /* neighbours: every rank with traffic either way */
   free_plan(d);
@@ -454,9 +481,31 @@ static dx_status exchange(dx_dist *d, dx_bytes_writer *wr, void **rcv, size_t *o
   return st;
 }
 
-/* Each owned particle's cost count: 1 + its candidate contacts. */
-static int64_t cost_of(const dx_world *w, size_t k) {
-  return 1 + (int64_t)(w->inc_off[k + 1] - w->inc_off[k]);
+int64_t dx_dist_xfem_weight(const dx_dist *d, int32_t id) {
+  return id >= 0 && (size_t)id < d->xw_n ? d->xw[id] : 0;
+}
+
+dx_status dx_dist_set_xfem_dofs(dx_dist *d, const int32_t *id, const int32_t *dofs, size_t n,
+                                int interval, dx_error *err) {
+  int32_t top = -1;
+  for (size_t q = 0; q < n; q++) top = id[q] > top ? id[q] : top;
+  const size_t need = (size_t)top + 1;
+  if (need > d->xw_n) {
+    int64_t *x = realloc(d->xw, need * sizeof *x);
+    if (!x) return dx_error_set(err, DX_ERR_NOMEM, "out of memory (XFEM weights of %zu ids)", need);
+    d->xw = x, d->xw_n = need;
+  }
+  if (d->xw_n) memset(d->xw, 0, d->xw_n * sizeof *d->xw);
+  const double per = DX_DIST_DOF_COST / (interval > 0 ? interval : 1);
+  for (size_t q = 0; q < n; q++)
+    if (id[q] >= 0 && dofs[q] > 0) d->xw[id[q]] = (int64_t)ceil(dofs[q] * per);
+  return DX_OK;
+}
+
+/* Each owned particle's cost count: 1 + its candidate contacts + its XFEM
+ * weight (breakage over ranks: the checks run on the owner's rank). */
+static int64_t cost_of(const dx_dist *d, const dx_world *w, size_t k) {
+  return 1 + (int64_t)(w->inc_off[k + 1] - w->inc_off[k]) + dx_dist_xfem_weight(d, w->p.id[k]);
 }
 
 static dx_status decompose(dx_dist *d, dx_error *err) {
@@ -469,7 +518,7 @@ static dx_status decompose(dx_dist *d, dx_error *err) {
   if (!x || !y || !c) st = dx_error_set(err, DX_ERR_NOMEM, "out of memory (decomposition)");
   size_t m = 0;
   for (size_t k = 0; st == DX_OK && k < w->p.count; k++)
-    if (d->owner[k] == d->me) x[m] = w->p.x[k], y[m] = w->p.y[k], c[m++] = cost_of(w, k);
+    if (d->owner[k] == d->me) x[m] = w->p.x[k], y[m] = w->p.y[k], c[m++] = cost_of(d, w, k);
   double t0 = now_s();
   double imb = INFINITY;
   if (st == DX_OK && d->dec.nparts == d->P)
@@ -579,6 +628,27 @@ static dx_status contacts_from_pool(dx_dist *d, hrec *pool, size_t npool, int ke
   if (!keep) return dx_contacts_rebuild(w, err);
   DX_CHECK(dx_world_sort_ids(w, err));
   return dx_world_incidence(w, err);
+}
+
+/* After a layout (the slots, the ghosts): the poses its ghost boxes were
+ * computed at (at_ref: the rebuild reference poses), from which the light
+ * rebuilds measure how far the particles moved. */
+static dx_status mark_layout(dx_dist *d, int at_ref, dx_error *err) {
+  const dx_world *w = d->w;
+  const size_t n = w->p.count;
+  if (3 * n + 3 > d->gref_cap) {
+    double *g = realloc(d->gref, (3 * n + 3) * sizeof *g);
+    if (!g) return dx_error_set(err, DX_ERR_NOMEM, "out of memory (ghost reference poses)");
+    d->gref = g, d->gref_cap = 3 * n + 3;
+  }
+  const double *x = at_ref ? w->bx0 : w->p.x, *y = at_ref ? w->by0 : w->p.y;
+  const double *th = at_ref ? w->bth0 : w->p.theta;
+  for (size_t k = 0; k < n; k++) {
+    d->gref[3 * k] = x[k], d->gref[3 * k + 1] = y[k], d->gref[3 * k + 2] = th[k];
+  }
+  d->layout_n = n;
+  d->light_ok = 1;
+  return DX_OK;
 }
 
 /* The distributed rebuild (collective): decomposition if unbalanced,
@@ -777,6 +847,7 @@ static dx_status redistribute(dx_dist *d, int keep, dx_error *err) {
   }
   free(grcv);
   d->mine = mine;
+  if (st == DX_OK) st = mark_layout(d, keep, err);
   if (st != DX_OK) goto done;
   {
     /* gdest_off by final slot: owned slots take their lists in order */
@@ -899,6 +970,7 @@ dx_status dx_dist_layout_from_whole(dx_dist *d, dx_error *err) {
   }
   free(el), free(eo);
   DX_GOTO(lay_out(d, loc, nloc, err), done);
+  DX_GOTO(mark_layout(d, 1, err), done);
   {
     /* the destinations by local slot (slots and records both in id order) */
     int32_t *o3 = calloc(w->p.count + 2, sizeof *o3);
@@ -1059,14 +1131,52 @@ static dx_status agree(dx_dist *d, dx_status mine, dx_error *err) {
   return dx_dist_agree(d->comm, mine, err);
 }
 
+/* Whether this rank's layout still holds every ghost a contact rebuild
+ * needs now: no owned particle's vertices moved more than the ghost margin
+ * since the ghost boxes were computed (|dc| + R |dtheta| bounds a vertex's
+ * move), and no particle came or went.  The ghosts' own moves are their
+ * owners' to measure (the decision is a MAX over the ranks). */
+static int layout_holds(const dx_dist *d) {
+  const dx_world *w = d->w;
+  const dx_particles *p = &w->p;
+  if (!d->light_ok || p->count != d->layout_n) return 0;
+  const double lim = DX_DIST_GHOST_MARGIN * w->skin;
+  const double *g = d->gref;
+  int far = 0;
+  for (size_t k = 0; k < p->count && !far; k++) {
+    if (d->owner[k] != d->me) continue;
+    double m = hypot(p->x[k] - g[3 * k], p->y[k] - g[3 * k + 1]) + p->radius[k] * fabs(p->theta[k] - g[3 * k + 2]);
+    far = m > lim;
+  }
+  return !far;
+}
+
+/* The light rebuild (collective through the plan's count check): the
+ * slots, owners and ghosts stay; the local world's contact rebuild finds
+ * the candidates, which by the ghost margin are every pair with an owned
+ * particle, and the plan's contact lists follow.  What it saves against
+ * redistribute: the records of every staying particle, the history pool,
+ * the new layout, the new BVH (the slots did not change, so the broad
+ * phase refits as one world's does) and the narrow phase's memory. */
+static dx_status light_rebuild(dx_dist *d, dx_error *err) {
+  dx_world *w = d->w;
+  if (w->broad) dx_broad_set_update(w->broad, DX_BROAD_AUTO);
+  DX_CHECK(dx_contacts_rebuild(w, err));
+  DX_CHECK(make_plan(d, d->gdo, d->gd, err));
+  d->st.rebuilds++, d->st.light_rebuilds++;
+  return DX_OK;
+}
+
 static dx_status step_once(dx_dist *d, dx_error *err) {
   dx_world *w = d->w;
   dx_world_step_transform(w);
-  int64_t stale = dx_contacts_stale(w);
+  /* [0]: a rebuild is due; [1]: some rank's layout no longer holds */
+  int64_t due[2] = {dx_contacts_stale(w), 0};
+  if (due[0]) due[1] = !layout_holds(d);
   double t0 = now_s();
-  DX_CHECK(dx_comm_allreduce_i64(d->comm, &stale, 1, DX_COMM_MAX, err));
+  DX_CHECK(dx_comm_allreduce_i64(d->comm, due, 2, DX_COMM_MAX, err));
   d->st.comm_s += now_s() - t0;
-  if (stale) DX_TIMED(&w->prof, "rebuild", DX_CHECK(redistribute(d, 0, err)));
+  if (due[0]) DX_TIMED(&w->prof, "rebuild", DX_CHECK(due[1] ? redistribute(d, 0, err) : light_rebuild(d, err)));
   dx_world_step_contacts(w, d->nmine);
   DX_CHECK(exchange_step(d, 0, err));
   dx_world_step_resultants(w);
@@ -1177,7 +1287,7 @@ void dx_dist_destroy(dx_dist *d) {
   free_plan(d);
   free(d->owner), free(d->sbuf), free(d->rbuf), free(d->wbuf), free(d->kv), free(d->kv2);
   dx_bytes_writer_free(&d->mine);
-  free(d->pool), free(d->pv), free(d->pv_scratch);
+  free(d->pool), free(d->pv), free(d->pv_scratch), free(d->xw), free(d->gref), free(d->gdo);
   free(d);
 }
 

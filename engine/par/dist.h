@@ -17,7 +17,8 @@
  * At each contact rebuild (when any particle on any rank moved half the
  * skin) particles migrate to the owner of their centroid's part, with the
  * contact history they carry; the ghosts are sent again; the decomposition
- * is rebuilt from the particles' cost counts (1 + candidate contacts) when
+ * is rebuilt from the particles' cost counts (1 + candidate contacts + the
+ * XFEM weight of dx_dist_set_xfem_dofs) when
  * its imbalance passes DX_DIST_REBALANCE and grew by DX_DIST_REGROW since
  * it was built.
  *
@@ -42,6 +43,17 @@
 #define DX_DIST_REBALANCE 1.10
 /* ... and has grown by this factor since the decomposition was built */
 #define DX_DIST_REGROW 1.05
+/* The ghosts are chosen with boxes this many skins wider than the contact
+ * boxes, so that a contact rebuild at which no particle moved more than
+ * that since the ghosts were chosen is a light one: the local contact
+ * rebuild and the exchange plan, without migration or new ghosts
+ * (docs/scale-out.md, "Rebuilds") */
+#define DX_DIST_GHOST_MARGIN 1.0
+/* A breakable particle's XFEM checks in the cost counts: DOFs x this /
+ * xfem.interval, in units of one candidate contact's step.  Measured
+ * (docs/scale-out.md, "Decomposition"): a check costs the fracture stage
+ * about this many contact-steps per DOF of its body. */
+#define DX_DIST_DOF_COST 35.0
 
 typedef struct dx_dist dx_dist;
 
@@ -49,7 +61,8 @@ typedef struct dx_dist dx_dist;
 typedef struct dx_dist_stats {
   int64_t owned, ghosts;        /* particles now */
   int64_t contacts, computed;   /* contacts in the local list, of them computed here */
-  int64_t rebuilds, rebalances; /* distributed contact rebuilds, decompositions built */
+  int64_t rebuilds, rebalances; /* contact rebuilds, decompositions built */
+  int64_t light_rebuilds;       /* of the rebuilds, those without migration or new ghosts */
   int64_t migrated;             /* particles this rank sent to another owner, in all */
   int64_t step_bytes;           /* bytes sent per step (ghost poses and contact results) now */
   int64_t rebuild_bytes;        /* bytes sent by rebuilds, in all */
@@ -90,6 +103,16 @@ void dx_dist_destroy(dx_dist *d);
  * state) reaches every rank within 256 steps: all return DX_ERR_NUMERIC
  * with the failing rank's message. */
 dx_status dx_dist_step(dx_dist *d, int64_t n, dx_error *err);
+/* The XFEM part of the cost counts (breakage over ranks): particle id[q]'s
+ * body has dofs[q] degrees of freedom and is checked every `interval`
+ * steps, so it weighs ceil(dofs[q] DX_DIST_DOF_COST / interval) in the
+ * next decomposition; every other particle's weight is 0 from now.  The
+ * same arrays on every rank (a fracture stage's shared results), so the
+ * counts stay deterministic.  Not collective. */
+dx_status dx_dist_set_xfem_dofs(dx_dist *d, const int32_t *id, const int32_t *dofs, size_t n,
+                                int interval, dx_error *err);
+/* The XFEM weight a particle of this id carries now (0: none). */
+int64_t dx_dist_xfem_weight(const dx_dist *d, int32_t id);
 /* The rank whose part of the decomposition holds the point (x, y) (m): the
  * owner a particle with that centroid gets when the shares are laid out
  * (dx_dist_layout_from_whole) or at the next rebuild's migration. */

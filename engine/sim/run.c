@@ -694,6 +694,8 @@ static dx_status rank_counters(driver *d, cJSON **out, dx_error *err) {
       cJSON_AddNumberToObject(e, "computed_contacts", (double)r.computed);
       cJSON_AddNumberToObject(e, "migrated", (double)r.migrated);
       cJSON_AddNumberToObject(e, "decompositions", (double)r.rebalances);
+      cJSON_AddNumberToObject(e, "rebuilds", (double)r.rebuilds);
+      cJSON_AddNumberToObject(e, "light_rebuilds", (double)r.light_rebuilds);
       cJSON_AddNumberToObject(e, "step_bytes", (double)r.step_bytes);
       cJSON_AddNumberToObject(e, "rebuild_bytes", (double)r.rebuild_bytes);
       cJSON_AddNumberToObject(e, "comm_s", r.comm_s);
@@ -701,6 +703,7 @@ static dx_status rank_counters(driver *d, cJSON **out, dx_error *err) {
       if (d->sim->bk) {
         cJSON_AddNumberToObject(e, "fracture_jobs", (double)rr->bk.jobs);
         cJSON_AddNumberToObject(e, "fracture_solves", (double)rr->bk.solves);
+        cJSON_AddNumberToObject(e, "fracture_dofs", (double)rr->bk.dofs);
         cJSON_AddNumberToObject(e, "bodies_received", (double)rr->bk.bodies_in);
         cJSON_AddNumberToObject(e, "bodies_sent", (double)rr->bk.bodies_out);
         cJSON_AddNumberToObject(e, "bodies_to_owners", (double)rr->bk.bodies_to_owners);
