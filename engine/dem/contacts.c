@@ -195,6 +195,44 @@ static inline uint64_t old_key(const dx_world *w, size_t a, bool *flip) {
   return dx_world_pair_key(w, w->c.i[a], w->c.j[a], flip);
 }
 
+/* A world with ghosts (one rank's share, engine/par/dist.c): the
+ * candidates (and their old contacts src) reordered as the distributed
+ * step wants them, each group in key order: the pairs whose lower id is
+ * not a ghost (this rank computes them), then those whose lower id is a
+ * ghost and higher id is not (another rank computes them and sends the
+ * result); pairs of two ghosts are dropped.  scratch: room for 2 nn
+ * int32.  Returns the candidates kept; a world without ghosts keeps all,
+ * in key order. */
+static size_t own_first(dx_world *w, int32_t *src, int32_t *scratch, size_t nn) {
+  const int32_t *ord = w->order;
+  const uint32_t *fl = w->p.flags;
+  int32_t *ci = w->cand.i, *cj = w->cand.j;
+  size_t n1 = 0, n2 = 0;
+  for (size_t k = 0; k < nn; k++)
+    if (fl[ord[ci[k]]] & DX_PF_GHOST) {
+      if (fl[ord[cj[k]]] & DX_PF_GHOST) n2++;
+      else n1++;
+    }
+  if (!n1 && !n2) return nn;
+  const size_t n0 = nn - n1 - n2;
+  /* destination of candidate k: own ones from 0, the others from n0; src
+   * first, while the pairs still read as they were */
+  int32_t *a = scratch, *b = scratch + nn;
+  for (int pass = 0; pass < 2; pass++) {
+    size_t o0 = 0, o1 = n0;
+    for (size_t k = 0; k < nn; k++) {
+      const uint32_t gi = fl[ord[ci[k]]] & DX_PF_GHOST;
+      if (gi && (fl[ord[cj[k]]] & DX_PF_GHOST)) continue;
+      const size_t d = gi ? o1++ : o0++;
+      if (pass == 0) a[d] = src[k];
+      else a[d] = ci[k], b[d] = cj[k];
+    }
+    if (pass == 0) memcpy(src, a, (n0 + n1) * sizeof *a);
+    else memcpy(ci, a, (n0 + n1) * sizeof *a), memcpy(cj, b, (n0 + n1) * sizeof *b);
+  }
+  return n0 + n1;
+}
+
 dx_status dx_contacts_rebuild(dx_world *w, dx_error *err) {
   /* the id order first: the boxes are laid out by it */
   DX_CHECK(dx_world_sort_ids(w, err));
@@ -272,6 +310,7 @@ dx_status dx_contacts_rebuild(dx_world *w, dx_error *err) {
     }
   }
   free(ol);
+  nn = own_first(w, src, (int32_t *)tmp, nn);
   /* growing keeps the old contents, which the gathers below still read */
   dx_status st = dx_contacts_reserve(w, nn, err);
   if (st == DX_OK && nn > 0) { /* memcpy of 0 bytes from NULL is still undefined */

@@ -337,7 +337,11 @@ static dx_status make_plan(dx_dist *d, const int32_t *gdest_off, const int32_t *
   const size_t nmine = m;
   for (size_t k = 0; k < nc; k++)
     if (d->owner[c->i[k]] != me && d->owner[c->j[k]] == me) sel[m++] = (int32_t)k;
-  DX_GOTO(dx_contacts_select(w, sel, m, err), done);
+  /* the contact rebuild lays the list out so already (own_first in
+   * engine/dem/contacts.c); a list kept from a whole world is not */
+  bool same = m == nc;
+  for (size_t k = 0; same && k < m; k++) same = sel[k] == (int32_t)k;
+  if (!same) DX_GOTO(dx_contacts_select(w, sel, m, err), done);
   d->nmine = nmine;
   if (gdest_off != d->gdo) {
     /* kept for the light rebuilds, which keep the slots and the ghosts */

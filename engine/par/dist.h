@@ -48,7 +48,7 @@
  * that since the ghosts were chosen is a light one: the local contact
  * rebuild and the exchange plan, without migration or new ghosts
  * (docs/scale-out.md, "Rebuilds") */
-#define DX_DIST_GHOST_MARGIN 1.0
+#define DX_DIST_GHOST_MARGIN 3.0
 /* A breakable particle's XFEM checks in the cost counts: DOFs x this /
  * xfem.interval, in units of one candidate contact's step.  Measured
  * (docs/scale-out.md, "Decomposition"): a check costs the fracture stage
