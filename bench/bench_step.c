@@ -85,6 +85,7 @@ static dx_scene *make_scene(long n, uint64_t seed, double drift) {
   m->density = 2500, m->kn = 2e7, m->ks = 2e7, m->mu = 0.6, m->mu_wall = 0.4, m->damping = 0.7;
   m->young = 20e9, m->poisson = 0.2, m->sigma_ci = 30e6, m->m_i = 25, m->k_ic = 0.2e6;
   s->dt_safety = 0.1, s->thickness = 1, s->law = DX_LAW_POLY, s->overlap_tol = 1.0;
+  s->ghost_margin = 3; /* contact.ghost_margin's default */
   long cols = (long)ceil(sqrt((double)n * 2 / sqrt(3.0)));
   long rows = (n + cols - 1) / cols;
   const double h = sqrt(3.0) / 2; /* row spacing */

@@ -436,6 +436,15 @@ static void one_and_all(const dx_scene *s, const char *const *files, size_t nfil
     DX_EXPECT_MSG(steps && reduces == dx_comm_size(comm) * steps->valuedouble,
                   "summed reduce calls %g, %d ranks x %g steps", reduces, dx_comm_size(comm),
                   steps ? steps->valuedouble : -1);
+    /* the rebuilds: light ones with the default ghost margin, none with 0 */
+    double rebuilds = 0, light = 0;
+    cJSON_ArrayForEach(e, cJSON_GetObjectItem(rk, "each")) {
+      rebuilds += cJSON_GetObjectItem(e, "rebuilds")->valuedouble;
+      light += cJSON_GetObjectItem(e, "light_rebuilds")->valuedouble;
+    }
+    if (dx_comm_size(comm) > 1)
+      DX_EXPECT_MSG(s->ghost_margin > 0 ? light > 0 && light < rebuilds : light == 0,
+                    "%g light rebuilds of %g at ghost margin %g", light, rebuilds, s->ghost_margin);
     /* breakage: each check ran on one rank (the solves over the ranks are
      * the one rank's), every rank took a share, and each body sent to a
      * new checker arrived */
@@ -819,16 +828,22 @@ DX_TEST(breakage_run_writes_the_files_of_one_rank_and_resumes) {
 /* A snapshot long after the last fracture stage (checks every 1000 steps):
  * particles have migrated since, so some owners hold copies of bodies that
  * another rank checks, fetched for the snapshot (dx_sim_sync_bodies); the
- * crack pieces are still the one-rank cracks. */
+ * crack pieces are still the one-rank cracks.  contact.ghost_margin 0:
+ * every rebuild a full one, with its migrations (with the default margin
+ * the particles stay with their owners between these stages); so this
+ * case also runs breakage through full rebuilds only, the other one
+ * through light ones too. */
 DX_TEST(snapshot_between_fracture_stages_has_the_cracks_of_one_rank) {
-  const char *ov[] = {"shear_box.rld_end=0.0045", "shear_box.output_rld=0.0002", "xfem.interval=1000"};
+  const char *ov[] = {"shear_box.rld_end=0.0045", "shear_box.output_rld=0.0002", "xfem.interval=1000",
+                      "contact.ghost_margin=0"};
   /* checks every 1000 steps: cheap enough for the sanitize build, where it
    * covers the breakage code over ranks (the checks on their checkers, the
    * bodies' moves and copies, the checkpoint parts with bodies) */
-  int64_t pid = be_case(ov, 3, true);
-  if (pid && dx_comm_rank(comm) == 0 && dx_comm_size(comm) >= 3) {
-    /* on 3 and 4 ranks this trajectory leaves bodies away from their
-     * owners at the last snapshot (on 2 it does not) */
+  int64_t pid = be_case(ov, 4, true);
+  if (pid && dx_comm_rank(comm) == 0 && dx_comm_size(comm) == 3) {
+    /* on 3 ranks this trajectory leaves bodies away from their owners at a
+     * snapshot; on 2 and 4 the cuts of the (XFEM-weighted) decomposition
+     * lie where no checked particle crosses one between the stages */
     char path[300];
     snprintf(path, sizeof path, "/tmp/dx-test-dist-%lld-all/run.json", (long long)pid);
     cJSON *j = read_json(path);

@@ -144,6 +144,8 @@ struct dx_scene {
   double dt_safety;       /* dt = safety * min sqrt(m/k) (0.1) */
   double dt;              /* fixed dt if > 0, else derived */
   double skin;            /* broad phase box inflation, m (0 = 0.1 * mean radius) */
+  double ghost_margin;    /* contact.ghost_margin: over MPI ranks, ghosts are chosen with
+                             boxes this many skins wider (3); results do not depend on it */
   double thickness;       /* out-of-plane, m (1) */
   dx_contact_law law;     /* "poly" (default) | "energy" */
   bool contact_cache;     /* contact.cache: the narrow phase's memory of persisting

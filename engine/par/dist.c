@@ -180,12 +180,12 @@ static hrec hist_of(const dx_world *w, size_t m) {
 }
 
 /* The vertex box of a record, inflated by half the skin, the ghost margin
- * (DX_DIST_GHOST_MARGIN skins: a light rebuild finds candidates among
+ * (contact.ghost_margin skins: a light rebuild finds candidates among
  * particles that moved up to that far since these boxes) and a margin for
  * the rounding of this transform against the kernel's (the test only
  * needs to be conservative: a ghost too many costs memory, one too few a
  * missed contact). */
-static void record_box(const pview *v, double skin, int at_ref, double box[4]) {
+static void record_box(const pview *v, double skin, double margin, int at_ref, double box[4]) {
   /* at_ref: at the pose of the last rebuild (a kept contact list's pairs
    * were found with those boxes) */
   const double th = v->r.s[at_ref ? PS_BT : PS_TH];
@@ -199,7 +199,7 @@ static void record_box(const pview *v, double skin, int at_ref, double box[4]) {
     double x = x0r + c * lx - s * ly, y = y0r + s * lx + c * ly;
     x0 = fmin(x0, x), x1 = fmax(x1, x), y0 = fmin(y0, y), y1 = fmax(y1, y);
   }
-  const double h = (0.5 + DX_DIST_GHOST_MARGIN) * skin + 1e-9 * (1 + v->r.s[PS_R]);
+  const double h = (0.5 + margin) * skin + 1e-9 * (1 + v->r.s[PS_R]);
   box[0] = x0 - h, box[1] = y0 - h, box[2] = x1 + h, box[3] = y1 + h;
 }
 
@@ -785,7 +785,7 @@ static dx_status redistribute(dx_dist *d, int keep, dx_error *err) {
   size_t next = 1;
   ext[0] = ext[1] = INFINITY, ext[2] = ext[3] = -INFINITY;
   for (size_t k = 0; k < nown; k++) {
-    record_box(&pv[k], w->skin, keep, boxes + 4 * k);
+    record_box(&pv[k], w->skin, d->scene->ghost_margin, keep, boxes + 4 * k);
     if (pv[k].r.flags & DX_PF_KINEMATIC) {
       memcpy(ext + 4 * next, boxes + 4 * k, 4 * sizeof *ext);
       next++;
@@ -933,7 +933,7 @@ dx_status dx_dist_layout_from_whole(dx_dist *d, dx_error *err) {
   for (size_t k = 0; k < npv; k++) {
     own[k] = dx_decomp_owner(&d->dec, pv[k].r.s[PS_X], pv[k].r.s[PS_Y]);
     pv[k].r.owner = own[k];
-    record_box(&pv[k], W->skin, 1, box + 4 * k);
+    record_box(&pv[k], W->skin, d->scene->ghost_margin, 1, box + 4 * k);
     if (pv[k].r.flags & DX_PF_KINEMATIC) continue;
     double *e = ext + 4 * own[k];
     e[0] = fmin(e[0], box[4 * k]), e[1] = fmin(e[1], box[4 * k + 1]);
@@ -1144,7 +1144,7 @@ static int layout_holds(const dx_dist *d) {
   const dx_world *w = d->w;
   const dx_particles *p = &w->p;
   if (!d->light_ok || p->count != d->layout_n) return 0;
-  const double lim = DX_DIST_GHOST_MARGIN * w->skin;
+  const double lim = d->scene->ghost_margin * w->skin;
   const double *g = d->gref;
   int far = 0;
   for (size_t k = 0; k < p->count && !far; k++) {

@@ -14,9 +14,13 @@
  * rebuild, dt) is a MIN or MAX: so a run gives bitwise the serial world's
  * trajectory on any rank count (dx_dist_hash = dx_world_hash).
  *
- * At each contact rebuild (when any particle on any rank moved half the
- * skin) particles migrate to the owner of their centroid's part, with the
- * contact history they carry; the ghosts are sent again; the decomposition
+ * The ghosts are chosen with boxes contact.ghost_margin skins wider than
+ * the contact boxes.  A contact rebuild (when any particle on any rank moved
+ * half the skin) at which no particle moved farther than that margin since
+ * the ghosts were chosen is a light one: the slots, owners and ghosts stay,
+ * and the local contact rebuild and the plan's contact lists are all it
+ * does.  Otherwise particles migrate to the owner of their centroid's part,
+ * with the contact history they carry; the ghosts are sent again; the decomposition
  * is rebuilt from the particles' cost counts (1 + candidate contacts + the
  * XFEM weight of dx_dist_set_xfem_dofs) when
  * its imbalance passes DX_DIST_REBALANCE and grew by DX_DIST_REGROW since
@@ -43,17 +47,11 @@
 #define DX_DIST_REBALANCE 1.10
 /* ... and has grown by this factor since the decomposition was built */
 #define DX_DIST_REGROW 1.05
-/* The ghosts are chosen with boxes this many skins wider than the contact
- * boxes, so that a contact rebuild at which no particle moved more than
- * that since the ghosts were chosen is a light one: the local contact
- * rebuild and the exchange plan, without migration or new ghosts
- * (docs/scale-out.md, "Rebuilds") */
-#define DX_DIST_GHOST_MARGIN 3.0
 /* A breakable particle's XFEM checks in the cost counts: DOFs x this /
  * xfem.interval, in units of one candidate contact's step.  Measured
  * (docs/scale-out.md, "Decomposition"): a check costs the fracture stage
  * about this many contact-steps per DOF of its body. */
-#define DX_DIST_DOF_COST 35.0
+#define DX_DIST_DOF_COST 17.0
 
 typedef struct dx_dist dx_dist;
 

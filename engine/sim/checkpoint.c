@@ -108,9 +108,11 @@ static cJSON *hashed_copy(const cJSON *root, uint32_t cls) {
     }
   static const char *const drop[] = {"breakage", "xfem", "output", "threads", "name"};
   for (size_t k = 0; k < sizeof drop / sizeof drop[0]; k++) cJSON_DeleteItemFromObjectCaseSensitive(c, drop[k]);
-  /* contact.cache changes the speed, never a bit of the state */
+  /* contact.cache and contact.ghost_margin change the speed, never a bit
+   * of the state */
   cJSON *ct = cJSON_GetObjectItemCaseSensitive(c, "contact");
   if (ct) cJSON_DeleteItemFromObjectCaseSensitive(ct, "cache");
+  if (ct) cJSON_DeleteItemFromObjectCaseSensitive(ct, "ghost_margin");
   cJSON *t = cJSON_GetObjectItemCaseSensitive(c, "time");
   if (t) {
     cJSON_DeleteItemFromObjectCaseSensitive(t, "steps");
