@@ -219,7 +219,7 @@ DX_TEST(scene_defaults_fill_every_field) {
   DX_EXPECT_NEAR(sc->shear.output_rld, 0.001, 0);
   DX_EXPECT(!sc->breakage.enabled);
   DX_EXPECT_INT(sc->breakage.interval, 100);
-  DX_EXPECT_NEAR(sc->breakage.mesh_size, 0.25, 0);
+  DX_EXPECT_NEAR(sc->breakage.mesh_size, 0.1, 0);
   DX_EXPECT_INT(sc->output.interval, 1000);
   DX_EXPECT(sc->output.vtk && sc->output.figures);
   dx_scene_destroy(sc);

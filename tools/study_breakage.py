@@ -85,7 +85,7 @@ def main():
     ap.add_argument('--mesh', default='0.3,0.25,0.15,0.1,0.075')
     ap.add_argument('--interval', default='', help="xfem.interval values; '' = the scene's")
     ap.add_argument('--skip', default='0.01', help='xfem.skip_tolerance values')
-    ap.add_argument('--default-mesh', type=float, default=0.25,
+    ap.add_argument('--default-mesh', type=float, default=0.1,
                     help='the setting compared with the finest (the key\'s default)')
     ap.add_argument('--marks', default='0.01,0.02', help='RLD marks for Cr and Br')
     ap.add_argument('--out', default='results/study-breakage')

@@ -800,7 +800,9 @@ static const dx_scene_table breakage_table = {"breakage", breakage_keys, ROWS(br
 static const dx_scene_key xfem_keys[] = {
   {INT("interval", dx_scene, breakage.interval, 1, INF), .def = 100, .unit = "steps",
    .doc = "steps between fracture checks"},
-  {NUM("mesh_size", dx_scene, breakage.mesh_size), .def = 0.25, IN(0, 1, true, false),
+  /* 0.1: the coarsest mesh the breakage studies find converged (the small
+   * scene over three seeds, the paper-size job to 18 % RLD; docs/breakage.md) */
+  {NUM("mesh_size", dx_scene, breakage.mesh_size), .def = 0.1, IN(0, 1, true, false),
    .doc = "element size, fraction of the particle size"},
   {NUM("flaw_length", dx_scene, breakage.flaw_length), .def = 0, GE0("m"),
    .doc = "length of a flaw Hoek-Brown opens; 0 = 2 l, l = (K_IC m_i/sigma_ci)^2/pi"},
