@@ -14,6 +14,7 @@
  * "Against Box2D"; scenes/examples/pyramid-20.json is the 20-row one).
  * --drift V: the lattice starts sheared, vx = V (y - ymid) / height (m/s),
  *   so particles cross the ranks' part boundaries within the timed steps.
+ * --ghost-margin M: contact.ghost_margin over ranks (skins; default 3).
  * Under mpirun with more than one rank (docs/scale-out.md): the lattice is
  * stepped by the distributed world (engine/par/dist.h) over all ranks of
  * the job, each with --threads' first count; rank 0 prints one CSV row per
@@ -77,6 +78,8 @@ static double world_bytes(const dx_world *w) {
  * of pitch 1 m, 0.2 % larger than their cells (every particle presses on
  * its six neighbours), each turned by a random angle of up to +-4 degrees
  * (face contacts become random vertex-face ones), inside four walls. */
+static double ghost_margin = 3; /* contact.ghost_margin's default; --ghost-margin */
+
 static dx_scene *make_scene(long n, uint64_t seed, double drift) {
   dx_scene *s = calloc(1, sizeof *s);
   s->nmaterials = 1;
@@ -85,7 +88,7 @@ static dx_scene *make_scene(long n, uint64_t seed, double drift) {
   m->density = 2500, m->kn = 2e7, m->ks = 2e7, m->mu = 0.6, m->mu_wall = 0.4, m->damping = 0.7;
   m->young = 20e9, m->poisson = 0.2, m->sigma_ci = 30e6, m->m_i = 25, m->k_ic = 0.2e6;
   s->dt_safety = 0.1, s->thickness = 1, s->law = DX_LAW_POLY, s->overlap_tol = 1.0;
-  s->ghost_margin = 3; /* contact.ghost_margin's default */
+  s->ghost_margin = ghost_margin;
   long cols = (long)ceil(sqrt((double)n * 2 / sqrt(3.0)));
   long rows = (n + cols - 1) / cols;
   const double h = sqrt(3.0) / 2; /* row spacing */
@@ -308,6 +311,7 @@ int dx_bench_step(int argc, char **argv) {
     else if (!strcmp(argv[k], "--warmup") && k + 1 < argc) warmup = atoi(argv[++k]);
     else if (!strcmp(argv[k], "--ref")) ref = 1;
     else if (!strcmp(argv[k], "--drift") && k + 1 < argc) drift = atof(argv[++k]);
+    else if (!strcmp(argv[k], "--ghost-margin") && k + 1 < argc) ghost_margin = atof(argv[++k]);
     else if (!strcmp(argv[k], "--scene") && k + 1 < argc && !strcmp(argv[k + 1], "lattice")) k++;
     else if (!strcmp(argv[k], "--scene") && k + 1 < argc && !strcmp(argv[k + 1], "pyramid"))
       pyramid = 1, k++;
@@ -321,12 +325,12 @@ int dx_bench_step(int argc, char **argv) {
     else if (!strcmp(argv[k], "--cache") && k + 1 < argc && !strcmp(argv[k + 1], "all"))
       caches[0] = 0, caches[1] = 1, caches[2] = 2, ncache = 3, k++;
     else {
-      fprintf(stderr, "usage: dexfem bench step [--n N] [--threads 1,2] [--steps S] [--warmup W] [--reps R] [--ref] [--cache on|off|two|both|all] [--scene lattice|pyramid] [--drift V]\n");
+      fprintf(stderr, "usage: dexfem bench step [--n N] [--threads 1,2] [--steps S] [--warmup W] [--reps R] [--ref] [--cache on|off|two|both|all] [--scene lattice|pyramid] [--drift V] [--ghost-margin M]\n");
       return 2;
     }
   }
-  if (n < 1 || steps < 1 || reps < 1 || nthreads < 1) {
-    fprintf(stderr, "bench step: --n, --steps, --reps and --threads must be positive\n");
+  if (n < 1 || steps < 1 || reps < 1 || nthreads < 1 || !(ghost_margin >= 0)) {
+    fprintf(stderr, "bench step: --n, --steps, --reps and --threads must be positive, --ghost-margin not negative\n");
     return 2;
   }
   if (dx_comm_world_size() > 1) {

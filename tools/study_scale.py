@@ -161,14 +161,15 @@ def table(m):
 # Inputs measured for docs/scale-out.md (tools/study_scale.py at 1 M, the
 # dense lattice, on the 2-core machine described there); replaced by those
 # of --json when that file exists.
-# 2026-12-18, n = 1 M, 40 steps after 20, 3 repetitions (medians).
+# 2026-12-18, after the light rebuilds (commit of contact.ghost_margin): n = 1 M,
+# 40 steps after 20, 3 repetitions (medians); every dense rebuild was light.
 DOC_INPUTS = {
-    "c_particle": 3.763e-07,  # s per particle-step on 1 thread (1 / rate of 1 rank x 1 thread)
-    "bytes_per_ghost": 122.8,  # bytes sent per ghost per step, summed over the ranks
-    "layers": 1.932,      # ghosts per pitch of part boundary, per side
+    "c_particle": 3.241e-07,  # s per particle-step on 1 thread (1 / rate of 1 rank x 1 thread)
+    "bytes_per_ghost": 135.9,  # bytes sent per ghost per step, summed over the ranks
+    "layers": 1.644,      # ghosts per pitch of part boundary, per side
     "rebuild_per_step": 0.1,  # contact rebuilds per step
-    "rebuild_s_per_particle": 8.851e-06,  # s per owned particle per distributed rebuild
-    "serial_broad_s_per_particle": 6.736e-07,  # s per particle per serial broad-phase rebuild
+    "rebuild_s_per_particle": 7.795e-07,  # s per owned particle per distributed rebuild
+    "serial_broad_s_per_particle": 5.883e-07,  # s per particle per serial broad-phase rebuild
 }
 
 
