@@ -33,6 +33,15 @@ static dx_scene *load(const char *path, const char *const *ov, int nov) {
   return s;
 }
 
+/* The distributed world of s over every rank; NULL (the case failed, with
+ * the message) when it cannot be made. */
+static dx_dist *make_dist(const dx_scene *s) {
+  dx_error e = {0};
+  dx_dist *d = NULL;
+  if (dx_dist_create(comm, s, &d, &e) != DX_OK) dx_test_fail(__FILE__, __LINE__, "dist: %s", e.message);
+  return d;
+}
+
 /* the walls' group forces at the end of the last run of each kind (N) */
 static double serial_groups[16][2], dist_groups[16][2];
 static int serial_ngroups, dist_ngroups;
@@ -59,11 +68,8 @@ static uint64_t serial_hash(const dx_scene *s, int64_t n, uint64_t *mid) {
 /* The distributed run's hashes, its counters summed over the ranks. */
 static uint64_t dist_hash(const dx_scene *s, int64_t n, uint64_t *mid, dx_dist_stats *sum) {
   dx_error e = {0};
-  dx_dist *d = NULL;
-  if (dx_dist_create(comm, s, &d, &e) != DX_OK) {
-    dx_test_fail(__FILE__, __LINE__, "dist: %s", e.message);
-    return 0;
-  }
+  dx_dist *d = make_dist(s);
+  if (!d) return 0;
   uint64_t h = 0;
   DX_EXPECT(dx_dist_step(d, n / 2, &e) == DX_OK);
   DX_EXPECT(dx_dist_hash(d, mid, &e) == DX_OK);
@@ -220,9 +226,8 @@ DX_TEST(xfem_dofs_weigh_in_the_decomposition) {
   s->gravity[0] = s->gravity[1] = 0;
   s->duration = 0;
   dx_error e = {0};
-  dx_dist *d = NULL;
-  if (dx_dist_create(comm, s, &d, &e) != DX_OK) {
-    dx_test_fail(__FILE__, __LINE__, "dist: %s", e.message);
+  dx_dist *d = make_dist(s);
+  if (!d) {
     fx_scene_free(s);
     return;
   }
@@ -316,9 +321,8 @@ DX_TEST(an_unstable_state_stops_every_rank) {
   s->dt = 0.05;
   s->dt_safety = 0;
   dx_error e = {0};
-  dx_dist *d = NULL;
-  if (dx_dist_create(comm, s, &d, &e) != DX_OK) {
-    dx_test_fail(__FILE__, __LINE__, "%s", e.message);
+  dx_dist *d = make_dist(s);
+  if (!d) {
     fx_scene_free(s);
     return;
   }
