@@ -78,9 +78,8 @@ static double world_bytes(const dx_world *w) {
  * of pitch 1 m, 0.2 % larger than their cells (every particle presses on
  * its six neighbours), each turned by a random angle of up to +-4 degrees
  * (face contacts become random vertex-face ones), inside four walls. */
-static double ghost_margin = 3; /* contact.ghost_margin's default; --ghost-margin */
-
-static dx_scene *make_scene(long n, uint64_t seed, double drift) {
+/* margin: contact.ghost_margin (skins; read over ranks only) */
+static dx_scene *make_scene(long n, uint64_t seed, double drift, double margin) {
   dx_scene *s = calloc(1, sizeof *s);
   s->nmaterials = 1;
   dx_material *m = &s->materials[0];
@@ -88,7 +87,7 @@ static dx_scene *make_scene(long n, uint64_t seed, double drift) {
   m->density = 2500, m->kn = 2e7, m->ks = 2e7, m->mu = 0.6, m->mu_wall = 0.4, m->damping = 0.7;
   m->young = 20e9, m->poisson = 0.2, m->sigma_ci = 30e6, m->m_i = 25, m->k_ic = 0.2e6;
   s->dt_safety = 0.1, s->thickness = 1, s->law = DX_LAW_POLY, s->overlap_tol = 1.0;
-  s->ghost_margin = ghost_margin;
+  s->ghost_margin = margin;
   long cols = (long)ceil(sqrt((double)n * 2 / sqrt(3.0)));
   long rows = (n + cols - 1) / cols;
   const double h = sqrt(3.0) / 2; /* row spacing */
@@ -187,7 +186,7 @@ typedef struct rank_row {
  * time is the slowest rank's (each rank's clock starts when all are ready
  * and stops when all are done).  Every rank runs this; rank 0 prints. */
 static int bench_step_ranks(long n, int steps, int warmup, int reps, int threads, double drift,
-                            int cache) {
+                            double margin, int cache) {
   dx_error e = {0};
   dx_comm *c = NULL;
   if (dx_comm_create(&c, 0, &e) != DX_OK) {
@@ -204,7 +203,7 @@ static int bench_step_ranks(long n, int steps, int warmup, int reps, int threads
   omp_set_num_threads(threads);
   int rc = 0;
   for (int r = 0; r < nr && !rc; r++) {
-    dx_scene *s = make_scene(n, 1, drift);
+    dx_scene *s = make_scene(n, 1, drift, margin);
     s->threads = threads;
     s->contact_cache = cache > 0;
     dx_dist *d = NULL;
@@ -302,7 +301,7 @@ int dx_bench_step(int argc, char **argv) {
   int caches[3] = {2, 0, 0}, ncache = 1;
   static const char *const mode_name[3] = {"off", "two", "on"};
   int pyramid = 0;
-  double drift = 0;
+  double drift = 0, ghost_margin = 3; /* contact.ghost_margin's default */
   for (int k = 0; k < argc; k++) {
     if (!strcmp(argv[k], "--n") && k + 1 < argc) n = atol(argv[++k]);
     else if (!strcmp(argv[k], "--steps") && k + 1 < argc) steps = atoi(argv[++k]);
@@ -338,7 +337,7 @@ int dx_bench_step(int argc, char **argv) {
       fprintf(stderr, "bench step: over ranks, the lattice only, without --ref, one --cache mode\n");
       return 2;
     }
-    return bench_step_ranks(n, steps, warmup, reps, threads[0], drift, caches[0]);
+    return bench_step_ranks(n, steps, warmup, reps, threads[0], drift, ghost_margin, caches[0]);
   }
   long rows = 0;
   if (pyramid) { /* the smallest pyramid of at least n boxes */
@@ -372,7 +371,7 @@ int dx_bench_step(int argc, char **argv) {
       struct result *o = &res[q];
       omp_set_num_threads(threads[t]);
       long rss0 = rss_kib();
-      dx_scene *s = pyramid ? make_pyramid(rows) : make_scene(n, 1, drift);
+      dx_scene *s = pyramid ? make_pyramid(rows) : make_scene(n, 1, drift, ghost_margin);
       s->threads = threads[t];
       s->contact_cache = caches[q % ncache] > 0;
       dx_world *w = NULL;

@@ -224,7 +224,7 @@ dx_status dx_breakage_stage_ranks(dx_breakage_state *s, dx_world *w, dx_dist *d,
     if (mine[q]) s->rk.jobs++, s->rk.solves += s->jobs[q].solves, s->rk.dofs += s->jobs[q].ndof;
   st = share_results(s, w, c, mine, nj, err);
   DX_GOTO(dx_dist_agree(c, st, err), done);
-  /* the same arrays on every rank: no agreement needed beyond the next one */
+  /* the same arrays on every rank; only memory can fail here, on one rank */
   st = hand_weights(s, w, d, nj, err);
   DX_GOTO(dx_dist_agree(c, st, err), done);
   st = dx_bk_apply(s, w, nj, err);

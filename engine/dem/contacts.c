@@ -118,21 +118,24 @@ static dx_status make_boxes(dx_world *w, dx_error *err) {
   return DX_OK;
 }
 
-bool dx_contacts_stale(const dx_world *w) {
-  const double lim = 0.5 * w->skin;
+bool dx_contacts_moved(const dx_world *w, const double *x0, const double *y0, const double *th0,
+                       double lim) {
   const dx_particles *p = &w->p;
   const size_t n = p->count;
   /* runs every step over every particle: on a large world a serial scan
    * (hypot is ~20 ns) would be a tenth of a 2-thread step.  The answer is
    * an OR, the same for any split of the range. */
-  int stale = 0;
-#pragma omp parallel for schedule(static, 4096) reduction(| : stale) if (n >= DX_OMP_MIN_ENGINE)
+  int moved = 0;
+#pragma omp parallel for schedule(static, 4096) reduction(| : moved) if (n >= DX_OMP_MIN_ENGINE)
   for (size_t k = 0; k < n; k++) {
-    double d = hypot(p->x[k] - w->bx0[k], p->y[k] - w->by0[k]) +
-               p->radius[k] * fabs(p->theta[k] - w->bth0[k]);
-    stale |= d > lim;
+    double d = hypot(p->x[k] - x0[k], p->y[k] - y0[k]) + p->radius[k] * fabs(p->theta[k] - th0[k]);
+    moved |= d > lim;
   }
-  return stale != 0;
+  return moved != 0;
+}
+
+bool dx_contacts_stale(const dx_world *w) {
+  return dx_contacts_moved(w, w->bx0, w->by0, w->bth0, 0.5 * w->skin);
 }
 
 /* Contact parameters of a pair from the two materials: the arithmetic mean
@@ -207,6 +210,11 @@ static size_t own_first(dx_world *w, int32_t *src, int32_t *scratch, size_t nn) 
   const int32_t *ord = w->order;
   const uint32_t *fl = w->p.flags;
   int32_t *ci = w->cand.i, *cj = w->cand.j;
+  /* one world (no ghost): nothing to do, found by a scan of the particles
+   * rather than of the candidates (3 a particle in a dense packing) */
+  uint32_t any = 0;
+  for (size_t k = 0; k < w->p.count; k++) any |= fl[k];
+  if (!(any & DX_PF_GHOST)) return nn;
   size_t n1 = 0, n2 = 0;
   for (size_t k = 0; k < nn; k++)
     if (fl[ord[ci[k]]] & DX_PF_GHOST) {

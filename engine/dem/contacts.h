@@ -17,8 +17,12 @@ dx_status dx_contacts_reserve(dx_world *w, size_t need, dx_error *err);
  * bx0/by0/bth0, the incidence offsets) sized for n particles; their
  * contents are not kept when they grow. */
 dx_status dx_contacts_reserve_slots(dx_world *w, size_t n, dx_error *err);
-/* True when some particle moved (translation + radius x rotation) by more
- * than half the skin since the last rebuild. */
+/* True when some particle moved (translation + radius x rotation: a bound
+ * on its vertices' moves) by more than lim (m) from the poses x0, y0, th0
+ * (one per slot). */
+bool dx_contacts_moved(const dx_world *w, const double *x0, const double *y0, const double *th0,
+                       double lim);
+/* dx_contacts_moved by more than half the skin since the last rebuild. */
 bool dx_contacts_stale(const dx_world *w);
 
 /* Keeps contacts sel[0 .. n-1] (indices into the list, each at most once)

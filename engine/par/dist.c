@@ -82,13 +82,12 @@ struct dx_dist {
   struct pview *pv, *pv_scratch; /* the records parsed, and sort_views' scratch */
   size_t pv_cap, pv_scratch_cap;
   /* the light rebuild (light_rebuild): the poses each local slot's ghost
-   * box was computed at (3 per slot: x, y, theta), the local count then,
-   * and where each owned slot went as a ghost (make_plan's lists, by slot) */
-  double *gref;
-  size_t gref_cap, layout_n;
+   * box was computed at, the local count then (NULL, 0: no layout yet), and
+   * where each owned slot went as a ghost (make_plan's lists, by slot) */
+  double *gx, *gy, *gth;
+  size_t g_cap, layout_n;
   int32_t *gdo, *gd;
   size_t gd_cap;
-  int light_ok;
   int64_t *xw;          /* per particle id: its XFEM weight (dx_dist_set_xfem_dofs) */
   size_t xw_n;
   dx_dist_stats st;
@@ -544,12 +543,6 @@ static dx_status decompose(dx_dist *d, dx_error *err) {
   return st;
 }
 
-/* The pool of contacts (sorted here) as the local world's contact list:
- * both ends present, one owned, each pair once.  keep: the pool is a whole
- * world's list as it lies (a checkpoint's, a fracture stage's), taken
- * whole, parameters included, with no rebuild (the reference poses came
- * with the particles); otherwise the history the local rebuild merges by
- * key into the candidates it finds. */
 /* The pool's order by key (pair of ids), stable, in d->kv: a radix sort of
  * (key, index) pairs, 16 bits a pass; nothing to do when the pool is in key
  * order already (a rebuild's pool is mostly the local list, which is: the
@@ -588,6 +581,12 @@ static dx_status pool_order(dx_dist *d, const hrec *pool, size_t n, dx_error *er
   return DX_OK;
 }
 
+/* The pool of contacts (ordered by pool_order) as the local world's contact list:
+ * both ends present, one owned, each pair once.  keep: the pool is a whole
+ * world's list as it lies (a checkpoint's, a fracture stage's), taken
+ * whole, parameters included, with no rebuild (the reference poses came
+ * with the particles); otherwise the history the local rebuild merges by
+ * key into the candidates it finds. */
 static dx_status contacts_from_pool(dx_dist *d, hrec *pool, size_t npool, int keep, dx_error *err) {
   dx_world *w = d->w;
   const int me = d->me;
@@ -640,18 +639,19 @@ static dx_status contacts_from_pool(dx_dist *d, hrec *pool, size_t npool, int ke
 static dx_status mark_layout(dx_dist *d, int at_ref, dx_error *err) {
   const dx_world *w = d->w;
   const size_t n = w->p.count;
-  if (3 * n + 3 > d->gref_cap) {
-    double *g = realloc(d->gref, (3 * n + 3) * sizeof *g);
-    if (!g) return dx_error_set(err, DX_ERR_NOMEM, "out of memory (ghost reference poses)");
-    d->gref = g, d->gref_cap = 3 * n + 3;
+  if (n + 1 > d->g_cap) {
+    double **g[3] = {&d->gx, &d->gy, &d->gth};
+    for (int a = 0; a < 3; a++) {
+      double *q = realloc(*g[a], (n + 1) * sizeof *q);
+      if (!q) return dx_error_set(err, DX_ERR_NOMEM, "out of memory (ghost reference poses)");
+      *g[a] = q;
+    }
+    d->g_cap = n + 1;
   }
-  const double *x = at_ref ? w->bx0 : w->p.x, *y = at_ref ? w->by0 : w->p.y;
-  const double *th = at_ref ? w->bth0 : w->p.theta;
-  for (size_t k = 0; k < n; k++) {
-    d->gref[3 * k] = x[k], d->gref[3 * k + 1] = y[k], d->gref[3 * k + 2] = th[k];
-  }
+  memcpy(d->gx, at_ref ? w->bx0 : w->p.x, n * sizeof *d->gx);
+  memcpy(d->gy, at_ref ? w->by0 : w->p.y, n * sizeof *d->gy);
+  memcpy(d->gth, at_ref ? w->bth0 : w->p.theta, n * sizeof *d->gth);
   d->layout_n = n;
-  d->light_ok = 1;
   return DX_OK;
 }
 
@@ -687,14 +687,13 @@ static dx_status redistribute(dx_dist *d, int keep, dx_error *err) {
   DX_GOTO(exchange(d, wr, &rcv, off, err), done);
   /* the particles that stay, then the arrivals, all as records; the bytes
    * of the staying ones are written into one more writer */
-  dx_bytes_writer mine = d->mine;
-  mine.n = 0, mine.nomem = false;
+  dx_bytes_writer *mine = &d->mine; /* kept from one rebuild to the next */
+  mine->n = 0, mine->nomem = false;
   for (size_t k = 0; k < n; k++)
     if (d->owner[k] == me && dx_decomp_owner(&d->dec, w->p.x[k], w->p.y[k]) == me)
-      put_particle(&mine, w, k, me);
-  if (mine.nomem) {
+      put_particle(mine, w, k, me);
+  if (mine->nomem) {
     st = dx_error_set(err, DX_ERR_NOMEM, "out of memory (particle records)");
-    d->mine = mine;
     goto done;
   }
   /* history: every local contact, and those the arrivals' old owners hold */
@@ -706,7 +705,6 @@ static dx_status redistribute(dx_dist *d, int keep, dx_error *err) {
   }
   pool = d->pool, cap = d->pool_cap;
   if (!pool) {
-    d->mine = mine;
     st = dx_error_set(err, DX_ERR_NOMEM, "out of memory (contact history)");
     goto done;
   }
@@ -736,10 +734,7 @@ static dx_status redistribute(dx_dist *d, int keep, dx_error *err) {
       }
     }
     free(hr);
-    if (st != DX_OK) {
-      d->mine = mine;
-      goto done;
-    }
+    if (st != DX_OK) goto done;
   }
   /* room for the particles here now and a margin: the records are parsed
    * without growing the array one doubling at a time */
@@ -750,13 +745,10 @@ static dx_status redistribute(dx_dist *d, int keep, dx_error *err) {
   }
   pv = d->pv, cpv = d->pv_cap;
   st = pv ? DX_OK : dx_error_set(err, DX_ERR_NOMEM, "out of memory (particle records)");
-  if (st == DX_OK) st = parse_particles(mine.p, mine.n, &pv, &npv, &cpv, err);
+  if (st == DX_OK) st = parse_particles(mine->p, mine->n, &pv, &npv, &cpv, err);
   if (st == DX_OK) st = parse_particles(rcv, off[P], &pv, &npv, &cpv, err);
-  /* pv points into mine.p and rcv: both live to the layout below */
-  if (st != DX_OK) {
-    d->mine = mine;
-    goto done;
-  }
+  /* pv points into mine->p and rcv: both live to the layout below */
+  if (st != DX_OK) goto done;
   const size_t nown = npv;
   if (cpv > d->pv_scratch_cap) {
     free(d->pv_scratch);
@@ -766,7 +758,6 @@ static dx_status redistribute(dx_dist *d, int keep, dx_error *err) {
   scratch = d->pv_scratch, scap = d->pv_scratch_cap;
   d->pv_scratch = NULL, d->pv_scratch_cap = 0; /* held here until done */
   if (!scratch) {
-    d->mine = mine;
     st = dx_error_set(err, DX_ERR_NOMEM, "out of memory (particle records)");
     goto done;
   }
@@ -778,7 +769,6 @@ static dx_status redistribute(dx_dist *d, int keep, dx_error *err) {
   ext = malloc((4 * nown + 8) * sizeof *ext);
   gdest_off = calloc(nown + 2, sizeof *gdest_off);
   if (!boxes || !ext || !gdest_off) {
-    d->mine = mine;
     st = dx_error_set(err, DX_ERR_NOMEM, "out of memory (ghost boxes)");
     goto done;
   }
@@ -800,10 +790,7 @@ static dx_status redistribute(dx_dist *d, int keep, dx_error *err) {
     st = dx_comm_allgatherv(d->comm, ext, next * 4 * sizeof *ext, &extbuf, eoff, err);
     d->st.comm_s += now_s() - t0;
   }
-  if (st != DX_OK) {
-    d->mine = mine;
-    goto done;
-  }
+  if (st != DX_OK) goto done;
   /* 3. ghosts: an owned particle goes to every other rank with an extent
    * its box meets; gdest lists where each went (for the plan) */
   {
@@ -850,7 +837,6 @@ static dx_status redistribute(dx_dist *d, int keep, dx_error *err) {
     if (st == DX_OK) st = lay_out(d, pv, npv, err);
   }
   free(grcv);
-  d->mine = mine;
   if (st == DX_OK) st = mark_layout(d, keep, err);
   if (st != DX_OK) goto done;
   {
@@ -1136,23 +1122,14 @@ static dx_status agree(dx_dist *d, dx_status mine, dx_error *err) {
 }
 
 /* Whether this rank's layout still holds every ghost a contact rebuild
- * needs now: no owned particle's vertices moved more than the ghost margin
- * since the ghost boxes were computed (|dc| + R |dtheta| bounds a vertex's
- * move), and no particle came or went.  The ghosts' own moves are their
- * owners' to measure (the decision is a MAX over the ranks). */
+ * needs now: no local particle's vertices moved more than the ghost margin
+ * since the ghost boxes were computed, and no particle came or went.  (A
+ * ghost's boxes and poses are its owner's, so its owner finds the same:
+ * the decision is a MAX over the ranks.) */
 static int layout_holds(const dx_dist *d) {
   const dx_world *w = d->w;
-  const dx_particles *p = &w->p;
-  if (!d->light_ok || p->count != d->layout_n) return 0;
-  const double lim = d->scene->ghost_margin * w->skin;
-  const double *g = d->gref;
-  int far = 0;
-  for (size_t k = 0; k < p->count && !far; k++) {
-    if (d->owner[k] != d->me) continue;
-    double m = hypot(p->x[k] - g[3 * k], p->y[k] - g[3 * k + 1]) + p->radius[k] * fabs(p->theta[k] - g[3 * k + 2]);
-    far = m > lim;
-  }
-  return !far;
+  if (!d->gx || w->p.count != d->layout_n) return 0;
+  return !dx_contacts_moved(w, d->gx, d->gy, d->gth, d->scene->ghost_margin * w->skin);
 }
 
 /* The light rebuild (collective through the plan's count check): the
@@ -1291,7 +1268,8 @@ void dx_dist_destroy(dx_dist *d) {
   free_plan(d);
   free(d->owner), free(d->sbuf), free(d->rbuf), free(d->wbuf), free(d->kv), free(d->kv2);
   dx_bytes_writer_free(&d->mine);
-  free(d->pool), free(d->pv), free(d->pv_scratch), free(d->xw), free(d->gref), free(d->gdo);
+  free(d->pool), free(d->pv), free(d->pv_scratch), free(d->xw), free(d->gdo);
+  free(d->gx), free(d->gy), free(d->gth);
   free(d);
 }
 
