@@ -91,6 +91,14 @@
 /* fewer pairs than this run on the calling thread only (~0.4 ms of work at
  * ~100 ns per pair, well above a thread wake-up) */
 #define OMP_MIN 2048
+/* A measurement build only, never the default (its outputs are wrong):
+ * DX_NARROW_PROBE 1 takes the crossing keys of cached_cross2 unchecked
+ * (no side matrices), 2 runs the check alone (a pair whose key holds is
+ * written as zeros).  They split a warm pair's time between the check and
+ * the overlap (docs/benchmarks-contact.md, "What the check costs"). */
+#ifndef DX_NARROW_PROBE
+#define DX_NARROW_PROBE 0
+#endif
 /* overlap polygon of the generic case: at most ni + nj + 2 vertices */
 #define OV_CAP (2 * DX_MAX_VERTS + 2)
 
@@ -864,10 +872,22 @@ static inline int cached_cross2(const dx_polys *polys, int32_t i0, int32_t j0, i
   pair8 q0, q1;
   load8(polys, i0, j0, &q0);
   load8(polys, i1, j1, &q1);
-  uint64_t A0, BT0, A1, BT1;
+  uint64_t A0 = 0, BT0 = 0, A1 = 0, BT1 = 0;
+#if DX_NARROW_PROBE == 1
+  const int z0 = 0, z1 = 0, h0 = 1, h1 = 1;
+#else
   const int z0 = sides8(&q0, &A0, &BT0), z1 = sides8(&q1, &A1, &BT1);
   const int h0 = cross_key_holds(&q0, A0, BT0, z0, key[0]);
   const int h1 = cross_key_holds(&q1, A1, BT1, z1, key[1]);
+#endif
+#if DX_NARROW_PROBE == 2
+  if (h0 & h1) {
+    write_zero(out, k);
+    write_zero(out, k + 1);
+    *done0 = *done1 = 1;
+    return 2;
+  }
+#endif
   if (h0 & h1) {
     ov8 s0, s1;
     const unsigned e0 = DX_NKEY_A(key[0]), x0 = DX_NKEY_B(key[0]);

@@ -255,6 +255,87 @@ DX_TEST(split_in_world_conserves_mass_momentum_angular_momentum) {
   DX_EXPECT(done_count > 100);
 }
 
+/* breakage.mass_floor_size = D: a fragment of equal-area diameter d < D
+ * weighs what a disc of diameter D does (density scaled by (D/d)^2, its
+ * inertia by the same factor), a larger one keeps its material's mass, dt
+ * follows the scaled mass, and the audit still finds the physical momenta
+ * conserved, also when the parent was scaled itself.  A 10 cm square
+ * moving and spinning is cut at x = 2 cm (7 and 3 cm wide), then its
+ * 3 cm piece across (6 and 4 cm tall). */
+DX_TEST(mass_floor_scales_light_fragments_only) {
+  const double D = 0.09, rho = 2500, a = 0.1;
+  dx_scene *s = break_scene();
+  s->breakage.mass_floor_size = D;
+  s->materials[0].density = rho;
+  dx_scene_body *b = fx_ngon(s, 4, a / sqrt(2.0), 0, 0, M_PI / 4);
+  b->vel[0] = 0.3, b->vel[1] = -0.2, b->vel[2] = 5;
+  dx_world *w = fx_world(s);
+  DX_EXPECT(w != NULL);
+  if (!w) {
+    fx_scene_free(s);
+    return;
+  }
+  dx_breakage_state *bk = fx_sim_of(w)->bk;
+  const dx_particles *p = &w->p;
+  double P0[2] = {rho * p->area[0] * p->vx[0], rho * p->area[0] * p->vy[0]};
+  bool done = false;
+  dx_error e = {0};
+  DX_EXPECT(dx_breakage_split(bk, w, 0, (double[]){0.02, -0.05}, (double[]){0.02, 0.05}, &done, &e) == DX_OK);
+  DX_EXPECT(done && p->count == 2);
+  if (!done || p->count != 2) goto out;
+  int32_t big = p->area[0] > p->area[1] ? 0 : 1, small = 1 - big;
+  DX_EXPECT_REL(p->area[big], 0.007, 1e-12);
+  DX_EXPECT_REL(p->area[small], 0.003, 1e-12);
+  /* the 7 cm piece (d = 9.4 cm > D) keeps its mass; the 3 cm one (d = 6.2
+   * cm) weighs rho pi D^2 / 4, its inertia scaled alike (I / m that of the
+   * shape: (w^2 + h^2) / 12 about the centroid) */
+  DX_EXPECT_REL(p->mass[big], rho * 0.007, 1e-14);
+  DX_EXPECT_REL(p->mass[small], rho * M_PI * D * D / 4, 1e-12);
+  DX_EXPECT_REL(p->inertia[small] / p->mass[small], (0.03 * 0.03 + 0.1 * 0.1) / 12, 1e-12);
+  DX_EXPECT_REL(p->inv_mass[small] * p->mass[small], 1, 1e-15);
+  DX_EXPECT_REL(p->inv_inertia[small] * p->inertia[small], 1, 1e-15);
+  int64_t nsc = 0;
+  double added = 0;
+  dx_breakage_mass_scaling(w, &nsc, &added);
+  DX_EXPECT_INT((int)nsc, 1);
+  DX_EXPECT_REL(added, (M_PI * D * D / 4 - 0.003) / 0.01, 1e-12);
+  /* dt follows the lightest (scaled) mass: (D / d) times the unscaled dt */
+  double kmax = fmax(s->materials[0].kn, s->materials[0].ks);
+  DX_EXPECT_REL(w->dt, s->dt_safety * sqrt(rho * M_PI * D * D / 4 / kmax), 1e-14);
+  DX_EXPECT(w->dt > 1.4 * s->dt_safety * sqrt(rho * 0.003 / kmax));
+  /* the physical momentum is the parent's; the scaled one is not (made to
+   * differ: an audit on the scaled masses would fail) */
+  double P1[2] = {0, 0}, Ps[2] = {0, 0};
+  for (int f = 0; f < 2; f++) {
+    P1[0] += rho * p->area[f] * p->vx[f], P1[1] += rho * p->area[f] * p->vy[f];
+    Ps[0] += p->mass[f] * p->vx[f], Ps[1] += p->mass[f] * p->vy[f];
+  }
+  double Pn = hypot(P0[0], P0[1]);
+  DX_EXPECT_NEAR(P1[0], P0[0], 1e-12 * Pn);
+  DX_EXPECT_NEAR(P1[1], P0[1], 1e-12 * Pn);
+  DX_EXPECT(hypot(Ps[0] - P0[0], Ps[1] - P0[1]) > 0.1 * Pn);
+  /* the scaled piece splits again: both halves scaled, the audit (physical
+   * momenta of a scaled parent) still at rounding */
+  double Pp[2] = {rho * p->area[small] * p->vx[small], rho * p->area[small] * p->vy[small]};
+  DX_EXPECT(dx_breakage_split(bk, w, small, (double[]){-0.015, 0.01}, (double[]){0.015, 0.01}, &done, &e) == DX_OK);
+  DX_EXPECT(done && p->count == 3);
+  if (!done || p->count != 3) goto out;
+  double P2[2] = {0, 0};
+  for (int32_t q = 0; q < 3; q++) {
+    if (q == big) continue;
+    DX_EXPECT_REL(p->mass[q], rho * M_PI * D * D / 4, 1e-12);
+    P2[0] += rho * p->area[q] * p->vx[q], P2[1] += rho * p->area[q] * p->vy[q];
+  }
+  DX_EXPECT_NEAR(P2[0], Pp[0], 1e-12 * Pn);
+  DX_EXPECT_NEAR(P2[1], Pp[1], 1e-12 * Pn);
+  DX_EXPECT(dx_breakage_counters_get(bk)->max_conservation_error < 1e-12);
+  dx_breakage_mass_scaling(w, &nsc, &added);
+  DX_EXPECT_INT((int)nsc, 2);
+out:
+  fx_destroy(w);
+  fx_scene_free(s);
+}
+
 /* A 16-gon disc (R = 5 cm, edges centred at the top and the bottom)
  * between two walls closing at 2 cm/s. */
 static dx_scene *squeeze_scene(double x0, int ndisc) {

@@ -385,6 +385,39 @@ static dx_status push_audit(double **a, size_t *n, size_t *cap, double v, dx_err
   return DX_OK;
 }
 
+/* Density scaling of a light fragment (breakage.mass_floor_size = D > 0):
+ * a fragment of equal-area diameter d < D gets its density multiplied by
+ * (D / d)^2, its mass and inertia alike, so it weighs what a disc of
+ * diameter D does and dt (which follows the lightest particle, sqrt(m/k))
+ * stops shrinking with the fragments.  Its shape, contacts and stiffness
+ * are untouched; only its inertia, and its weight under gravity, grow.
+ * The split's velocities are the rigid parent's field, so the physical
+ * (unscaled) momenta are the ones conserved: the audit counts them before
+ * this runs. */
+static bool scale_light_fragment(dx_particles *p, int32_t q, double D) {
+  double d = eq_diameter(p->area[q]);
+  if (!(D > 0) || !(d < D)) return false;
+  double f = (D / d) * (D / d);
+  p->mass[q] *= f;
+  p->inertia[q] *= f;
+  p->inv_mass[q] = 1.0 / p->mass[q];
+  p->inv_inertia[q] = 1.0 / p->inertia[q];
+  return true;
+}
+
+void dx_breakage_mass_scaling(const dx_world *w, int64_t *n, double *added) {
+  const dx_particles *p = &w->p;
+  double extra = 0, total = 0;
+  *n = 0;
+  for (size_t k = 0; k < p->count; k++) {
+    if (p->flags[k] & DX_PF_KINEMATIC) continue;
+    double m = w->scene->materials[p->material[k]].density * p->area[k];
+    total += m;
+    if (p->mass[k] > m * (1 + 1e-12)) (*n)++, extra += p->mass[k] - m;
+  }
+  *added = total > 0 ? extra / total : 0;
+}
+
 static void add_totals(totals *t, double m, double I, double x, double y, double vx, double vy,
                        double om) {
   t->m += m;
@@ -456,7 +489,14 @@ dx_status dx_breakage_split(dx_breakage_state *s, dx_world *w, int32_t k, const 
   const int32_t pid = p->id[k], root = s->root[k], material = p->material[k];
   const double dxr = x - w->x_ref[k], dyr = y - w->y_ref[k], dthr = th - w->th_ref[k];
   totals before = {0}, after = {0};
-  add_totals(&before, M, I, x, y, vx, vy, om);
+  {
+    /* the audit counts physical momenta: a parent that was density-scaled
+     * itself enters with its unscaled mass (scaling keeps I / m) */
+    double Mp = M, Ip = I, D = sc->breakage.mass_floor_size;
+    if ((p->flags[k] & DX_PF_FRAGMENT) && D > 0 && eq_diameter(parent_area) < D)
+      Mp = mat->density * parent_area, Ip = I * (Mp / M);
+    add_totals(&before, Mp, Ip, x, y, vx, vy, om);
+  }
 
   /* fragment b: appended (dx_world_add_polygon takes the body-frame
    * polygon, so its local vertices are b minus its centroid) */
@@ -516,6 +556,8 @@ dx_status dx_breakage_split(dx_breakage_state *s, dx_world *w, int32_t k, const 
     }
     add_totals(&after, p->mass[q], p->inertia[q], p->x[q], p->y[q], p->vx[q], p->vy[q], om);
   }
+  bool scaled = false;
+  for (int f = 0; f < 2; f++) scaled |= scale_light_fragment(p, frag[f], sc->breakage.mass_floor_size);
   /* the crack the split follows is spent; the parent's other cracks are
    * carried into the fragments they lie in (clipped at the chord), so a
    * fragment keeps its damage.  Fragments large enough get their own
@@ -601,7 +643,21 @@ dx_status dx_breakage_split(dx_breakage_state *s, dx_world *w, int32_t k, const 
     w->nbonds = mb;
     double C[2] = {x, y}, X[2] = {x + cs * 0.5 * (ca[0] + cb[0]) - sn * 0.5 * (ca[1] + cb[1]),
                                   y + sn * 0.5 * (ca[0] + cb[0]) + cs * 0.5 * (ca[1] + cb[1])};
-    dx_bond bd = bond_of_split(w, frag, C, M, I, om, X);
+    double Mb = M, Ib = I;
+    if (scaled) {
+      /* the rigid parent the bond holds together is the scaled pair: its
+       * mass, centroid and inertia from the fragments' scaled ones */
+      double ma = p->mass[k], mb = p->mass[kb];
+      Mb = ma + mb;
+      C[0] = (ma * p->x[k] + mb * p->x[kb]) / Mb, C[1] = (ma * p->y[k] + mb * p->y[kb]) / Mb;
+      Ib = 0;
+      for (int f = 0; f < 2; f++) {
+        int32_t q = frag[f];
+        double rx = p->x[q] - C[0], ry = p->y[q] - C[1];
+        Ib += p->inertia[q] + p->mass[q] * (rx * rx + ry * ry);
+      }
+    }
+    dx_bond bd = bond_of_split(w, frag, C, Mb, Ib, om, X);
     DX_CHECK(dx_world_add_bond(w, &bd, err));
   }
   double e0 = 0, e1 = 0, e1raw = 0;

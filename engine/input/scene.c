@@ -793,6 +793,9 @@ static const dx_scene_key breakage_keys[] = {
   {BOOL("enabled", dx_scene, breakage.enabled), .def = false, .doc = "crack particles with XFEM"},
   {NUM("min_size", dx_scene, breakage.min_size), .def = 0, GE0("m"),
    .doc = "fragments smaller than this do not break again"},
+  {NUM("mass_floor_size", dx_scene, breakage.mass_floor_size), .def = 0, GE0("m"),
+   .doc = "a fragment below this equal-area diameter carries the mass of a disc of it "
+          "(density scaling, for dt); 0: off"},
 };
 static const dx_scene_table breakage_table = {"breakage", breakage_keys, ROWS(breakage_keys),
                                               NULL};

@@ -113,6 +113,8 @@ typedef struct dx_breakage {
   int64_t interval;     /* xfem.interval: steps between fracture checks */
   double mesh_size;     /* target element size, fraction of particle size */
   double min_size;      /* fragments smaller than this (m) are unbreakable */
+  double mass_floor_size; /* a fragment of equal-area diameter d below this (m) has density
+                             scaled by (this / d)^2, mass and inertia alike; 0: off */
   double flaw_length;   /* xfem.flaw_length: initiated flaw, m; 0 = 2 l of the rock */
   double growth_length; /* xfem.growth_length: crack increment, fraction of particle size */
   double skip_tolerance; /* xfem.skip_tolerance: a check whose load vector moved by at most

@@ -557,6 +557,14 @@ static dx_status run_json_write(driver *d, dx_run_summary *sum, cJSON *ranks, dx
       cJSON_AddNumberToObject(sa, "entry_exit_share_above_1pct", ss.straight_share_above_1pct);
     }
     cJSON_AddNumberToObject(b, "max_conservation_error", bc->max_conservation_error);
+    {
+      /* breakage.mass_floor_size: the fragments density-scaled now */
+      int64_t nsc;
+      double added;
+      dx_breakage_mass_scaling(d->out->w, &nsc, &added);
+      cJSON_AddNumberToObject(b, "mass_scaled_fragments", (double)nsc);
+      cJSON_AddNumberToObject(b, "mass_added_fraction", added);
+    }
     double fs = 0;
     for (int k = 0; k < d->w->prof.n; k++)
       if (!strcmp(d->w->prof.name[k], "fracture")) fs = d->w->prof.seconds[k];
