@@ -121,11 +121,12 @@ typedef struct dx_split_stats {
   double straight_mean, straight_p95, straight_max, straight_share_above_1pct;
 } dx_split_stats;
 /* Zeros without breakage (s NULL).  Sorts copies (O(n log n)); not for every step. */
+dx_status dx_breakage_split_stats(const dx_breakage_state *s, dx_split_stats *out, dx_error *err);
+
 /* Density scaling now (breakage.mass_floor_size): *n fragments carry more
  * than their material's mass, and *added is the mass they were given, as a
  * fraction of the physical mass of every particle that is not kinematic. */
 void dx_breakage_mass_scaling(const dx_world *w, int64_t *n, double *added);
-dx_status dx_breakage_split_stats(const dx_breakage_state *s, dx_split_stats *out, dx_error *err);
 
 /* Refusals by reason and the per-split audits in checkpoints (section SPLT,
  * optional, engine/sim/checkpoint.c): save appends them (nothing without
