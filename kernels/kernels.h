@@ -20,6 +20,13 @@
  * and far more when the cores are shared, which would dominate a small
  * scene's step (a 1000-particle shear test has ~4000 candidate pairs). */
 #define DX_OMP_MIN_CHEAP 16384
+/* Above this many particles the per-particle kernels that cost tens of ns
+ * an item (the vertex transform: a sincos and the vertices; the force
+ * reduction: a gather of ~6 contacts) run on the thread team.  On the
+ * 1000-particle shear tests they were serial (the threshold was 4096) and
+ * were a third of the calling thread's step while the other waited:
+ * docs/benchmarks.md, "Small worlds on two threads". */
+#define DX_OMP_MIN_PARTICLES 512
 
 /* ---- SIMD dispatch -------------------------------------------------- */
 /* The level the fast kernels run at now (resolved, never AUTO). */

@@ -10,7 +10,7 @@ void DX_FN(dx_reduce_fast)(dx_particles *p, const dx_contacts *c, const dx_incid
 
 void DX_FN(dx_reduce_fast)(dx_particles *p, const dx_contacts *c, const dx_incidence *inc) {
   const long np = (long)p->count;
-#pragma omp parallel for schedule(static) if (np > 4096)
+#pragma omp parallel for schedule(static) if (np > DX_OMP_MIN_PARTICLES)
   for (long k = 0; k < np; k++) reduce_one(p, c, inc, (size_t)k);
 }
 

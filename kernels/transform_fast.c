@@ -10,7 +10,7 @@ void DX_FN(dx_transform_fast)(const dx_particles *p, dx_vertices *v);
 
 void DX_FN(dx_transform_fast)(const dx_particles *p, dx_vertices *v) {
   const long np = (long)p->count;
-#pragma omp parallel for schedule(static) if (np > 4096)
+#pragma omp parallel for schedule(static) if (np > DX_OMP_MIN_PARTICLES)
   for (long k = 0; k < np; k++) {
     const double c = cos(p->theta[k]), s = sin(p->theta[k]);
     const double x = p->x[k], y = p->y[k];

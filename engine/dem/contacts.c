@@ -128,8 +128,13 @@ bool dx_contacts_moved(const dx_world *w, const double *x0, const double *y0, co
   int moved = 0;
 #pragma omp parallel for schedule(static, 4096) reduction(| : moved) if (n >= DX_OMP_MIN_ENGINE)
   for (size_t k = 0; k < n; k++) {
-    double d = hypot(p->x[k] - x0[k], p->y[k] - y0[k]) + p->radius[k] * fabs(p->theta[k] - th0[k]);
-    moved |= d > lim;
+    const double dx = p->x[k] - x0[k], dy = p->y[k] - y0[k];
+    const double r = p->radius[k] * fabs(p->theta[k] - th0[k]);
+    /* hypot(dx, dy) <= |dx| + |dy|: below the limit by more than a few
+     * ulps (hypot's error is under one), the exact test could not say
+     * "moved" either, and hypot (~20 ns) is not needed */
+    if ((fabs(dx) + fabs(dy) + r) * (1 + 0x1p-48) <= lim) continue;
+    moved |= hypot(dx, dy) + r > lim;
   }
   return moved != 0;
 }
