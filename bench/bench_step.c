@@ -301,7 +301,7 @@ int dx_bench_step(int argc, char **argv) {
   int caches[3] = {2, 0, 0}, ncache = 1;
   static const char *const mode_name[3] = {"off", "two", "on"};
   int pyramid = 0;
-  double drift = 0, ghost_margin = 3; /* contact.ghost_margin's default */
+  double drift = 0, ghost_margin = DX_SCENE_GHOST_MARGIN;
   for (int k = 0; k < argc; k++) {
     if (!strcmp(argv[k], "--n") && k + 1 < argc) n = atol(argv[++k]);
     else if (!strcmp(argv[k], "--steps") && k + 1 < argc) steps = atoi(argv[++k]);

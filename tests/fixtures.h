@@ -24,7 +24,7 @@ static inline dx_scene *fx_scene(void) {
   s->thickness = 1.0;
   s->law = DX_LAW_POLY;
   s->contact_cache = true; /* contact.cache's default */
-  s->ghost_margin = 3;      /* contact.ghost_margin's default */
+  s->ghost_margin = DX_SCENE_GHOST_MARGIN;
   s->overlap_tol = 1e-3;
   s->bodies = calloc(4096, sizeof *s->bodies);
   return s;

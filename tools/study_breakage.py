@@ -132,14 +132,14 @@ def main():
             if f > 0:
                 cmd += ['--set', f'breakage.mass_floor_size={f:g}']
             run(cmd, d)
-    report(a, seeds, meshes, intervals, skips, floors, marks, cases, time.time() - t0)
+    report(a, seeds, meshes, intervals, skips, marks, cases, time.time() - t0)
 
 
 def label(m, i, k, f=0):
     return f'm{m:g}' + (f'-i{i}' if i is not None else '') + f'-k{k:g}' + (f'-f{f:g}' if f > 0 else '')
 
 
-def report(a, seeds, meshes, intervals, skips, floors, marks, cases, spent):
+def report(a, seeds, meshes, intervals, skips, marks, cases, spent):
     keys = ['cr', 'br'] + [f'{q}@{100 * mk:g}' for mk in marks for q in ('cr', 'br')] + \
         ['phi_peak', 'rld_peak', 'fragments', 'steps', 'wall_s', 'fracture_share', 'checks', 'skipped']
     extra = ['dt_end', 'added_mass']

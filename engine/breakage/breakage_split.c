@@ -394,10 +394,14 @@ static dx_status push_audit(double **a, size_t *n, size_t *cap, double v, dx_err
  * The split's velocities are the rigid parent's field, so the physical
  * (unscaled) momenta are the ones conserved: the audit counts them before
  * this runs. */
+static double floor_factor(double D, double area) {
+  const double d = eq_diameter(area);
+  return D > 0 && d < D ? (D / d) * (D / d) : 1;
+}
+
 static bool scale_light_fragment(dx_particles *p, int32_t q, double D) {
-  double d = eq_diameter(p->area[q]);
-  if (!(D > 0) || !(d < D)) return false;
-  double f = (D / d) * (D / d);
+  const double f = floor_factor(D, p->area[q]);
+  if (f == 1) return false;
   p->mass[q] *= f;
   p->inertia[q] *= f;
   p->inv_mass[q] = 1.0 / p->mass[q];
@@ -492,8 +496,8 @@ dx_status dx_breakage_split(dx_breakage_state *s, dx_world *w, int32_t k, const 
   {
     /* the audit counts physical momenta: a parent that was density-scaled
      * itself enters with its unscaled mass (scaling keeps I / m) */
-    double Mp = M, Ip = I, D = sc->breakage.mass_floor_size;
-    if ((p->flags[k] & DX_PF_FRAGMENT) && D > 0 && eq_diameter(parent_area) < D)
+    double Mp = M, Ip = I;
+    if ((p->flags[k] & DX_PF_FRAGMENT) && floor_factor(sc->breakage.mass_floor_size, parent_area) != 1)
       Mp = mat->density * parent_area, Ip = I * (Mp / M);
     add_totals(&before, Mp, Ip, x, y, vx, vy, om);
   }

@@ -667,7 +667,7 @@ static const dx_scene_key contact_keys[] = {
   {ENUM("law", dx_scene, law, laws), .def = 0, .doc = "normal force law"},
   {NUM("skin", dx_scene, skin), .def = 0, GE0("m"),
    .doc = "broad-phase box inflation; 0 = 0.1 x mean radius"},
-  {NUM("ghost_margin", dx_scene, ghost_margin), .def = 3, GE0("skins"),
+  {NUM("ghost_margin", dx_scene, ghost_margin), .def = DX_SCENE_GHOST_MARGIN, GE0("skins"),
    .doc = "over MPI ranks: ghosts chosen with boxes this many skins wider, so that a contact "
           "rebuild keeps the layout while no particle moved farther; results do not depend on it"},
   {BOOL("cache", dx_scene, contact_cache), .def = true,

@@ -108,6 +108,10 @@ typedef struct dx_shear {
   double compaction_friction_start; /* friction of the first preparation; < 0: mu */
 } dx_shear;
 
+/* contact.ghost_margin's default (skins): the scene reader's, and that of
+ * the scenes tests and benchmarks build without it */
+#define DX_SCENE_GHOST_MARGIN 3.0
+
 typedef struct dx_breakage {
   bool enabled;
   int64_t interval;     /* xfem.interval: steps between fracture checks */
@@ -147,7 +151,8 @@ struct dx_scene {
   double dt;              /* fixed dt if > 0, else derived */
   double skin;            /* broad phase box inflation, m (0 = 0.1 * mean radius) */
   double ghost_margin;    /* contact.ghost_margin: over MPI ranks, ghosts are chosen with
-                             boxes this many skins wider (3); results do not depend on it */
+                             boxes this many skins wider (DX_SCENE_GHOST_MARGIN); results do
+                             not depend on it */
   double thickness;       /* out-of-plane, m (1) */
   dx_contact_law law;     /* "poly" (default) | "energy" */
   bool contact_cache;     /* contact.cache: the narrow phase's memory of persisting

@@ -246,24 +246,18 @@ static dx_status wall_contacts(const dx_protocol *p, const dx_world *w, uint32_t
   const size_t nc = dx_dist_own_contacts(par, w);
   const dx_particles *pp = &w->p;
 #define IN_GROUP(q) ((pp->flags[q] & DX_PF_KINEMATIC) && (uint32_t)pp->group[q] == gid)
-  if (w->inc_off) {
-    /* through the walls' own contacts (the incidence): a few dozen instead
-     * of every candidate pair's two particles, each step.  A contact of two
-     * walls of the group counts once, from its lower index. */
-    for (size_t k = 0; k < pp->count; k++) {
-      if (!IN_GROUP(k)) continue;
-      for (int32_t q = w->inc_off[k]; q < w->inc_off[k + 1]; q++) {
-        const int32_t m = w->inc_idx[q];
-        if ((size_t)m >= nc || !(w->c.area[m] > 0)) continue;
-        const int32_t o = w->c.i[m] == (int32_t)k ? w->c.j[m] : w->c.i[m];
-        n += !(IN_GROUP(o) && (size_t)o < k);
-      }
-    }
-  } else {
-    for (size_t k = 0; k < nc; k++) {
-      if (!(w->c.area[k] > 0)) continue;
-      const int32_t i = w->c.i[k], j = w->c.j[k];
-      n += IN_GROUP(i) || IN_GROUP(j);
+  /* through the walls' own contacts (the incidence, which every contact
+   * list comes with: the force reduction walks it; no incidence, no list
+   * yet): a few dozen instead of every candidate pair's two particles,
+   * each step.  A contact of two walls of the group counts once, from its
+   * lower index. */
+  for (size_t k = 0; w->inc_off && k < pp->count; k++) {
+    if (!IN_GROUP(k)) continue;
+    for (int32_t q = w->inc_off[k]; q < w->inc_off[k + 1]; q++) {
+      const int32_t m = w->inc_idx[q];
+      if ((size_t)m >= nc || !(w->c.area[m] > 0)) continue;
+      const int32_t o = w->c.i[m] == (int32_t)k ? w->c.j[m] : w->c.i[m];
+      n += !(IN_GROUP(o) && (size_t)o < k);
     }
   }
 #undef IN_GROUP
