@@ -41,4 +41,12 @@ static inline void integrate_one(dx_particles *p, size_t k, double dt, double al
   p->theta[k] += p->omega[k] * dt;
 }
 
+/* Gravity on particle k: m (gx, gy) (N) added to its force, unless it is
+ * kinematic (walls move by prescription). */
+static inline void gravity_one(dx_particles *p, size_t k, double gx, double gy) {
+  if (p->flags[k] & DX_PF_KINEMATIC) return;
+  p->fx[k] += p->mass[k] * gx;
+  p->fy[k] += p->mass[k] * gy;
+}
+
 #endif

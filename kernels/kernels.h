@@ -176,4 +176,27 @@ void dx_reduce_fast(dx_particles *p, const dx_contacts *c, const dx_incidence *i
 void dx_integrate_ref(dx_particles *p, double dt, double alpha);
 void dx_integrate_fast(dx_particles *p, double dt, double alpha);
 
+/* ---- 5+6. one pass over each particle: reduction, gravity, integration -
+ * Particle by particle: its resultant (stage 5), gravity m g on it unless
+ * it is kinematic (when gravity is set), and its leapfrog step (stage 6),
+ * so its forces go to the integrator from the core's cache and the thread
+ * that sums a particle also moves it (the two stages apart were two
+ * parallel regions, and on two threads the integrator read the other
+ * core's forces: docs/benchmarks.md, "Small worlds on two threads").  The
+ * bits are those of dx_reduce_*, dx_gravity_ref and dx_integrate_* in a
+ * row.  For a step without forces between the stages (no fragment bonds). */
+typedef struct dx_advance_params {
+  double dt, alpha; /* s; local damping, dimensionless */
+  int gravity;      /* add m (gx, gy) (m/s^2) to the free particles */
+  double gx, gy;
+} dx_advance_params;
+
+/* The body force alone: fx += m gx, fy += m gy on every particle that is
+ * not kinematic (one implementation: it costs ~1 ns a particle). */
+void dx_gravity_ref(dx_particles *p, double gx, double gy);
+void dx_reduce_advance_ref(dx_particles *p, const dx_contacts *c, const dx_incidence *inc,
+                           const dx_advance_params *a);
+void dx_reduce_advance_fast(dx_particles *p, const dx_contacts *c, const dx_incidence *inc,
+                            const dx_advance_params *a);
+
 #endif

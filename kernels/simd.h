@@ -48,6 +48,14 @@ static inline dx_wd dx_select(dx_wm m, dx_wd a, dx_wd b) { return _mm512_mask_bl
 static inline dx_wd dx_gather(const double *p, const int32_t *idx) {
   return _mm512_i32gather_pd(_mm256_loadu_si256((const __m256i *)idx), p, 8);
 }
+/* the first n lanes (0 < n < DX_W) of p, the others 0; and their store:
+ * the memory past p + n is neither read nor written */
+static inline dx_wd dx_load_n(const double *p, int n) {
+  return _mm512_maskz_loadu_pd((__mmask8)((1u << n) - 1), p);
+}
+static inline void dx_store_n(double *p, dx_wd a, int n) {
+  _mm512_mask_storeu_pd(p, (__mmask8)((1u << n) - 1), a);
+}
 
 #elif defined(__AVX2__) && !defined(DX_FORCE_SCALAR)
 #include <immintrin.h>
@@ -77,6 +85,11 @@ static inline dx_wd dx_select(dx_wm m, dx_wd a, dx_wd b) { return _mm256_blendv_
 static inline dx_wd dx_gather(const double *p, const int32_t *idx) {
   return _mm256_i32gather_pd(p, _mm_loadu_si128((const __m128i *)idx), 8);
 }
+static inline __m256i dx_mask_n_(int n) {
+  return _mm256_cmpgt_epi64(_mm256_set1_epi64x(n), _mm256_setr_epi64x(0, 1, 2, 3));
+}
+static inline dx_wd dx_load_n(const double *p, int n) { return _mm256_maskload_pd(p, dx_mask_n_(n)); }
+static inline void dx_store_n(double *p, dx_wd a, int n) { _mm256_maskstore_pd(p, dx_mask_n_(n), a); }
 
 #else
 #include <math.h>
@@ -106,6 +119,10 @@ static inline int dx_any(dx_wm m) { return m != 0; }
 static inline int dx_mask_bits(dx_wm m) { return m ? 1 : 0; }
 static inline dx_wd dx_select(dx_wm m, dx_wd a, dx_wd b) { return m ? a : b; }
 static inline dx_wd dx_gather(const double *p, const int32_t *idx) { return p[idx[0]]; }
+/* one lane: n is never below 1 where these are called (0 < n < DX_W has
+ * no solution), so they exist only for the source to compile once */
+static inline dx_wd dx_load_n(const double *p, int n) { return n > 0 ? *p : 0.0; }
+static inline void dx_store_n(double *p, dx_wd a, int n) { if (n > 0) *p = a; }
 #endif
 
 /* The per-variant symbol of a fast kernel. */

@@ -23,9 +23,19 @@ void DX_FN(dx_transform_fast)(const dx_particles *p, dx_vertices *v) {
       dx_store(v->wx + q, dx_add(wx0, dx_sub(dx_mul(wc, lx), dx_mul(ws, ly))));
       dx_store(v->wy + q, dx_add(wy0, dx_add(dx_mul(ws, lx), dx_mul(wc, ly))));
     }
+    /* the vertices past the last full vector in one masked vector: most
+     * particles have fewer vertices than AVX-512's 8 lanes (a hexagon was
+     * six scalar tails) */
+    if (q < b + n) {
+      const int r = b + n - q;
+      dx_wd lx = dx_load_n(v->lx + q, r), ly = dx_load_n(v->ly + q, r);
+      dx_store_n(v->wx + q, dx_add(wx0, dx_sub(dx_mul(wc, lx), dx_mul(ws, ly))), r);
+      dx_store_n(v->wy + q, dx_add(wy0, dx_add(dx_mul(ws, lx), dx_mul(wc, ly))), r);
+      q = b + n;
+    }
 #endif
-    /* the vertices past the last full vector, and all of them in the
-     * scalar variant: the reference's body (transform_common.h) */
+    /* all the vertices in the scalar variant: the reference's body
+     * (transform_common.h) */
     for (; q < b + n; q++) transform_vertex(v, q, x, y, c, s);
   }
 }

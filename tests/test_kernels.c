@@ -1,5 +1,5 @@
 /* Fast vs reference: vertex transform, contact forces, force reduction and
- * integration, on random inputs, at every SIMD level the CPU has and with 1
+ * integration (apart and in one pass), on random inputs, at every SIMD level the CPU has and with 1
  * and 2 threads.  The fast kernels are written to do the reference's
  * arithmetic operation for operation, so the expectation is bitwise
  * equality; the last cases show the comparison does catch a difference. */
@@ -245,6 +245,59 @@ DX_TEST(comparison_detects_a_one_ulp_input_difference) {
   size_t d = compare_all((int)dx_simd_best(), 2, 1e-16);
   DX_EXPECT_MSG(d > 0, "a perturbed input went unnoticed");
   dx_simd_set(DX_SIMD_AUTO, NULL);
+}
+
+/* The one pass over each particle (kernels.h, 5+6) against the stages
+ * apart, with gravity on and off, at every level and with 1 and 2 threads:
+ * the reference stages on A, the fused reference on B and the fused fast
+ * kernel on C.  `perturb`: one contact's normal force one ulp larger in C
+ * (the comparison must see it). */
+static size_t advance_diff(int level, int threads, int gravity, int perturb) {
+  static fixture A, B, C;
+  fixture *f[3] = {&A, &B, &C};
+  for (int q = 0; q < 3; q++) {
+    rng = 88172645463325252ull;
+    fill(f[q]);
+    for (int k = 0; k < NP; k++)
+      if (f[q]->p.inv_mass[k] == 0) f[q]->p.flags[k] = DX_PF_KINEMATIC;
+    dx_contact_params cp = {DX_LAW_POLY, 1e-4, f[q]->kn, f[q]->ks, f[q]->mu, f[q]->cn, RELEASE};
+    dx_forces_ref(&f[q]->p, &f[q]->ov, &cp, &f[q]->c);
+  }
+  if (perturb) C.c.fn[7] = nextafter(C.c.fn[7], INFINITY);
+  dx_simd_set((dx_simd_level)level, NULL);
+  omp_set_num_threads(threads);
+  const double dt = 1e-4, alpha = 0.7, gx = 0.3, gy = -9.81;
+  dx_incidence ia = {A.off, A.cidx}, ib = {B.off, B.cidx}, ic = {C.off, C.cidx};
+  dx_reduce_ref(&A.p, &A.c, &ia);
+  if (gravity) dx_gravity_ref(&A.p, gx, gy);
+  dx_integrate_ref(&A.p, dt, alpha);
+  dx_advance_params a = {dt, alpha, gravity, gx, gy};
+  dx_reduce_advance_ref(&B.p, &B.c, &ib, &a);
+  dx_reduce_advance_fast(&C.p, &C.c, &ic, &a);
+  size_t d = 0;
+  for (int q = 1; q < 3; q++) {
+    const dx_particles *x = &A.p, *y = &f[q]->p;
+    d += ndiff(x->fx, y->fx, NP) + ndiff(x->fy, y->fy, NP) + ndiff(x->torque, y->torque, NP) +
+         ndiff(x->vx, y->vx, NP) + ndiff(x->vy, y->vy, NP) + ndiff(x->omega, y->omega, NP) +
+         ndiff(x->x, y->x, NP) + ndiff(x->y, y->y, NP) + ndiff(x->theta, y->theta, NP);
+  }
+  for (int q = 0; q < 3; q++) release(f[q]);
+  dx_simd_set(DX_SIMD_AUTO, NULL);
+  return d;
+}
+
+DX_TEST(one_pass_over_each_particle_equals_the_stages_apart) {
+  for (int level = DX_SIMD_NONE; level <= (int)dx_simd_best(); level++)
+    for (int threads = 1; threads <= 2; threads++)
+      for (int g = 0; g < 2; g++) {
+        size_t d = advance_diff(level, threads, g, 0);
+        DX_EXPECT_MSG(d == 0, "simd %s, %d threads, gravity %d: %zu values differ",
+                      dx_simd_name((dx_simd_level)level), threads, g, d);
+      }
+  /* made to differ: one contact's force one ulp off reaches its
+   * particles' sums (the sums may round part of it away) */
+  size_t d = advance_diff((int)dx_simd_best(), 2, 1, 1);
+  DX_EXPECT_MSG(d > 0, "a one-ulp force difference went unnoticed");
 }
 
 DX_TEST(forces_obey_the_laws) {

@@ -12,22 +12,37 @@
 
 #define STAGE(w, name, body) DX_TIMED(&(w)->prof, name, body)
 
-/* Kinematic particles take their group's prescribed velocity; the contact
- * force on each group is summed for the servo and the boundary stress, in
- * id order (w->kin, the walls in id order, valid since the step's contact
- * check). */
-static void boundary(dx_world *w) {
+/* Kinematic particles take their group's prescribed velocity (set by the
+ * protocol after the last step; nothing in this step's force stages reads
+ * it, so it may be set before or after them). */
+static void boundary_velocities(dx_world *w) {
   dx_particles *p = &w->p;
-  for (int g = 0; g < w->ngroups; g++) w->groups[g].force[0] = w->groups[g].force[1] = 0;
   for (size_t r = 0; r < w->nkin; r++) {
     const size_t k = (size_t)w->kin[r];
     /* wall groups are few (<= 16): a linear search is cheapest */
     for (int g = 0; g < w->ngroups; g++) {
-      dx_wall_group *gr = &w->groups[g];
+      const dx_wall_group *gr = &w->groups[g];
       if ((uint32_t)p->group[k] != gr->id) continue;
       p->vx[k] = gr->vel[0];
       p->vy[k] = gr->vel[1];
       p->omega[k] = gr->vel[2];
+      break;
+    }
+  }
+}
+
+/* The contact force on each group, summed for the servo and the boundary
+ * stress in id order (w->kin, the walls in id order, valid since the
+ * step's contact check).  The integrator does not change forces, so this
+ * may run before or after it. */
+static void boundary_forces(dx_world *w) {
+  dx_particles *p = &w->p;
+  for (int g = 0; g < w->ngroups; g++) w->groups[g].force[0] = w->groups[g].force[1] = 0;
+  for (size_t r = 0; r < w->nkin; r++) {
+    const size_t k = (size_t)w->kin[r];
+    for (int g = 0; g < w->ngroups; g++) {
+      dx_wall_group *gr = &w->groups[g];
+      if ((uint32_t)p->group[k] != gr->id) continue;
       gr->force[0] += p->fx[k];
       gr->force[1] += p->fy[k];
       break;
@@ -35,14 +50,9 @@ static void boundary(dx_world *w) {
   }
 }
 
-static void gravity(dx_world *w) {
-  dx_particles *p = &w->p;
-  const double gx = w->gravity[0], gy = w->gravity[1];
-  for (size_t k = 0; k < p->count; k++) {
-    if (p->flags[k] & DX_PF_KINEMATIC) continue;
-    p->fx[k] += p->mass[k] * gx;
-    p->fy[k] += p->mass[k] * gy;
-  }
+static void boundary(dx_world *w) {
+  boundary_velocities(w);
+  boundary_forces(w);
 }
 
 static dx_status check_finite(const dx_world *w, dx_error *err) {
@@ -161,13 +171,12 @@ void dx_world_step_resultants(dx_world *w) {
   dx_incidence inc = {w->inc_off, w->inc_idx};
   STAGE(w, "reduce", (ref ? dx_reduce_ref : dx_reduce_fast)(&w->p, &w->c, &inc));
   if (w->nbonds) STAGE(w, "bonds", dx_world_bond_forces(w));
-  if (w->has_gravity) STAGE(w, "gravity", gravity(w));
+  if (w->has_gravity) STAGE(w, "gravity", dx_gravity_ref(&w->p, w->gravity[0], w->gravity[1]));
   STAGE(w, "boundary", boundary(w));
 }
 
-void dx_world_step_advance(dx_world *w) {
-  const int ref = w->use_ref;
-  STAGE(w, "integrate", (ref ? dx_integrate_ref : dx_integrate_fast)(&w->p, w->dt, w->alpha));
+/* time, step and the walls' displacement, after the particles moved */
+static void advance_clock(dx_world *w) {
   for (int g = 0; g < w->ngroups; g++) {
     w->groups[g].disp[0] += w->groups[g].vel[0] * w->dt;
     w->groups[g].disp[1] += w->groups[g].vel[1] * w->dt;
@@ -175,6 +184,31 @@ void dx_world_step_advance(dx_world *w) {
   if (w->nbonds) dx_world_age_bonds(w);
   w->t += w->dt;
   w->step++;
+}
+
+void dx_world_step_advance(dx_world *w) {
+  const int ref = w->use_ref;
+  STAGE(w, "integrate", (ref ? dx_integrate_ref : dx_integrate_fast)(&w->p, w->dt, w->alpha));
+  advance_clock(w);
+}
+
+/* Stages 5 and 6 of one world in one pass over each particle (kernels.h,
+ * 5+6: the bits of the stages apart), unless fragment bonds add their
+ * forces in between.  The walls' velocities are set before the pass and
+ * their forces summed after it, which changes nothing (boundary_*). */
+static void step_resultants_advance(dx_world *w) {
+  if (w->nbonds) {
+    dx_world_step_resultants(w);
+    dx_world_step_advance(w);
+    return;
+  }
+  dx_incidence inc = {w->inc_off, w->inc_idx};
+  dx_advance_params a = {w->dt, w->alpha, w->has_gravity, w->gravity[0], w->gravity[1]};
+  boundary_velocities(w);
+  STAGE(w, "reduce+integrate",
+        (w->use_ref ? dx_reduce_advance_ref : dx_reduce_advance_fast)(&w->p, &w->c, &inc, &a));
+  STAGE(w, "boundary", boundary_forces(w));
+  advance_clock(w);
 }
 
 void dx_world_step_transform(dx_world *w) {
@@ -188,8 +222,7 @@ dx_status dx_world_step_once(dx_world *w, dx_error *err) {
    * only guards a caller that added particles without a rebuild) */
   if (w->order_n != w->p.count) DX_CHECK(dx_world_sort_ids(w, err));
   dx_world_step_contacts(w, w->c.count);
-  dx_world_step_resultants(w);
-  dx_world_step_advance(w);
+  step_resultants_advance(w);
   return DX_OK;
 }
 
