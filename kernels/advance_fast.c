@@ -4,9 +4,11 @@
  * (dx_integrate_range, kernels/integrate_fast.c) while their forces are in
  * the core's L1 cache.  A particle's result depends on its own inputs
  * only, so the outputs are bitwise the reference's for any chunk and
- * thread count.  The static split over particles is the vertex
- * transform's (kernels/transform_fast.c), so on the thread team each
- * thread moves the particles whose vertices it turns next step. */
+ * thread count.  Like the vertex transform (kernels/transform_fast.c),
+ * it gives each thread one contiguous block of particles, the two blocks
+ * meeting within a chunk of where the transform's meet, so on the thread
+ * team a thread mostly moves the particles whose vertices it turns next
+ * step (their state stays in its core's cache). */
 #include "dispatch.h"
 #include "integrate_common.h"
 #include "particle_range.h"
@@ -27,7 +29,8 @@ void DX_FN(dx_reduce_advance_fast)(dx_particles *p, const dx_contacts *c, const 
   const long nchunk = (np + chunk - 1) / chunk;
 #pragma omp parallel for schedule(static) if (np > DX_OMP_MIN_PARTICLES)
   for (long ch = 0; ch < nchunk; ch++) {
-    const size_t k0 = (size_t)(ch * chunk), k1 = k0 + (size_t)chunk < (size_t)np ? k0 + (size_t)chunk : (size_t)np;
+    const size_t k0 = (size_t)(ch * chunk);
+    const size_t k1 = ch * chunk + chunk < np ? (size_t)(ch * chunk + chunk) : (size_t)np;
     for (size_t k = k0; k < k1; k++) {
       reduce_one(p, c, inc, k);
       if (q.gravity) gravity_one(p, k, q.gx, q.gy);

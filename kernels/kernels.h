@@ -180,9 +180,10 @@ void dx_integrate_fast(dx_particles *p, double dt, double alpha);
  * Particle by particle: its resultant (stage 5), gravity m g on it unless
  * it is kinematic (when gravity is set), and its leapfrog step (stage 6),
  * so its forces go to the integrator from the core's cache and the thread
- * that sums a particle also moves it (the two stages apart were two
- * parallel regions, and on two threads the integrator read the other
- * core's forces: docs/benchmarks.md, "Small worlds on two threads").  The
+ * that sums a particle also moves it (apart, the integrator of a small
+ * world ran serial and read on the calling thread the forces the other
+ * thread had just summed: docs/benchmarks.md, "Small worlds on two
+ * threads").  The
  * bits are those of dx_reduce_*, dx_gravity_ref and dx_integrate_* in a
  * row.  For a step without forces between the stages (no fragment bonds). */
 typedef struct dx_advance_params {

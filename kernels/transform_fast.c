@@ -1,6 +1,7 @@
 /* Fast: body-frame vertices to world frame.  OpenMP across particles, SIMD
- * across the vertices of a particle (lanes past its last vertex are done in
- * the scalar tail).  Same arithmetic as the reference, so bitwise equal. */
+ * across the vertices of a particle (the vertices past the last full vector
+ * in one masked vector).  Same arithmetic as the reference, so bitwise
+ * equal. */
 #include <math.h>
 
 #include "dispatch.h"
