@@ -9,6 +9,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include "engine/sim/checkpoint.h"
 #include "engine/sim/run.h"
 #include "engine/input/scene.h"
 #include "engine/output/output.h"
@@ -514,6 +515,40 @@ DX_TEST(shear_run_progress_summary_top_wall_snapshot_times_and_restarts) {
   }
   DX_EXPECT(nts >= 3);
   free(j);
+  /* the finished run: a resume, and a start from its last checkpoint, are
+   * refused and change nothing (stepping on would move the finished state
+   * past shear_box.rld_end and overwrite the results) */
+  char last[512], rj[512];
+  snprintf(last, sizeof last, "%s/checkpoint-last.dxc", d);
+  snprintf(rj, sizeof rj, "%s/run.json", d);
+  DX_EXPECT(dx_scene_load("scenes/direct-shear-small.json", ov, 1, &s, &e) == DX_OK);
+  /* its last checkpoint at the end itself (a run writes one every 20 rows:
+   * at the end when the rows come out a multiple of 20): the same steps
+   * through the simulation's API, to the end */
+  dx_sim *fin = NULL;
+  DX_EXPECT(dx_sim_create(s, &fin, &e) == DX_OK);
+  DX_EXPECT_MSG(fin && dx_sim_run(fin, DX_RLD_END, &e) == DX_OK, "%s", e.message);
+  DX_EXPECT_MSG(fin && dx_checkpoint_write(fin, last, &e) == DX_OK, "%s", e.message);
+  dx_sim_destroy(fin);
+  long nlast = file_size(last), nrj = file_size(rj);
+  char *last0 = slurp(last), *rj0 = slurp(rj);
+  DX_EXPECT_MSG(nlast > 0 && nrj > 0, "the finished run has no checkpoint-last.dxc or run.json");
+  dx_run_options o3 = {.out_dir = d, .resume = true, .progress_interval = 1.0};
+  DX_EXPECT_INT(dx_run(s, &o3, &sum, &e), DX_ERR_ARGUMENT);
+  DX_EXPECT_MSG(strstr(e.message, "finished") && strstr(e.message, d), "message: %s", e.message);
+  char *last1 = slurp(last), *rj1 = slurp(rj);
+  DX_EXPECT_MSG(file_size(last) == nlast && last0 && last1 && !memcmp(last0, last1, (size_t)nlast) &&
+                    file_size(rj) == nrj && rj0 && rj1 && !strcmp(rj0, rj1),
+                "a refused resume changed the finished run's files");
+  free(last1), free(rj1), free(last0), free(rj0);
+  char d3[256];
+  snprintf(d3, sizeof d3, "%s-past", d);
+  rm_rf(d3);
+  dx_run_options o4 = {.out_dir = d3, .from = last, .progress_interval = 1.0};
+  DX_EXPECT_INT(dx_run(s, &o4, &sum, &e), DX_ERR_ARGUMENT);
+  DX_EXPECT_MSG(strstr(e.message, last) && strstr(e.message, "checkpoint-confined.dxc"), "message: %s", e.message);
+  DX_EXPECT_MSG(file_size(d3) < 0, "%s made by a refused start", d3);
+  dx_scene_destroy(s);
   /* restarts with named changes, from this run's confined checkpoint */
   char ck[512], d2[256];
   snprintf(ck, sizeof ck, "%s/checkpoint-confined.dxc", d);

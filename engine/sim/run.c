@@ -256,6 +256,27 @@ static dx_status gradation_write(driver *d, dx_error *err) {
   return st;
 }
 
+/* A shear test read from a checkpoint past its end (the protocol in its
+ * free phase: the checkpoint-last.dxc of a finished run) has nothing left
+ * to run: stepping it would move the finished state one step past
+ * shear_box.rld_end, and a resume would overwrite the run's results with
+ * that.  Refused before the results folder is touched. */
+static dx_status check_unfinished(const driver *d, bool resume, const char *ckpt, dx_error *err) {
+  const dx_sim *sim = d->sim;
+  if (!sim->protocol || dx_protocol_phase(sim->protocol) != DX_PHASE_FREE) return DX_OK;
+  const double end = 100 * sim->scene->shear.rld_end;
+  if (resume)
+    return dx_error_set(err, DX_ERR_ARGUMENT,
+                        "cannot resume %s: its run is finished (%s is at the end of shearing, "
+                        "shear_box.rld_end %g %%); nothing is left to run",
+                        d->dir, ckpt, end);
+  return dx_error_set(err, DX_ERR_ARGUMENT,
+                      "checkpoint %s is the end of a finished test (sheared to shear_box.rld_end "
+                      "%g %%): nothing is left to run from it; its run's checkpoint-confined.dxc "
+                      "shears the same sample again",
+                      ckpt, end);
+}
+
 /* run-args.json: what started the run and every command that resumed it
  * (docs/output-format.md).  A fresh start makes it; a resume reads it (an
  * older folder may have none) and appends this command. */
@@ -919,6 +940,7 @@ dx_status dx_sim_run_results(dx_sim *sim, const dx_run_options *opt, dx_run_summ
     d->from = resume ? NULL : opt->from;
     /* every rank reads the checkpoint into a whole simulation and splits it */
     if (resume || d->from) DX_GOTO(dx_sim_read_ranks(sim, resume ? ckpt : d->from, err), done);
+    DX_GOTO(agree(d, check_unfinished(d, resume, resume ? ckpt : d->from, err), err), done);
     d->w = sim->w;
     if (d->writer) {
       if (state == DX_RESULTS_ABSENT) {
@@ -986,6 +1008,7 @@ dx_status dx_sim_run_results(dx_sim *sim, const dx_run_options *opt, dx_run_summ
   DX_GOTO(args_prepare(d, resume, err), done);
   if (resume) {
     DX_GOTO(dx_checkpoint_read(d->sim, ckpt, err), done);
+    DX_GOTO(check_unfinished(d, true, ckpt, err), done);
     d->sim->generation++; /* the particles were replaced */
   } else {
     if (state == DX_RESULTS_HOLDS_RUN && !opt->force && !d->fresh_restart) {
@@ -997,6 +1020,7 @@ dx_status dx_sim_run_results(dx_sim *sim, const dx_run_options *opt, dx_run_summ
     }
     if (d->from) {
       DX_GOTO(dx_checkpoint_read(d->sim, d->from, err), done);
+      DX_GOTO(check_unfinished(d, false, d->from, err), done);
       d->sim->generation++;
     }
   }

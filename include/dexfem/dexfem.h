@@ -342,7 +342,9 @@ typedef struct dx_run_options {
    * checkpoint there yet (stopped before its first one, or no folder) the run
    * starts from the beginning, first removing the files of that run's
    * (dx_run_options.force's list); a folder with run.json and no checkpoint
-   * is refused. */
+   * is refused, and so is one whose checkpoint is the end of the test (a
+   * finished shear run: DX_ERR_ARGUMENT, nothing in it changed; `from` such
+   * a checkpoint is refused the same way). */
   bool resume;
   /* Set (to nonzero) by the caller, e.g. from a signal handler, to stop the
    * run cleanly (as dx_sim_request_stop does): checkpoint-last.dxc is
