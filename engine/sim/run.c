@@ -939,8 +939,10 @@ dx_status dx_sim_run_results(dx_sim *sim, const dx_run_options *opt, dx_run_summ
     d->resumed = resume;
     d->from = resume ? NULL : opt->from;
     /* every rank reads the checkpoint into a whole simulation and splits it */
-    if (resume || d->from) DX_GOTO(dx_sim_read_ranks(sim, resume ? ckpt : d->from, err), done);
-    DX_GOTO(agree(d, check_unfinished(d, resume, resume ? ckpt : d->from, err), err), done);
+    if (resume || d->from) {
+      DX_GOTO(dx_sim_read_ranks(sim, resume ? ckpt : d->from, err), done);
+      DX_GOTO(agree(d, check_unfinished(d, resume, resume ? ckpt : d->from, err), err), done);
+    }
     d->w = sim->w;
     if (d->writer) {
       if (state == DX_RESULTS_ABSENT) {
