@@ -12,6 +12,14 @@
 
 #define STAGE(w, name, body) DX_TIMED(&(w)->prof, name, body)
 
+/* The wall group of kinematic particle k (NULL: none).  Wall groups are
+ * few (<= 16): a linear search is cheapest. */
+static dx_wall_group *group_of(dx_world *w, size_t k) {
+  for (int g = 0; g < w->ngroups; g++)
+    if ((uint32_t)w->p.group[k] == w->groups[g].id) return &w->groups[g];
+  return NULL;
+}
+
 /* Kinematic particles take their group's prescribed velocity (set by the
  * protocol after the last step; nothing in this step's force stages reads
  * it, so it may be set before or after them). */
@@ -19,15 +27,11 @@ static void boundary_velocities(dx_world *w) {
   dx_particles *p = &w->p;
   for (size_t r = 0; r < w->nkin; r++) {
     const size_t k = (size_t)w->kin[r];
-    /* wall groups are few (<= 16): a linear search is cheapest */
-    for (int g = 0; g < w->ngroups; g++) {
-      const dx_wall_group *gr = &w->groups[g];
-      if ((uint32_t)p->group[k] != gr->id) continue;
-      p->vx[k] = gr->vel[0];
-      p->vy[k] = gr->vel[1];
-      p->omega[k] = gr->vel[2];
-      break;
-    }
+    const dx_wall_group *gr = group_of(w, k);
+    if (!gr) continue;
+    p->vx[k] = gr->vel[0];
+    p->vy[k] = gr->vel[1];
+    p->omega[k] = gr->vel[2];
   }
 }
 
@@ -36,17 +40,13 @@ static void boundary_velocities(dx_world *w) {
  * step's contact check).  The integrator does not change forces, so this
  * may run before or after it. */
 static void boundary_forces(dx_world *w) {
-  dx_particles *p = &w->p;
   for (int g = 0; g < w->ngroups; g++) w->groups[g].force[0] = w->groups[g].force[1] = 0;
   for (size_t r = 0; r < w->nkin; r++) {
     const size_t k = (size_t)w->kin[r];
-    for (int g = 0; g < w->ngroups; g++) {
-      dx_wall_group *gr = &w->groups[g];
-      if ((uint32_t)p->group[k] != gr->id) continue;
-      gr->force[0] += p->fx[k];
-      gr->force[1] += p->fy[k];
-      break;
-    }
+    dx_wall_group *gr = group_of(w, k);
+    if (!gr) continue;
+    gr->force[0] += w->p.fx[k];
+    gr->force[1] += w->p.fy[k];
   }
 }
 

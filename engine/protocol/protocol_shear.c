@@ -246,12 +246,14 @@ static dx_status wall_contacts(const dx_protocol *p, const dx_world *w, uint32_t
   const size_t nc = dx_dist_own_contacts(par, w);
   const dx_particles *pp = &w->p;
 #define IN_GROUP(q) ((pp->flags[q] & DX_PF_KINEMATIC) && (uint32_t)pp->group[q] == gid)
-  /* through the walls' own contacts (the incidence, which every contact
+  /* through the walls (w->kin, listed with the id order at every contact
+   * rebuild) and their own contacts (the incidence, which every contact
    * list comes with: the force reduction walks it; no incidence, no list
    * yet): a few dozen instead of every candidate pair's two particles,
    * each step.  A contact of two walls of the group counts once, from its
    * lower index. */
-  for (size_t k = 0; w->inc_off && k < pp->count; k++) {
+  for (size_t r = 0; w->inc_off && r < w->nkin; r++) {
+    const size_t k = (size_t)w->kin[r];
     if (!IN_GROUP(k)) continue;
     for (int32_t q = w->inc_off[k]; q < w->inc_off[k + 1]; q++) {
       const int32_t m = w->inc_idx[q];

@@ -1010,7 +1010,6 @@ dx_status dx_sim_run_results(dx_sim *sim, const dx_run_options *opt, dx_run_summ
   DX_GOTO(args_prepare(d, resume, err), done);
   if (resume) {
     DX_GOTO(dx_checkpoint_read(d->sim, ckpt, err), done);
-    DX_GOTO(check_unfinished(d, true, ckpt, err), done);
     d->sim->generation++; /* the particles were replaced */
   } else {
     if (state == DX_RESULTS_HOLDS_RUN && !opt->force && !d->fresh_restart) {
@@ -1022,10 +1021,10 @@ dx_status dx_sim_run_results(dx_sim *sim, const dx_run_options *opt, dx_run_summ
     }
     if (d->from) {
       DX_GOTO(dx_checkpoint_read(d->sim, d->from, err), done);
-      DX_GOTO(check_unfinished(d, false, d->from, err), done);
       d->sim->generation++;
     }
   }
+  if (resume || d->from) DX_GOTO(check_unfinished(d, resume, resume ? ckpt : d->from, err), done);
   /* the checks passed: now the folder */
   if (state == DX_RESULTS_ABSENT) {
     DX_GOTO(dx_mkdirs(d->dir, err), done);
